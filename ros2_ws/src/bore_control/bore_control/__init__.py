@@ -1,0 +1,1 @@
+"""Control modules, PID and gait state machine of the subsurface bore propagator."""

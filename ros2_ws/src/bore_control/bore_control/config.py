@@ -1,0 +1,388 @@
+"""Load and validate the robot/soil parameter file and the gains file.
+
+The two YAML files in ``bore_control/config`` are the single source of truth for every number
+of the robot and its controllers. Each section maps onto a frozen dataclass whose fields carry
+their valid range; loading rejects unknown keys, missing keys, wrong types and out-of-range
+values with a :class:`ParameterError` that names every bad entry, its value and the valid range.
+
+Pure Python (PyYAML only): no rclpy import, so the dynamics library, module simulations and
+unit tests use it directly.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping
+
+import yaml
+
+CONFIG_DIR = Path(__file__).resolve().parent / "config"
+ROBOT_FILE = CONFIG_DIR / "robot.yaml"
+GAINS_FILE = CONFIG_DIR / "gains.yaml"
+
+
+class ParameterError(ValueError):
+    """One or more parameters are missing, unknown, of the wrong type or out of range."""
+
+    def __init__(self, problems: list[str], source: str = "") -> None:
+        self.problems = list(problems)
+        where = f" in {source}" if source else ""
+        super().__init__(f"invalid parameters{where}:\n  " + "\n  ".join(self.problems))
+
+
+def _range(lo: float, hi: float, *, lo_open: bool = False, hi_open: bool = False) -> dict:
+    return {"lo": lo, "hi": hi, "lo_open": lo_open, "hi_open": hi_open}
+
+
+def positive(hi: float = math.inf) -> Any:
+    """A float field that must be > 0 (and <= hi)."""
+    return field(metadata=_range(0.0, hi, lo_open=True))
+
+
+def nonneg(hi: float = math.inf) -> Any:
+    """A float field that must be >= 0 (and <= hi)."""
+    return field(metadata=_range(0.0, hi))
+
+
+def within(lo: float, hi: float) -> Any:
+    """A float field in the closed range [lo, hi]."""
+    return field(metadata=_range(lo, hi))
+
+
+def _describe(meta: Mapping[str, Any]) -> str:
+    left = "(" if meta["lo_open"] else "["
+    right = ")" if meta["hi_open"] or math.isinf(meta["hi"]) else "]"
+    hi = "inf" if math.isinf(meta["hi"]) else f"{meta['hi']:g}"
+    return f"{left}{meta['lo']:g}, {hi}{right}"
+
+
+def _in_range(value: float, meta: Mapping[str, Any]) -> bool:
+    lo_ok = value > meta["lo"] if meta["lo_open"] else value >= meta["lo"]
+    hi_ok = value < meta["hi"] if meta["hi_open"] else value <= meta["hi"]
+    return lo_ok and hi_ok
+
+
+# --------------------------------------------------------------------------- robot and soil
+
+
+@dataclass(frozen=True)
+class Geometry:
+    module_diameter: float = positive(1.0)
+    drill_diameter: float = positive(1.0)
+    pad_length: float = positive(0.5)
+    pad_width: float = positive(0.5)
+    pad_thickness: float = positive(0.1)
+
+
+@dataclass(frozen=True)
+class ExcavationHead:
+    body_length: float = positive(1.0)
+    body_mass: float = positive(100.0)
+    drill_length: float = positive(1.0)
+    drill_mass: float = positive(100.0)
+    drill_radius_of_gyration: float = positive(0.5)
+
+
+@dataclass(frozen=True)
+class Propulsion:
+    length: float = positive(1.0)
+    body_mass: float = positive(100.0)
+    slider_mass: float = positive(100.0)
+    stroke_min: float = within(0.0, 0.020)  # paper: 0..20 mm
+    stroke_max: float = within(0.0, 0.020)
+
+
+@dataclass(frozen=True)
+class Anchor:
+    body_length: float = positive(1.0)
+    body_mass: float = positive(100.0)
+    pad_mass: float = positive(10.0)
+    stroke_min: float = within(0.0, 0.025)  # paper: 0..25 mm
+    stroke_max: float = within(0.0, 0.025)
+
+
+@dataclass(frozen=True)
+class Transmission:
+    anchor_ratio: float = positive(1.0)
+    anchor_motor_max_speed: float = positive(1e5)
+    anchor_max_force: float = positive(1e5)
+    propulsion_ratio: float = positive(1.0)
+    propulsion_motor_max_speed: float = positive(1e5)
+    propulsion_max_force: float = positive(1e5)
+    drill_ratio: float = positive(1e3)
+    drill_motor_max_speed: float = positive(1e4)
+    drill_max_torque: float = positive(1e4)
+
+
+@dataclass(frozen=True)
+class Soil:
+    youngs_modulus_composite: float = positive(1e12)
+    youngs_modulus_composite_soft: float = positive(1e12)
+    restitution: float = within(0.0, 1.0)
+    impact_velocity_floor: float = positive(1.0)
+    friction_coefficient: float = within(0.0, 2.0)
+    stick_velocity: float = positive(1.0)
+    radial_clearance: float = positive(0.1)
+
+
+@dataclass(frozen=True)
+class Drilling:
+    feed_force: float = positive(1e5)
+    entering_angle: float = field(metadata=_range(0.0, math.pi / 2, lo_open=True))
+    paper_feed_rate: float = positive(1.0)
+    drilling_speed: float = positive(1e3)
+    speed_filter_tau: float = nonneg(10.0)
+
+
+@dataclass(frozen=True)
+class RobotParams:
+    """All robot and soil parameters (robot.yaml)."""
+
+    geometry: Geometry
+    ehm: ExcavationHead
+    dpm: Propulsion
+    fam: Anchor
+    bpm: Propulsion
+    bam: Anchor
+    transmission: Transmission
+    soil: Soil
+    drilling: Drilling
+    gravity: float = nonneg(100.0)
+
+    def anchor(self, module: str) -> Anchor:
+        """The anchor section of ``module`` ("fam" or "bam")."""
+        if module not in ("fam", "bam"):
+            raise ValueError(f"unknown anchoring module {module!r}: valid are 'fam', 'bam'")
+        return getattr(self, module)
+
+    def propulsion(self, module: str) -> Propulsion:
+        """The propulsion section of ``module`` ("dpm" or "bpm")."""
+        if module not in ("dpm", "bpm"):
+            raise ValueError(f"unknown propulsion module {module!r}: valid are 'dpm', 'bpm'")
+        return getattr(self, module)
+
+
+# --------------------------------------------------------------------------- gains and gait
+
+
+@dataclass(frozen=True)
+class AnchorGains:
+    kp: float = nonneg(1e6)
+    ki: float = nonneg(1e6)
+    kd: float = nonneg(1e6)
+    derivative_filter_tau: float = nonneg(10.0)
+    retract_position: float = within(0.0, 0.025)
+    retract_gain: float = positive(1e6)
+
+
+@dataclass(frozen=True)
+class PropulsionGains:
+    kp: float = nonneg(1e6)
+    ki: float = nonneg(1e6)
+    kd: float = nonneg(1e6)
+    derivative_filter_tau: float = nonneg(10.0)
+
+
+@dataclass(frozen=True)
+class DrillGains:
+    kp: float = nonneg(1e6)
+    ki: float = nonneg(1e6)
+    kd: float = nonneg(1e6)
+    reference_filter_tau: float = nonneg(10.0)
+
+
+@dataclass(frozen=True)
+class GaitParams:
+    anchoring_force: float = positive(1e4)
+    force_tolerance: float = nonneg(1e4)
+    anchor_dwell: float = nonneg(60.0)
+    release_force: float = positive(1e4)
+    holding_force: float = positive(1e4)
+    pm_safety_threshold: float = within(0.0, 0.010)
+    cycles: int = field(metadata=_range(1, 1000))
+    mission_feed_rate: float = positive(0.1)
+    stale_timeout: float = positive(60.0)
+
+
+@dataclass(frozen=True)
+class Gains:
+    """Controller gains and gait parameters (gains.yaml)."""
+
+    anchor: AnchorGains
+    propulsion: PropulsionGains
+    drill: DrillGains
+    gait: GaitParams
+    control_rate: float = field(metadata=_range(1.0, 10000.0))
+
+
+# --------------------------------------------------------------------------- loading
+
+
+def _build(cls: type, data: Any, path: str, problems: list[str]) -> Any:
+    """Build dataclass ``cls`` from ``data``, appending every problem found to ``problems``."""
+    if not isinstance(data, Mapping):
+        problems.append(f"{path or '<root>'}: expected a mapping, got {type(data).__name__} {data!r}")
+        return None
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    for key in data:
+        if key not in fields:
+            problems.append(f"{path}{key}: unknown key (valid keys: {', '.join(fields)})")
+    values: dict[str, Any] = {}
+    for name, f in fields.items():
+        dotted = f"{path}{name}"
+        if name not in data:
+            problems.append(f"{dotted}: missing")
+            continue
+        raw = data[name]
+        ftype = f.type if isinstance(f.type, str) else f.type.__name__
+        if dataclasses.is_dataclass(globals().get(ftype)):
+            values[name] = _build(globals()[ftype], raw, dotted + ".", problems)
+            continue
+        meta = f.metadata
+        if ftype == "int":
+            if isinstance(raw, bool) or not isinstance(raw, int):
+                problems.append(f"{dotted} = {raw!r}: expected an integer in {_describe(meta)}")
+                continue
+        elif isinstance(raw, bool) or not isinstance(raw, (int, float)):
+            problems.append(f"{dotted} = {raw!r}: expected a number in {_describe(meta)}")
+            continue
+        if not math.isfinite(raw) or not _in_range(raw, meta):
+            problems.append(f"{dotted} = {raw!r}: out of range, valid range {_describe(meta)}")
+            continue
+        values[name] = int(raw) if ftype == "int" else float(raw)
+    if len(values) != len(fields) or any(v is None for v in values.values()):
+        return None
+    return cls(**values)
+
+
+def _cross_checks_robot(p: RobotParams, problems: list[str]) -> None:
+    for name in ("dpm", "bpm", "fam", "bam"):
+        sec = getattr(p, name)
+        if sec.stroke_min >= sec.stroke_max:
+            problems.append(
+                f"{name}.stroke_min = {sec.stroke_min!r}: must be below {name}.stroke_max = {sec.stroke_max!r}"
+            )
+    clearance = 0.5 * (p.geometry.drill_diameter - p.geometry.module_diameter)
+    if p.geometry.drill_diameter <= p.geometry.module_diameter:
+        problems.append(
+            f"geometry.drill_diameter = {p.geometry.drill_diameter!r}: must exceed "
+            f"geometry.module_diameter = {p.geometry.module_diameter!r}"
+        )
+    elif abs(clearance - p.soil.radial_clearance) > 1e-9:
+        problems.append(
+            f"soil.radial_clearance = {p.soil.radial_clearance!r}: must equal (drill_diameter - "
+            f"module_diameter)/2 = {clearance:g}"
+        )
+    for name in ("fam", "bam"):
+        if getattr(p, name).stroke_max <= p.soil.radial_clearance:
+            problems.append(
+                f"{name}.stroke_max = {getattr(p, name).stroke_max!r}: pads must reach the wall, valid "
+                f"range ({p.soil.radial_clearance:g}, 0.025]"
+            )
+
+
+def _cross_checks_gains(g: Gains, problems: list[str]) -> None:
+    if g.gait.force_tolerance >= g.gait.anchoring_force:
+        problems.append(
+            f"gait.force_tolerance = {g.gait.force_tolerance!r}: must be below gait.anchoring_force = "
+            f"{g.gait.anchoring_force!r}"
+        )
+    if g.gait.release_force >= g.gait.anchoring_force - g.gait.force_tolerance:
+        problems.append(
+            f"gait.release_force = {g.gait.release_force!r}: must be below the anchored threshold "
+            f"{g.gait.anchoring_force - g.gait.force_tolerance:g}"
+        )
+
+
+class _Yaml12FloatLoader(yaml.SafeLoader):
+    """SafeLoader that reads ``2.188e6`` as a float (YAML 1.2), not as a string (YAML 1.1)."""
+
+
+_Yaml12FloatLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(
+        r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+        |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+        |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+        |[-+]?\.(?:inf|Inf|INF)
+        |\.(?:nan|NaN|NAN))$""",
+        re.X,
+    ),
+    list("-+0123456789."),
+)
+
+
+def _read_yaml(path: Path) -> Any:
+    try:
+        text = Path(path).read_text()
+    except OSError as exc:
+        raise ParameterError([f"cannot read {path}: {exc.strerror}"], str(path)) from exc
+    try:
+        return yaml.load(text, Loader=_Yaml12FloatLoader)  # noqa: S506 (a SafeLoader)
+    except yaml.YAMLError as exc:
+        raise ParameterError([f"not valid YAML: {exc}"], str(path)) from exc
+
+
+def robot_params_from_dict(data: Mapping[str, Any], source: str = "") -> RobotParams:
+    """Validate ``data`` (the content of robot.yaml) and return the parameters."""
+    problems: list[str] = []
+    params = _build(RobotParams, data, "", problems)
+    if params is not None:
+        _cross_checks_robot(params, problems)
+    if problems:
+        raise ParameterError(problems, source)
+    return params
+
+
+def gains_from_dict(data: Mapping[str, Any], source: str = "") -> Gains:
+    """Validate ``data`` (the content of gains.yaml) and return the gains."""
+    problems: list[str] = []
+    gains = _build(Gains, data, "", problems)
+    if gains is not None:
+        _cross_checks_gains(gains, problems)
+    if problems:
+        raise ParameterError(problems, source)
+    return gains
+
+
+def load_robot_params(path: str | Path | None = None) -> RobotParams:
+    """Load robot.yaml (the packaged one unless ``path`` is given) and validate it."""
+    path = Path(path) if path is not None else ROBOT_FILE
+    return robot_params_from_dict(_read_yaml(path), str(path))
+
+
+def load_gains(path: str | Path | None = None) -> Gains:
+    """Load gains.yaml (the packaged one unless ``path`` is given) and validate it."""
+    path = Path(path) if path is not None else GAINS_FILE
+    return gains_from_dict(_read_yaml(path), str(path))
+
+
+def with_overrides(params: Any, **changes: Any) -> Any:
+    """Return a copy of a parameter dataclass with ``changes``, re-validated.
+
+    Nested sections are addressed with double underscores: ``soil__friction_coefficient=0.4``.
+    """
+    data = dataclasses.asdict(params)
+    for key, value in changes.items():
+        node = data
+        parts = key.split("__")
+        for part in parts[:-1]:
+            if part not in node or not isinstance(node[part], dict):
+                raise ParameterError([f"{'.'.join(parts)}: unknown key"])
+            node = node[part]
+        if parts[-1] not in node:
+            raise ParameterError([f"{'.'.join(parts)}: unknown key"])
+        node[parts[-1]] = value
+    if isinstance(params, RobotParams):
+        return robot_params_from_dict(data, "overrides")
+    if isinstance(params, Gains):
+        return gains_from_dict(data, "overrides")
+    problems: list[str] = []
+    result = _build(type(params), data, "", problems)
+    if problems:
+        raise ParameterError(problems, "overrides")
+    return result

@@ -1,0 +1,45 @@
+# Controller gains and gait parameters: the single source of truth for control.
+# Read by bore_control.config.load_gains, the control nodes (as parameter defaults), the module
+# simulations and the tests. Gains are the paper's (Table "Controller gains").
+#
+# Units. Every PID outputs a motor speed in rad/s (limited to the motor's speed, then turned into
+# a joint velocity by the transmission ratio of robot.yaml). Errors:
+#   anchor:     normal force, N      -> loop gain Kp * contact stiffness * ratio
+#               = 4 * ~2.4e5 N/m * 9.947e-6 m/rad ~ 9.5 1/s   (stable and well damped at 100 Hz)
+#   propulsion: position, mm         -> loop gain Kp * ratio = 100 rad/s/mm * 0.3183 mm/rad ~ 32 1/s
+#               (in metres the paper's Kp = 100 would give 0.03 1/s: the robot would never move;
+#                millimetres are the unit the paper plots PM displacement in)
+#   drill:      speed, rad/s         -> Kp = 1, Ki = 5 1/s on the filtered reference (tau = 0.2 s)
+
+control_rate: 100.0           # Hz. PM deadbeat bound: Kp*ratio/rate = 0.32 < 1; the convergence test checks 100 vs 200 Hz
+
+anchor:
+  kp: 4.0                     # rad/s per N, paper
+  ki: 1.0                     # rad/s per N s, paper
+  kd: 0.005                   # rad/s per N/s, paper
+  derivative_filter_tau: 0.02 # s, first-order filter on the derivative of the measurement (chosen)
+  retract_position: 0.010     # m, release target: 5 mm clear of the wall (chosen)
+  retract_gain: 200.0         # 1/s, P gain of the retract position loop, output joint velocity (chosen)
+
+propulsion:
+  kp: 100.0                   # rad/s per mm, paper
+  ki: 1.0                     # rad/s per mm s, paper
+  kd: 0.1                     # rad/s per mm/s, paper
+  derivative_filter_tau: 0.02 # s (chosen)
+
+drill:
+  kp: 1.0                     # (rad/s)/(rad/s), paper
+  ki: 5.0                     # 1/s, paper
+  kd: 0.0                     # paper
+  reference_filter_tau: 0.2   # s, paper's first-order filter on the speed reference
+
+gait:
+  anchoring_force: 250.0      # N per pad, paper
+  force_tolerance: 12.5       # N: a pad counts as anchored at >= anchoring_force - tolerance (5%)
+  anchor_dwell: 0.2           # s: both pads must stay anchored this long before a lock state ends
+  release_force: 5.0          # N: a released anchor is clear when both pads are below this
+  holding_force: 200.0        # N: "held" in the run summary = both pads of an anchor at or above this
+  pm_safety_threshold: 0.001  # m: PMs stop this short of their limits (paper's safety thresholds)
+  cycles: 3                   # paper's scenario
+  mission_feed_rate: 2.0e-4   # m/s: 0.2 mm/s fits 3 cycles of 18 mm in about 300 s (paper's 0.05 mm/s cannot)
+  stale_timeout: 0.5          # s (sim time): inputs older than this put the gait in SAFE_HOLD

@@ -1,0 +1,12 @@
+# Status of the centralized gait state machine. state uses Activation.STATE_* values.
+
+std_msgs/Header header          # stamp: sim time
+uint64 tick                     # tick of the last module states processed
+uint8 state                     # Activation.STATE_*
+string state_name               # e.g. "DRILLING"
+uint32 cycle                    # gait cycles completed
+uint32 cycles_target            # cycles after which the gait enters DONE
+float64 time_in_state           # s (sim time) since the current state was entered
+bool running                    # true between start and DONE, false in IDLE, DONE and SAFE_HOLD
+string reason                   # why the last transition happened (e.g. "FAM anchored", "stale input: /bam/state")
+uint32 dropped_inputs           # module states dropped for holding NaN or inf

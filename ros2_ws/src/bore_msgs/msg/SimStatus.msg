@@ -1,0 +1,14 @@
+# Status of the simulator, published every tick.
+
+uint8 MODE_LOCKSTEP = 0
+uint8 MODE_REAL_TIME = 1
+
+std_msgs/Header header          # stamp: sim time
+uint64 tick                     # simulation tick
+uint8 clock_mode                # MODE_*
+uint64 body_wall_contact_ticks  # ticks in which any module body (not pad, not bit) touched the wall
+uint64 rejected_commands        # commands dropped for NaN or inf values or wrong joint names
+uint64 clamped_commands         # commands clamped to the motor speed limit
+uint64 command_timeouts         # ticks where a module did not answer in time and got its hold command
+string[] timed_out_modules      # modules that timed out in this tick
+float64 real_time_factor        # sim seconds per wall second over the last second

@@ -1,0 +1,1 @@
+"""Dynamics library, module simulations and PyBullet simulator of the bore propagator."""

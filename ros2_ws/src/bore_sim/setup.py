@@ -1,0 +1,24 @@
+from setuptools import find_packages, setup
+
+package_name = "bore_sim"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="Bore propagator maintainers",
+    maintainer_email="maintainers@bore-propagator.org",
+    description="Dynamics library, module simulations and PyBullet simulator of the bore propagator.",
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": [
+            # Entry points are added by the dynamics (#3) and simulator (#5) issues.
+        ],
+    },
+)
