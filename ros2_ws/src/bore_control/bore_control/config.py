@@ -125,7 +125,8 @@ class Soil:
     restitution: float = within(0.0, 1.0)
     impact_velocity_floor: float = positive(1.0)
     friction_coefficient: float = within(0.0, 2.0)
-    stick_velocity: float = positive(1.0)
+    friction_stiffness: float = positive(1e9)
+    friction_damping: float = nonneg(1e7)
     radial_clearance: float = positive(0.1)
 
 

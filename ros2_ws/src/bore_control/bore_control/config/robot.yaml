@@ -63,12 +63,13 @@ transmission:
   drill_max_torque: 40.0      # N m at the bit (> 14.25 N m cutting moment)
 
 soil:
-  youngs_modulus_composite: 2.188e6   # Pa, E*, paper (first soil); the mission's default
-  youngs_modulus_composite_soft: 1.2689e6  # Pa, E*, paper (second soil, the AM simulation's second pad)
+  youngs_modulus_composite: 2.188e+6  # Pa, E*, paper (first soil); the mission's default
+  youngs_modulus_composite_soft: 1.2689e+6 # Pa, E*, paper (second soil, the AM simulation's second pad)
   restitution: 0.5            # c_e of the Pereira damping term (chosen: soft soil, inelastic)
   impact_velocity_floor: 1.0e-3  # m/s, floor on the impact velocity delta_dot^(-) (guards 1/0)
   friction_coefficient: 0.5   # pad on soil, Coulomb mu (chosen: dry sand on rubber-coated steel 0.4..0.6)
-  stick_velocity: 1.0e-4      # m/s, slip speed below which a pad counts as sticking (regularised Coulomb)
+  friction_stiffness: 5.0e+5  # N/m per pad, tangential (bristle) stiffness of the stick phase: 0.25 mm elastic travel at 125 N (chosen)
+  friction_damping: 1.0e+3    # N s/m per pad, tangential damping of the stick phase (chosen, ~0.4 of critical for 3 kg)
   radial_clearance: 0.015     # m, Delta R: (drill - module diameter)/2, paper (pads touch the wall at 15 mm)
 
 drilling:

@@ -1,0 +1,107 @@
+"""Shared test fixtures: an isolated ROS domain per test session and process spawning with cleanup."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Callable, Iterator
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+
+# Every test process stays on loopback and on a domain no other run uses.
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+if "BORE_TEST_DOMAIN_ID" not in os.environ:
+    # Domain ids 0..101 are valid everywhere; pick one from the pid so parallel runs differ.
+    os.environ["BORE_TEST_DOMAIN_ID"] = str(10 + os.getpid() % 90)
+os.environ["ROS_DOMAIN_ID"] = os.environ["BORE_TEST_DOMAIN_ID"]
+
+
+@pytest.fixture
+def ros_env() -> dict[str, str]:
+    """Environment for child processes: this session's domain, loopback discovery, unbuffered output."""
+    env = dict(os.environ)
+    env["PYTHONUNBUFFERED"] = "1"
+    return env
+
+
+class Spawned:
+    """A child process started in its own process group, with its output captured to a file."""
+
+    def __init__(self, args: list[str], env: dict[str, str], log: Path) -> None:
+        self.args = args
+        self.log_path = log
+        self._log = open(log, "wb")
+        self.proc = subprocess.Popen(
+            args, env=env, stdout=self._log, stderr=subprocess.STDOUT, start_new_session=True
+        )
+
+    @property
+    def pid(self) -> int:
+        return self.proc.pid
+
+    def output(self) -> str:
+        self._log.flush()
+        return self.log_path.read_text(errors="replace")
+
+    def wait(self, timeout: float) -> int:
+        return self.proc.wait(timeout=timeout)
+
+    def wait_for_output(self, text: str, timeout: float) -> bool:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if text in self.output():
+                return True
+            if self.proc.poll() is not None:
+                return text in self.output()
+            time.sleep(0.05)
+        return False
+
+    def signal(self, sig: int) -> None:
+        if self.proc.poll() is None:
+            os.killpg(self.proc.pid, sig)
+
+    def stop(self, timeout: float = 10.0) -> None:
+        """SIGINT, then SIGTERM, then SIGKILL the whole process group."""
+        for sig, wait in ((signal.SIGINT, timeout), (signal.SIGTERM, 3.0), (signal.SIGKILL, 3.0)):
+            try:
+                os.killpg(self.proc.pid, sig)
+            except ProcessLookupError:
+                break
+            try:
+                self.proc.wait(timeout=wait)
+            except subprocess.TimeoutExpired:
+                continue
+            # The leader is gone; make sure no child of the group survives it.
+            try:
+                os.killpg(self.proc.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+            break
+        self._log.close()
+
+
+@pytest.fixture
+def spawn(ros_env: dict[str, str], tmp_path: Path) -> Iterator[Callable[..., Spawned]]:
+    """Start processes for a test; every one (and its children) is killed at teardown."""
+    started: list[Spawned] = []
+
+    def _spawn(*args: str, env: dict[str, str] | None = None, name: str | None = None) -> Spawned:
+        label = name or Path(args[0]).name
+        proc = Spawned(list(args), env or ros_env, tmp_path / f"{label}-{len(started)}.log")
+        started.append(proc)
+        return proc
+
+    yield _spawn
+    for proc in reversed(started):
+        proc.stop()
+
+
+@pytest.fixture
+def python_exe() -> str:
+    return sys.executable
