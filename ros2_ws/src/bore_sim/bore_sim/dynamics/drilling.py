@@ -1,0 +1,78 @@
+"""Drilling load on the excavation head: the Sandvik formulas the paper uses.
+
+    F_f   = 0.25 D f_n sin(kappa_r) k_c              (N)
+    M_exc = f_n D^2 k_c / 8000                       (N m)
+    f_n   = v_f / n                                  (mm/rev)
+
+with D in mm, f_n in mm/rev, k_c in N/mm^2, v_f the feed (penetration) rate and n the spindle
+speed. k_c is solved from F_f = feed_force at the reference feed rate and drilling speed, so
+the moment at the reference point is F_f D / (2000 sin kappa_r) = 14.25 N m for 150 N and
+190 mm, independent of the speed. The load acts only while the bit turns and advances.
+Public methods take SI units (feed rate m/s, speed rad/s) and convert inside.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from bore_control.config import RobotParams
+
+# Below this spindle speed (rad/s) the bit counts as not turning: f_n = v_f / n would diverge.
+MIN_CUTTING_SPEED = 1e-6
+
+
+def _check(name: str, value: float, ok: bool, valid: str) -> None:
+    if not (math.isfinite(value) and ok):
+        raise ValueError(f"{name} = {value!r}: out of range, valid range {valid}")
+
+
+@dataclass(frozen=True)
+class DrillingModel:
+    diameter: float  # m, drill diameter D
+    entering_angle: float  # rad, kappa_r
+    specific_cutting_force: float  # k_c, N/mm^2
+
+    def __post_init__(self) -> None:
+        _check("diameter", self.diameter, self.diameter > 0, "(0, inf)")
+        _check("entering_angle", self.entering_angle, 0 < self.entering_angle <= math.pi / 2, "(0, pi/2]")
+        _check("specific_cutting_force", self.specific_cutting_force, self.specific_cutting_force > 0, "(0, inf)")
+
+    @classmethod
+    def from_params(cls, params: RobotParams, feed_rate: float | None = None) -> DrillingModel:
+        """k_c solved from F_f = drilling.feed_force at (feed_rate or paper_feed_rate, drilling_speed)."""
+        drilling = params.drilling
+        reference_feed = drilling.paper_feed_rate if feed_rate is None else float(feed_rate)
+        _check("feed_rate", reference_feed, reference_feed > 0, "(0, inf) m/s")
+        diameter_mm = params.geometry.drill_diameter * 1e3
+        feed_per_rev = _feed_per_revolution(reference_feed, drilling.drilling_speed)
+        k_c = drilling.feed_force / (0.25 * diameter_mm * feed_per_rev * math.sin(drilling.entering_angle))
+        return cls(params.geometry.drill_diameter, drilling.entering_angle, k_c)
+
+    def feed_per_revolution(self, feed_rate: float, speed: float) -> float:
+        """f_n in mm/rev for a feed rate (m/s) and spindle speed (rad/s); 0 when not cutting."""
+        if abs(speed) < MIN_CUTTING_SPEED or feed_rate <= 0.0:
+            return 0.0
+        return _feed_per_revolution(feed_rate, abs(speed))
+
+    def feed_force(self, feed_rate: float, speed: float) -> float:
+        """F_f (N) the face exerts against the feed; 0 unless the bit turns and advances."""
+        f_n = self.feed_per_revolution(feed_rate, speed)
+        return 0.25 * self.diameter * 1e3 * f_n * math.sin(self.entering_angle) * self.specific_cutting_force
+
+    def cutting_moment(self, feed_rate: float, speed: float) -> float:
+        """M_exc (N m, magnitude) resisting the bit's rotation; 0 unless it turns and advances."""
+        f_n = self.feed_per_revolution(feed_rate, speed)
+        return f_n * (self.diameter * 1e3) ** 2 * self.specific_cutting_force / 8000.0
+
+    def feed_rate_for_force(self, feed_force: float, speed: float) -> float:
+        """The feed rate (m/s) at which the face pushes back with ``feed_force``; 0 when not turning."""
+        if abs(speed) < MIN_CUTTING_SPEED or feed_force <= 0.0:
+            return 0.0
+        f_n = feed_force / (0.25 * self.diameter * 1e3 * math.sin(self.entering_angle) * self.specific_cutting_force)
+        return f_n * 1e-3 * abs(speed) / (2.0 * math.pi)
+
+
+def _feed_per_revolution(feed_rate: float, speed: float) -> float:
+    revolutions_per_second = speed / (2.0 * math.pi)
+    return feed_rate * 1e3 / revolutions_per_second
