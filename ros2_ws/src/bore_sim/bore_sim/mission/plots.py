@@ -1,0 +1,142 @@
+"""PNG figures of a mission, laid out like the paper's Unity figures (Sec. V). Pure: matplotlib.
+
+- ``module_positions.png``: module positions over time. As in the paper, the distances between
+  the modules are replaced by a fixed 5 mm offset, so the propagation itself is visible;
+- ``anchors.png``: pad displacement, reference (commanded) velocity and normal force of both
+  anchors (FAM, BAM; right and left pad);
+- ``propulsion.png``: PM displacement and velocity (DPM, BPM).
+
+Every figure shades the gait states in the background.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from bore_sim.mission.record import MODULES, STATE_NAMES, MissionRecord
+
+MODULE_OFFSET_M = 0.005  # the paper's fixed 5 mm between modules
+STATE_COLOURS = {
+    "ENGAGING": "#dddddd",
+    "DRILLING": "#fde2b5",
+    "ELONGATING_BPM": "#c9efc9",
+    "LOCKING_FAM": "#d6e6f7",
+    "CONTRACTING_BPM": "#f6c9c9",
+    "LOCKING_BAM": "#e6d9f2",
+    "SAFE_HOLD": "#ff9999",
+}
+
+
+def _shade_states(ax: plt.Axes, rec: MissionRecord) -> None:
+    t = rec.time
+    if t.size == 0:
+        return
+    change = np.flatnonzero(np.diff(rec.state)) + 1
+    starts = np.concatenate(([0], change))
+    stops = np.concatenate((change, [t.size - 1]))
+    for a, b in zip(starts, stops):
+        colour = STATE_COLOURS.get(STATE_NAMES.get(int(rec.state[a]), ""))
+        if colour:
+            ax.axvspan(t[a], t[b], color=colour, lw=0, zorder=0)
+
+
+def _legend_states(fig: plt.Figure, rec: MissionRecord) -> None:
+    seen = {STATE_NAMES.get(int(s), "") for s in np.unique(rec.state)}
+    handles = [
+        matplotlib.patches.Patch(color=c, label=n.replace("_", " ").lower())
+        for n, c in STATE_COLOURS.items() if n in seen
+    ]
+    if handles:
+        fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=7, frameon=False)
+
+
+def plot_module_positions(rec: MissionRecord, path: Path) -> None:
+    t = rec.time
+    fig, ax = plt.subplots(figsize=(9, 5))
+    _shade_states(ax, rec)
+    # Front to back: EHM on top. Each module: its displacement from its own start + i * 5 mm.
+    for i, m in enumerate(MODULES):
+        x = rec.positions[m]
+        x0 = x[np.isfinite(x)][0] if np.isfinite(x).any() else 0.0
+        offset = (len(MODULES) - 1 - i) * MODULE_OFFSET_M
+        ax.plot(t, (x - x0 + offset) * 1e3, lw=1.2, label=m.upper())
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("position [mm]")
+    ax.set_title(
+        "Module positions (displacement from start; modules stacked 5 mm apart instead of their real "
+        "spacing, as in the paper)", fontsize=9,
+    )
+    ax.legend(loc="upper left", fontsize=8)
+    ax.grid(alpha=0.3)
+    _legend_states(fig, rec)
+    fig.tight_layout(rect=(0, 0.05, 1, 1))
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def plot_anchors(rec: MissionRecord, path: Path) -> None:
+    t = rec.time
+    fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+    styles = {("fam", 0): "C0-", ("fam", 1): "C0--", ("bam", 0): "C3-", ("bam", 1): "C3--"}
+    pads = ("right", "left")
+    for ax in axes:
+        _shade_states(ax, rec)
+    for (m, i), style in styles.items():
+        a = rec.anchors[m]
+        label = f"{m.upper()} {pads[i]}"
+        axes[0].plot(t, a.pad_position[:, i] * 1e3, style, lw=1.0, label=label)
+        axes[1].plot(t, a.command_velocity[:, i] * 1e3, style, lw=1.0, label=label)
+        axes[2].plot(t, a.normal_force[:, i], style, lw=1.0, label=label)
+    axes[0].axhline(15.0, color="k", lw=0.6, ls=":")
+    axes[0].set_ylabel("pad displacement q [mm]")
+    axes[1].set_ylabel("reference velocity [mm/s]")
+    axes[2].set_ylabel("normal force [N]")
+    axes[2].set_xlabel("time [s]")
+    axes[0].set_title("Pad displacement, reference velocity and normal force of the anchors "
+                      "(dotted: wall contact at 15 mm)", fontsize=9)
+    axes[0].legend(loc="upper right", fontsize=7, ncol=4)
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    _legend_states(fig, rec)
+    fig.tight_layout(rect=(0, 0.04, 1, 1))
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def plot_propulsion(rec: MissionRecord, path: Path) -> None:
+    t = rec.time
+    fig, axes = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+    for ax in axes:
+        _shade_states(ax, rec)
+    for m, style in (("dpm", "C2-"), ("bpm", "C1-")):
+        p = rec.propulsion[m]
+        axes[0].plot(t, p.position * 1e3, style, lw=1.0, label=m.upper())
+        axes[1].plot(t, p.velocity * 1e3, style, lw=1.0, label=m.upper())
+    axes[0].set_ylabel("joint displacement [mm]")
+    axes[1].set_ylabel("velocity [mm/s]")
+    axes[1].set_xlabel("time [s]")
+    axes[0].set_title("Joint displacement and velocity of the propulsion modules", fontsize=9)
+    axes[0].legend(loc="upper right", fontsize=8)
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    _legend_states(fig, rec)
+    fig.tight_layout(rect=(0, 0.05, 1, 1))
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def plot_all(rec: MissionRecord, out_dir: str | Path) -> list[Path]:
+    """Write the three figures into ``out_dir``; returns their paths."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = [out / "module_positions.png", out / "anchors.png", out / "propulsion.png"]
+    plot_module_positions(rec, paths[0])
+    plot_anchors(rec, paths[1])
+    plot_propulsion(rec, paths[2])
+    return paths

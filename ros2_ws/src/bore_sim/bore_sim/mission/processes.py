@@ -1,0 +1,256 @@
+"""Starting, watching and stopping the node processes of the bringup. No rclpy.
+
+Each node runs as its own process, in its own process group (its own session), through the
+executable ``ros2 run`` would use: ``<prefix>/lib/<package>/<executable>`` with the prefix from the
+ament index (:func:`resolve_executable`, the one place that decides). Before the package is
+installed (a source checkout on ``PYTHONPATH``) it falls back to ``python -c 'from <module> import
+main; main()'``. Children get ``PR_SET_PDEATHSIG`` so they die with the bringup even if it is
+killed with SIGKILL, and every group is signalled on stop, so nothing of the graph survives.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections import deque
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+LOCALHOST_ENV = {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+
+
+@dataclass
+class NodeSpec:
+    """One node of the graph: which executable, under which node name, with which parameters."""
+
+    name: str  # node name (also the log file name)
+    package: str
+    executable: str
+    module: str  # Python module with main(), the fallback before installation
+    parameters: dict[str, Any] = field(default_factory=dict)
+    critical: bool = True  # its death ends the mission
+
+
+def resolve_executable(package: str, executable: str, module: str | None = None) -> list[str]:
+    """The command that starts ``executable`` of ``package``, as ``ros2 run`` resolves it.
+
+    ``<prefix>/lib/<package>/<executable>`` where ``<prefix>`` is the package's prefix in the ament
+    index; when the package is not installed (or has no such executable) and ``module`` is given,
+    the module's ``main`` is run with this interpreter instead.
+    """
+    try:
+        from ament_index_python.packages import PackageNotFoundError, get_package_prefix
+
+        try:
+            path = Path(get_package_prefix(package)) / "lib" / package / executable
+            if path.is_file() and os.access(path, os.X_OK):
+                return [str(path)]
+        except PackageNotFoundError:
+            pass  # not installed: fall back to the module
+    except ImportError:
+        pass
+    if module is None:
+        raise FileNotFoundError(f"executable {executable!r} of package {package!r} not found in the ament index")
+    return [sys.executable, "-c", f"import sys; from {module} import main; sys.exit(main())"]
+
+
+def format_parameter(value: Any) -> str:
+    """A parameter value as ``-p name:=value`` expects it (YAML)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        text = repr(value)
+        return text if any(c in text for c in ".eEn") else text + ".0"
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(format_parameter(v) for v in value) + "]"
+    return str(value)
+
+
+def ros_arguments(name: str, parameters: Mapping[str, Any]) -> list[str]:
+    args = ["--ros-args", "-r", f"__node:={name}"]
+    for key, value in parameters.items():
+        args += ["-p", f"{key}:={format_parameter(value)}"]
+    return args
+
+
+def child_environment(base: Mapping[str, str] | None = None) -> dict[str, str]:
+    """The environment of every started process: loopback discovery unless the user set it."""
+    env = dict(os.environ if base is None else base)
+    for key, value in LOCALHOST_ENV.items():
+        env.setdefault(key, value)
+    env["PYTHONUNBUFFERED"] = "1"
+    return env
+
+
+def _set_parent_death_signal() -> None:  # runs in the child between fork and exec
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, signal.SIGTERM, 0, 0, 0)  # PR_SET_PDEATHSIG
+    except Exception:  # noqa: BLE001, S110 - best effort (non-Linux)
+        pass
+
+
+def tail(path: Path, lines: int = 15) -> list[str]:
+    try:
+        with open(path, errors="replace") as f:
+            return [line.rstrip("\n") for line in deque(f, maxlen=lines)]
+    except OSError:
+        return []
+
+
+def process_tree(pid: int) -> list[int]:
+    """``pid`` and all of its descendants (from /proc)."""
+    children: dict[int, list[int]] = {}
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry}/stat") as f:
+                stat = f.read()
+            ppid = int(stat[stat.rindex(")") + 2:].split()[1])
+        except (OSError, ValueError, IndexError):
+            continue
+        children.setdefault(ppid, []).append(int(entry))
+    out, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        out.append(p)
+        todo.extend(children.get(p, []))
+    return out
+
+
+def vm_hwm_kb(pid: int | str = "self") -> int:
+    """Peak resident set size of one process, kB (0 if it is gone)."""
+    try:
+        with open(f"/proc/{pid}/status") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1])
+    except OSError:
+        pass
+    return 0
+
+
+class Child:
+    """A started node process."""
+
+    def __init__(self, spec: NodeSpec, command: list[str], log_dir: Path, env: Mapping[str, str]) -> None:
+        self.spec = spec
+        self.command = command
+        self.stdout_path = log_dir / f"{spec.name}.stdout.log"
+        self.stderr_path = log_dir / f"{spec.name}.stderr.log"
+        self._out = open(self.stdout_path, "wb")  # noqa: SIM115 - open for the child's lifetime
+        self._err = open(self.stderr_path, "wb")  # noqa: SIM115
+        self.proc = subprocess.Popen(
+            command, env=dict(env), stdout=self._out, stderr=self._err, stdin=subprocess.DEVNULL,
+            start_new_session=True,
+            preexec_fn=_set_parent_death_signal,  # noqa: PLW1509 - only calls prctl, async-signal safe
+        )
+        self.started = time.monotonic()
+        self.peak_kb: dict[int, int] = {}
+
+    @property
+    def name(self) -> str:
+        return self.spec.name
+
+    @property
+    def pid(self) -> int:
+        return self.proc.pid
+
+    def poll(self) -> int | None:
+        return self.proc.poll()
+
+    def sample_memory(self) -> None:
+        if self.proc.poll() is not None:
+            return
+        for pid in process_tree(self.proc.pid):
+            self.peak_kb[pid] = max(self.peak_kb.get(pid, 0), vm_hwm_kb(pid))
+
+    def signal_group(self, sig: int) -> None:
+        try:
+            os.killpg(self.proc.pid, sig)
+        except (ProcessLookupError, PermissionError):
+            pass
+
+    def stderr_tail(self, lines: int = 15) -> list[str]:
+        self._err.flush()
+        return tail(self.stderr_path, lines)
+
+    def close_logs(self) -> None:
+        for f in (self._out, self._err):
+            try:
+                f.close()
+            except OSError:
+                pass
+
+
+def describe_exit(code: int) -> str:
+    if code < 0:
+        try:
+            return f"killed by signal {signal.Signals(-code).name} (exit code {code})"
+        except ValueError:
+            return f"killed by signal {-code} (exit code {code})"
+    return f"exit code {code}"
+
+
+class Supervisor:
+    """Starts node processes and stops all of them, whatever happens."""
+
+    def __init__(self, log_dir: str | Path, env: Mapping[str, str] | None = None) -> None:
+        self.log_dir = Path(log_dir)
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        self.env = child_environment(env)
+        self.children: list[Child] = []
+
+    def start(self, spec: NodeSpec, extra_args: Sequence[str] = ()) -> Child:
+        command = resolve_executable(spec.package, spec.executable, spec.module)
+        command = command + list(extra_args) + ros_arguments(spec.name, spec.parameters)
+        child = Child(spec, command, self.log_dir, self.env)
+        self.children.append(child)
+        return child
+
+    def dead(self) -> list[tuple[Child, int]]:
+        """Children that have exited, with their exit codes."""
+        return [(c, code) for c in self.children if (code := c.poll()) is not None]
+
+    def alive(self) -> list[Child]:
+        return [c for c in self.children if c.poll() is None]
+
+    def sample_memory(self) -> None:
+        for c in self.children:
+            c.sample_memory()
+
+    def peak_rss_kb(self) -> int:
+        """Sum over every process started (and their children) of its peak resident set."""
+        return sum(sum(c.peak_kb.values()) for c in self.children)
+
+    def pids(self) -> list[int]:
+        return [c.pid for c in self.children]
+
+    def stop_all(self, grace: float = 5.0) -> dict[str, int | None]:
+        """SIGINT every group, then SIGTERM, then SIGKILL; returns each child's exit code."""
+        self.sample_memory()
+        for sig, wait in ((signal.SIGINT, grace), (signal.SIGTERM, 2.0), (signal.SIGKILL, 2.0)):
+            running = self.alive()
+            if not running:
+                break
+            for c in running:
+                c.signal_group(sig)
+            deadline = time.monotonic() + wait
+            while time.monotonic() < deadline and any(c.poll() is None for c in running):
+                time.sleep(0.02)
+        for c in self.children:
+            # The leader is gone; make sure nothing else of its group survives it.
+            c.signal_group(signal.SIGKILL)
+            try:
+                c.proc.wait(timeout=2.0)
+            except subprocess.TimeoutExpired:
+                pass
+            c.close_logs()
+        return {c.name: c.poll() for c in self.children}

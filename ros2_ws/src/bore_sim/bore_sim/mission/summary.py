@@ -1,0 +1,246 @@
+"""The mission summary (``summary.json``) computed from a :class:`MissionRecord`. Pure: numpy only.
+
+Definitions (also written into the JSON under ``definitions``):
+
+- mission window: from the first tick at which the gait left IDLE to the first tick at which it
+  is DONE (or the end of the record when it never got there);
+- advancement: axial displacement of the BAM base (the robot's tail) over the mission window;
+  per cycle: between the ticks at which the gait's cycle counter incremented. After a full
+  cycle the robot is back in the same configuration, so any module gives the same figure;
+- slip: for each gait state and each anchor, the axial displacement of the anchor's base
+  summed over every stretch of that state during which the anchor was supposed to grip
+  (activation 0 = hold or 1 = engage; -1 = release does not count). Signed (+ = toward the face),
+  in mm; ``slip_abs_mm`` sums the magnitudes of the stretches;
+- held: an anchor holds at a tick when both its pads press with at least ``holding_force_n``;
+  ``anchor_held_every_tick`` is true when from the first tick any anchor held to the end of the
+  mission window at least one anchor held at every tick.
+"""
+
+from __future__ import annotations
+
+import math
+from itertools import pairwise
+from typing import Any
+
+import numpy as np
+
+from bore_sim.mission.record import (
+    ANCHORS,
+    MODULES,
+    PAD_NAMES,
+    STATE_DONE,
+    STATE_IDLE,
+    STATE_NAMES,
+    MissionRecord,
+)
+
+# Keys that depend on the machine, not on the mission (ignored when comparing two runs).
+WALL_KEYS = ("wall_time_s", "mission_wall_time_s", "real_time_factor", "peak_rss_mb", "startup_wall_time_s")
+
+MM = 1e3
+
+
+def _mission_window(rec: MissionRecord) -> tuple[int, int, bool]:
+    """Indices [start, stop) of the mission window and whether DONE was reached."""
+    active = np.flatnonzero(rec.state != STATE_IDLE)
+    start = int(active[0]) if active.size else rec.n
+    done = np.flatnonzero(rec.state == STATE_DONE)
+    if done.size:
+        return start, int(done[0]) + 1, True
+    return start, rec.n, False
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """[start, stop) index pairs of the True stretches of ``mask``."""
+    if mask.size == 0:
+        return []
+    m = np.concatenate(([False], mask.astype(bool), [False]))
+    edges = np.flatnonzero(np.diff(m.astype(np.int8)))
+    return [(int(a), int(b)) for a, b in zip(edges[::2], edges[1::2])]
+
+
+def _r(x: float, nd: int = 4) -> float | None:
+    x = float(x)
+    return None if not math.isfinite(x) else round(x, nd)
+
+
+def compute_summary(
+    rec: MissionRecord, *, holding_force: float, cycles_target: int | None = None
+) -> dict[str, Any]:
+    """Summary of a mission; wall-clock figures are added by the caller."""
+    start, stop, done = _mission_window(rec)
+    dt = rec.dt
+    out: dict[str, Any] = {}
+    out["reached_done"] = done
+    if cycles_target is not None:
+        out["cycles_target"] = int(cycles_target)
+    win = slice(start, stop)
+    n_win = max(0, stop - start)
+    out["ticks"] = int(n_win)
+    out["sim_time_s"] = _r(n_win * dt, 3)
+    out["mission_start_tick"] = int(rec.tick[start]) if start < rec.n else None
+    out["mission_end_tick"] = int(rec.tick[stop - 1]) if n_win else None
+    cycle = rec.cycle[win]
+    out["cycles_completed"] = int(cycle.max()) if n_win else 0
+
+    # --- advancement
+    tail = rec.positions["bam"]
+    if n_win:
+        out["advancement_mm"] = _r((tail[stop - 1] - tail[start]) * MM)
+        out["advancement_by_module_mm"] = {
+            m: _r((rec.positions[m][stop - 1] - rec.positions[m][start]) * MM) for m in MODULES
+        }
+        out["face_advance_mm"] = _r((rec.positions["face"][stop - 1] - rec.positions["face"][start]) * MM)
+        boundaries = [start] + [start + int(i) + 1 for i in np.flatnonzero(np.diff(cycle) > 0)]
+        per_cycle = [_r((tail[b] - tail[a]) * MM) for a, b in pairwise(boundaries)]
+        # BPM stroke used per cycle: what the cycle would have advanced without any slip.
+        bpm = rec.propulsion["bpm"].position
+        stroke = []
+        for a, b in pairwise(boundaries):
+            seg = bpm[a:b]
+            stroke.append(_r((np.nanmax(seg) - np.nanmin(seg)) * MM) if seg.size else None)
+    else:
+        out["advancement_mm"] = 0.0
+        out["advancement_by_module_mm"] = {m: 0.0 for m in MODULES}
+        out["face_advance_mm"] = 0.0
+        per_cycle, stroke = [], []
+    out["advancement_per_cycle_mm"] = per_cycle
+    out["bpm_stroke_per_cycle_mm"] = stroke
+
+    # --- slip, per state, per anchor
+    state = rec.state[win]
+    slip: dict[str, dict[str, float]] = {}
+    slip_abs: dict[str, dict[str, float]] = {}
+    slipping_ticks: dict[str, dict[str, int]] = {}
+    for s in np.unique(state):
+        name = STATE_NAMES.get(int(s), str(int(s)))
+        slip[name], slip_abs[name], slipping_ticks[name] = {}, {}, {}
+        for a in ANCHORS:
+            x = rec.anchors[a].axial_position[win]
+            act = rec.activation[a][win]
+            mask = (state == s) & (act >= 0)
+            total = 0.0
+            total_abs = 0.0
+            for i0, i1 in _runs(mask):
+                # Motion during ticks i0..i1-1 ends at tick i1 (or the last sample).
+                j1 = min(i1, x.size - 1)
+                d = float(x[j1] - x[i0])
+                if math.isfinite(d):
+                    total += d
+                    total_abs += abs(d)
+            slip[name][a] = _r(total * MM)
+            slip_abs[name][a] = _r(total_abs * MM)
+            sl = rec.anchors[a].slipping[win]
+            slipping_ticks[name][a] = int(np.count_nonzero(sl[state == s].any(axis=1)))
+    out["slip_mm"] = slip
+    out["slip_abs_mm"] = slip_abs
+    out["pad_slipping_ticks"] = slipping_ticks
+
+    # --- forces
+    peak: dict[str, float | None] = {}
+    for a in ANCHORS:
+        f = rec.anchors[a].normal_force[win]
+        for i, pad in enumerate(PAD_NAMES):
+            col = f[:, i] if n_win else np.zeros(0)
+            peak[f"{a}_{pad}"] = _r(np.nanmax(col), 2) if col.size and np.isfinite(col).any() else None
+    out["peak_pad_force_n"] = peak
+
+    # --- time in state
+    tis: dict[str, float] = {}
+    for s in np.unique(state):
+        tis[STATE_NAMES.get(int(s), str(int(s)))] = _r(np.count_nonzero(state == s) * dt, 3)
+    out["time_in_state_s"] = tis
+
+    # --- held anchors
+    held_by = {}
+    for a in ANCHORS:
+        f = rec.anchors[a].normal_force[win]
+        held_by[a] = np.all(np.nan_to_num(f, nan=-1.0) >= holding_force, axis=1) if n_win else np.zeros(0, bool)
+    held = held_by["fam"] | held_by["bam"]
+    first = np.flatnonzero(held)
+    out["holding_force_n"] = float(holding_force)
+    if first.size:
+        after = held[first[0]:]
+        out["anchor_held_every_tick"] = bool(after.all())
+        out["anchor_held_from_s"] = _r((rec.tick[start + first[0]] - rec.tick[0]) * dt, 3)
+        out["ticks_without_held_anchor"] = int(np.count_nonzero(~after))
+    else:
+        out["anchor_held_every_tick"] = False
+        out["anchor_held_from_s"] = None
+        out["ticks_without_held_anchor"] = int(n_win)
+    out["both_anchors_held_ticks"] = int(np.count_nonzero(held_by["fam"] & held_by["bam"]))
+
+    # --- faults the simulator counted
+    bwc = rec.body_wall_contact_ticks[win]
+    to = rec.command_timeouts[win]
+    out["body_wall_contact_ticks"] = int(bwc[-1] - (rec.body_wall_contact_ticks[start - 1] if start else 0)) if n_win else 0
+    out["command_timeouts"] = int(to[-1] - (rec.command_timeouts[start - 1] if start else 0)) if n_win else 0
+    lat = rec.lateral_offset[win]
+    out["max_lateral_offset_mm"] = _r(np.nanmax(lat) * MM) if n_win and np.isfinite(lat).any() else None
+    ff = rec.drill.feed_force[win]
+    drilling = state == 2
+    out["mean_feed_force_drilling_n"] = (
+        _r(np.nanmean(ff[drilling]), 2) if np.any(drilling) and np.isfinite(ff[drilling]).any() else None
+    )
+    out["definitions"] = {
+        "advancement": "BAM base axial displacement from gait start to DONE; per cycle between cycle-counter increments",
+        "slip_mm": "per gait state and anchor: summed axial displacement of the anchor base while its activation "
+        "was hold (0) or engage (1), mm, + toward the face",
+        "anchor_held_every_tick": f"from the first tick an anchor held, at every tick at least one anchor had both "
+        f"pads >= {holding_force:g} N",
+        "tick_alignment": "state at tick k = activation of tick k-1 (what the controllers applied at tick k)",
+    }
+    return out
+
+
+def comparable(summary: dict[str, Any]) -> dict[str, Any]:
+    """The summary without machine-dependent figures (wall times, memory), for run-to-run comparison."""
+    return {k: v for k, v in summary.items() if k not in WALL_KEYS and k != "run"}
+
+
+def format_table(summary: dict[str, Any]) -> str:
+    """The summary as a plain-text table."""
+    lines: list[str] = []
+
+    def row(key: str, value: Any) -> None:
+        lines.append(f"  {key:<34} {value}")
+
+    lines.append("Mission summary")
+    lines.append("  " + "-" * 70)
+    row("reached DONE", summary.get("reached_done"))
+    target = summary.get("cycles_target")
+    row("cycles completed", f"{summary.get('cycles_completed')}" + (f" / {target}" if target is not None else ""))
+    row("advancement (BAM base)", f"{summary.get('advancement_mm')} mm")
+    row("advancement per cycle", ", ".join(f"{v}" for v in summary.get("advancement_per_cycle_mm", [])) + " mm")
+    row("BPM stroke per cycle", ", ".join(f"{v}" for v in summary.get("bpm_stroke_per_cycle_mm", [])) + " mm")
+    row("face advance (drilled)", f"{summary.get('face_advance_mm')} mm")
+    row("sim time", f"{summary.get('sim_time_s')} s")
+    if "wall_time_s" in summary:
+        row("wall time", f"{summary.get('wall_time_s')} s")
+    if "real_time_factor" in summary:
+        row("real-time factor", f"{summary.get('real_time_factor')}x")
+    if "peak_rss_mb" in summary:
+        row("peak RSS, all processes", f"{summary.get('peak_rss_mb')} MB")
+    row(
+        f"anchor held every tick (>= {summary.get('holding_force_n'):g} N)",
+        f"{summary.get('anchor_held_every_tick')} (ticks without: {summary.get('ticks_without_held_anchor')})",
+    )
+    row("body-wall contact ticks", summary.get("body_wall_contact_ticks"))
+    row("command timeouts", summary.get("command_timeouts"))
+    peak = summary.get("peak_pad_force_n", {})
+    row("peak pad force", ", ".join(f"{k} {v} N" for k, v in peak.items()))
+    lines.append("  " + "-" * 70)
+    lines.append(f"  {'state':<18} {'time s':>9} {'FAM slip mm':>12} {'BAM slip mm':>12} {'slipping ticks F/B':>19}")
+    tis = summary.get("time_in_state_s", {})
+    slip = summary.get("slip_mm", {})
+    sticks = summary.get("pad_slipping_ticks", {})
+    for name in STATE_NAMES.values():
+        if name not in tis:
+            continue
+        s = slip.get(name, {})
+        st = sticks.get(name, {})
+        lines.append(
+            f"  {name:<18} {tis[name]:>9} {s.get('fam')!s:>12} {s.get('bam')!s:>12} "
+            f"{str(st.get('fam')) + '/' + str(st.get('bam')):>19}"
+        )
+    return "\n".join(lines)

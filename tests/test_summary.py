@@ -1,0 +1,134 @@
+"""The pure mission summary on synthetic records (no ROS)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from bore_sim.mission.record import RecordBuilder
+from bore_sim.mission.summary import comparable, compute_summary, format_table
+
+DT = 0.01
+# (state, ticks, dpm, fam, bpm, bam)
+PHASES = [
+    (0, 5, 0, 0, 0, 0),  # IDLE
+    (1, 10, 0, 1, 0, 1),  # ENGAGING
+    (2, 20, 1, 1, 0, 1),  # DRILLING
+    (3, 20, -1, -1, 1, 1),  # ELONGATING_BPM
+    (4, 10, 0, 1, 0, 1),  # LOCKING_FAM
+    (5, 20, 0, 1, -1, -1),  # CONTRACTING_BPM
+    (6, 10, 0, 1, 0, 1),  # LOCKING_BAM
+]
+
+
+def synthetic(cycles: int = 2, fam_slip_per_contraction: float = 0.002, stroke: float = 0.018,
+              weak_tick: int | None = None) -> RecordBuilder:
+    """A gait whose FAM slips back while the BPM contracts; the BAM follows the front."""
+    b = RecordBuilder(DT)
+    tick = 0
+    fam_x, bam_x = 0.3, 0.0
+    bpm = 0.0
+    cycle = 0
+    plan = PHASES[:2] + PHASES[2:] * cycles
+    seq = []
+    for i, ph in enumerate(plan):
+        seq.append(ph)
+        if ph[0] == 6:
+            seq.append(("cycle",))
+    seq.append((7, 5, 0, 1, 0, 1))  # DONE
+    for ph in seq:
+        if ph[0] == "cycle":
+            cycle += 1
+            continue
+        state, n, dpm, fam, bpmact, bam = ph
+        for j in range(n):
+            # ``state`` is the one in force at this tick: the gait published it for the tick before.
+            f_fam = 250.0 if fam >= 0 and state not in (0, 1, 3) else 0.0
+            f_bam = 250.0 if bam >= 0 and state not in (0, 1) else 0.0
+            if state == 1:
+                f_fam = f_bam = 250.0 * j / n
+            if weak_tick is not None and tick == weak_tick:
+                f_bam = 100.0
+            if tick > 0:
+                b.add_activation(tick - 1, state, cycle, dpm, fam, bpmact, bam)
+            b.add_positions(tick, fam_x + 0.2, fam_x + 0.1, fam_x, bam_x + 0.15, bam_x, fam_x + 0.3)
+            b.add_anchor("fam", tick, [0.016, 0.016], [0, 0], [f_fam, f_fam], [0, 0], [state == 5, False], fam_x)
+            b.add_anchor("bam", tick, [0.016, 0.016], [0, 0], [f_bam, f_bam + 1.0], [0, 0], [False, False], bam_x)
+            b.add_propulsion("bpm", tick, bpm, 0.0, bam_x + 0.15)
+            b.add_propulsion("dpm", tick, 0.0, 0.0, fam_x + 0.1)
+            b.add_drill(tick, 6.28 if state == 2 else 0.0, 150.0 if state == 2 else 0.0, 14.0, fam_x + 0.3)
+            b.add_command("fam", tick, [0.0, 0.0])
+            b.add_command("bam", tick, [0.0, 0.0])
+            b.add_status(tick, 0, 0)
+            # The step from this tick to the next, under the state in force.
+            if state == 3:
+                fam_x += stroke / n
+                bpm += stroke / n
+            if state == 5:
+                fam_x -= fam_slip_per_contraction / n
+                bam_x += (stroke - fam_slip_per_contraction) / n
+                bpm -= stroke / n
+            tick += 1
+    return b
+
+
+def test_advancement_and_slip() -> None:
+    rec = synthetic(cycles=2).build()
+    s = compute_summary(rec, holding_force=200.0, cycles_target=2)
+    assert s["reached_done"] is True
+    assert s["cycles_completed"] == 2
+    assert s["advancement_per_cycle_mm"] == pytest.approx([16.0, 16.0], abs=1e-6)
+    assert s["advancement_mm"] == pytest.approx(32.0, abs=1e-6)
+    assert s["bpm_stroke_per_cycle_mm"][0] == pytest.approx(18.0, abs=1e-6)
+    # The FAM slipped 2 mm back per contraction, while it was supposed to hold.
+    assert s["slip_mm"]["CONTRACTING_BPM"]["fam"] == pytest.approx(-4.0, abs=1e-6)
+    # The BAM was released (-1) while contracting: its motion there is not slip.
+    assert s["slip_mm"]["CONTRACTING_BPM"]["bam"] == 0.0
+    # The FAM was released while elongating: not slip either.
+    assert s["slip_mm"]["ELONGATING_BPM"]["fam"] == 0.0
+    assert s["slip_mm"]["DRILLING"]["fam"] == 0.0
+    assert s["pad_slipping_ticks"]["CONTRACTING_BPM"]["fam"] == 40
+    assert s["time_in_state_s"]["DRILLING"] == pytest.approx(0.4)
+    assert s["peak_pad_force_n"]["bam_left"] == pytest.approx(251.0)
+    assert s["anchor_held_every_tick"] is True
+    assert s["ticks_without_held_anchor"] == 0
+    assert s["holding_force_n"] == 200.0
+    assert s["body_wall_contact_ticks"] == 0
+    json.dumps(s)  # serialisable
+    table = format_table(s)
+    assert "CONTRACTING_BPM" in table and "advancement" in table
+
+
+def test_hold_violation_detected() -> None:
+    # During CONTRACTING_BPM of the first cycle only the FAM holds; weaken... the BAM while
+    # elongating (FAM released) instead.
+    start_elong = 5 + 10 + 20 + 3
+    s = compute_summary(synthetic(cycles=1, weak_tick=start_elong).build(), holding_force=200.0)
+    assert s["anchor_held_every_tick"] is False
+    assert s["ticks_without_held_anchor"] == 1
+
+
+def test_identical_inputs_identical_summaries() -> None:
+    a = compute_summary(synthetic().build(), holding_force=200.0)
+    b = compute_summary(synthetic().build(), holding_force=200.0)
+    a["wall_time_s"], b["wall_time_s"] = 1.0, 2.0
+    assert comparable(a) == comparable(b)
+
+
+def test_unfinished_mission() -> None:
+    rec = synthetic(cycles=2).build()
+    cut = rec.slice(rec.n // 2)
+    s = compute_summary(cut, holding_force=200.0, cycles_target=2)
+    assert s["reached_done"] is False
+    assert s["cycles_completed"] < 2
+    assert np.isfinite(s["advancement_mm"])
+
+
+def test_plots(tmp_path: Path) -> None:
+    pytest.importorskip("matplotlib")
+    from bore_sim.mission.plots import plot_all
+
+    paths = plot_all(synthetic().build(), tmp_path)
+    assert all(p.stat().st_size > 10_000 for p in paths)
