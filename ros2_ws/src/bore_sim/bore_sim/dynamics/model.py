@@ -1,0 +1,309 @@
+"""Free-floating module model: a reference body with child bodies on one joint each.
+
+Every module of the paper has this shape: the AM's two pads (prismatic), the PM's slider
+(prismatic) and the EHM's drill (revolute) hang directly on the module's reference body.
+Generalized velocity nu = [w0; v0; qdot]: the body-frame twist of the reference frame (paper
+order, Featherstone [w; v]) and the joint rates. Each body's velocity is expressed in its own
+frame, v_i = J_i(q) nu, so the spatial inertias I_i are constant and
+
+    M(q)      = sum_i J_i^T I_i J_i
+    h(q, nu)  = sum_i J_i^T (I_i Jdot_i nu + v_i x* I_i v_i)        (what RNEA computes)
+    C(q, nu)  = sum_i J_i^T (I_i Jdot_i + B(v_i) J_i),   B(v) = 1/2 (v x* I + I v x + (I v) x-bar)
+
+B is skew-symmetric with B(v) v = v x* I v, so C nu = h and Mdot - 2C is skew-symmetric. The
+paper's printed Coriolis term is 1/2 Mdot (``paper_bias``): it drops the gyroscopic/transport
+terms and the -1/2 d(nu^T M nu)/dq part (SPEC section 3, errata).
+
+Equation of motion (paper Eq. "EoM", forces on the right): M nudot + h = G + tau.
+State of the base: position in the world and a unit quaternion (x, y, z, w), integrated from
+the body twist. World axes are the paper's: gravity along -y.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .spatial import crf, crf_bar, crm, motion_transform, quat_derivative, quat_to_rotation, skew
+
+
+class SimulationError(RuntimeError):
+    """The integration met a non-finite value; the message gives the time and the state."""
+
+
+@dataclass(frozen=True)
+class Joint:
+    """One joint between the reference body and a child body."""
+
+    name: str
+    kind: str  # "prismatic" or "revolute"
+    axis: np.ndarray  # unit axis in the joint frame (and the child frame)
+    rotation: np.ndarray  # joint frame orientation in the reference frame, at q = 0
+    translation: np.ndarray  # joint frame origin in the reference frame, at q = 0
+    mass: float
+    com: np.ndarray  # child CoM in the child frame
+    inertia_com: np.ndarray  # 3x3 about the CoM, child frame
+    lower: float
+    upper: float
+
+    def __post_init__(self) -> None:
+        if self.kind not in ("prismatic", "revolute"):
+            raise ValueError(f"joint {self.name}: kind = {self.kind!r}, valid are 'prismatic', 'revolute'")
+        if not self.mass > 0:
+            raise ValueError(f"joint {self.name}: mass = {self.mass!r}: out of range, valid range (0, inf)")
+        if not self.lower < self.upper:
+            raise ValueError(f"joint {self.name}: lower = {self.lower!r} must be below upper = {self.upper!r}")
+
+
+@dataclass(frozen=True)
+class Frame:
+    """A named frame fixed to a body (0 = reference body, i + 1 = child of joint i)."""
+
+    name: str
+    body: int
+    rotation: np.ndarray
+    translation: np.ndarray
+
+
+def _axis_rotation(axis: np.ndarray, angle: float) -> np.ndarray:
+    k = skew(axis)
+    return np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * (k @ k)
+
+
+@dataclass
+class Terms:
+    """Everything one evaluation of the model at (q, nu) produces, reused by forces and integrators."""
+
+    q: np.ndarray
+    nu: np.ndarray
+    rotations: list  # body orientation in the reference frame
+    translations: list  # body origin in the reference frame
+    jacobians: list  # 6 x nv, body coordinates
+    velocities: list  # body twists, body coordinates
+    mass_matrix: np.ndarray
+    bias: np.ndarray = field(default=None)
+
+
+class ModuleModel:
+    """Euler-Lagrange model of one module with a free-floating reference body."""
+
+    def __init__(
+        self,
+        name: str,
+        base_mass: float,
+        base_com: np.ndarray,
+        base_inertia_com: np.ndarray,
+        joints: list[Joint],
+        frames: list[Frame],
+        gravity: float,
+    ) -> None:
+        from .spatial import spatial_inertia
+
+        if not base_mass > 0:
+            raise ValueError(f"{name}: base mass = {base_mass!r}: out of range, valid range (0, inf)")
+        if not gravity >= 0:
+            raise ValueError(f"gravity = {gravity!r}: out of range, valid range [0, inf)")
+        self.name = name
+        self.joints = list(joints)
+        self.frames = {f.name: f for f in frames}
+        self.nj = len(self.joints)
+        self.nv = 6 + self.nj
+        self.gravity = float(gravity)
+        self.masses = [float(base_mass)] + [j.mass for j in self.joints]
+        self.coms = [np.asarray(base_com, float)] + [np.asarray(j.com, float) for j in self.joints]
+        self.inertias = [spatial_inertia(base_mass, base_com, base_inertia_com)] + [
+            spatial_inertia(j.mass, j.com, j.inertia_com) for j in self.joints
+        ]
+        self.motion_subspaces = []
+        for j in self.joints:
+            s = np.zeros(6)
+            if j.kind == "prismatic":
+                s[3:] = j.axis
+            else:
+                s[:3] = j.axis
+            self.motion_subspaces.append(s)
+        self.lower = np.array([j.lower for j in self.joints])
+        self.upper = np.array([j.upper for j in self.joints])
+        self.total_mass = float(sum(self.masses))
+
+    # ------------------------------------------------------------------ kinematics
+
+    def body_placement(self, index: int, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Orientation and origin of body ``index`` in the reference frame."""
+        if index == 0:
+            return np.eye(3), np.zeros(3)
+        joint = self.joints[index - 1]
+        qi = float(q[index - 1])
+        if joint.kind == "prismatic":
+            return joint.rotation, joint.translation + joint.rotation @ (joint.axis * qi)
+        return joint.rotation @ _axis_rotation(joint.axis, qi), joint.translation
+
+    def terms(self, q: np.ndarray, nu: np.ndarray, with_bias: bool = True) -> Terms:
+        """Placements, Jacobians, body velocities, M and (optionally) the bias h at (q, nu)."""
+        q = np.asarray(q, float)
+        nu = np.asarray(nu, float)
+        rotations, translations, jacobians, velocities = [], [], [], []
+        mass = np.zeros((self.nv, self.nv))
+        bias = np.zeros(self.nv)
+        for b in range(1 + self.nj):
+            rot, pos = self.body_placement(b, q)
+            jac = np.zeros((6, self.nv))
+            if b == 0:
+                jac[:, :6] = np.eye(6)
+            else:
+                jac[:, :6] = motion_transform(rot, pos)
+                jac[:, 5 + b] = self.motion_subspaces[b - 1]
+            inertia = self.inertias[b]
+            vel = jac @ nu
+            inertia_jac = inertia @ jac
+            mass += jac.T @ inertia_jac
+            if with_bias:
+                # I Jdot nu: for a child, Jdot nu = v x (S qdot); the reference body has Jdot = 0.
+                acc = np.zeros(6) if b == 0 else crm(vel) @ (self.motion_subspaces[b - 1] * nu[5 + b])
+                bias += jac.T @ (inertia @ acc + crf(vel) @ (inertia @ vel))
+            rotations.append(rot)
+            translations.append(pos)
+            jacobians.append(jac)
+            velocities.append(vel)
+        return Terms(q, nu, rotations, translations, jacobians, velocities, mass, bias if with_bias else None)
+
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        return self.terms(q, np.zeros(self.nv), with_bias=False).mass_matrix
+
+    def jacobian_derivatives(self, terms: Terms) -> list[np.ndarray]:
+        """Jdot_i (6 x nv) per body: d/dt X_i = -(S_i qdot_i) x X_i."""
+        out = [np.zeros((6, self.nv))]
+        for b in range(1, 1 + self.nj):
+            jdot = np.zeros((6, self.nv))
+            jdot[:, :6] = -crm(self.motion_subspaces[b - 1] * terms.nu[5 + b]) @ terms.jacobians[b][:, :6]
+            out.append(jdot)
+        return out
+
+    def bias(self, q: np.ndarray, nu: np.ndarray) -> np.ndarray:
+        """C(q, nu) nu with the gyroscopic and transport terms of the free-floating base (default)."""
+        return self.terms(q, nu).bias
+
+    def coriolis_matrix(self, q: np.ndarray, nu: np.ndarray) -> np.ndarray:
+        """A C(q, nu) with C nu = bias and Mdot - 2C skew-symmetric."""
+        t = self.terms(q, nu, with_bias=False)
+        jdots = self.jacobian_derivatives(t)
+        out = np.zeros((self.nv, self.nv))
+        for b in range(1 + self.nj):
+            inertia, jac, vel = self.inertias[b], t.jacobians[b], t.velocities[b]
+            skew_part = 0.5 * (crf(vel) @ inertia + inertia @ crm(vel) + crf_bar(inertia @ vel))
+            out += jac.T @ (inertia @ jdots[b] + skew_part @ jac)
+        return out
+
+    def mass_matrix_derivative(self, q: np.ndarray, nu: np.ndarray) -> np.ndarray:
+        """Mdot along the motion: sum_i Jdot_i^T I_i J_i + J_i^T I_i Jdot_i."""
+        t = self.terms(q, nu, with_bias=False)
+        jdots = self.jacobian_derivatives(t)
+        out = np.zeros((self.nv, self.nv))
+        for b in range(1 + self.nj):
+            part = jdots[b].T @ self.inertias[b] @ t.jacobians[b]
+            out += part + part.T
+        return out
+
+    def paper_bias(self, q: np.ndarray, nu: np.ndarray) -> np.ndarray:
+        """The paper's printed C nu = 1/2 sum_k dM/dq_k qdot_k nu = 1/2 Mdot nu (option, to reproduce it)."""
+        return 0.5 * self.mass_matrix_derivative(q, nu) @ nu
+
+    def gravity_body(self, quat: np.ndarray) -> np.ndarray:
+        """The gravity acceleration in reference-body coordinates, rotated by the base orientation."""
+        return quat_to_rotation(quat).T @ np.array([0.0, -self.gravity, 0.0])
+
+    def gravity_force(self, q: np.ndarray, quat: np.ndarray, terms: Terms | None = None) -> np.ndarray:
+        """G(q): generalized gravity force (right-hand side of the paper's EoM)."""
+        t = terms if terms is not None else self.terms(q, np.zeros(self.nv), with_bias=False)
+        field_ref = np.concatenate((np.zeros(3), self.gravity_body(quat)))
+        out = np.zeros(self.nv)
+        for b in range(1 + self.nj):
+            out += t.jacobians[b].T @ (self.inertias[b] @ (t.jacobians[b][:, :6] @ field_ref))
+        return out
+
+    # ------------------------------------------------------------------ frames and wrenches
+
+    def frame_placement(self, name: str, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Orientation and origin of a named frame in the reference frame."""
+        frame = self.frames[name]
+        rot, pos = self.body_placement(frame.body, q)
+        return rot @ frame.rotation, pos + rot @ frame.translation
+
+    def frame_jacobian(self, name: str, terms: Terms) -> np.ndarray:
+        """6 x nv Jacobian of a named frame's twist in its own coordinates."""
+        frame = self.frames[name]
+        return motion_transform(frame.rotation, frame.translation) @ terms.jacobians[frame.body]
+
+    def wrench_force(self, name: str, wrench: np.ndarray, terms: Terms) -> np.ndarray:
+        """Generalized force of a spatial force [n; f] applied at a named frame (frame coordinates)."""
+        return self.frame_jacobian(name, terms).T @ np.asarray(wrench, float)
+
+    # ------------------------------------------------------------------ energy and momentum
+
+    def kinetic_energy(self, q: np.ndarray, nu: np.ndarray) -> float:
+        return 0.5 * float(nu @ self.mass_matrix(q) @ nu)
+
+    def com_reference(self, q: np.ndarray) -> np.ndarray:
+        """The module's centre of mass in the reference frame."""
+        total = np.zeros(3)
+        for b in range(1 + self.nj):
+            rot, pos = self.body_placement(b, q)
+            total += self.masses[b] * (pos + rot @ self.coms[b])
+        return total / self.total_mass
+
+    def com_world(self, position: np.ndarray, quat: np.ndarray, q: np.ndarray) -> np.ndarray:
+        return np.asarray(position, float) + quat_to_rotation(quat) @ self.com_reference(q)
+
+    def potential_energy(self, position: np.ndarray, quat: np.ndarray, q: np.ndarray) -> float:
+        return self.total_mass * self.gravity * float(self.com_world(position, quat, q)[1])
+
+    def momentum_world(self, position: np.ndarray, quat: np.ndarray, q: np.ndarray, nu: np.ndarray) -> np.ndarray:
+        """Spatial momentum [angular about the world origin; linear] in world coordinates."""
+        h_ref = self.mass_matrix(q)[:6] @ nu  # momentum at the reference origin, reference coordinates
+        rot = quat_to_rotation(quat)
+        linear = rot @ h_ref[3:]
+        angular = rot @ h_ref[:3] + np.cross(np.asarray(position, float), linear)
+        return np.concatenate((angular, linear))
+
+    # ------------------------------------------------------------------ dynamics
+
+    def forward_dynamics(
+        self,
+        q: np.ndarray,
+        nu: np.ndarray,
+        quat: np.ndarray,
+        tau: np.ndarray | None = None,
+        bias_form: str = "default",
+    ) -> np.ndarray:
+        """nudot = M^-1 (G + tau - h); ``bias_form`` "default" (RNEA) or "paper" (1/2 Mdot nu)."""
+        t = self.terms(q, nu, with_bias=bias_form == "default")
+        if bias_form == "default":
+            h = t.bias
+        elif bias_form == "paper":
+            h = self.paper_bias(q, nu)
+        else:
+            raise ValueError(f"bias_form = {bias_form!r}: valid are 'default', 'paper'")
+        rhs = self.gravity_force(q, quat, t) - h
+        if tau is not None:
+            rhs = rhs + tau
+        return np.linalg.solve(t.mass_matrix, rhs)
+
+    # State vector for ODE solvers: [position(3), quat(4), q(nj), nu(6 + nj)].
+
+    def pack(self, position, quat, q, nu) -> np.ndarray:
+        return np.concatenate((np.asarray(position, float), np.asarray(quat, float), np.asarray(q, float), nu))
+
+    def unpack(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        return y[:3], y[3:7], y[7 : 7 + self.nj], y[7 + self.nj :]
+
+    def state_derivative(self, t: float, y: np.ndarray, tau=None, bias_form: str = "default") -> np.ndarray:
+        """dy/dt for scipy's solve_ivp; ``tau`` is None, an array or a function tau(t, y)."""
+        position, quat, q, nu = self.unpack(y)
+        if not np.all(np.isfinite(y)):
+            raise SimulationError(f"{self.name}: non-finite state at t = {t:.6f} s: {y.tolist()}")
+        quat_n = quat / np.linalg.norm(quat)
+        force = tau(t, y) if callable(tau) else tau
+        nudot = self.forward_dynamics(q, nu, quat_n, force, bias_form)
+        rot = quat_to_rotation(quat_n)
+        return np.concatenate((rot @ nu[3:6], quat_derivative(quat_n, nu[:3]), nu[6:], nudot))
