@@ -137,6 +137,7 @@ class Drilling:
     paper_feed_rate: float = positive(1.0)
     drilling_speed: float = positive(1e3)
     speed_filter_tau: float = nonneg(10.0)
+    lateral_disturbance_ratio: float = within(0.0, 1.0)
 
 
 @dataclass(frozen=True)

@@ -78,5 +78,6 @@ drilling:
   paper_feed_rate: 5.0e-5     # m/s, v_f = 0.05 mm/s, paper (module simulation of the EHM)
   drilling_speed: 6.283185307179586   # rad/s, 60 rpm at the bit (chosen); k_c is solved from F_f at this speed
   speed_filter_tau: 0.2       # s, first-order filter on the drill speed reference, paper
+  lateral_disturbance_ratio: 0.1  # lateral force at the bit / face force, rotating with the bit (simulator; chosen: ~15 N at 150 N)
 
 gravity: 9.81                 # m/s^2, along -y of the paper's module frame (-z in REP 103)
