@@ -22,7 +22,11 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            # Entry points are added by the control issue (#4).
+            "config_check = bore_control.config_check_node:main",
+            "gait_state_machine = bore_control.gait_node:main",
+            "anchor_controller = bore_control.anchor_node:main",
+            "propulsion_controller = bore_control.propulsion_node:main",
+            "drill_controller = bore_control.drill_node:main",
         ],
     },
 )

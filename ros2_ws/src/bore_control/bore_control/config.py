@@ -205,6 +205,7 @@ class GaitParams:
     release_force: float = positive(1e4)
     holding_force: float = positive(1e4)
     pm_safety_threshold: float = within(0.0, 0.010)
+    position_tolerance: float = positive(0.005)
     cycles: int = field(metadata=_range(1, 1000))
     mission_feed_rate: float = positive(0.1)
     stale_timeout: float = positive(60.0)

@@ -47,7 +47,7 @@ class PID:
 
     Args:
         kp, ki, kd: proportional, integral (per second) and derivative (seconds) gains, finite, >= 0.
-        output_limits: ``(lo, hi)`` with ``lo < hi``; either may be infinite.
+        output_limits: ``(lo, hi)`` with ``lo <= hi``; either may be infinite.
         derivative_filter_tau: time constant (s) of the first-order filter on the measurement's
             derivative; 0 = raw backward difference.
         reference_filter_tau: time constant (s) of the first-order filter on the reference; 0 = none.
@@ -126,8 +126,8 @@ class PID:
         """Change the output limits (cheap: callable every tick). The integral is kept within them."""
         lo = float(lo)
         hi = float(hi)
-        if math.isnan(lo) or math.isnan(hi) or not lo < hi:
-            raise ValueError(f"output_limits = ({lo!r}, {hi!r}): need lo < hi (either may be infinite)")
+        if math.isnan(lo) or math.isnan(hi) or not lo <= hi:
+            raise ValueError(f"output_limits = ({lo!r}, {hi!r}): need lo <= hi (either may be infinite)")
         self._lo = lo
         self._hi = hi
         if self._mode == "clamping" and hasattr(self, "_integral"):

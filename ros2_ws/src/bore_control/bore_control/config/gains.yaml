@@ -19,7 +19,8 @@ anchor:
   kd: 0.005                   # rad/s per N/s, paper
   derivative_filter_tau: 0.02 # s, first-order filter on the derivative of the measurement (chosen)
   retract_position: 0.010     # m, release target: 5 mm clear of the wall (chosen)
-  retract_gain: 200.0         # 1/s, P gain of the retract position loop, output joint velocity (chosen)
+  retract_gain: 20.0          # 1/s, P gain of the retract position loop, output joint velocity (chosen;
+                              # gain*dt = 0.2 at 100 Hz: 200 1/s gave gain*dt = 2, a sustained oscillation)
 
 propulsion:
   kp: 100.0                   # rad/s per mm, paper
@@ -40,6 +41,7 @@ gait:
   release_force: 5.0          # N: a released anchor is clear when both pads are below this
   holding_force: 200.0        # N: "held" in the run summary = both pads of an anchor at or above this
   pm_safety_threshold: 0.001  # m: PMs stop this short of their limits (paper's safety thresholds)
+  position_tolerance: 1.0e-4  # m: a PM has reached its target (limit minus threshold) within this
   cycles: 3                   # paper's scenario
   mission_feed_rate: 2.0e-4   # m/s: 0.2 mm/s fits 3 cycles of 18 mm in about 300 s (paper's 0.05 mm/s cannot)
   stale_timeout: 0.5          # s (sim time): inputs older than this put the gait in SAFE_HOLD

@@ -1,0 +1,319 @@
+"""Shared pieces of the bore_control nodes: QoS profiles, validated parameters, main(), lockstep base.
+
+Imported only by the ``*_node.py`` modules (it imports rclpy).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+from collections.abc import Callable
+from typing import Any
+
+import rclpy
+import rclpy.executors
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import ParameterException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from bore_control.config import ParameterError
+
+#: /<module>/state, /<module>/command, /joint_states: reliable, keep last 10 (DESIGN.md).
+STATE_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+#: /gait/activation and /gait/status: reliable, transient local, keep last 1.
+LATCHED_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+
+#: Seconds between two warnings of the same kind (NaN inputs, activation timeouts).
+WARN_THROTTLE = 5.0
+
+
+class ConfigurationError(ValueError):
+    """A node parameter is of the wrong type or out of range (the message names both)."""
+
+
+def _fmt(x: float) -> str:
+    return "inf" if math.isinf(x) else f"{x:g}"
+
+
+def describe_range(meta: dict) -> str:
+    left = "(" if meta.get("lo_open") else "["
+    right = ")" if meta.get("hi_open") or math.isinf(meta["hi"]) else "]"
+    return f"{left}{_fmt(meta['lo'])}, {_fmt(meta['hi'])}{right}"
+
+
+def declare(node: Node, name: str, default: Any, description: str, meta: dict | None = None,
+            choices: tuple[str, ...] | None = None) -> Any:
+    """Declare a parameter with a descriptor (and range) and return its value, validated.
+
+    Raises ConfigurationError naming the parameter, its value and the valid range or type.
+    """
+    descriptor = ParameterDescriptor(description=description)
+    if meta is not None:
+        lo, hi = meta["lo"], meta["hi"]
+        if isinstance(default, bool):
+            pass
+        elif isinstance(default, int):
+            descriptor.integer_range = [IntegerRange(from_value=int(lo), to_value=int(min(hi, 2**62)), step=1)]
+        elif isinstance(default, float) and math.isfinite(lo) and math.isfinite(hi):
+            descriptor.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)]
+        descriptor.additional_constraints = f"valid range {describe_range(meta)}"
+    elif choices is not None:
+        descriptor.additional_constraints = f"one of {', '.join(choices)}"
+    kind = type(default).__name__
+    try:
+        value = node.declare_parameter(name, default, descriptor).value
+    except ParameterException as exc:
+        given = _override_value(node, name)
+        hint = f"valid range {describe_range(meta)}" if meta is not None else (
+            f"valid values {', '.join(choices)}" if choices else f"expected {kind}")
+        raise ConfigurationError(
+            f"parameter {name} = {given!r}: invalid ({type(exc).__name__}); expected {kind}, {hint}"
+        ) from None
+    if meta is not None and not isinstance(value, bool):
+        lo_ok = value > meta["lo"] if meta.get("lo_open") else value >= meta["lo"]
+        hi_ok = value < meta["hi"] if meta.get("hi_open") else value <= meta["hi"]
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and lo_ok and hi_ok):
+            raise ConfigurationError(f"parameter {name} = {value!r}: out of range, valid range {describe_range(meta)}")
+    if choices is not None and value not in choices:
+        raise ConfigurationError(f"parameter {name} = {value!r}: unknown, valid values {', '.join(choices)}")
+    return value
+
+
+def _override_value(node: Node, name: str) -> Any:
+    try:
+        for param in node._parameter_overrides.values():
+            if param.name == name:
+                return param.value
+    except AttributeError:
+        pass
+    return "?"
+
+
+def declare_section(node: Node, section: Any, prefix: str = "", skip: tuple[str, ...] = ()) -> dict[str, Any]:
+    """Declare one parameter per field of a config dataclass (defaults and ranges from it).
+
+    Returns ``{field: value}`` for the fields whose value differs from the file's.
+    """
+    changes: dict[str, Any] = {}
+    for f in dataclasses.fields(section):
+        if f.name in skip:
+            continue
+        default = getattr(section, f.name)
+        value = declare(node, prefix + f.name, default, f"{type(section).__name__}.{f.name} (default from the file)",
+                        meta=dict(f.metadata) if f.metadata else None)
+        if value != default:
+            changes[f.name] = float(value) if isinstance(default, float) else value
+    return changes
+
+
+def steady_clock() -> Clock:
+    """A wall clock for timeouts that must run while sim time stands still."""
+    return Clock(clock_type=ClockType.STEADY_TIME)
+
+
+def all_finite(values: Any) -> bool:
+    for v in values:
+        if not math.isfinite(v):
+            return False
+    return True
+
+
+def run(node_factory: Callable[[], Node], name: str, args: list[str] | None = None) -> int:
+    """Spin one node alone; a bad parameter is logged and gives exit code 2."""
+    rclpy.init(args=args)
+    try:
+        try:
+            node = node_factory()
+        except (ParameterError, ValueError, ParameterException) as exc:
+            rclpy.logging.get_logger(name).error(f"bad parameter: {exc}")
+            print(f"[{name}] bad parameter: {exc}", file=sys.stderr, flush=True)
+            return 2
+        executor = _executor()
+        executor.add_node(node)
+        try:
+            executor.spin()
+        except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+            pass
+        finally:
+            executor.shutdown()
+            node.destroy_node()
+        return 0
+    finally:
+        rclpy.try_shutdown()
+
+
+def _executor() -> Any:
+    """The EventsExecutor where this rclpy has it (far less per-callback overhead), else single-threaded."""
+    try:
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor()
+    except ImportError:  # pragma: no cover - older rclpy
+        from rclpy.executors import SingleThreadedExecutor
+
+        return SingleThreadedExecutor()
+
+
+def node_name_for(args: list[str] | None, suffix: str, default: str, valid: tuple[str, ...]) -> str:
+    """``<module>_<suffix>`` if the command line sets ``-p module:=<module>`` to a valid module, else ``default``.
+
+    Two controllers of the same kind (FAM and BAM) then get distinct node names without a remap.
+    """
+    for token in args if args is not None else sys.argv:
+        if token.startswith("module:="):
+            module = token.split(":=", 1)[1].strip().strip("'\"")
+            if module in valid:
+                return f"{module}_{suffix}"
+    return default
+
+
+class LockstepController(Node):
+    """Base of the module controllers: the lockstep protocol of DESIGN.md, command publishing.
+
+    On the module's state of tick k the controller computes its command with the latest activation
+    of tick >= k-1 (at k = 0 whatever it has). If that activation has not arrived, the state waits
+    (event-driven: the activation's arrival processes it) for at most ``activation_wait`` wall
+    seconds, after which the last known activation (or HOLD) is used and the wait counted; after
+    such a timeout the controller does not wait again until an activation arrives, so a missing
+    gait costs one wait, not one per tick. With ``lockstep`` false (the simulator's real-time
+    mode) it never waits. States holding NaN or inf are dropped, counted, warned about
+    (throttled), and answered with the module's hold command so lockstep does not stall.
+    """
+
+    #: subclasses set these
+    MODULES: tuple[str, ...] = ()
+    STATE_TYPE: Any = None
+    KIND = "controller"
+
+    def __init__(self, node_name: str, **kwargs: Any) -> None:
+        super().__init__(node_name, **kwargs)
+        from bore_msgs.msg import Activation, VelocityCommand
+
+        from bore_control.config import load_gains, load_robot_params
+
+        self._Activation = Activation
+        self.robot = load_robot_params()
+        self.gains = load_gains()
+        module = declare(self, "module", self.MODULES[0], f"module this {self.KIND} drives", choices=self.MODULES)
+        self.module = module
+        gains_meta = {f.name: dict(f.metadata) for f in dataclasses.fields(type(self.gains))}
+        rate = declare(self, "control_rate", self.gains.control_rate, "control rate (Hz): dt = 1/control_rate",
+                       meta=gains_meta["control_rate"])
+        self.dt = 1.0 / rate
+        self.activation_wait = declare(
+            self, "activation_wait", 0.5, "wall seconds to wait for the activation of tick k-1",
+            meta={"lo": 0.0, "hi": 60.0, "lo_open": True, "hi_open": False})
+        self.lockstep = declare(self, "lockstep", True, "lockstep protocol (false: simulator real-time mode)")
+        self.configure()  # subclass: parameters and control law
+
+        self.dropped_states = 0
+        self.dropped_activations = 0
+        self.activation_timeouts = 0
+        self.commands_sent = 0
+        self._activation: Any = None
+        self._activation_tick = -1
+        self._gait_lost = False
+        self._pending: Any = None
+        self._cmd = VelocityCommand()
+        self._cmd.module = module
+        self._cmd.joint_names = list(self.joint_names())
+        self._pub = self.create_publisher(VelocityCommand, f"/{module}/command", STATE_QOS)
+        self._wait_timer = self.create_timer(self.activation_wait, self._on_wait_timeout, clock=steady_clock(),
+                                             autostart=False)
+        self.create_subscription(Activation, "/gait/activation", self._on_activation, LATCHED_QOS)
+        self.create_subscription(self.STATE_TYPE, f"/{module}/state", self._on_state, STATE_QOS)
+        self.get_logger().info(f"{module} {self.KIND} ready (dt {self.dt:g} s, lockstep {self.lockstep})")
+
+    # ---------------------------------------------------------------- subclass interface
+
+    def configure(self) -> None:
+        raise NotImplementedError
+
+    def joint_names(self) -> tuple[str, ...]:
+        raise NotImplementedError
+
+    def state_finite(self, msg: Any) -> bool:
+        raise NotImplementedError
+
+    def compute(self, msg: Any, activation: Any) -> None:
+        """Fill ``self._cmd.joint_velocity`` and ``motor_velocity`` (activation None = HOLD)."""
+        raise NotImplementedError
+
+    def hold(self) -> None:
+        """Fill the command with the module's hold command (zero velocity)."""
+        n = len(self._cmd.joint_names)
+        self._cmd.joint_velocity = [0.0] * n
+        self._cmd.motor_velocity = [0.0] * n
+
+    # ---------------------------------------------------------------- callbacks
+
+    def _on_activation(self, msg: Any) -> None:
+        if not math.isfinite(msg.feed_rate):
+            self.dropped_activations += 1
+            self.get_logger().warn(
+                f"dropped activation of tick {msg.tick} with non-finite feed_rate "
+                f"({self.dropped_activations} so far)", throttle_duration_sec=WARN_THROTTLE)
+            return
+        if msg.tick < self._activation_tick:
+            return
+        self._activation = msg
+        self._activation_tick = msg.tick
+        self._gait_lost = False
+        pending = self._pending
+        if pending is not None and msg.tick + 1 >= pending.tick:
+            self._wait_timer.cancel()
+            self._pending = None
+            self._answer(pending)
+
+    def _on_state(self, msg: Any) -> None:
+        if self._pending is not None:  # only outside lockstep: a newer state overtook the wait
+            self._wait_timer.cancel()
+            pending, self._pending = self._pending, None
+            self._answer(pending)
+        if not self.state_finite(msg):
+            self.dropped_states += 1
+            self.get_logger().warn(
+                f"dropped /{self.module}/state of tick {msg.tick} holding NaN or inf; sent hold "
+                f"({self.dropped_states} dropped so far)", throttle_duration_sec=WARN_THROTTLE)
+            self.hold()
+            self._publish(msg)
+            return
+        tick = msg.tick
+        if (self.lockstep and tick > 0 and self._activation_tick + 1 < tick and not self._gait_lost):
+            self._pending = msg
+            self._wait_timer.reset()
+            return
+        self._answer(msg)
+
+    def _on_wait_timeout(self) -> None:
+        self._wait_timer.cancel()
+        pending, self._pending = self._pending, None
+        if pending is None:
+            return
+        self.activation_timeouts += 1
+        self._gait_lost = True
+        self.get_logger().warn(
+            f"no activation of tick >= {pending.tick - 1} within {self.activation_wait:g} s: using "
+            f"{'the last known activation' if self._activation is not None else 'HOLD'} "
+            f"({self.activation_timeouts} timeouts so far)", throttle_duration_sec=WARN_THROTTLE)
+        self._answer(pending)
+
+    def _answer(self, msg: Any) -> None:
+        self.compute(msg, self._activation)
+        self._publish(msg)
+
+    def _publish(self, msg: Any) -> None:
+        cmd = self._cmd
+        cmd.header.stamp = msg.header.stamp
+        cmd.tick = msg.tick
+        self._pub.publish(cmd)
+        self.commands_sent += 1

@@ -1,0 +1,72 @@
+"""``anchor_controller``: force control of one anchoring module (``module:=fam|bam``).
+
+Subscribes ``/<module>/state`` (bore_msgs/AnchorState) and ``/gait/activation``; publishes
+``/<module>/command`` (bore_msgs/VelocityCommand, joints ``<module>_pad_right_joint``,
+``<module>_pad_left_joint``) once per state, stamped with the state's tick (lockstep protocol of
+docs/DESIGN.md). Parameters: ``module``, the anchor gains (``kp``, ``ki``, ``kd``,
+``derivative_filter_tau``, ``retract_position``, ``retract_gain``), ``anchoring_force``,
+``control_rate``, ``activation_wait``, ``lockstep``; defaults from gains.yaml.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from bore_msgs.msg import AnchorState
+
+from bore_control._node_common import LockstepController, declare, declare_section, node_name_for, run
+from bore_control.config import GaitParams, with_overrides
+from bore_control.control_laws import AnchorControl
+
+ANCHOR_MODULES = ("fam", "bam")
+
+
+class AnchorControllerNode(LockstepController):
+    """One anchoring module's controller (see the module docstring)."""
+
+    MODULES = ANCHOR_MODULES
+    STATE_TYPE = AnchorState
+    KIND = "anchor controller"
+
+    def __init__(self, node_name: str = "anchor_controller", **kwargs: Any) -> None:
+        super().__init__(node_name, **kwargs)
+
+    def configure(self) -> None:
+        changes = declare_section(self, self.gains.anchor)
+        gains = with_overrides(self.gains, **{f"anchor__{k}": v for k, v in changes.items()})
+        meta = next(dict(f.metadata) for f in GaitParams.__dataclass_fields__.values() if f.name == "anchoring_force")
+        force = declare(self, "anchoring_force", gains.gait.anchoring_force, "pad normal force target (N)", meta=meta)
+        self.gains = gains
+        self.law = AnchorControl(self.robot, gains, self.module, anchoring_force=force)
+        self._attr = self.module  # Activation field of this module
+        self._pos = [0.0, 0.0]
+        self._force = [0.0, 0.0]
+
+    def joint_names(self) -> tuple[str, ...]:
+        return (f"{self.module}_pad_right_joint", f"{self.module}_pad_left_joint")
+
+    def state_finite(self, msg: AnchorState) -> bool:
+        p0, p1 = msg.pad_position
+        f0, f1 = msg.normal_force
+        return math.isfinite(p0 + p1 + f0 + f1)
+
+    def compute(self, msg: AnchorState, activation: Any) -> None:
+        act = 0 if activation is None else getattr(activation, self._attr)
+        pos = self._pos
+        force = self._force
+        pos[0], pos[1] = float(msg.pad_position[0]), float(msg.pad_position[1])
+        force[0], force[1] = float(msg.normal_force[0]), float(msg.normal_force[1])
+        law = self.law
+        law.update(act, pos, force, self.dt)
+        self._cmd.joint_velocity = law.joint_velocity
+        self._cmd.motor_velocity = law.motor_velocity
+
+
+def main(args: list[str] | None = None) -> int:
+    name = node_name_for(args, "anchor_controller", "anchor_controller", ANCHOR_MODULES)
+    return run(lambda: AnchorControllerNode(name), name, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

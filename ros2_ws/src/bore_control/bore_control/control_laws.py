@@ -1,0 +1,200 @@
+"""Module control laws: anchor (force), propulsion (position) and drill (speed).
+
+Each law turns the gait's activation for its module and the module's measured state into motor
+speed commands (rad/s, limited to the motor's speed, robot.yaml ``transmission``) and joint
+velocities (motor speed times the transmission ratio). Every number comes from the parameter
+files (``load_robot_params()``, ``load_gains()``); the paper's gains act on errors in
+
+* anchor: pad normal force, N;
+* propulsion: elongation, **mm** (gains.yaml explains why);
+* drill: drill speed, rad/s.
+
+Pure Python, no rclpy: the control nodes call these once per tick and the tests call them
+directly. ``update`` methods allocate nothing per call beyond floats; results are written into
+lists the law owns (``motor_velocity``, ``joint_velocity``), which the caller copies.
+"""
+
+from __future__ import annotations
+
+from bore_control.config import Gains, RobotParams
+from bore_control.pid import PID
+
+FORWARD = 1
+HOLD = 0
+BACKWARD = -1
+
+_M_TO_MM = 1000.0
+
+
+def _check_activation(activation: int) -> int:
+    if activation not in (FORWARD, HOLD, BACKWARD):
+        raise ValueError(f"activation = {activation!r}: valid values are -1, 0, 1")
+    return activation
+
+
+class AnchorControl:
+    """Force control of the two pads of an anchoring module (FAM or BAM).
+
+    Activation 1: a PID per pad on the pad's normal force (N) to the anchoring force; while a pad
+    is not yet in contact the force error is the whole anchoring force, so the pad drives out at
+    the motor's speed limit. Activation -1: a position loop (``gains.anchor.retract_gain``, 1/s) to
+    ``gains.anchor.retract_position``, clear of the wall. Activation 0: hold (zero velocity). The
+    force integrators restart (bumpless, from zero output) whenever force control is (re-)entered.
+    Pads never drive beyond their stroke.
+    """
+
+    def __init__(self, robot: RobotParams, gains: Gains, module: str, anchoring_force: float | None = None) -> None:
+        section = robot.anchor(module)  # raises ValueError on an unknown module
+        self.module = module
+        self.ratio = robot.transmission.anchor_ratio
+        self.max_motor_speed = robot.transmission.anchor_motor_max_speed
+        self.stroke_min = section.stroke_min
+        self.stroke_max = section.stroke_max
+        g = gains.anchor
+        self.retract_position = g.retract_position
+        self.retract_gain = g.retract_gain
+        force = gains.gait.anchoring_force if anchoring_force is None else float(anchoring_force)
+        if not force > 0.0 or force == float("inf"):
+            raise ValueError(f"anchoring_force = {anchoring_force!r}: out of range, valid range (0, inf)")
+        self.anchoring_force = force
+        limits = (-self.max_motor_speed, self.max_motor_speed)
+        self.pids = [
+            PID(g.kp, g.ki, g.kd, output_limits=limits, derivative_filter_tau=g.derivative_filter_tau,
+                antiwindup="clamping")
+            for _ in range(2)
+        ]
+        self.mode: int | None = None
+        self.motor_velocity = [0.0, 0.0]
+        self.joint_velocity = [0.0, 0.0]
+
+    def reset(self) -> None:
+        self.mode = None
+        for i in range(2):
+            self.motor_velocity[i] = 0.0
+            self.joint_velocity[i] = 0.0
+
+    def update(self, activation: int, pad_position: list[float], normal_force: list[float], dt: float) -> list[float]:
+        """One control step; returns (and stores) the two joint velocities (m/s, outward +)."""
+        if activation != self.mode:
+            _check_activation(activation)
+            if activation == FORWARD:
+                for i in range(2):
+                    self.pids[i].reset(measurement=normal_force[i], reference=self.anchoring_force)
+            self.mode = activation
+        vmax = self.max_motor_speed
+        ratio = self.ratio
+        for i in range(2):
+            if activation == FORWARD:
+                motor = self.pids[i].update(self.anchoring_force, normal_force[i], dt)
+            elif activation == BACKWARD:
+                motor = self.retract_gain * (self.retract_position - pad_position[i]) / ratio
+                motor = min(max(motor, -vmax), vmax)
+            else:
+                motor = 0.0
+            pos = pad_position[i]
+            if (motor > 0.0 and pos >= self.stroke_max) or (motor < 0.0 and pos <= self.stroke_min):
+                motor = 0.0
+            self.motor_velocity[i] = motor
+            self.joint_velocity[i] = motor * ratio
+        return self.joint_velocity
+
+
+class PropulsionControl:
+    """Position control of a propulsion module (DPM or BPM) on its elongation, error in mm.
+
+    Activation 1: to the maximal elongation ``stroke_max - pm_safety_threshold``; -1: to the
+    minimal ``stroke_min + pm_safety_threshold``; 0, or ``propulsion_enabled`` false: hold (zero
+    velocity). ``speed_limit`` (m/s, the DPM's ``Activation.feed_rate`` while drilling) lowers the
+    motor's speed limit for that step. The PID restarts whenever the target changes or motion
+    resumes after a hold.
+    """
+
+    def __init__(self, robot: RobotParams, gains: Gains, module: str) -> None:
+        section = robot.propulsion(module)  # raises ValueError on an unknown module
+        self.module = module
+        self.ratio = robot.transmission.propulsion_ratio
+        self.max_motor_speed = robot.transmission.propulsion_motor_max_speed
+        threshold = gains.gait.pm_safety_threshold
+        self.max_target = section.stroke_max - threshold
+        self.min_target = section.stroke_min + threshold
+        if self.min_target >= self.max_target:
+            raise ValueError(
+                f"gait.pm_safety_threshold = {threshold!r}: leaves no stroke for {module} "
+                f"(valid range [0, {(section.stroke_max - section.stroke_min) / 2:g}))"
+            )
+        g = gains.propulsion
+        self.pid = PID(g.kp, g.ki, g.kd, output_limits=(-self.max_motor_speed, self.max_motor_speed),
+                       derivative_filter_tau=g.derivative_filter_tau, antiwindup="clamping")
+        self.mode: int | None = None
+        self.motor_velocity = 0.0
+        self.joint_velocity = 0.0
+
+    def reset(self) -> None:
+        self.mode = None
+        self.motor_velocity = 0.0
+        self.joint_velocity = 0.0
+
+    def target(self, activation: int) -> float | None:
+        """The elongation (m) activation ``activation`` drives to, None for hold."""
+        if activation == FORWARD:
+            return self.max_target
+        if activation == BACKWARD:
+            return self.min_target
+        return None
+
+    def update(self, activation: int, propulsion_enabled: bool, position: float, dt: float,
+               speed_limit: float | None = None) -> float:
+        """One control step; returns (and stores) the joint velocity (m/s, elongating +)."""
+        mode = activation if propulsion_enabled else HOLD
+        if mode != self.mode:
+            _check_activation(activation)
+            if mode != HOLD:
+                self.pid.reset(measurement=position * _M_TO_MM)
+            self.mode = mode
+        if mode == HOLD:
+            self.motor_velocity = 0.0
+            self.joint_velocity = 0.0
+            return 0.0
+        vmax = self.max_motor_speed
+        if speed_limit is not None:
+            vmax = min(vmax, max(speed_limit, 0.0) / self.ratio)
+        if self.pid.output_limits[1] != vmax:
+            self.pid.set_output_limits(-vmax, vmax)
+        target = self.max_target if mode == FORWARD else self.min_target
+        motor = self.pid.update(target * _M_TO_MM, position * _M_TO_MM, dt)
+        self.motor_velocity = motor
+        self.joint_velocity = motor * self.ratio
+        return self.joint_velocity
+
+
+class DrillControl:
+    """Speed control of the drill (EHM), error in rad/s.
+
+    ``drill_on``: a PID on the drill speed to ``robot.drilling.drilling_speed`` through the
+    first-order reference filter (``gains.drill.reference_filter_tau``, the paper's 0.2 s: slow
+    spin-up); off: the reference is zero, so the drill ramps down through the same filter.
+    """
+
+    def __init__(self, robot: RobotParams, gains: Gains) -> None:
+        self.ratio = robot.transmission.drill_ratio
+        self.max_motor_speed = robot.transmission.drill_motor_max_speed
+        self.drilling_speed = robot.drilling.drilling_speed
+        g = gains.drill
+        self.pid = PID(g.kp, g.ki, g.kd, output_limits=(-self.max_motor_speed, self.max_motor_speed),
+                       reference_filter_tau=g.reference_filter_tau, antiwindup="back_calculation")
+        self.motor_velocity = 0.0
+        self.joint_velocity = 0.0
+        self.pid.reset(measurement=0.0, reference=0.0)
+
+    def reset(self, speed: float = 0.0) -> None:
+        self.pid.reset(measurement=speed, reference=speed)
+        self.motor_velocity = 0.0
+        self.joint_velocity = 0.0
+
+    def update(self, drill_on: bool, speed: float, dt: float) -> float:
+        """One control step; returns (and stores) the drill joint velocity (rad/s)."""
+        reference = self.drilling_speed if drill_on else 0.0
+        motor = self.pid.update(reference, speed, dt)
+        self.motor_velocity = motor
+        self.joint_velocity = motor * self.ratio
+        return self.joint_velocity

@@ -1,0 +1,57 @@
+"""``drill_controller``: speed control of the drill (EHM).
+
+Subscribes ``/ehm/state`` (bore_msgs/DrillState) and ``/gait/activation``; publishes
+``/ehm/command`` (bore_msgs/VelocityCommand, joint ``drill_joint``) once per state, stamped with
+the state's tick (lockstep protocol of docs/DESIGN.md). ``drill_on``: to the drilling speed
+through the 0.2 s reference filter; off: down to zero through it. Parameters: ``module`` (only
+``ehm``), the drill gains (``kp``, ``ki``, ``kd``, ``reference_filter_tau``), ``control_rate``,
+``activation_wait``, ``lockstep``; defaults from gains.yaml.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from bore_msgs.msg import DrillState
+
+from bore_control._node_common import LockstepController, declare_section, run
+from bore_control.config import with_overrides
+from bore_control.control_laws import DrillControl
+
+
+class DrillControllerNode(LockstepController):
+    """The drill's controller (see the module docstring)."""
+
+    MODULES = ("ehm",)
+    STATE_TYPE = DrillState
+    KIND = "drill controller"
+
+    def __init__(self, node_name: str = "drill_controller", **kwargs: Any) -> None:
+        super().__init__(node_name, **kwargs)
+
+    def configure(self) -> None:
+        changes = declare_section(self, self.gains.drill)
+        if changes:
+            self.gains = with_overrides(self.gains, **{f"drill__{k}": v for k, v in changes.items()})
+        self.law = DrillControl(self.robot, self.gains)
+
+    def joint_names(self) -> tuple[str, ...]:
+        return ("drill_joint",)
+
+    def state_finite(self, msg: DrillState) -> bool:
+        return math.isfinite(msg.speed)
+
+    def compute(self, msg: DrillState, activation: Any) -> None:
+        law = self.law
+        law.update(activation is not None and activation.drill_on, msg.speed, self.dt)
+        self._cmd.joint_velocity = [law.joint_velocity]
+        self._cmd.motor_velocity = [law.motor_velocity]
+
+
+def main(args: list[str] | None = None) -> int:
+    return run(lambda: DrillControllerNode(), "drill_controller", args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

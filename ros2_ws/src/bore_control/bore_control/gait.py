@@ -1,0 +1,307 @@
+"""The centralized gait state machine (paper Sec. III, "gait synthesis"), as a pure core.
+
+States (values = ``bore_msgs/Activation.STATE_*``) and the activation each issues, 1 forward /
+engage, 0 hold, -1 backward / release (DPM, FAM, BPM, BAM; the five gait states are the paper's
+table exactly)::
+
+    IDLE             0  0  0  0   drill off   (waiting for start)
+    ENGAGING         0  1  0  1   drill off   (both anchors to the anchoring force)
+    DRILLING         1  1  0  1   drill on
+    ELONGATING_BPM  -1 -1  1  1
+    LOCKING_FAM      0  1  0  1
+    CONTRACTING_BPM  0  1 -1 -1
+    LOCKING_BAM      0  1  0  1
+    DONE             0  1  0  1   drill off   (both anchors kept engaged)
+    SAFE_HOLD        0  1  0  1   drill off   (entered on request or stale inputs, left on request)
+
+Transitions: start: IDLE/DONE -> ENGAGING; ENGAGING -> DRILLING when both anchors are
+*anchored*; DRILLING -> ELONGATING_BPM when the DPM reaches its drilling stroke (maximal
+elongation, ``stroke_max - pm_safety_threshold``); ELONGATING_BPM -> LOCKING_FAM when the BPM is
+at its maximal and the DPM at its minimal elongation (``stroke_min + pm_safety_threshold``);
+LOCKING_FAM -> CONTRACTING_BPM when the FAM is anchored; CONTRACTING_BPM -> LOCKING_BAM when the
+BPM is at its minimal elongation; LOCKING_BAM -> DRILLING (one cycle more) or DONE (after
+``cycles``) when the BAM is anchored. "At" a target: within ``position_tolerance``. *Anchored*:
+both pads of the anchor at or above ``anchoring_force - force_tolerance`` continuously for
+``anchor_dwell`` seconds of sim time.
+
+Interlocks, applied to every step's output:
+
+* never release the last engaged anchor: an anchor is released (-1) only while the other one is
+  *engaged* (both its pads at or above ``holding_force``); otherwise the anchor about to be
+  released is commanded to engage (1) instead, and propulsion is disabled;
+* ``propulsion_enabled`` is false until the anchor being released is *clear* (both pads below
+  ``release_force``), so no PM pushes or pulls a module whose pads still grip;
+* ``feed_rate`` = ``mission_feed_rate * clip(drill_speed / drilling_speed, 0, 1)`` in DRILLING, else 0.
+
+Pure Python, no rclpy. :meth:`GaitStateMachine.step` mutates and returns one :class:`GaitOutput`
+(no allocation per tick); the caller copies what it needs.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from enum import IntEnum
+
+from bore_control.config import Gains, GaitParams, RobotParams
+
+
+class GaitState(IntEnum):
+    """Gait states; values equal ``bore_msgs/Activation.STATE_*``."""
+
+    IDLE = 0
+    ENGAGING = 1
+    DRILLING = 2
+    ELONGATING_BPM = 3
+    LOCKING_FAM = 4
+    CONTRACTING_BPM = 5
+    LOCKING_BAM = 6
+    DONE = 7
+    SAFE_HOLD = 8
+
+
+#: (dpm, fam, bpm, bam, drill_on) per state. The five gait states are the paper's table.
+ACTIVATION_TABLE: dict[GaitState, tuple[int, int, int, int, bool]] = {
+    GaitState.IDLE: (0, 0, 0, 0, False),
+    GaitState.ENGAGING: (0, 1, 0, 1, False),
+    GaitState.DRILLING: (1, 1, 0, 1, True),
+    GaitState.ELONGATING_BPM: (-1, -1, 1, 1, False),
+    GaitState.LOCKING_FAM: (0, 1, 0, 1, False),
+    GaitState.CONTRACTING_BPM: (0, 1, -1, -1, False),
+    GaitState.LOCKING_BAM: (0, 1, 0, 1, False),
+    GaitState.DONE: (0, 1, 0, 1, False),
+    GaitState.SAFE_HOLD: (0, 1, 0, 1, False),
+}
+
+#: The states between start and DONE (the gait is "running"; stale inputs send it to SAFE_HOLD).
+RUNNING_STATES = frozenset(
+    {
+        GaitState.ENGAGING,
+        GaitState.DRILLING,
+        GaitState.ELONGATING_BPM,
+        GaitState.LOCKING_FAM,
+        GaitState.CONTRACTING_BPM,
+        GaitState.LOCKING_BAM,
+    }
+)
+
+#: Order of the input stamps in :class:`GaitInputs` (and of the module states the gait needs).
+MODULES = ("ehm", "dpm", "fam", "bpm", "bam")
+
+
+@dataclass(slots=True)
+class GaitInputs:
+    """The module states the gait needs (mutable: the node updates one instance in place)."""
+
+    fam_force: list[float] = field(default_factory=lambda: [0.0, 0.0])  # N, both pads
+    bam_force: list[float] = field(default_factory=lambda: [0.0, 0.0])  # N
+    dpm_position: float = 0.0  # m, elongation
+    bpm_position: float = 0.0  # m
+    drill_speed: float = 0.0  # rad/s
+    #: sim time (s) each module's state was stamped with, in MODULES order; -inf = never received
+    stamps: list[float] = field(default_factory=lambda: [-math.inf] * 5)
+
+
+@dataclass(slots=True)
+class GaitOutput:
+    """The activation of one step."""
+
+    state: GaitState = GaitState.IDLE
+    cycle: int = 0
+    dpm: int = 0
+    fam: int = 0
+    bpm: int = 0
+    bam: int = 0
+    drill_on: bool = False
+    propulsion_enabled: bool = False
+    feed_rate: float = 0.0
+    #: reason of the transition made in this step (or by a request since the last step), else ""
+    transition: str = ""
+    #: true if an interlock overrode the table in this step
+    interlocked: bool = False
+
+
+class GaitStateMachine:
+    """The centralized gait state machine (see the module docstring for states and rules)."""
+
+    def __init__(self, robot: RobotParams, gains: Gains, gait: GaitParams | None = None) -> None:
+        g = gait if gait is not None else gains.gait
+        self.params = g
+        self.anchored_force = g.anchoring_force - g.force_tolerance
+        self.holding_force = g.holding_force
+        self.release_force = g.release_force
+        self.dwell = g.anchor_dwell
+        self.cycles = g.cycles
+        self.stale_timeout = g.stale_timeout
+        self.feed_rate = g.mission_feed_rate
+        self.drilling_speed = robot.drilling.drilling_speed
+        self.dpm_max = robot.dpm.stroke_max - g.pm_safety_threshold
+        self.dpm_min = robot.dpm.stroke_min + g.pm_safety_threshold
+        self.bpm_max = robot.bpm.stroke_max - g.pm_safety_threshold
+        self.bpm_min = robot.bpm.stroke_min + g.pm_safety_threshold
+        self.tol = g.position_tolerance
+        self.state = GaitState.IDLE
+        self.cycle = 0
+        self.resume_state = GaitState.IDLE
+        self.entered_at: float | None = None  # sim time the current state was entered (None: at next step)
+        self.now = 0.0
+        self.reason = "initial"
+        self._anchored_since: float | None = None
+        self._pending = ""
+        self.stale_module = ""
+        self.output = GaitOutput()
+        self.refresh_output()
+
+    # ------------------------------------------------------------------ queries
+
+    def anchor_engaged(self, forces: list[float]) -> bool:
+        """Engaged (may carry the robot): both pads at or above ``holding_force``."""
+        return forces[0] >= self.holding_force and forces[1] >= self.holding_force
+
+    def anchor_anchored(self, forces: list[float]) -> bool:
+        """Anchored (a lock state may end after the dwell): both pads >= anchoring force - tolerance."""
+        return forces[0] >= self.anchored_force and forces[1] >= self.anchored_force
+
+    def anchor_clear(self, forces: list[float]) -> bool:
+        """Clear of the wall: both pads below ``release_force``."""
+        return forces[0] < self.release_force and forces[1] < self.release_force
+
+    @property
+    def running(self) -> bool:
+        return self.state in RUNNING_STATES
+
+    def time_in_state(self) -> float:
+        return 0.0 if self.entered_at is None else max(self.now - self.entered_at, 0.0)
+
+    # ------------------------------------------------------------------ requests
+
+    def _enter(self, state: GaitState, reason: str) -> None:
+        self.state = state
+        self.reason = reason
+        self.entered_at = None
+        self._anchored_since = None
+        self._pending = reason
+
+    def start(self) -> tuple[bool, str]:
+        """Start a mission (from IDLE or DONE): ENGAGING, cycle count reset."""
+        if self.state in (GaitState.IDLE, GaitState.DONE):
+            self.cycle = 0
+            self._enter(GaitState.ENGAGING, "start requested")
+            return True, "started: ENGAGING"
+        if self.state == GaitState.SAFE_HOLD:
+            return False, "in SAFE_HOLD: call resume"
+        return False, f"already running ({self.state.name})"
+
+    def pause(self, reason: str = "pause requested") -> tuple[bool, str]:
+        """Enter SAFE_HOLD; resume returns to the current state."""
+        if self.state == GaitState.SAFE_HOLD:
+            return True, "already in SAFE_HOLD"
+        self.resume_state = self.state
+        self._enter(GaitState.SAFE_HOLD, reason)
+        return True, f"SAFE_HOLD (resume returns to {self.resume_state.name})"
+
+    def resume(self) -> tuple[bool, str]:
+        """Leave SAFE_HOLD for the state it was entered from (refused while inputs are stale)."""
+        if self.state != GaitState.SAFE_HOLD:
+            return False, f"not in SAFE_HOLD ({self.state.name})"
+        if self.stale_module:
+            return False, f"inputs stale: /{self.stale_module}/state"
+        self._enter(self.resume_state, "resume requested")
+        return True, f"resumed: {self.state.name}"
+
+    # ------------------------------------------------------------------ step
+
+    def _stale(self, inputs: GaitInputs, now: float) -> str:
+        limit = now - self.stale_timeout
+        stamps = inputs.stamps
+        for i in range(5):
+            if stamps[i] < limit:
+                return MODULES[i]
+        return ""
+
+    def _dwell(self, anchored: bool, now: float) -> bool:
+        if not anchored:
+            self._anchored_since = None
+            return False
+        if self._anchored_since is None:
+            self._anchored_since = now
+        return now - self._anchored_since >= self.dwell - 1e-9
+
+    def step(self, inputs: GaitInputs, now: float) -> GaitOutput:
+        """Advance on the module states ``inputs`` at sim time ``now`` (s); returns the activation."""
+        self.now = now
+        if self.entered_at is None:
+            self.entered_at = now
+        self.stale_module = self._stale(inputs, now)
+        state = self.state
+        if self.stale_module and state in RUNNING_STATES:
+            self.pause(f"stale input: /{self.stale_module}/state")
+        elif state == GaitState.ENGAGING:
+            if self._dwell(self.anchor_anchored(inputs.fam_force) and self.anchor_anchored(inputs.bam_force), now):
+                self._enter(GaitState.DRILLING, "both anchors anchored")
+        elif state == GaitState.DRILLING:
+            if inputs.dpm_position >= self.dpm_max - self.tol:
+                self._enter(GaitState.ELONGATING_BPM, "DPM at drilling stroke")
+        elif state == GaitState.ELONGATING_BPM:
+            if inputs.bpm_position >= self.bpm_max - self.tol and inputs.dpm_position <= self.dpm_min + self.tol:
+                self._enter(GaitState.LOCKING_FAM, "BPM elongated, DPM contracted")
+        elif state == GaitState.LOCKING_FAM:
+            if self._dwell(self.anchor_anchored(inputs.fam_force), now):
+                self._enter(GaitState.CONTRACTING_BPM, "FAM anchored")
+        elif state == GaitState.CONTRACTING_BPM:
+            if inputs.bpm_position <= self.bpm_min + self.tol:
+                self._enter(GaitState.LOCKING_BAM, "BPM contracted")
+        elif state == GaitState.LOCKING_BAM:
+            if self._dwell(self.anchor_anchored(inputs.bam_force), now):
+                self.cycle += 1
+                if self.cycle >= self.cycles:
+                    self._enter(GaitState.DONE, f"BAM anchored, {self.cycle} cycles done")
+                else:
+                    self._enter(GaitState.DRILLING, f"BAM anchored, cycle {self.cycle} done")
+        if self.entered_at is None:
+            self.entered_at = now
+        self.refresh_output(inputs)
+        return self.output
+
+    def refresh_output(self, inputs: GaitInputs | None = None) -> GaitOutput:
+        """Recompute the output for the current state (after a request, without stepping)."""
+        out = self.output
+        state = self.state
+        dpm, fam, bpm, bam, drill_on = ACTIVATION_TABLE[state]
+        propulsion = state in (GaitState.DRILLING, GaitState.LOCKING_FAM, GaitState.LOCKING_BAM)
+        interlocked = False
+        if inputs is None:
+            # Before any step: nothing is released, nothing moves.
+            fam = max(fam, 0)
+            bam = max(bam, 0)
+            propulsion = False
+        elif fam < 0 or bam < 0:
+            releasing, other = (inputs.fam_force, inputs.bam_force) if fam < 0 else (inputs.bam_force, inputs.fam_force)
+            if not self.anchor_engaged(other) or (fam < 0 and bam < 0):
+                # Never release the last engaged anchor: engage the one that was to be released.
+                interlocked = True
+                propulsion = False
+                if fam < 0:
+                    fam = 1
+                if bam < 0:
+                    bam = 1
+            else:
+                propulsion = self.anchor_clear(releasing)
+                interlocked = not propulsion
+        out.state = state
+        out.cycle = self.cycle
+        out.dpm = dpm
+        out.fam = fam
+        out.bpm = bpm
+        out.bam = bam
+        out.drill_on = drill_on
+        out.propulsion_enabled = propulsion
+        if state == GaitState.DRILLING and inputs is not None:
+            ratio = inputs.drill_speed / self.drilling_speed
+            out.feed_rate = self.feed_rate * min(max(ratio, 0.0), 1.0)
+        else:
+            out.feed_rate = 0.0
+        out.transition = self._pending
+        out.interlocked = interlocked
+        self._pending = ""
+        return out
