@@ -152,7 +152,17 @@ def run(node_factory: Callable[[], Node], name: str, args: list[str] | None = No
 
 
 def _executor() -> Any:
-    """The EventsExecutor where this rclpy has it (far less per-callback overhead), else single-threaded."""
+    """rclpy's SingleThreadedExecutor; ``BORE_EXECUTOR=events`` selects the experimental EventsExecutor.
+
+    The EventsExecutor of rclpy 7.1 did not dispatch subscription callbacks in the node tests here,
+    so it is opt-in only.
+    """
+    import os
+
+    if os.environ.get("BORE_EXECUTOR", "single") != "events":
+        from rclpy.executors import SingleThreadedExecutor
+
+        return SingleThreadedExecutor()
     try:
         from rclpy.experimental import EventsExecutor
 
