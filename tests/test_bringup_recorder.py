@@ -5,12 +5,9 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+import bore_msgs.msg as bore_msgs
 import pytest
-
-rclpy = pytest.importorskip("rclpy")
-pytest.importorskip("rosbags")
-bore_msgs = pytest.importorskip("bore_msgs.msg")
-
+import rclpy
 from bore_sim.mission.bagio import make_typestore, read_record, topic_counts
 from bore_sim.mission.recorder import KNOWN_TOPICS, BagRecorder
 from rclpy.executors import SingleThreadedExecutor
@@ -30,8 +27,16 @@ def _spin_until(executor: SingleThreadedExecutor, cond, timeout: float = 10.0) -
 
 def test_typestore_has_bore_msgs() -> None:
     store = make_typestore()
-    for name in ("Activation", "AnchorState", "DrillState", "GaitStatus", "ModulePositions",
-                 "PropulsionState", "SimStatus", "VelocityCommand"):
+    for name in (
+        "Activation",
+        "AnchorState",
+        "DrillState",
+        "GaitStatus",
+        "ModulePositions",
+        "PropulsionState",
+        "SimStatus",
+        "VelocityCommand",
+    ):
         assert f"bore_msgs/msg/{name}" in store.types
 
 
@@ -53,8 +58,13 @@ def test_recorder_writes_every_topic(tmp_path: Path) -> None:
         rec.listen("/gait/status", "bore_msgs/msg/GaitStatus", lambda m: listened.append(m.tick))
         ex.add_node(rec)
         ex.add_node(pub_node)
-        assert _spin_until(ex, lambda: all(rec.publisher_count(t) > 0 for t in KNOWN_TOPICS if t != "/clock")
-                           and "/extra/topic" in rec.counts)
+        assert _spin_until(
+            ex,
+            lambda: (
+                all(rec.publisher_count(t) > 0 for t in KNOWN_TOPICS if t != "/clock")
+                and "/extra/topic" in rec.counts
+            ),
+        )
         assert _spin_until(ex, lambda: rec.publisher_count("/clock") > 0)
         n = 20
         for k in range(n):
@@ -72,8 +82,14 @@ def test_recorder_writes_every_topic(tmp_path: Path) -> None:
             extra.publish(String(data=str(k)))
             for _ in range(5):
                 ex.spin_once(timeout_sec=0.001)
-        assert _spin_until(ex, lambda: rec.counts["/fam/state"] == n and rec.counts["/extra/topic"] == n
-                           and rec.counts["/sim/module_positions"] == n)
+        assert _spin_until(
+            ex,
+            lambda: (
+                rec.counts["/fam/state"] == n
+                and rec.counts["/extra/topic"] == n
+                and rec.counts["/sim/module_positions"] == n
+            ),
+        )
         assert listened == list(range(n))
         rec.close()
         ex.shutdown()

@@ -23,8 +23,12 @@ PHASES = [
 ]
 
 
-def synthetic(cycles: int = 2, fam_slip_per_contraction: float = 0.002, stroke: float = 0.018,
-              weak_tick: int | None = None) -> RecordBuilder:
+def synthetic(
+    cycles: int = 2,
+    fam_slip_per_contraction: float = 0.002,
+    stroke: float = 0.018,
+    weak_tick: int | None = None,
+) -> RecordBuilder:
     """A gait whose FAM slips back while the BPM contracts; the BAM follows the front."""
     b = RecordBuilder(DT)
     tick = 0
@@ -33,7 +37,7 @@ def synthetic(cycles: int = 2, fam_slip_per_contraction: float = 0.002, stroke: 
     cycle = 0
     plan = PHASES[:2] + PHASES[2:] * cycles
     seq = []
-    for i, ph in enumerate(plan):
+    for ph in plan:
         seq.append(ph)
         if ph[0] == 6:
             seq.append(("cycle",))
@@ -54,8 +58,12 @@ def synthetic(cycles: int = 2, fam_slip_per_contraction: float = 0.002, stroke: 
             if tick > 0:
                 b.add_activation(tick - 1, state, cycle, dpm, fam, bpmact, bam)
             b.add_positions(tick, fam_x + 0.2, fam_x + 0.1, fam_x, bam_x + 0.15, bam_x, fam_x + 0.3)
-            b.add_anchor("fam", tick, [0.016, 0.016], [0, 0], [f_fam, f_fam], [0, 0], [state == 5, False], fam_x)
-            b.add_anchor("bam", tick, [0.016, 0.016], [0, 0], [f_bam, f_bam + 1.0], [0, 0], [False, False], bam_x)
+            b.add_anchor(
+                "fam", tick, [0.016, 0.016], [0, 0], [f_fam, f_fam], [0, 0], [state == 5, False], fam_x
+            )
+            b.add_anchor(
+                "bam", tick, [0.016, 0.016], [0, 0], [f_bam, f_bam + 1.0], [0, 0], [False, False], bam_x
+            )
             b.add_propulsion("bpm", tick, bpm, 0.0, bam_x + 0.15)
             b.add_propulsion("dpm", tick, 0.0, 0.0, fam_x + 0.1)
             b.add_drill(tick, 6.28 if state == 2 else 0.0, 150.0 if state == 2 else 0.0, 14.0, fam_x + 0.3)

@@ -20,6 +20,8 @@ setup(
     entry_points={
         "console_scripts": [
             # Entry points are added by the dynamics (#3) and simulator (#5) issues.
+            "bringup = bore_sim.bringup:main",
+            "bench = bore_sim.bench:main",
         ],
     },
 )

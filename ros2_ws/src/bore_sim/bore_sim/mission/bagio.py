@@ -58,9 +58,18 @@ def topic_types(bag: str | Path) -> dict[str, str]:
 
 
 SUMMARY_TOPICS = (
-    "/sim/module_positions", "/gait/activation", "/sim/status", "/ehm/state",
-    "/fam/state", "/bam/state", "/dpm/state", "/bpm/state",
-    "/fam/command", "/bam/command", "/dpm/command", "/bpm/command",
+    "/sim/module_positions",
+    "/gait/activation",
+    "/sim/status",
+    "/ehm/state",
+    "/fam/state",
+    "/bam/state",
+    "/dpm/state",
+    "/bpm/state",
+    "/fam/command",
+    "/bam/command",
+    "/dpm/command",
+    "/bpm/command",
 )
 
 
@@ -85,8 +94,14 @@ def read_record(bag: str | Path, dt: float) -> MissionRecord:
                 mod = topic.split("/")[1]
                 if mod in ANCHORS:
                     b.add_anchor(
-                        mod, m.tick, m.pad_position, m.pad_velocity, m.normal_force, m.axial_friction,
-                        m.slipping, m.axial_position,
+                        mod,
+                        m.tick,
+                        m.pad_position,
+                        m.pad_velocity,
+                        m.normal_force,
+                        m.axial_friction,
+                        m.slipping,
+                        m.axial_position,
                     )
                 elif mod in PROPULSION:
                     b.add_propulsion(mod, m.tick, m.position, m.velocity, m.axial_position)

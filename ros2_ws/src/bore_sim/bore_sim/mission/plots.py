@@ -40,7 +40,7 @@ def _shade_states(ax: plt.Axes, rec: MissionRecord) -> None:
     change = np.flatnonzero(np.diff(rec.state)) + 1
     starts = np.concatenate(([0], change))
     stops = np.concatenate((change, [t.size - 1]))
-    for a, b in zip(starts, stops):
+    for a, b in zip(starts, stops, strict=True):
         colour = STATE_COLOURS.get(STATE_NAMES.get(int(rec.state[a]), ""))
         if colour:
             ax.axvspan(t[a], t[b], color=colour, lw=0, zorder=0)
@@ -50,7 +50,8 @@ def _legend_states(fig: plt.Figure, rec: MissionRecord) -> None:
     seen = {STATE_NAMES.get(int(s), "") for s in np.unique(rec.state)}
     handles = [
         matplotlib.patches.Patch(color=c, label=n.replace("_", " ").lower())
-        for n, c in STATE_COLOURS.items() if n in seen
+        for n, c in STATE_COLOURS.items()
+        if n in seen
     ]
     if handles:
         fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=7, frameon=False)
@@ -70,7 +71,8 @@ def plot_module_positions(rec: MissionRecord, path: Path) -> None:
     ax.set_ylabel("position [mm]")
     ax.set_title(
         "Module positions (displacement from start; modules stacked 5 mm apart instead of their real "
-        "spacing, as in the paper)", fontsize=9,
+        "spacing, as in the paper)",
+        fontsize=9,
     )
     ax.legend(loc="upper left", fontsize=8)
     ax.grid(alpha=0.3)
@@ -98,8 +100,11 @@ def plot_anchors(rec: MissionRecord, path: Path) -> None:
     axes[1].set_ylabel("reference velocity [mm/s]")
     axes[2].set_ylabel("normal force [N]")
     axes[2].set_xlabel("time [s]")
-    axes[0].set_title("Pad displacement, reference velocity and normal force of the anchors "
-                      "(dotted: wall contact at 15 mm)", fontsize=9)
+    axes[0].set_title(
+        "Pad displacement, reference velocity and normal force of the anchors "
+        "(dotted: wall contact at 15 mm)",
+        fontsize=9,
+    )
     axes[0].legend(loc="upper right", fontsize=7, ncol=4)
     for ax in axes:
         ax.grid(alpha=0.3)

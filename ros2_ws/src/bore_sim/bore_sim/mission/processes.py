@@ -56,7 +56,9 @@ def resolve_executable(package: str, executable: str, module: str | None = None)
     except ImportError:
         pass
     if module is None:
-        raise FileNotFoundError(f"executable {executable!r} of package {package!r} not found in the ament index")
+        raise FileNotFoundError(
+            f"executable {executable!r} of package {package!r} not found in the ament index"
+        )
     return [sys.executable, "-c", f"import sys; from {module} import main; sys.exit(main())"]
 
 
@@ -113,7 +115,7 @@ def process_tree(pid: int) -> list[int]:
         try:
             with open(f"/proc/{entry}/stat") as f:
                 stat = f.read()
-            ppid = int(stat[stat.rindex(")") + 2:].split()[1])
+            ppid = int(stat[stat.rindex(")") + 2 :].split()[1])
         except (OSError, ValueError, IndexError):
             continue
         children.setdefault(ppid, []).append(int(entry))
@@ -148,7 +150,11 @@ class Child:
         self._out = open(self.stdout_path, "wb")  # noqa: SIM115 - open for the child's lifetime
         self._err = open(self.stderr_path, "wb")  # noqa: SIM115
         self.proc = subprocess.Popen(
-            command, env=dict(env), stdout=self._out, stderr=self._err, stdin=subprocess.DEVNULL,
+            command,
+            env=dict(env),
+            stdout=self._out,
+            stderr=self._err,
+            stdin=subprocess.DEVNULL,
             start_new_session=True,
             preexec_fn=_set_parent_death_signal,  # noqa: PLW1509 - only calls prctl, async-signal safe
         )

@@ -98,6 +98,7 @@ class MissionRecord:
 
     def slice(self, stop: int) -> MissionRecord:
         """The first ``stop`` ticks."""
+
         def cut(a: np.ndarray) -> np.ndarray:
             return a[:stop]
 
@@ -140,7 +141,14 @@ class RecordBuilder:
 
     # ------------------------------------------------------------------ samples
     def add_positions(
-        self, tick: int, ehm: float, dpm: float, fam: float, bpm: float, bam: float, face: float,
+        self,
+        tick: int,
+        ehm: float,
+        dpm: float,
+        fam: float,
+        bpm: float,
+        bam: float,
+        face: float,
         lateral_offset: float = 0.0,
     ) -> None:
         self._positions[int(tick)] = (ehm, dpm, fam, bpm, bam, face, lateral_offset)
@@ -151,13 +159,23 @@ class RecordBuilder:
         self._activation[int(tick)] = (int(state), int(cycle), int(dpm), int(fam), int(bpm), int(bam))
 
     def add_anchor(
-        self, module: str, tick: int, pad_position: Sequence[float], pad_velocity: Sequence[float],
-        normal_force: Sequence[float], axial_friction: Sequence[float], slipping: Sequence[bool],
+        self,
+        module: str,
+        tick: int,
+        pad_position: Sequence[float],
+        pad_velocity: Sequence[float],
+        normal_force: Sequence[float],
+        axial_friction: Sequence[float],
+        slipping: Sequence[bool],
         axial_position: float,
     ) -> None:
         self._anchor[module][int(tick)] = (
-            tuple(pad_position), tuple(pad_velocity), tuple(normal_force), tuple(axial_friction),
-            tuple(bool(s) for s in slipping), float(axial_position),
+            tuple(pad_position),
+            tuple(pad_velocity),
+            tuple(normal_force),
+            tuple(axial_friction),
+            tuple(bool(s) for s in slipping),
+            float(axial_position),
         )
 
     def add_propulsion(
@@ -168,7 +186,12 @@ class RecordBuilder:
     def add_drill(
         self, tick: int, speed: float, feed_force: float, cutting_torque: float, face_position: float
     ) -> None:
-        self._drill[int(tick)] = (float(speed), float(feed_force), float(cutting_torque), float(face_position))
+        self._drill[int(tick)] = (
+            float(speed),
+            float(feed_force),
+            float(cutting_torque),
+            float(face_position),
+        )
 
     def add_command(self, module: str, tick: int, joint_velocity: Iterable[float]) -> None:
         self._command[module][int(tick)] = tuple(float(v) for v in joint_velocity)
@@ -201,13 +224,15 @@ class RecordBuilder:
         pos = np.array(self._aligned(self._positions, ticks, 7, (np.nan,) * 7), dtype=float).reshape(n, 7)
         # Activation in force at tick k: the one published for tick k-1.
         shifted = {k + 1: v for k, v in self._activation.items()}
-        act = np.array(
-            self._aligned(shifted, ticks, 6, (STATE_IDLE, 0, 0, 0, 0, 0)), dtype=np.int64
-        ).reshape(n, 6)
+        act = np.array(self._aligned(shifted, ticks, 6, (STATE_IDLE, 0, 0, 0, 0, 0)), dtype=np.int64).reshape(
+            n, 6
+        )
         anchors: dict[str, AnchorTrack] = {}
         for m in ANCHORS:
             rows = self._aligned(
-                self._anchor[m], ticks, 6,
+                self._anchor[m],
+                ticks,
+                6,
                 ((np.nan,) * 2, (np.nan,) * 2, (np.nan,) * 2, (np.nan,) * 2, (False, False), np.nan),
             )
             cmd = np.array(self._aligned(self._command[m], ticks, 2, (np.nan, np.nan)), dtype=float)

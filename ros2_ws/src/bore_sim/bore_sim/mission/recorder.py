@@ -41,9 +41,15 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 
 from bore_sim.mission.bagio import make_typestore
 
-RELIABLE_10 = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
-LATCHED_1 = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
+RELIABLE_10 = QoSProfile(
+    depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE
+)
+LATCHED_1 = QoSProfile(
+    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
+CLOCK_QOS = QoSProfile(
+    depth=1, reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE
+)
 
 # The topics of docs/DESIGN.md, with the QoS the table gives. Subscriber depth is larger than the
 # publishers' 10: the recorder must not drop a message while its callback queue catches up.
@@ -135,6 +141,7 @@ class BagRecorder(Node):
         self.stamp_ns = 0
         self.skipped_types: set[str] = set()
         self._clock_cls = msg_class("rosgraph_msgs/msg/Clock")
+        self._latest: dict[str, bytes | None] = {}
         for topic, (type_name, qos) in (known_topics if known_topics is not None else KNOWN_TOPICS).items():
             self._subscribe(topic, type_name, qos, qos)
         self._timer = self.create_timer(discover_period, self.discover) if discover_period > 0 else None
@@ -143,6 +150,15 @@ class BagRecorder(Node):
     def listen(self, topic: str, type_name: str, fn: Callable[[Any], None]) -> None:
         """Call ``fn`` with the deserialized message of every recorded message on ``topic``."""
         self._listeners.setdefault(topic, []).append((msg_class(type_name), fn))
+
+    def keep_latest(self, topic: str) -> None:
+        """Keep the raw bytes of the newest message on ``topic`` (deserialized only on :meth:`latest`)."""
+        self._latest.setdefault(topic, None)
+
+    def latest(self, topic: str, cls: Any) -> Any:
+        """The newest message recorded on a topic passed to :meth:`keep_latest` (None before the first)."""
+        data = self._latest.get(topic)
+        return None if data is None else deserialize_message(data, cls)
 
     # ------------------------------------------------------------------ subscriptions
     def _subscribe(self, topic: str, type_name: str, sub_qos: QoSProfile, offered: QoSProfile) -> bool:
@@ -158,8 +174,11 @@ class BagRecorder(Node):
         except (ImportError, AttributeError, ValueError):
             self.skipped_types.add(type_name)
             return False
-        qos = QoSProfile(depth=max(RECORD_DEPTH, sub_qos.depth), reliability=sub_qos.reliability,
-                         durability=sub_qos.durability)
+        qos = QoSProfile(
+            depth=max(RECORD_DEPTH, sub_qos.depth),
+            reliability=sub_qos.reliability,
+            durability=sub_qos.durability,
+        )
         with self._lock:
             assert self._writer is not None
             self._conns[topic] = self._writer.add_connection(
@@ -200,6 +219,8 @@ class BagRecorder(Node):
         if listeners:
             for _cls, fn in listeners:
                 fn(msg)
+        if topic in self._latest:
+            self._latest[topic] = data
         with self._lock:
             if self._writer is None:
                 return

@@ -56,7 +56,7 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
         return []
     m = np.concatenate(([False], mask.astype(bool), [False]))
     edges = np.flatnonzero(np.diff(m.astype(np.int8)))
-    return [(int(a), int(b)) for a, b in zip(edges[::2], edges[1::2])]
+    return [(int(a), int(b)) for a, b in zip(edges[::2], edges[1::2], strict=True)]
 
 
 def _r(x: float, nd: int = 4) -> float | None:
@@ -155,12 +155,14 @@ def compute_summary(
     held_by = {}
     for a in ANCHORS:
         f = rec.anchors[a].normal_force[win]
-        held_by[a] = np.all(np.nan_to_num(f, nan=-1.0) >= holding_force, axis=1) if n_win else np.zeros(0, bool)
+        held_by[a] = (
+            np.all(np.nan_to_num(f, nan=-1.0) >= holding_force, axis=1) if n_win else np.zeros(0, bool)
+        )
     held = held_by["fam"] | held_by["bam"]
     first = np.flatnonzero(held)
     out["holding_force_n"] = float(holding_force)
     if first.size:
-        after = held[first[0]:]
+        after = held[first[0] :]
         out["anchor_held_every_tick"] = bool(after.all())
         out["anchor_held_from_s"] = _r((rec.tick[start + first[0]] - rec.tick[0]) * dt, 3)
         out["ticks_without_held_anchor"] = int(np.count_nonzero(~after))
@@ -173,7 +175,9 @@ def compute_summary(
     # --- faults the simulator counted
     bwc = rec.body_wall_contact_ticks[win]
     to = rec.command_timeouts[win]
-    out["body_wall_contact_ticks"] = int(bwc[-1] - (rec.body_wall_contact_ticks[start - 1] if start else 0)) if n_win else 0
+    out["body_wall_contact_ticks"] = (
+        int(bwc[-1] - (rec.body_wall_contact_ticks[start - 1] if start else 0)) if n_win else 0
+    )
     out["command_timeouts"] = int(to[-1] - (rec.command_timeouts[start - 1] if start else 0)) if n_win else 0
     lat = rec.lateral_offset[win]
     out["max_lateral_offset_mm"] = _r(np.nanmax(lat) * MM) if n_win and np.isfinite(lat).any() else None
@@ -183,11 +187,12 @@ def compute_summary(
         _r(np.nanmean(ff[drilling]), 2) if np.any(drilling) and np.isfinite(ff[drilling]).any() else None
     )
     out["definitions"] = {
-        "advancement": "BAM base axial displacement from gait start to DONE; per cycle between cycle-counter increments",
-        "slip_mm": "per gait state and anchor: summed axial displacement of the anchor base while its activation "
-        "was hold (0) or engage (1), mm, + toward the face",
-        "anchor_held_every_tick": f"from the first tick an anchor held, at every tick at least one anchor had both "
-        f"pads >= {holding_force:g} N",
+        "advancement": "BAM base axial displacement from gait start to DONE; "
+        "per cycle between cycle-counter increments",
+        "slip_mm": "per gait state and anchor: summed axial displacement of the anchor base while "
+        "its activation was hold (0) or engage (1), mm, + toward the face",
+        "anchor_held_every_tick": f"from the first tick an anchor held, at every tick at least one "
+        f"anchor had both pads >= {holding_force:g} N",
         "tick_alignment": "state at tick k = activation of tick k-1 (what the controllers applied at tick k)",
     }
     return out
@@ -209,9 +214,15 @@ def format_table(summary: dict[str, Any]) -> str:
     lines.append("  " + "-" * 70)
     row("reached DONE", summary.get("reached_done"))
     target = summary.get("cycles_target")
-    row("cycles completed", f"{summary.get('cycles_completed')}" + (f" / {target}" if target is not None else ""))
+    row(
+        "cycles completed",
+        f"{summary.get('cycles_completed')}" + (f" / {target}" if target is not None else ""),
+    )
     row("advancement (BAM base)", f"{summary.get('advancement_mm')} mm")
-    row("advancement per cycle", ", ".join(f"{v}" for v in summary.get("advancement_per_cycle_mm", [])) + " mm")
+    row(
+        "advancement per cycle",
+        ", ".join(f"{v}" for v in summary.get("advancement_per_cycle_mm", [])) + " mm",
+    )
     row("BPM stroke per cycle", ", ".join(f"{v}" for v in summary.get("bpm_stroke_per_cycle_mm", [])) + " mm")
     row("face advance (drilled)", f"{summary.get('face_advance_mm')} mm")
     row("sim time", f"{summary.get('sim_time_s')} s")
@@ -221,16 +232,19 @@ def format_table(summary: dict[str, Any]) -> str:
         row("real-time factor", f"{summary.get('real_time_factor')}x")
     if "peak_rss_mb" in summary:
         row("peak RSS, all processes", f"{summary.get('peak_rss_mb')} MB")
+    without = summary.get("ticks_without_held_anchor")
     row(
         f"anchor held every tick (>= {summary.get('holding_force_n'):g} N)",
-        f"{summary.get('anchor_held_every_tick')} (ticks without: {summary.get('ticks_without_held_anchor')})",
+        f"{summary.get('anchor_held_every_tick')} (ticks without: {without})",
     )
     row("body-wall contact ticks", summary.get("body_wall_contact_ticks"))
     row("command timeouts", summary.get("command_timeouts"))
     peak = summary.get("peak_pad_force_n", {})
     row("peak pad force", ", ".join(f"{k} {v} N" for k, v in peak.items()))
     lines.append("  " + "-" * 70)
-    lines.append(f"  {'state':<18} {'time s':>9} {'FAM slip mm':>12} {'BAM slip mm':>12} {'slipping ticks F/B':>19}")
+    lines.append(
+        f"  {'state':<18} {'time s':>9} {'FAM slip mm':>12} {'BAM slip mm':>12} {'slipping ticks F/B':>19}"
+    )
     tis = summary.get("time_in_state_s", {})
     slip = summary.get("slip_mm", {})
     sticks = summary.get("pad_slipping_ticks", {})

@@ -1,0 +1,126 @@
+"""``bench``: the default mission three ways, timed; ends with one JSON line.
+
+(a) ``graph``: ``bringup`` in lockstep, every node its own process;
+(b) ``composed``: ``bringup --composed``, every node in one process sharing one executor, still
+    talking over ROS topics;
+(c) ``inprocess``: ``python -m bore_sim.mission.inprocess``, the same core code (BoreWorld, control
+    laws, GaitStateMachine) in one loop, no middleware.
+
+Each runs in its own process(es); wall time is the mission's (gait start to DONE, start-up not
+included; start-up is printed apart), real-time factor = sim time / wall time, peak resident
+memory = the sum of the peak RSS (VmHWM) of every process of the mode. The last line is JSON:
+``{"rtf_graph", "rtf_composed", "rtf_inprocess", "graph_over_inprocess", "rss_mb", ...}``.
+Targets on the 2-core machine: (a) >= 5x, (b) >= 10x, (c) >= 20x, all < 1 GB.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from bore_sim.mission.processes import child_environment, resolve_executable
+
+MODES = ("graph", "composed", "inprocess")
+TARGETS = {"graph": 5.0, "composed": 10.0, "inprocess": 20.0}
+RSS_LIMIT_MB = 1024.0
+
+
+def mode_command(mode: str, out: Path, extra: list[str]) -> list[str]:
+    if mode == "inprocess":
+        return [sys.executable, "-m", "bore_sim.mission.inprocess", "--out", str(out), "--quiet", *extra]
+    cmd = resolve_executable("bore_sim", "bringup", "bore_sim.bringup")
+    cmd += ["--out", str(out), "--quiet", "--no-plots", *extra]
+    if mode == "composed":
+        cmd.append("--composed")
+    return cmd
+
+
+def run_mode(mode: str, out: Path, extra: list[str], timeout: float) -> dict[str, Any]:
+    cmd = mode_command(mode, out, extra)
+    t0 = time.monotonic()
+    proc = subprocess.run(cmd, env=child_environment(), capture_output=True, text=True, timeout=timeout)
+    total = time.monotonic() - t0
+    summary_path = out / "summary.json"
+    result: dict[str, Any] = {"mode": mode, "exit_code": proc.returncode, "total_wall_s": round(total, 2)}
+    if not summary_path.exists():
+        result["error"] = (proc.stderr or proc.stdout)[-2000:]
+        return result
+    s = json.loads(summary_path.read_text())
+    result.update(
+        sim_time_s=s.get("sim_time_s"),
+        wall_time_s=s.get("mission_wall_time_s"),
+        startup_wall_time_s=s.get("startup_wall_time_s"),
+        rtf=s.get("real_time_factor"),
+        rss_mb=s.get("peak_rss_mb"),
+        advancement_mm=s.get("advancement_mm"),
+        cycles_completed=s.get("cycles_completed"),
+        reached_done=s.get("reached_done"),
+    )
+    if proc.returncode != 0:
+        result["error"] = proc.stderr[-2000:]
+    return result
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="bench", description=__doc__.split("\n\n")[0])
+    p.add_argument("--out", type=Path, help="folder for the runs (default runs/bench-<timestamp>)")
+    p.add_argument(
+        "--modes", default=",".join(MODES), help="comma-separated subset of graph,composed,inprocess"
+    )
+    p.add_argument("--cycles", type=int, help="gait cycles (default: the paper's 3)")
+    p.add_argument("--timeout", type=float, default=3600.0, help="wall seconds per mode")
+    args = p.parse_args(argv)
+    modes = [m for m in args.modes.split(",") if m]
+    bad = [m for m in modes if m not in MODES]
+    if bad:
+        print(f"bench: unknown mode(s) {bad}; valid: {', '.join(MODES)}", file=sys.stderr)
+        return 2
+    out = args.out or Path("runs") / ("bench-" + datetime.datetime.now().strftime("%Y%m%d-%H%M%S"))
+    out.mkdir(parents=True, exist_ok=True)
+    extra = ["--cycles", str(args.cycles)] if args.cycles is not None else []
+    results: dict[str, dict[str, Any]] = {}
+    for mode in modes:
+        print(f"bench: {mode} ...", flush=True)
+        r = run_mode(mode, out / mode, extra, args.timeout)
+        results[mode] = r
+        if "rtf" in r:
+            ok = (r["rtf"] or 0) >= TARGETS[mode] and (r["rss_mb"] or 0) < RSS_LIMIT_MB
+            print(
+                f"  {mode:<10} wall {r['wall_time_s']:8.2f} s  sim {r['sim_time_s']:8.2f} s  "
+                f"rtf {r['rtf']:6.2f}x (target {TARGETS[mode]:g}x)  peak RSS {r['rss_mb']:7.1f} MB  "
+                f"start-up {r.get('startup_wall_time_s') or 0:5.2f} s  advance {r['advancement_mm']} mm  "
+                f"{'ok' if ok else 'MISSED'}",
+                flush=True,
+            )
+        else:
+            print(f"  {mode:<10} failed (exit {r['exit_code']}): {r.get('error', '')[-500:]}", flush=True)
+
+    def rtf(mode: str) -> float | None:
+        return results.get(mode, {}).get("rtf")
+
+    g, c, i = rtf("graph"), rtf("composed"), rtf("inprocess")
+    rss = [r.get("rss_mb") for r in results.values() if r.get("rss_mb") is not None]
+    line = {
+        "rtf_graph": g,
+        "rtf_composed": c,
+        "rtf_inprocess": i,
+        "graph_over_inprocess": round(i / g, 3) if g and i else None,
+        "rss_mb": max(rss) if rss else None,
+        "rss_mb_by_mode": {m: r.get("rss_mb") for m, r in results.items()},
+        "wall_s_by_mode": {m: r.get("wall_time_s") for m, r in results.items()},
+        "advancement_mm_by_mode": {m: r.get("advancement_mm") for m, r in results.items()},
+        "out": str(out.resolve()),
+    }
+    (out / "bench.json").write_text(json.dumps({"results": results, "line": line}, indent=2) + "\n")
+    print(json.dumps(line), flush=True)
+    return 0 if all(r.get("reached_done") for r in results.values()) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

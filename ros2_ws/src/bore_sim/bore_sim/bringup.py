@@ -1,0 +1,746 @@
+"""Launch-less bringup of the whole graph: the paper's mission, recorded, summarised, plotted.
+
+``bringup`` starts the simulator, the gait state machine and the five control modules, each as
+its own process through the executables ``ros2 run`` uses (``--composed``: all of them as nodes
+of this process, sharing one executor, still talking over ROS topics), waits until the graph is
+connected, starts the gait, runs the mission until DONE and writes into the output folder:
+
+- ``bag/``: a rosbag2 (MCAP) of every topic, written with rosbags by a recorder node;
+- ``summary.json``: the mission summary computed from the bag (:mod:`bore_sim.mission.summary`),
+  also printed as a table;
+- ``module_positions.png``, ``anchors.png``, ``propulsion.png``: the paper's Unity figures;
+- ``logs/``: stdout and stderr of every node process.
+
+Start order (what makes two lockstep runs identical): the simulator and the gait first; once the
+gait listens to the module states and /gait/start answers, the gait is started (ENGAGING, no
+states seen yet); then the five controllers. The simulator's lockstep waits for the five
+command publishers, so the gait's first step is tick 0 of the simulation, in every run.
+
+Ctrl-C / SIGTERM stop every process started (process groups, SIGINT then SIGTERM then SIGKILL)
+and leave none behind. If a node dies, the robot is put in SAFE_HOLD where that is possible
+(/gait/pause), the node's name, exit code and last stderr lines are reported, and bringup exits
+with a non-zero code. Exit codes: 0 mission DONE, 1 error, 2 bad parameters, 3 a node died,
+4 wall-time limit, 5 the graph did not connect, 130/143 interrupted by SIGINT/SIGTERM.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import math
+import os
+import signal
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from bore_sim.mission.processes import NodeSpec, Supervisor, describe_exit, vm_hwm_kb
+
+EXIT_OK, EXIT_ERROR, EXIT_BAD_PARAMETERS, EXIT_NODE_DIED, EXIT_WALL_TIME, EXIT_NOT_CONNECTED = (
+    0,
+    1,
+    2,
+    3,
+    4,
+    5,
+)
+MODULES = ("ehm", "dpm", "fam", "bpm", "bam")
+CONTROLLER_OF = {
+    "ehm": ("drill_controller", "bore_control.drill_node"),
+    "dpm": ("propulsion_controller", "bore_control.propulsion_node"),
+    "bpm": ("propulsion_controller", "bore_control.propulsion_node"),
+    "fam": ("anchor_controller", "bore_control.anchor_node"),
+    "bam": ("anchor_controller", "bore_control.anchor_node"),
+}
+NODE_CLASSES = {
+    "bore_sim.simulator_node": "SimulatorNode",
+    "bore_control.gait_node": "GaitStateMachineNode",
+    "bore_control.anchor_node": "AnchorControllerNode",
+    "bore_control.propulsion_node": "PropulsionControllerNode",
+    "bore_control.drill_node": "DrillControllerNode",
+}
+SIMULATOR = "simulator"
+GAIT = "gait_state_machine"
+
+
+def controller_name(module: str) -> str:
+    return f"{module}_controller"
+
+
+# --------------------------------------------------------------------------- mission configuration
+
+
+@dataclass
+class MissionConfig:
+    """What a mission is run with. ``None`` = the parameter files' value."""
+
+    cycles: int | None = None
+    anchoring_force: float | None = None
+    youngs_modulus: float | None = None
+    friction: float | None = None
+    feed_rate: float | None = None
+    clock_mode: str = "lockstep"
+    control_rate: float | None = None
+    physics_rate: float | None = None
+    command_timeout: float | None = None
+    extra_parameters: dict[str, dict[str, Any]] = field(default_factory=dict)  # node name -> params
+
+    def validate(self) -> list[str]:
+        """Problems with the values (names the option, the value and the valid range)."""
+        from bore_control.config import load_gains, load_robot_params
+
+        problems = []
+        try:
+            robot, gains = load_robot_params(), load_gains()
+        except ValueError as exc:  # ParameterError
+            return [str(exc)]
+        if self.clock_mode not in ("lockstep", "realtime"):
+            problems.append(f"--clock-mode {self.clock_mode!r}: expected lockstep or realtime")
+        checks = [
+            ("--cycles", self.cycles, 1, 1000),
+            ("--anchoring-force", self.anchoring_force, 1.0, robot.transmission.anchor_max_force),
+            ("--youngs-modulus", self.youngs_modulus, 1e3, 1e10),
+            ("--friction", self.friction, 0.0, 5.0),
+            ("--feed-rate", self.feed_rate, 1e-7, 0.01),
+            ("--control-rate", self.control_rate, 1.0, 10000.0),
+            ("--physics-rate", self.physics_rate, 1.0, 100000.0),
+        ]
+        for name, value, lo, hi in checks:
+            if value is None:
+                continue
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and lo <= value <= hi):
+                problems.append(f"{name} {value!r}: out of range, valid range [{lo:g}, {hi:g}]")
+        if self.anchoring_force is not None and self.anchoring_force < gains.gait.holding_force:
+            problems.append(
+                f"--anchoring-force {self.anchoring_force:g}: below the holding force "
+                f"{gains.gait.holding_force:g} N of gains.yaml, the anchors could never count as held"
+            )
+        return problems
+
+    def resolved(self) -> dict[str, Any]:
+        """Every figure of the mission, the files' values filled in."""
+        from bore_control.config import load_gains, load_robot_params
+
+        robot, gains = load_robot_params(), load_gains()
+        return {
+            "cycles": self.cycles if self.cycles is not None else gains.gait.cycles,
+            "anchoring_force_n": self.anchoring_force
+            if self.anchoring_force is not None
+            else gains.gait.anchoring_force,
+            "feed_force_n": robot.drilling.feed_force,
+            "feed_rate_m_s": self.feed_rate if self.feed_rate is not None else gains.gait.mission_feed_rate,
+            "youngs_modulus_pa": self.youngs_modulus
+            if self.youngs_modulus is not None
+            else robot.soil.youngs_modulus_composite,
+            "friction_coefficient": self.friction
+            if self.friction is not None
+            else robot.soil.friction_coefficient,
+            "holding_force_n": gains.gait.holding_force,
+            "control_rate_hz": self.control_rate if self.control_rate is not None else gains.control_rate,
+            "physics_rate_hz": self.physics_rate,
+            "clock_mode": self.clock_mode,
+        }
+
+
+def node_specs(cfg: MissionConfig) -> list[NodeSpec]:
+    """The seven nodes of the graph with their parameters (only values that differ from the files)."""
+    lockstep = cfg.clock_mode == "lockstep"
+    sim: dict[str, Any] = {"clock_mode": cfg.clock_mode}
+    if cfg.control_rate is not None:
+        sim["control_rate"] = float(cfg.control_rate)
+    if cfg.physics_rate is not None:
+        sim["physics_rate"] = float(cfg.physics_rate)
+    if cfg.command_timeout is not None:
+        sim["command_timeout"] = float(cfg.command_timeout)
+    if cfg.youngs_modulus is not None:
+        sim["youngs_modulus"] = float(cfg.youngs_modulus)
+    if cfg.friction is not None:
+        sim["friction_coefficient"] = float(cfg.friction)
+    gait: dict[str, Any] = {}
+    if cfg.cycles is not None:
+        gait["cycles"] = int(cfg.cycles)
+    if cfg.anchoring_force is not None:
+        gait["anchoring_force"] = float(cfg.anchoring_force)
+    if cfg.feed_rate is not None:
+        gait["mission_feed_rate"] = float(cfg.feed_rate)
+    specs = [
+        NodeSpec(SIMULATOR, "bore_sim", "simulator", "bore_sim.simulator_node", sim),
+        NodeSpec(GAIT, "bore_control", "gait_state_machine", "bore_control.gait_node", gait),
+    ]
+    for m in MODULES:
+        exe, module = CONTROLLER_OF[m]
+        params: dict[str, Any] = {"lockstep": lockstep}
+        if m != "ehm":
+            params = {"module": m, **params}
+        if m in ("fam", "bam") and cfg.anchoring_force is not None:
+            params["anchoring_force"] = float(cfg.anchoring_force)
+        if cfg.control_rate is not None:
+            params["control_rate"] = float(cfg.control_rate)
+        specs.append(NodeSpec(controller_name(m), "bore_control", exe, module, params))
+    for spec in specs:
+        spec.parameters.update(cfg.extra_parameters.get(spec.name, {}))
+    return specs
+
+
+# --------------------------------------------------------------------------- graph checks
+
+
+def missing_connections(node: Any, specs: list[NodeSpec], phase: str) -> list[str]:
+    """What is not connected yet, from ``node``'s view of the graph (empty: connected).
+
+    phase "gait": the simulator publishes the states and the gait subscribes to them;
+    phase "all": also every controller subscribes to its state and /gait/activation and publishes
+    its command, to which the simulator subscribes.
+    """
+    names = {s.name for s in specs}
+    missing: list[str] = []
+
+    def subs(topic: str) -> set[str]:
+        return {i.node_name for i in node.get_subscriptions_info_by_topic(topic)}
+
+    def pubs(topic: str) -> set[str]:
+        return {i.node_name for i in node.get_publishers_info_by_topic(topic)}
+
+    for m in MODULES:
+        topic = f"/{m}/state"
+        if SIMULATOR in names and SIMULATOR not in pubs(topic):
+            missing.append(f"{SIMULATOR} -> {topic}")
+        if GAIT in names and GAIT not in subs(topic):
+            missing.append(f"{topic} -> {GAIT}")
+    if phase == "all":
+        act_subs = subs("/gait/activation")
+        for m in MODULES:
+            c = controller_name(m)
+            if c not in names:
+                continue
+            if c not in subs(f"/{m}/state"):
+                missing.append(f"/{m}/state -> {c}")
+            if c not in act_subs:
+                missing.append(f"/gait/activation -> {c}")
+            if c not in pubs(f"/{m}/command"):
+                missing.append(f"{c} -> /{m}/command")
+            if SIMULATOR in names and SIMULATOR not in subs(f"/{m}/command"):
+                missing.append(f"/{m}/command -> {SIMULATOR}")
+    return missing
+
+
+# --------------------------------------------------------------------------- the bringup
+
+
+class NodeDied(RuntimeError):
+    def __init__(self, name: str, code: int | None, stderr: list[str], pid: int | None = None) -> None:
+        self.name, self.code, self.stderr, self.pid = name, code, stderr, pid
+        what = describe_exit(code) if code is not None else "raised an exception"
+        super().__init__(f"node {name}" + (f" (pid {pid})" if pid else "") + f" died: {what}")
+
+
+class Bringup:
+    """One mission: start, connect, run, stop, summarise. Use :meth:`run`."""
+
+    def __init__(
+        self,
+        cfg: MissionConfig,
+        out_dir: Path,
+        *,
+        composed: bool = False,
+        quiet: bool = False,
+        max_wall_time: float | None = None,
+        connect_timeout: float = 60.0,
+        executor: str = "events",
+        plots: bool = True,
+        stream: Any = None,
+    ) -> None:
+        self.cfg = cfg
+        self.out = Path(out_dir)
+        self.composed = composed
+        self.quiet = quiet
+        self.max_wall_time = max_wall_time
+        self.connect_timeout = connect_timeout
+        self.executor_kind = executor
+        self.plots = plots
+        self.stream = stream if stream is not None else sys.stdout
+        self.specs = node_specs(cfg)
+        self.stop_signal: int | None = None
+        self._wake = threading.Event()
+        self.supervisor: Supervisor | None = None
+        self.recorder: Any = None
+        self.context: Any = None
+        self.executor: Any = None
+        self._spin_thread: threading.Thread | None = None
+        self._spin_error: BaseException | None = None
+        self.composed_nodes: dict[str, Any] = {}
+        self.t_start = time.monotonic()
+        self.t_mission_start: float | None = None
+        self.t_mission_end: float | None = None
+        self._last_progress = 0.0
+        self._progress_width = 0
+
+    # ------------------------------------------------------------------ output
+    def say(self, text: str) -> None:
+        if not self.quiet:
+            self._end_progress_line()
+            print(text, file=self.stream, flush=True)
+
+    def error(self, text: str) -> None:
+        self._end_progress_line()
+        print(f"bringup: {text}", file=sys.stderr, flush=True)
+
+    def _end_progress_line(self) -> None:
+        if self._progress_width:
+            print(file=self.stream, flush=True)
+            self._progress_width = 0
+
+    # ------------------------------------------------------------------ signals
+    def _on_signal(self, signum: int, _frame: Any) -> None:
+        if self.stop_signal is None:
+            self.stop_signal = signum
+        self._wake.set()
+
+    def install_signal_handlers(self) -> None:
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+            signal.signal(sig, self._on_signal)
+
+    def _check_stop(self) -> None:
+        if self.stop_signal is not None:
+            raise KeyboardInterrupt
+
+    # ------------------------------------------------------------------ ROS side of this process
+    def _init_ros(self) -> None:
+        import rclpy
+        from rclpy.signals import SignalHandlerOptions
+
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
+        from bore_sim.mission.recorder import BagRecorder
+
+        self.recorder = BagRecorder(self.out / "bag", context=self.context)
+        self.recorder.keep_latest("/gait/status")
+        self.recorder.keep_latest("/sim/module_positions")
+        from std_srvs.srv import Trigger
+
+        self._trigger = Trigger
+        self.start_client = self.recorder.create_client(Trigger, "/gait/start")
+        self.pause_client = self.recorder.create_client(Trigger, "/gait/pause")
+        self.executor = self._make_executor()
+        self.executor.add_node(self.recorder)
+
+    def _make_executor(self) -> Any:
+        if self.executor_kind == "events":
+            try:
+                from rclpy.experimental import EventsExecutor
+
+                return EventsExecutor(context=self.context)
+            except ImportError:
+                pass
+        from rclpy.executors import SingleThreadedExecutor
+
+        return SingleThreadedExecutor(context=self.context)
+
+    def _spin(self) -> None:
+        try:
+            self.executor.spin()
+        except BaseException as exc:  # noqa: BLE001 - reported by the main thread
+            if self.context is not None and self.context.ok():
+                self._spin_error = exc
+        finally:
+            self._wake.set()
+
+    def _start_spinning(self) -> None:
+        self._spin_thread = threading.Thread(target=self._spin, name="bringup-executor", daemon=True)
+        self._spin_thread.start()
+
+    # ------------------------------------------------------------------ nodes
+    def _start_nodes(self, names: list[str]) -> None:
+        for spec in self.specs:
+            if spec.name not in names:
+                continue
+            if self.composed:
+                self._compose(spec)
+            else:
+                assert self.supervisor is not None
+                child = self.supervisor.start(spec)
+                self.say(f"started {spec.name:<20} pid {child.pid}: {' '.join(child.command[:1])} ...")
+
+    def _compose(self, spec: NodeSpec) -> None:
+        import importlib
+
+        from rclpy.parameter import Parameter
+
+        module = importlib.import_module(spec.module)
+        cls = getattr(module, NODE_CLASSES[spec.module])
+        params = [Parameter(k, value=v) for k, v in spec.parameters.items()]
+        node = cls(spec.name, context=self.context, parameter_overrides=params)
+        self.composed_nodes[spec.name] = node
+        self.executor.add_node(node)
+        self.say(f"composed {spec.name}")
+
+    def _check_nodes(self) -> None:
+        if self._spin_error is not None:
+            import traceback
+
+            lines = traceback.format_exception(self._spin_error)
+            raise NodeDied("(composed executor)", None, "".join(lines).splitlines()[-15:])
+        if self.supervisor is None:
+            return
+        for child, code in self.supervisor.dead():
+            raise NodeDied(child.name, code, child.stderr_tail(), child.pid)
+
+    def _wait_connected(self, phase: str, names: set[str]) -> None:
+        specs = [s for s in self.specs if s.name in names]
+        deadline = time.monotonic() + self.connect_timeout
+        missing: list[str] = ["?"]
+        while time.monotonic() < deadline:
+            self._check_stop()
+            self._check_nodes()
+            missing = missing_connections(self.recorder, specs, phase)
+            if phase == "gait" and not self.start_client.service_is_ready():
+                missing.append("/gait/start service")
+            if not missing:
+                return
+            self._wake.wait(0.05)
+        raise TimeoutError(
+            f"graph not connected after {self.connect_timeout:.0f} s: missing {', '.join(missing)}"
+        )
+
+    def _call(self, client: Any, timeout: float) -> Any:
+        future = client.call_async(self._trigger.Request())
+        done = threading.Event()
+        future.add_done_callback(lambda _f: done.set())
+        if not done.wait(timeout):
+            client.remove_pending_request(future)
+            return None
+        return future.result()
+
+    def pause_gait(self) -> str:
+        """Ask the gait for SAFE_HOLD; returns what happened (for the report)."""
+        if self.pause_client is None or not self.pause_client.service_is_ready():
+            return "gait not reachable: SAFE_HOLD not requested"
+        res = self._call(self.pause_client, 2.0)
+        if res is None:
+            return "/gait/pause did not answer within 2 s"
+        return f"/gait/pause: {'ok' if res.success else 'refused'} ({res.message})"
+
+    # ------------------------------------------------------------------ progress
+    def _status(self) -> tuple[Any, Any]:
+        from bore_msgs.msg import GaitStatus, ModulePositions
+
+        return (
+            self.recorder.latest("/gait/status", GaitStatus),
+            self.recorder.latest("/sim/module_positions", ModulePositions),
+        )
+
+    def _progress(self, status: Any, positions: Any, x0: float | None, force: bool = False) -> None:
+        now = time.monotonic()
+        tty = hasattr(self.stream, "isatty") and self.stream.isatty()
+        period = 0.5 if tty else 5.0
+        if self.quiet or (not force and now - self._last_progress < period):
+            return
+        self._last_progress = now
+        sim_t = self.recorder.stamp_ns * 1e-9
+        wall = now - (self.t_mission_start or now)
+        rtf = sim_t / wall if wall > 0.5 else float("nan")
+        state = status.state_name if status is not None else "?"
+        cycle = f"{status.cycle}/{status.cycles_target}" if status is not None else "?"
+        adv = (positions.bam - x0) * 1e3 if positions is not None and x0 is not None else float("nan")
+        line = (
+            f"t_sim {sim_t:7.2f} s | {state:<16} | cycle {cycle} | advance {adv:6.2f} mm | "
+            f"wall {wall:6.1f} s | {rtf:5.1f}x real time"
+        )
+        if tty:
+            pad = max(0, self._progress_width - len(line))
+            print("\r" + line + " " * pad, end="", file=self.stream, flush=True)
+            self._progress_width = len(line)
+        else:
+            print(line, file=self.stream, flush=True)
+
+    # ------------------------------------------------------------------ the mission
+    def _mission(self) -> int:
+        from bore_sim.mission.record import STATE_DONE
+
+        t_end = None if self.max_wall_time is None else self.t_start + self.max_wall_time
+        x0: float | None = None
+        while True:
+            self._check_stop()
+            self._check_nodes()
+            status, positions = self._status()
+            if x0 is None and positions is not None:
+                x0 = positions.bam
+            if status is not None and status.state == STATE_DONE:
+                self.t_mission_end = time.monotonic()
+                self._progress(status, positions, x0, force=True)
+                self._end_progress_line()
+                return EXIT_OK
+            if self.supervisor is not None and int(time.monotonic() * 2) % 4 == 0:
+                self.supervisor.sample_memory()
+            self._progress(status, positions, x0)
+            if t_end is not None and time.monotonic() > t_end:
+                self.t_mission_end = time.monotonic()
+                self._end_progress_line()
+                self.error(
+                    f"wall-time limit of {self.max_wall_time:g} s reached before DONE "
+                    f"(state {status.state_name if status else '?'})"
+                )
+                return EXIT_WALL_TIME
+            self._wake.wait(0.1)
+
+    def run(self) -> int:
+        """Run the mission; returns the process exit code."""
+        self.out.mkdir(parents=True, exist_ok=True)
+        code = EXIT_ERROR
+        died: NodeDied | None = None
+        try:
+            self._init_ros()
+            if not self.composed:
+                self.supervisor = Supervisor(self.out / "logs")
+            self._start_spinning()
+            first = [SIMULATOR, GAIT]
+            self._start_nodes(first)
+            self._wait_connected("gait", set(first))
+            res = self._call(self.start_client, 10.0)
+            if res is None or not res.success:
+                raise RuntimeError(f"/gait/start failed: {res.message if res is not None else 'no answer'}")
+            self.say(f"gait started: {res.message}")
+            self._start_nodes([s.name for s in self.specs if s.name not in first])
+            self._wait_connected("all", {s.name for s in self.specs})
+            self.t_mission_start = time.monotonic()
+            self.say(
+                f"graph connected after {self.t_mission_start - self.t_start:.1f} s; running the mission "
+                f"({self.cfg.clock_mode})"
+            )
+            code = self._mission()
+        except KeyboardInterrupt:
+            sig = self.stop_signal or signal.SIGINT
+            self.error(f"interrupted by {signal.Signals(sig).name}: stopping every node")
+            code = 128 + int(sig)
+        except NodeDied as exc:
+            died = exc
+            self.t_mission_end = time.monotonic()
+            self.error(str(exc))
+            if exc.stderr:
+                self.error("last stderr lines of " + exc.name + ":\n    " + "\n    ".join(exc.stderr))
+            if exc.name != GAIT:
+                self.error(self.pause_gait())
+            code = EXIT_NODE_DIED
+        except TimeoutError as exc:
+            self.error(str(exc))
+            code = EXIT_NOT_CONNECTED
+        except Exception as exc:  # noqa: BLE001 - reported, then everything is stopped
+            import traceback
+
+            traceback.print_exc()
+            self.error(f"{type(exc).__name__}: {exc}")
+            code = EXIT_ERROR
+        finally:
+            exit_codes = self.shutdown()
+        interrupted = code >= 128
+        self.finish(code, died, exit_codes, write_plots=self.plots and not interrupted)
+        return code
+
+    def shutdown(self) -> dict[str, int | None]:
+        """Stop every node (processes: groups; composed: destroy) and close the bag."""
+        exit_codes: dict[str, int | None] = {}
+        if self.supervisor is not None:
+            exit_codes = self.supervisor.stop_all()
+        self.own_peak_kb = vm_hwm_kb()
+        if self.executor is not None:
+            try:
+                self.executor.shutdown()
+            except Exception:  # noqa: BLE001, S110 - shutting down anyway
+                pass
+        if self.recorder is not None:
+            self.recorder.close()
+        if self._spin_thread is not None and self.context is not None:
+            try:
+                self.context.try_shutdown()
+            except Exception:  # noqa: BLE001, S110
+                pass
+            self._spin_thread.join(timeout=5.0)
+        for node in self.composed_nodes.values():
+            try:
+                node.destroy_node()
+            except Exception:  # noqa: BLE001, S110
+                pass
+        if self.recorder is not None:
+            try:
+                self.recorder.destroy_node()
+            except Exception:  # noqa: BLE001, S110
+                pass
+        return exit_codes
+
+    def finish(
+        self, code: int, died: NodeDied | None, exit_codes: dict[str, int | None], write_plots: bool = True
+    ) -> None:
+        """summary.json (from the bag), the table, the figures."""
+        bag = self.out / "bag"
+        if not (bag / "metadata.yaml").exists():
+            return
+        from bore_sim.mission.bagio import read_record, topic_counts
+        from bore_sim.mission.summary import compute_summary, format_table
+
+        resolved = self.cfg.resolved()
+        dt = 1.0 / resolved["control_rate_hz"]
+        try:
+            rec = read_record(bag, dt)
+            summary = compute_summary(
+                rec, holding_force=resolved["holding_force_n"], cycles_target=resolved["cycles"]
+            )
+        except Exception as exc:  # noqa: BLE001 - a summary of a broken run must not hide the cause
+            self.error(f"could not summarise the bag: {type(exc).__name__}: {exc}")
+            return
+        now = time.monotonic()
+        t0 = self.t_mission_start or now
+        t1 = self.t_mission_end or now
+        summary["mission_wall_time_s"] = round(t1 - t0, 3)
+        summary["wall_time_s"] = round(t1 - t0, 3)
+        summary["startup_wall_time_s"] = round(t0 - self.t_start, 3)
+        sim_t = summary.get("sim_time_s") or 0.0
+        summary["real_time_factor"] = round(sim_t / (t1 - t0), 3) if t1 > t0 else None
+        peak = getattr(self, "own_peak_kb", vm_hwm_kb())
+        if self.supervisor is not None:
+            peak += self.supervisor.peak_rss_kb()
+        summary["peak_rss_mb"] = round(peak / 1024.0, 1)
+        summary["run"] = {
+            "exit_code": code,
+            "mode": "composed" if self.composed else "processes",
+            "executor": self.executor_kind,
+            "mission": resolved,
+            "nodes": {
+                s.name: {"executable": f"{s.package}/{s.executable}", "parameters": s.parameters}
+                for s in self.specs
+            },
+            "node_exit_codes": exit_codes,
+            "died": None
+            if died is None
+            else {"node": died.name, "exit_code": died.code, "stderr": died.stderr},
+            "topic_counts": topic_counts(bag),
+            "bag": str(bag),
+        }
+        (self.out / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=False) + "\n")
+        if write_plots:
+            try:
+                from bore_sim.mission.plots import plot_all
+
+                plot_all(
+                    rec.slice(min(rec.n, (summary["mission_end_tick"] or rec.n) + 1 - int(rec.tick[0])))
+                    if rec.n
+                    else rec,
+                    self.out,
+                )
+            except Exception as exc:  # noqa: BLE001
+                self.error(f"could not plot: {type(exc).__name__}: {exc}")
+        if not self.quiet:
+            print(format_table(summary), file=self.stream, flush=True)
+        print(f"output: {self.out.resolve()}", file=self.stream, flush=True)
+
+
+# --------------------------------------------------------------------------- command line
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="bringup",
+        description="Start the whole bore propagator graph (simulator, gait, five controllers), run the "
+        "mission until DONE, record an MCAP bag, write summary.json and the figures.",
+    )
+    p.add_argument("--cycles", type=int, help="gait cycles (default: gains.yaml, 3 = the paper's scenario)")
+    p.add_argument("--anchoring-force", type=float, help="pad normal force target, N (default 250)")
+    p.add_argument(
+        "--youngs-modulus", type=float, help="soil composite Young's modulus E*, Pa (default 2.188e6)"
+    )
+    p.add_argument("--friction", type=float, help="pad-soil friction coefficient (default robot.yaml)")
+    p.add_argument("--feed-rate", type=float, help="mission feed rate, m/s (default 2e-4)")
+    p.add_argument("--clock-mode", choices=("lockstep", "realtime"), default="lockstep")
+    p.add_argument("--control-rate", type=float, help="control rate, Hz (default 100)")
+    p.add_argument("--physics-rate", type=float, help="physics rate, Hz (default: the simulator's)")
+    p.add_argument("--out", type=Path, help="output folder (default runs/<timestamp>)")
+    p.add_argument("--quiet", action="store_true", help="no progress, no table (the output path is printed)")
+    p.add_argument(
+        "--composed",
+        action="store_true",
+        help="all nodes in this process, one executor, still over ROS topics",
+    )
+    p.add_argument("--max-wall-time", type=float, help="give up after this many wall seconds (exit 4)")
+    p.add_argument("--connect-timeout", type=float, default=60.0, help="wall seconds to wait for the graph")
+    p.add_argument(
+        "--executor",
+        choices=("events", "single"),
+        default="events",
+        help="executor of this process (recorder; composed: every node)",
+    )
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    p.add_argument(
+        "-p",
+        "--param",
+        action="append",
+        default=[],
+        metavar="NODE:NAME:=VALUE",
+        help="extra node parameter, e.g. simulator:command_timeout:=2.0 (repeatable)",
+    )
+    return p
+
+
+def _parse_extra(items: list[str]) -> dict[str, dict[str, Any]]:
+    import yaml
+
+    out: dict[str, dict[str, Any]] = {}
+    for item in items:
+        node, _, rest = item.partition(":")
+        name, sep, value = rest.partition(":=")
+        if not node or not name or not sep:
+            raise ValueError(f"-p {item!r}: expected NODE:NAME:=VALUE")
+        out.setdefault(node, {})[name] = yaml.safe_load(value)
+    return out
+
+
+def default_out_dir() -> Path:
+    stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
+    return Path("runs") / stamp
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    try:
+        extra = _parse_extra(args.param)
+    except ValueError as exc:
+        print(f"bringup: {exc}", file=sys.stderr)
+        return EXIT_BAD_PARAMETERS
+    cfg = MissionConfig(
+        cycles=args.cycles,
+        anchoring_force=args.anchoring_force,
+        youngs_modulus=args.youngs_modulus,
+        friction=args.friction,
+        feed_rate=args.feed_rate,
+        clock_mode=args.clock_mode,
+        control_rate=args.control_rate,
+        physics_rate=args.physics_rate,
+        extra_parameters=extra,
+    )
+    problems = cfg.validate()
+    if problems:
+        print("bringup: refusing to start, bad parameters:\n  " + "\n  ".join(problems), file=sys.stderr)
+        return EXIT_BAD_PARAMETERS
+    out = args.out if args.out is not None else default_out_dir()
+    if (out / "bag").exists():
+        print(f"bringup: {out}/bag exists already; choose a fresh --out", file=sys.stderr)
+        return EXIT_BAD_PARAMETERS
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    b = Bringup(
+        cfg,
+        out,
+        composed=args.composed,
+        quiet=args.quiet,
+        max_wall_time=args.max_wall_time,
+        connect_timeout=args.connect_timeout,
+        executor=args.executor,
+        plots=not args.no_plots,
+    )
+    b.install_signal_handlers()
+    return b.run()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,277 @@
+"""The mission in one process with no middleware: BoreWorld + control laws + GaitStateMachine.
+
+The same core code the nodes call, in the same order as the lockstep protocol of DESIGN.md, so
+the outcome equals the graph's (a test compares the summaries):
+
+tick k: the world's states of tick k (what the simulator publishes) -> the gait steps once on
+them (activation k) -> each controller computes its command from its state of tick k and the
+activation of tick k-1 (HOLD at k = 0) -> the commands pass the simulator's command check ->
+the world steps. The gait is started before tick 0, as bringup does.
+
+Each controller below mirrors the ``compute`` of its node in ``bore_control.*_node`` line for line
+(what the node does between message and control law); everything else is the shared core.
+
+``python -m bore_sim.mission.inprocess --out DIR`` runs it and writes ``summary.json`` (and the
+figures with ``--plots``), for the benchmark.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from bore_sim.mission.record import MissionRecord, RecordBuilder
+
+STATE_DONE = 7
+STATE_DRILLING = 2
+
+
+@dataclass
+class ActivationSnapshot:
+    """The fields of bore_msgs/Activation the controllers read (a copy of one gait step)."""
+
+    tick: int
+    state: int
+    cycle: int
+    dpm: int
+    fam: int
+    bpm: int
+    bam: int
+    drill_on: bool
+    propulsion_enabled: bool
+    feed_rate: float
+
+
+def stamp_seconds(tick: int, control_rate: float) -> float:
+    """Sim time of tick k as the gait node reads it from a header stamp (sec + nanosec * 1e-9)."""
+    ns = int(round(tick * 1e9 / control_rate))
+    sec, nanosec = divmod(ns, 1_000_000_000)
+    return sec + nanosec * 1e-9
+
+
+@dataclass
+class InProcessResult:
+    record: MissionRecord
+    wall_time_s: float
+    ticks: int
+    reached_done: bool
+
+
+def build(
+    *,
+    cycles: int | None = None,
+    anchoring_force: float | None = None,
+    youngs_modulus: float | None = None,
+    friction: float | None = None,
+    feed_rate: float | None = None,
+    control_rate: float | None = None,
+    physics_rate: float | None = None,
+) -> tuple[Any, Any, Any, dict[str, Any], float]:
+    """World, gait, parameters and controllers, configured like bringup configures the nodes."""
+    from bore_control.config import load_gains, load_robot_params, with_overrides
+    from bore_control.control_laws import AnchorControl, DrillControl, PropulsionControl
+    from bore_control.gait import GaitStateMachine
+
+    from bore_sim.world import BoreWorld
+
+    robot = load_robot_params()
+    gains = load_gains()
+    g: dict[str, Any] = {}
+    if cycles is not None:
+        g["gait__cycles"] = int(cycles)
+    if anchoring_force is not None:
+        g["gait__anchoring_force"] = float(anchoring_force)
+    if feed_rate is not None:
+        g["gait__mission_feed_rate"] = float(feed_rate)
+    if control_rate is not None:
+        g["control_rate"] = float(control_rate)
+    if g:
+        gains = with_overrides(gains, **g)
+    if friction is not None:
+        robot = with_overrides(robot, soil__friction_coefficient=float(friction))
+    rate = gains.control_rate
+    kwargs: dict[str, Any] = {"control_rate": rate, "gains": gains}
+    if physics_rate is not None:
+        kwargs["physics_rate"] = float(physics_rate)
+    if youngs_modulus is not None:
+        kwargs["youngs_modulus"] = float(youngs_modulus)
+    world = BoreWorld(robot, **kwargs)
+    gait = GaitStateMachine(robot, gains)
+    force = gains.gait.anchoring_force
+    laws = {
+        "ehm": DrillControl(robot, gains),
+        "dpm": PropulsionControl(robot, gains, "dpm"),
+        "fam": AnchorControl(robot, gains, "fam", anchoring_force=force),
+        "bpm": PropulsionControl(robot, gains, "bpm"),
+        "bam": AnchorControl(robot, gains, "bam", anchoring_force=force),
+    }
+    return world, gait, (robot, gains), laws, rate
+
+
+def run_mission(max_sim_time: float = 2000.0, record: bool = True, **overrides: Any) -> InProcessResult:
+    """Run the mission to DONE (or ``max_sim_time``)."""
+    from bore_control.gait import GaitInputs
+
+    from bore_sim.world import MODULE_JOINTS, check_command, joint_speed_limits
+
+    world, gait, (robot, gains), laws, rate = build(**overrides)
+    dt = 1.0 / rate
+    limits = joint_speed_limits(robot)
+    builder = RecordBuilder(dt)
+    inputs = GaitInputs()
+    ok, message = gait.start()
+    if not ok:
+        raise RuntimeError(f"gait did not start: {message}")
+    prev: ActivationSnapshot | None = None
+    max_ticks = int(round(max_sim_time * rate))
+    t0 = time.perf_counter()
+    k = 0
+    reached = False
+    ehm_law, dpm_law, fam_law, bpm_law, bam_law = (laws[m] for m in ("ehm", "dpm", "fam", "bpm", "bam"))
+    while k <= max_ticks:
+        st = world.module_states()
+        now = stamp_seconds(k, rate)
+        # --- gait (gait_node._on_*: inputs, then one step when all five states of tick k are in)
+        inputs.drill_speed = st.ehm.speed
+        inputs.dpm_position = st.dpm.position
+        inputs.bpm_position = st.bpm.position
+        inputs.fam_force[0], inputs.fam_force[1] = (
+            float(st.fam.normal_force[0]),
+            float(st.fam.normal_force[1]),
+        )
+        inputs.bam_force[0], inputs.bam_force[1] = (
+            float(st.bam.normal_force[0]),
+            float(st.bam.normal_force[1]),
+        )
+        for i in range(5):
+            inputs.stamps[i] = now
+        out = gait.step(inputs, now)
+        act = ActivationSnapshot(
+            k,
+            int(out.state),
+            int(out.cycle),
+            int(out.dpm),
+            int(out.fam),
+            int(out.bpm),
+            int(out.bam),
+            bool(out.drill_on),
+            bool(out.propulsion_enabled),
+            float(out.feed_rate),
+        )
+        # --- controllers (the nodes' compute), with the activation of tick k-1
+        a = prev
+        ehm_law.update(a is not None and a.drill_on, st.ehm.speed, dt)
+        cmd_ehm = [ehm_law.joint_velocity]
+        pm_cmd = {}
+        for m, law, s in (("dpm", dpm_law, st.dpm), ("bpm", bpm_law, st.bpm)):
+            if a is None:
+                law.update(0, False, s.position, dt)
+            else:
+                limit = a.feed_rate if (m == "dpm" and a.state == STATE_DRILLING) else None
+                law.update(getattr(a, m), a.propulsion_enabled, s.position, dt, limit)
+            pm_cmd[m] = [law.joint_velocity]
+        am_cmd = {}
+        for m, law, s in (("fam", fam_law, st.fam), ("bam", bam_law, st.bam)):
+            act_m = 0 if a is None else getattr(a, m)
+            pos = [float(s.pad_position[0]), float(s.pad_position[1])]
+            force = [float(s.normal_force[0]), float(s.normal_force[1])]
+            law.update(act_m, pos, force, dt)
+            am_cmd[m] = list(law.joint_velocity)
+        raw = {
+            "ehm": cmd_ehm,
+            "dpm": pm_cmd["dpm"],
+            "fam": am_cmd["fam"],
+            "bpm": pm_cmd["bpm"],
+            "bam": am_cmd["bam"],
+        }
+        # --- the simulator's command check
+        commands: dict[str, tuple[float, ...]] = {}
+        for m, values in raw.items():
+            check = check_command(m, MODULE_JOINTS[m], values, limits)
+            if check.velocities is not None:
+                commands[m] = check.velocities
+        if record:
+            p = st.positions
+            builder.add_positions(k, p.ehm, p.dpm, p.fam, p.bpm, p.bam, p.face, p.lateral_offset)
+            builder.add_activation(k, act.state, act.cycle, act.dpm, act.fam, act.bpm, act.bam)
+            for m in ("fam", "bam"):
+                s = getattr(st, m)
+                builder.add_anchor(
+                    m,
+                    k,
+                    s.pad_position,
+                    s.pad_velocity,
+                    s.normal_force,
+                    s.axial_friction,
+                    s.slipping,
+                    s.axial_position,
+                )
+                builder.add_command(m, k, raw[m])
+            for m in ("dpm", "bpm"):
+                s = getattr(st, m)
+                builder.add_propulsion(m, k, s.position, s.velocity, s.axial_position)
+                builder.add_command(m, k, raw[m])
+            builder.add_drill(k, st.ehm.speed, st.ehm.feed_force, st.ehm.cutting_torque, st.ehm.face_position)
+            builder.add_status(k, st.body_wall_contact_ticks, 0)
+        if prev is not None and prev.state == STATE_DONE:
+            reached = True  # tick k is the first with DONE in force: the summary's window ends here
+            break
+        world.step(commands)
+        prev = act
+        k += 1
+    wall = time.perf_counter() - t0
+    world.close()
+    return InProcessResult(builder.build(), wall, k + 1, reached)
+
+
+def main(argv: list[str] | None = None) -> int:
+    from bore_sim.mission.processes import vm_hwm_kb
+    from bore_sim.mission.summary import compute_summary, format_table
+
+    p = argparse.ArgumentParser(prog="inprocess", description="The mission without middleware (benchmark c).")
+    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--cycles", type=int)
+    p.add_argument("--anchoring-force", type=float)
+    p.add_argument("--youngs-modulus", type=float)
+    p.add_argument("--friction", type=float)
+    p.add_argument("--feed-rate", type=float)
+    p.add_argument("--plots", action="store_true")
+    p.add_argument("--quiet", action="store_true")
+    args = p.parse_args(argv)
+    from bore_control.config import load_gains
+
+    res = run_mission(
+        cycles=args.cycles,
+        anchoring_force=args.anchoring_force,
+        youngs_modulus=args.youngs_modulus,
+        friction=args.friction,
+        feed_rate=args.feed_rate,
+    )
+    gains = load_gains()
+    cycles = args.cycles if args.cycles is not None else gains.gait.cycles
+    summary = compute_summary(res.record, holding_force=gains.gait.holding_force, cycles_target=cycles)
+    summary["wall_time_s"] = round(res.wall_time_s, 3)
+    summary["mission_wall_time_s"] = round(res.wall_time_s, 3)
+    sim = summary["sim_time_s"] or 0.0
+    summary["real_time_factor"] = round(sim / res.wall_time_s, 3) if res.wall_time_s > 0 else None
+    summary["peak_rss_mb"] = round(vm_hwm_kb() / 1024.0, 1)
+    summary["run"] = {"mode": "inprocess", "ticks": res.ticks}
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    if args.plots:
+        from bore_sim.mission.plots import plot_all
+
+        plot_all(res.record, args.out)
+    if not args.quiet:
+        print(format_table(summary))
+    print(f"output: {args.out.resolve()}")
+    return 0 if res.reached_done else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
