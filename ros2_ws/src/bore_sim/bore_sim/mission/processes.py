@@ -35,6 +35,7 @@ class NodeSpec:
     module: str  # Python module with main(), the fallback before installation
     parameters: dict[str, Any] = field(default_factory=dict)
     critical: bool = True  # its death ends the mission
+    command: list[str] | None = None  # explicit command (tests, wrappers); None: resolve the executable
 
 
 def resolve_executable(package: str, executable: str, module: str | None = None) -> list[str]:
@@ -215,8 +216,11 @@ class Supervisor:
         self.children: list[Child] = []
 
     def start(self, spec: NodeSpec, extra_args: Sequence[str] = ()) -> Child:
-        command = resolve_executable(spec.package, spec.executable, spec.module)
-        command = command + list(extra_args) + ros_arguments(spec.name, spec.parameters)
+        if spec.command is not None:
+            command = list(spec.command) + list(extra_args)
+        else:
+            command = resolve_executable(spec.package, spec.executable, spec.module)
+            command = command + list(extra_args) + ros_arguments(spec.name, spec.parameters)
         child = Child(spec, command, self.log_dir, self.env)
         self.children.append(child)
         return child
