@@ -45,11 +45,20 @@ class Harness:
         self.activations: list[Activation] = []
         self.statuses: list[GaitStatus] = []
         self.pubs: dict[str, Any] = {}
-        for module, kind in (("ehm", DrillState), ("dpm", PropulsionState), ("fam", AnchorState),
-                             ("bpm", PropulsionState), ("bam", AnchorState)):
+        for module, kind in (
+            ("ehm", DrillState),
+            ("dpm", PropulsionState),
+            ("fam", AnchorState),
+            ("bpm", PropulsionState),
+            ("bam", AnchorState),
+        ):
             self.pubs[module] = self.node.create_publisher(kind, f"/{module}/state", STATE_QOS)
-            self.node.create_subscription(VelocityCommand, f"/{module}/command",
-                                          lambda m, mod=module: self.commands[mod].append(m), STATE_QOS)
+            self.node.create_subscription(
+                VelocityCommand,
+                f"/{module}/command",
+                lambda m, mod=module: self.commands[mod].append(m),
+                STATE_QOS,
+            )
         self.act_pub = self.node.create_publisher(Activation, "/gait/activation", LATCHED_QOS)
         self.node.create_subscription(Activation, "/gait/activation", self.activations.append, LATCHED_QOS)
         self.node.create_subscription(GaitStatus, "/gait/status", self.statuses.append, LATCHED_QOS)
@@ -70,7 +79,7 @@ class Harness:
         assert until(lambda: self.node.count_publishers(topic) > 0, timeout), f"nobody publishes {topic}"
 
     def ready(self, module: str) -> None:
-        """The controller of ``module`` is matched both ways: its state and activation reach it, its command us."""
+        """The controller of ``module`` is matched both ways: state and activation in, command out."""
         self.wait_subscribed(self.pubs[module])
         self.wait_subscribed(self.act_pub)
         self.wait_publisher(f"/{module}/command")
@@ -239,7 +248,12 @@ def test_gait_node_steps_on_complete_ticks(spawn: Callable[..., Any], harness: H
     tick(0, ("bam",))
     assert until(lambda: [a for a in harness.activations if a.tick == 0]), proc.output()
     act0 = next(a for a in harness.activations if a.tick == 0)
-    assert act0.state == Activation.STATE_ENGAGING and (act0.fam, act0.bam, act0.dpm, act0.bpm) == (1, 1, 0, 0)
+    assert act0.state == Activation.STATE_ENGAGING and (act0.fam, act0.bam, act0.dpm, act0.bpm) == (
+        1,
+        1,
+        0,
+        0,
+    )
     dwell = round(GAINS.gait.anchor_dwell * GAINS.control_rate)
     for k in range(1, dwell + 3):
         tick(k)
@@ -282,8 +296,9 @@ def test_gait_node_steps_on_complete_ticks(spawn: Callable[..., Any], harness: H
         ("gait_node", ["anchoring_force:=10.0"], ["release_force"]),
     ],
 )
-def test_bad_parameters_exit_nonzero(spawn: Callable[..., Any], module: str, params: list[str],
-                                     expect: list[str]) -> None:
+def test_bad_parameters_exit_nonzero(
+    spawn: Callable[..., Any], module: str, params: list[str], expect: list[str]
+) -> None:
     proc = start(spawn, module, *params)
     rc = proc.wait(timeout=DEADLINE)
     out = proc.output()

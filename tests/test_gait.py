@@ -58,10 +58,16 @@ class Driver:
     def to(self, state: GaitState) -> None:
         """Drive the nominal gait from IDLE to ``state``."""
         self.sm.start()
-        order = [GaitState.ENGAGING, GaitState.DRILLING, GaitState.ELONGATING_BPM, GaitState.LOCKING_FAM,
-                 GaitState.CONTRACTING_BPM, GaitState.LOCKING_BAM]
+        order = [
+            GaitState.ENGAGING,
+            GaitState.DRILLING,
+            GaitState.ELONGATING_BPM,
+            GaitState.LOCKING_FAM,
+            GaitState.CONTRACTING_BPM,
+            GaitState.LOCKING_BAM,
+        ]
         self.step()
-        for s in order[1:order.index(state) + 1]:
+        for s in order[1 : order.index(state) + 1]:
             self.satisfy(self.sm.state)
             self.run_until(s)
 
@@ -96,8 +102,17 @@ def test_table_matches_paper() -> None:
 
 
 def test_state_values_match_activation_msg_constants() -> None:
-    names = ["IDLE", "ENGAGING", "DRILLING", "ELONGATING_BPM", "LOCKING_FAM", "CONTRACTING_BPM", "LOCKING_BAM",
-             "DONE", "SAFE_HOLD"]
+    names = [
+        "IDLE",
+        "ENGAGING",
+        "DRILLING",
+        "ELONGATING_BPM",
+        "LOCKING_FAM",
+        "CONTRACTING_BPM",
+        "LOCKING_BAM",
+        "DONE",
+        "SAFE_HOLD",
+    ]
     assert [GaitState[n].value for n in names] == list(range(9))
 
 
@@ -210,8 +225,12 @@ def test_done_after_cycles() -> None:
     d = Driver(with_overrides(GAINS, gait__cycles=2))
     d.to(GaitState.DRILLING)
     for cycle in range(2):
-        for s in (GaitState.ELONGATING_BPM, GaitState.LOCKING_FAM, GaitState.CONTRACTING_BPM,
-                  GaitState.LOCKING_BAM):
+        for s in (
+            GaitState.ELONGATING_BPM,
+            GaitState.LOCKING_FAM,
+            GaitState.CONTRACTING_BPM,
+            GaitState.LOCKING_BAM,
+        ):
             d.satisfy(d.sm.state)
             d.run_until(s)
         d.satisfy(GaitState.LOCKING_BAM)

@@ -8,8 +8,9 @@ import pytest
 from bore_control.pid import PID
 
 
-def simulate_first_order(pid: PID, reference: float, gain: float, tau: float, dt: float, steps: int,
-                         y0: float = 0.0) -> list[float]:
+def simulate_first_order(
+    pid: PID, reference: float, gain: float, tau: float, dt: float, steps: int, y0: float = 0.0
+) -> list[float]:
     """Closed loop with the plant dy/dt = (gain*u - y)/tau (exact ZOH), returns the measurements."""
     y = y0
     a = math.exp(-dt / tau)
@@ -21,8 +22,9 @@ def simulate_first_order(pid: PID, reference: float, gain: float, tau: float, dt
     return out
 
 
-def simulate_integrator(pid: PID, reference: float, gain: float, dt: float, steps: int,
-                        y0: float = 0.0) -> tuple[list[float], list[float]]:
+def simulate_integrator(
+    pid: PID, reference: float, gain: float, dt: float, steps: int, y0: float = 0.0
+) -> tuple[list[float], list[float]]:
     """Closed loop with the plant dy/dt = gain*u (a velocity-commanded joint), returns y and u."""
     y = y0
     ys, us = [], []

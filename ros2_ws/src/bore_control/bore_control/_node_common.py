@@ -23,12 +23,16 @@ from bore_control.config import ParameterError
 
 #: /<module>/state, /<module>/command, /joint_states: reliable, keep last 10 (DESIGN.md).
 STATE_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
+    reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
 #: /gait/activation and /gait/status: reliable, transient local, keep last 1.
 LATCHED_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
 
@@ -50,8 +54,14 @@ def describe_range(meta: dict) -> str:
     return f"{left}{_fmt(meta['lo'])}, {_fmt(meta['hi'])}{right}"
 
 
-def declare(node: Node, name: str, default: Any, description: str, meta: dict | None = None,
-            choices: tuple[str, ...] | None = None) -> Any:
+def declare(
+    node: Node,
+    name: str,
+    default: Any,
+    description: str,
+    meta: dict | None = None,
+    choices: tuple[str, ...] | None = None,
+) -> Any:
     """Declare a parameter with a descriptor (and range) and return its value, validated.
 
     Raises ConfigurationError naming the parameter, its value and the valid range or type.
@@ -62,9 +72,13 @@ def declare(node: Node, name: str, default: Any, description: str, meta: dict | 
         if isinstance(default, bool):
             pass
         elif isinstance(default, int):
-            descriptor.integer_range = [IntegerRange(from_value=int(lo), to_value=int(min(hi, 2**62)), step=1)]
+            descriptor.integer_range = [
+                IntegerRange(from_value=int(lo), to_value=int(min(hi, 2**62)), step=1)
+            ]
         elif isinstance(default, float) and math.isfinite(lo) and math.isfinite(hi):
-            descriptor.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)]
+            descriptor.floating_point_range = [
+                FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)
+            ]
         descriptor.additional_constraints = f"valid range {describe_range(meta)}"
     elif choices is not None:
         descriptor.additional_constraints = f"one of {', '.join(choices)}"
@@ -73,8 +87,11 @@ def declare(node: Node, name: str, default: Any, description: str, meta: dict | 
         value = node.declare_parameter(name, default, descriptor).value
     except ParameterException as exc:
         given = _override_value(node, name)
-        hint = f"valid range {describe_range(meta)}" if meta is not None else (
-            f"valid values {', '.join(choices)}" if choices else f"expected {kind}")
+        hint = (
+            f"valid range {describe_range(meta)}"
+            if meta is not None
+            else (f"valid values {', '.join(choices)}" if choices else f"expected {kind}")
+        )
         raise ConfigurationError(
             f"parameter {name} = {given!r}: invalid ({type(exc).__name__}); expected {kind}, {hint}"
         ) from None
@@ -82,7 +99,9 @@ def declare(node: Node, name: str, default: Any, description: str, meta: dict | 
         lo_ok = value > meta["lo"] if meta.get("lo_open") else value >= meta["lo"]
         hi_ok = value < meta["hi"] if meta.get("hi_open") else value <= meta["hi"]
         if not (isinstance(value, (int, float)) and math.isfinite(value) and lo_ok and hi_ok):
-            raise ConfigurationError(f"parameter {name} = {value!r}: out of range, valid range {describe_range(meta)}")
+            raise ConfigurationError(
+                f"parameter {name} = {value!r}: out of range, valid range {describe_range(meta)}"
+            )
     if choices is not None and value not in choices:
         raise ConfigurationError(f"parameter {name} = {value!r}: unknown, valid values {', '.join(choices)}")
     return value
@@ -108,8 +127,13 @@ def declare_section(node: Node, section: Any, prefix: str = "", skip: tuple[str,
         if f.name in skip:
             continue
         default = getattr(section, f.name)
-        value = declare(node, prefix + f.name, default, f"{type(section).__name__}.{f.name} (default from the file)",
-                        meta=dict(f.metadata) if f.metadata else None)
+        value = declare(
+            node,
+            prefix + f.name,
+            default,
+            f"{type(section).__name__}.{f.name} (default from the file)",
+            meta=dict(f.metadata) if f.metadata else None,
+        )
         if value != default:
             changes[f.name] = float(value) if isinstance(default, float) else value
     return changes
@@ -174,7 +198,7 @@ def _executor() -> Any:
 
 
 def node_name_for(args: list[str] | None, suffix: str, default: str, valid: tuple[str, ...]) -> str:
-    """``<module>_<suffix>`` if the command line sets ``-p module:=<module>`` to a valid module, else ``default``.
+    """``<module>_<suffix>`` if the command line sets ``-p module:=<module>`` (a valid one), else ``default``.
 
     Two controllers of the same kind (FAM and BAM) then get distinct node names without a remap.
     """
@@ -213,15 +237,26 @@ class LockstepController(Node):
         self._Activation = Activation
         self.robot = load_robot_params()
         self.gains = load_gains()
-        module = declare(self, "module", self.MODULES[0], f"module this {self.KIND} drives", choices=self.MODULES)
+        module = declare(
+            self, "module", self.MODULES[0], f"module this {self.KIND} drives", choices=self.MODULES
+        )
         self.module = module
         gains_meta = {f.name: dict(f.metadata) for f in dataclasses.fields(type(self.gains))}
-        rate = declare(self, "control_rate", self.gains.control_rate, "control rate (Hz): dt = 1/control_rate",
-                       meta=gains_meta["control_rate"])
+        rate = declare(
+            self,
+            "control_rate",
+            self.gains.control_rate,
+            "control rate (Hz): dt = 1/control_rate",
+            meta=gains_meta["control_rate"],
+        )
         self.dt = 1.0 / rate
         self.activation_wait = declare(
-            self, "activation_wait", 0.5, "wall seconds to wait for the activation of tick k-1",
-            meta={"lo": 0.0, "hi": 60.0, "lo_open": True, "hi_open": False})
+            self,
+            "activation_wait",
+            0.5,
+            "wall seconds to wait for the activation of tick k-1",
+            meta={"lo": 0.0, "hi": 60.0, "lo_open": True, "hi_open": False},
+        )
         self.lockstep = declare(self, "lockstep", True, "lockstep protocol (false: simulator real-time mode)")
         self.configure()  # subclass: parameters and control law
 
@@ -237,8 +272,9 @@ class LockstepController(Node):
         self._cmd.module = module
         self._cmd.joint_names = list(self.joint_names())
         self._pub = self.create_publisher(VelocityCommand, f"/{module}/command", STATE_QOS)
-        self._wait_timer = self.create_timer(self.activation_wait, self._on_wait_timeout, clock=steady_clock(),
-                                             autostart=False)
+        self._wait_timer = self.create_timer(
+            self.activation_wait, self._on_wait_timeout, clock=steady_clock(), autostart=False
+        )
         self.create_subscription(Activation, "/gait/activation", self._on_activation, LATCHED_QOS)
         self.create_subscription(self.STATE_TYPE, f"/{module}/state", self._on_state, STATE_QOS)
         self.get_logger().info(f"{module} {self.KIND} ready (dt {self.dt:g} s, lockstep {self.lockstep})")
@@ -271,7 +307,9 @@ class LockstepController(Node):
             self.dropped_activations += 1
             self.get_logger().warn(
                 f"dropped activation of tick {msg.tick} with non-finite feed_rate "
-                f"({self.dropped_activations} so far)", throttle_duration_sec=WARN_THROTTLE)
+                f"({self.dropped_activations} so far)",
+                throttle_duration_sec=WARN_THROTTLE,
+            )
             return
         if msg.tick < self._activation_tick:
             return
@@ -293,12 +331,14 @@ class LockstepController(Node):
             self.dropped_states += 1
             self.get_logger().warn(
                 f"dropped /{self.module}/state of tick {msg.tick} holding NaN or inf; sent hold "
-                f"({self.dropped_states} dropped so far)", throttle_duration_sec=WARN_THROTTLE)
+                f"({self.dropped_states} dropped so far)",
+                throttle_duration_sec=WARN_THROTTLE,
+            )
             self.hold()
             self._publish(msg)
             return
         tick = msg.tick
-        if (self.lockstep and tick > 0 and self._activation_tick + 1 < tick and not self._gait_lost):
+        if self.lockstep and tick > 0 and self._activation_tick + 1 < tick and not self._gait_lost:
             self._pending = msg
             self._wait_timer.reset()
             return
@@ -314,7 +354,9 @@ class LockstepController(Node):
         self.get_logger().warn(
             f"no activation of tick >= {pending.tick - 1} within {self.activation_wait:g} s: using "
             f"{'the last known activation' if self._activation is not None else 'HOLD'} "
-            f"({self.activation_timeouts} timeouts so far)", throttle_duration_sec=WARN_THROTTLE)
+            f"({self.activation_timeouts} timeouts so far)",
+            throttle_duration_sec=WARN_THROTTLE,
+        )
         self._answer(pending)
 
     def _answer(self, msg: Any) -> None:

@@ -35,8 +35,12 @@ class AnchorControllerNode(LockstepController):
     def configure(self) -> None:
         changes = declare_section(self, self.gains.anchor)
         gains = with_overrides(self.gains, **{f"anchor__{k}": v for k, v in changes.items()})
-        meta = next(dict(f.metadata) for f in GaitParams.__dataclass_fields__.values() if f.name == "anchoring_force")
-        force = declare(self, "anchoring_force", gains.gait.anchoring_force, "pad normal force target (N)", meta=meta)
+        meta = next(
+            dict(f.metadata) for f in GaitParams.__dataclass_fields__.values() if f.name == "anchoring_force"
+        )
+        force = declare(
+            self, "anchoring_force", gains.gait.anchoring_force, "pad normal force target (N)", meta=meta
+        )
         self.gains = gains
         self.law = AnchorControl(self.robot, gains, self.module, anchoring_force=force)
         self._attr = self.module  # Activation field of this module

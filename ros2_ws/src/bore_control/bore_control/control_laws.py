@@ -43,7 +43,9 @@ class AnchorControl:
     Pads never drive beyond their stroke.
     """
 
-    def __init__(self, robot: RobotParams, gains: Gains, module: str, anchoring_force: float | None = None) -> None:
+    def __init__(
+        self, robot: RobotParams, gains: Gains, module: str, anchoring_force: float | None = None
+    ) -> None:
         section = robot.anchor(module)  # raises ValueError on an unknown module
         self.module = module
         self.ratio = robot.transmission.anchor_ratio
@@ -59,8 +61,14 @@ class AnchorControl:
         self.anchoring_force = force
         limits = (-self.max_motor_speed, self.max_motor_speed)
         self.pids = [
-            PID(g.kp, g.ki, g.kd, output_limits=limits, derivative_filter_tau=g.derivative_filter_tau,
-                antiwindup="clamping")
+            PID(
+                g.kp,
+                g.ki,
+                g.kd,
+                output_limits=limits,
+                derivative_filter_tau=g.derivative_filter_tau,
+                antiwindup="clamping",
+            )
             for _ in range(2)
         ]
         self.mode: int | None = None
@@ -73,7 +81,9 @@ class AnchorControl:
             self.motor_velocity[i] = 0.0
             self.joint_velocity[i] = 0.0
 
-    def update(self, activation: int, pad_position: list[float], normal_force: list[float], dt: float) -> list[float]:
+    def update(
+        self, activation: int, pad_position: list[float], normal_force: list[float], dt: float
+    ) -> list[float]:
         """One control step; returns (and stores) the two joint velocities (m/s, outward +)."""
         if activation != self.mode:
             _check_activation(activation)
@@ -123,8 +133,14 @@ class PropulsionControl:
                 f"(valid range [0, {(section.stroke_max - section.stroke_min) / 2:g}))"
             )
         g = gains.propulsion
-        self.pid = PID(g.kp, g.ki, g.kd, output_limits=(-self.max_motor_speed, self.max_motor_speed),
-                       derivative_filter_tau=g.derivative_filter_tau, antiwindup="clamping")
+        self.pid = PID(
+            g.kp,
+            g.ki,
+            g.kd,
+            output_limits=(-self.max_motor_speed, self.max_motor_speed),
+            derivative_filter_tau=g.derivative_filter_tau,
+            antiwindup="clamping",
+        )
         self.mode: int | None = None
         self.motor_velocity = 0.0
         self.joint_velocity = 0.0
@@ -142,8 +158,14 @@ class PropulsionControl:
             return self.min_target
         return None
 
-    def update(self, activation: int, propulsion_enabled: bool, position: float, dt: float,
-               speed_limit: float | None = None) -> float:
+    def update(
+        self,
+        activation: int,
+        propulsion_enabled: bool,
+        position: float,
+        dt: float,
+        speed_limit: float | None = None,
+    ) -> float:
         """One control step; returns (and stores) the joint velocity (m/s, elongating +)."""
         mode = activation if propulsion_enabled else HOLD
         if mode != self.mode:
@@ -180,8 +202,14 @@ class DrillControl:
         self.max_motor_speed = robot.transmission.drill_motor_max_speed
         self.drilling_speed = robot.drilling.drilling_speed
         g = gains.drill
-        self.pid = PID(g.kp, g.ki, g.kd, output_limits=(-self.max_motor_speed, self.max_motor_speed),
-                       reference_filter_tau=g.reference_filter_tau, antiwindup="back_calculation")
+        self.pid = PID(
+            g.kp,
+            g.ki,
+            g.kd,
+            output_limits=(-self.max_motor_speed, self.max_motor_speed),
+            reference_filter_tau=g.reference_filter_tau,
+            antiwindup="back_calculation",
+        )
         self.motor_velocity = 0.0
         self.joint_velocity = 0.0
         self.pid.reset(measurement=0.0, reference=0.0)

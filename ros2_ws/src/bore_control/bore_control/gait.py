@@ -237,13 +237,18 @@ class GaitStateMachine:
         if self.stale_module and state in RUNNING_STATES:
             self.pause(f"stale input: /{self.stale_module}/state")
         elif state == GaitState.ENGAGING:
-            if self._dwell(self.anchor_anchored(inputs.fam_force) and self.anchor_anchored(inputs.bam_force), now):
+            if self._dwell(
+                self.anchor_anchored(inputs.fam_force) and self.anchor_anchored(inputs.bam_force), now
+            ):
                 self._enter(GaitState.DRILLING, "both anchors anchored")
         elif state == GaitState.DRILLING:
             if inputs.dpm_position >= self.dpm_max - self.tol:
                 self._enter(GaitState.ELONGATING_BPM, "DPM at drilling stroke")
         elif state == GaitState.ELONGATING_BPM:
-            if inputs.bpm_position >= self.bpm_max - self.tol and inputs.dpm_position <= self.dpm_min + self.tol:
+            if (
+                inputs.bpm_position >= self.bpm_max - self.tol
+                and inputs.dpm_position <= self.dpm_min + self.tol
+            ):
                 self._enter(GaitState.LOCKING_FAM, "BPM elongated, DPM contracted")
         elif state == GaitState.LOCKING_FAM:
             if self._dwell(self.anchor_anchored(inputs.fam_force), now):
@@ -276,7 +281,9 @@ class GaitStateMachine:
             bam = max(bam, 0)
             propulsion = False
         elif fam < 0 or bam < 0:
-            releasing, other = (inputs.fam_force, inputs.bam_force) if fam < 0 else (inputs.bam_force, inputs.fam_force)
+            releasing, other = (
+                (inputs.fam_force, inputs.bam_force) if fam < 0 else (inputs.bam_force, inputs.fam_force)
+            )
             if not self.anchor_engaged(other) or (fam < 0 and bam < 0):
                 # Never release the last engaged anchor: engage the one that was to be released.
                 interlocked = True

@@ -39,8 +39,13 @@ class GaitStateMachineNode(Node):
         if changes:
             gains = with_overrides(gains, **{f"gait__{k}": v for k, v in changes.items()})
         self.autostart = declare(self, "autostart", False, "start the gait at once (else call /gait/start)")
-        rate = declare(self, "status_rate", 10.0, "GaitStatus rate (Hz of sim time), besides transitions",
-                       meta={"lo": 0.0, "hi": 1000.0, "lo_open": True, "hi_open": False})
+        rate = declare(
+            self,
+            "status_rate",
+            10.0,
+            "GaitStatus rate (Hz of sim time), besides transitions",
+            meta={"lo": 0.0, "hi": 1000.0, "lo_open": True, "hi_open": False},
+        )
         self.status_period = 1.0 / rate
         self.core = GaitStateMachine(robot, gains)
         self.inputs = GaitInputs()
@@ -69,7 +74,8 @@ class GaitStateMachineNode(Node):
         self._publish_status()
         self.get_logger().info(
             f"gait ready: {self.core.cycles} cycles, anchoring force {self.core.params.anchoring_force:g} N, "
-            f"feed {self.core.feed_rate:g} m/s, {'autostart' if self.autostart else 'waiting for /gait/start'}")
+            f"feed {self.core.feed_rate:g} m/s, {'autostart' if self.autostart else 'wait for /gait/start'}"
+        )
 
     # ---------------------------------------------------------------- inputs
 
@@ -78,8 +84,11 @@ class GaitStateMachineNode(Node):
         goes on with the last valid values); its stamp does not advance, so a module that keeps sending
         bad states goes stale and the gait enters SAFE_HOLD."""
         self.dropped_inputs += 1
-        self.get_logger().warn(f"dropped /{MODULES[index]}/state of tick {msg.tick} holding NaN or inf "
-                               f"({self.dropped_inputs} dropped so far)", throttle_duration_sec=WARN_THROTTLE)
+        self.get_logger().warn(
+            f"dropped /{MODULES[index]}/state of tick {msg.tick} holding NaN or inf "
+            f"({self.dropped_inputs} dropped so far)",
+            throttle_duration_sec=WARN_THROTTLE,
+        )
         self._arrived(index, msg, valid=False)
 
     def _on_ehm(self, msg: DrillState) -> None:

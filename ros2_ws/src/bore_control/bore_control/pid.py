@@ -166,7 +166,9 @@ class PID:
         """True if the last output was limited."""
         return self._saturated
 
-    def reset(self, measurement: float | None = None, reference: float | None = None, output: float = 0.0) -> None:
+    def reset(
+        self, measurement: float | None = None, reference: float | None = None, output: float = 0.0
+    ) -> None:
         """Reset the controller state.
 
         Args:

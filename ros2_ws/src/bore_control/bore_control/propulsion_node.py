@@ -34,10 +34,18 @@ class PropulsionControllerNode(LockstepController):
 
     def configure(self) -> None:
         changes = {f"propulsion__{k}": v for k, v in declare_section(self, self.gains.propulsion).items()}
-        meta = next(dict(f.metadata) for f in GaitParams.__dataclass_fields__.values()
-                    if f.name == "pm_safety_threshold")
-        threshold = declare(self, "pm_safety_threshold", self.gains.gait.pm_safety_threshold,
-                            "PM targets stop this short of the stroke limits (m)", meta=meta)
+        meta = next(
+            dict(f.metadata)
+            for f in GaitParams.__dataclass_fields__.values()
+            if f.name == "pm_safety_threshold"
+        )
+        threshold = declare(
+            self,
+            "pm_safety_threshold",
+            self.gains.gait.pm_safety_threshold,
+            "PM targets stop this short of the stroke limits (m)",
+            meta=meta,
+        )
         if threshold != self.gains.gait.pm_safety_threshold:
             changes["gait__pm_safety_threshold"] = float(threshold)
         self.gains = with_overrides(self.gains, **changes) if changes else self.gains
@@ -57,8 +65,12 @@ class PropulsionControllerNode(LockstepController):
         if activation is None:
             law.update(0, False, msg.position, self.dt)
         else:
-            limit = activation.feed_rate if (self._limit_feed and activation.state == self._drilling) else None
-            law.update(getattr(activation, self._attr), activation.propulsion_enabled, msg.position, self.dt, limit)
+            limit = (
+                activation.feed_rate if (self._limit_feed and activation.state == self._drilling) else None
+            )
+            law.update(
+                getattr(activation, self._attr), activation.propulsion_enabled, msg.position, self.dt, limit
+            )
         self._cmd.joint_velocity = [law.joint_velocity]
         self._cmd.motor_velocity = [law.motor_velocity]
 

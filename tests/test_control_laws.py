@@ -1,0 +1,142 @@
+"""Module control laws on their plants: anchor force on the wall contact, PM position, drill speed."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from bore_control.config import load_gains, load_robot_params
+from bore_control.control_laws import AnchorControl, DrillControl, PropulsionControl
+
+ROBOT = load_robot_params()
+GAINS = load_gains()
+TX = ROBOT.transmission
+DT = 1.0 / GAINS.control_rate
+SUB = 10  # plant substeps per control tick (1 kHz physics)
+
+try:  # the dynamics library's contact model (Pereira, with impact memory) where it exists
+    from bore_sim.dynamics.contact import ImpactMemory, PadContact
+
+    CONTACT = PadContact.from_params(ROBOT)
+
+    class Wall:
+        def __init__(self) -> None:
+            self.memory = ImpactMemory()
+
+        def force(self, travel: float, rate: float) -> float:
+            pen = CONTACT.penetration(travel)
+            return CONTACT.normal_force(pen, rate, self.memory.update(pen, rate))
+except ImportError:  # pragma: no cover - a linear spring until the dynamics library exists
+
+    class Wall:
+        def force(self, travel: float, rate: float) -> float:
+            return max(0.0, travel - ROBOT.soil.radial_clearance) * 2.4e5
+
+
+def run_anchor(
+    law: AnchorControl, activation: int, seconds: float, pos: list[float]
+) -> tuple[list[float], list]:
+    """Velocity-commanded pads against the wall; returns final force and the force history."""
+    walls = [Wall(), Wall()]
+    force = [walls[i].force(pos[i], 0.0) for i in range(2)]
+    history = []
+    for _ in range(round(seconds / DT)):
+        v = list(law.update(activation, pos, force, DT))
+        for _ in range(SUB):
+            for i in range(2):
+                pos[i] = min(max(pos[i] + v[i] * DT / SUB, 0.0), ROBOT.fam.stroke_max)
+        force = [walls[i].force(pos[i], v[i]) for i in range(2)]
+        history.append(tuple(force))
+    return force, history
+
+
+def test_anchor_drives_out_at_max_speed_then_settles_on_anchoring_force() -> None:
+    law = AnchorControl(ROBOT, GAINS, "fam")
+    pos = [0.0, 0.0]
+    v = law.update(1, pos, [0.0, 0.0], DT)
+    assert v == pytest.approx([TX.anchor_motor_max_speed * TX.anchor_ratio] * 2)
+    force, hist = run_anchor(law, 1, 6.0, pos)
+    target = GAINS.gait.anchoring_force
+    assert force == pytest.approx([target, target], abs=0.02 * target)
+    assert max(max(h) for h in hist) < 1.3 * target  # no large overshoot
+    assert all(abs(h[0] - target) < 0.05 * target for h in hist[-50:])  # settled for the last 0.5 s
+
+
+def test_anchor_retracts_clear_and_holds() -> None:
+    law = AnchorControl(ROBOT, GAINS, "bam")
+    pos = [0.016, 0.016]
+    force, _ = run_anchor(law, -1, 3.0, pos)
+    assert force == [0.0, 0.0]
+    assert pos == pytest.approx([GAINS.anchor.retract_position] * 2, abs=1e-5)
+    held = list(pos)
+    assert law.update(0, pos, force, DT) == [0.0, 0.0]
+    assert pos == held
+
+
+def test_anchor_stops_at_stroke_end_without_wall() -> None:
+    law = AnchorControl(ROBOT, GAINS, "fam")
+    assert law.update(1, [ROBOT.fam.stroke_max] * 2, [0.0, 0.0], DT) == [0.0, 0.0]
+
+
+def test_unknown_module_rejected() -> None:
+    with pytest.raises(ValueError, match="xyz"):
+        AnchorControl(ROBOT, GAINS, "xyz")
+    with pytest.raises(ValueError, match="fam"):
+        PropulsionControl(ROBOT, GAINS, "fam")
+
+
+def run_pm(
+    law: PropulsionControl, activation: int, seconds: float, pos: float, limit=None
+) -> tuple[float, list]:
+    hist = []
+    for _ in range(round(seconds / DT)):
+        v = law.update(activation, True, pos, DT, limit)
+        pos += v * DT
+        hist.append(pos)
+    return pos, hist
+
+
+@pytest.mark.parametrize("module", ["dpm", "bpm"])
+def test_pm_settles_at_targets_with_safety_threshold(module: str) -> None:
+    law = PropulsionControl(ROBOT, GAINS, module)
+    sec = ROBOT.propulsion(module)
+    thr = GAINS.gait.pm_safety_threshold
+    pos, hist = run_pm(law, 1, 5.0, sec.stroke_min + thr)
+    assert pos == pytest.approx(sec.stroke_max - thr, abs=1e-6)
+    assert max(hist) <= sec.stroke_max - thr + 5e-5  # no overshoot into the threshold
+    vmax = TX.propulsion_motor_max_speed * TX.propulsion_ratio
+    assert (hist[10] - hist[9]) / DT == pytest.approx(vmax)  # saturated travel at the motor's speed
+    pos, _ = run_pm(law, -1, 5.0, pos)
+    assert pos == pytest.approx(sec.stroke_min + thr, abs=1e-6)
+    assert law.update(0, True, pos, DT) == 0.0
+    assert law.update(1, False, pos, DT) == 0.0  # propulsion disabled: hold
+
+
+def test_dpm_feed_rate_limit_and_no_windup() -> None:
+    law = PropulsionControl(ROBOT, GAINS, "dpm")
+    feed = GAINS.gait.mission_feed_rate
+    pos = ROBOT.dpm.stroke_min + GAINS.gait.pm_safety_threshold
+    pos, hist = run_pm(law, 1, 10.0, pos, limit=feed)
+    speeds = [(b - a) / DT for a, b in zip(hist, hist[1:], strict=False)]
+    assert max(speeds) <= feed * (1 + 1e-9)
+    assert speeds[-1] == pytest.approx(feed)
+    assert law.pid.integral <= feed / TX.propulsion_ratio + 1e-9  # integral never beyond the limit
+    assert law.update(1, True, pos, DT, 0.0) == 0.0  # drill not turning: no feed
+
+
+def test_drill_spins_up_through_filter_and_stops() -> None:
+    law = DrillControl(ROBOT, GAINS)
+    speed = 0.0
+    tau = GAINS.drill.reference_filter_tau
+    hist = []
+    for _ in range(round(5.0 / DT)):
+        cmd = law.update(True, speed, DT)
+        speed = cmd  # velocity servo: the drill follows its command within a tick
+        hist.append(speed)
+    target = ROBOT.drilling.drilling_speed
+    assert hist[-1] == pytest.approx(target, rel=1e-3)
+    assert max(hist) < 1.05 * target
+    assert hist[round(0.5 * tau / DT)] < target * (1 - math.exp(-0.5))  # slow spin-up, not a step
+    for _ in range(round(5.0 / DT)):
+        speed = law.update(False, speed, DT)
+    assert abs(speed) < 1e-3 * target
