@@ -105,3 +105,51 @@ def spawn(ros_env: dict[str, str], tmp_path: Path) -> Iterator[Callable[..., Spa
 @pytest.fixture
 def python_exe() -> str:
     return sys.executable
+
+
+def _ancestors() -> set[int]:
+    pids, pid = set(), os.getpid()
+    while pid > 1:
+        pids.add(pid)
+        try:
+            pid = int((Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()[1])
+        except (OSError, ValueError, IndexError):
+            break
+    return pids
+
+
+def _leaked_processes() -> list[str]:
+    """Live processes carrying this session's BORE_TEST_DOMAIN_ID: started by a test and not stopped."""
+    marker = f"BORE_TEST_DOMAIN_ID={os.environ['BORE_TEST_DOMAIN_ID']}".encode()
+    mine = _ancestors()
+    leaked = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit() or int(entry.name) in mine:
+            continue
+        try:
+            if marker not in (entry / "environ").read_bytes().split(b"\0"):
+                continue
+            if (entry / "stat").read_text().rsplit(")", 1)[1].split()[0] in ("Z", "X"):
+                continue
+            cmdline = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+            leaked.append(f"{entry.name}: {cmdline.strip()}")
+        except (OSError, ValueError, IndexError):
+            continue
+    return leaked
+
+
+def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
+    """Fail the run if a test left a process running (the spawn fixture should have stopped it)."""
+    deadline = time.monotonic() + 5.0
+    leaked = _leaked_processes()
+    while leaked and time.monotonic() < deadline:
+        time.sleep(0.2)
+        leaked = _leaked_processes()
+    if leaked:
+        print("\nprocesses left running by the tests (now killed):\n  " + "\n  ".join(leaked))
+        for row in leaked:
+            try:
+                os.kill(int(row.split(":", 1)[0]), signal.SIGKILL)
+            except (ProcessLookupError, PermissionError):
+                pass
+        session.exitstatus = pytest.ExitCode.TESTS_FAILED

@@ -110,20 +110,30 @@ def add_qos_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--qos-depth", type=int, default=10, help="Queue size setting to subscribe with")
     p.add_argument("--qos-history", choices=["keep_last", "keep_all", "system_default"], default=None)
     p.add_argument(
-        "--qos-reliability", choices=["best_effort", "reliable", "system_default"], default=None,
+        "--qos-reliability",
+        choices=["best_effort", "reliable", "system_default"],
+        default=None,
         help="Quality of service reliability setting (default: match the publishers)",
     )
     p.add_argument(
-        "--qos-durability", choices=["transient_local", "volatile", "system_default"], default=None,
+        "--qos-durability",
+        choices=["transient_local", "volatile", "system_default"],
+        default=None,
         help="Quality of service durability setting (default: match the publishers)",
     )
 
 
 def add_strategy_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--spin-time", type=float, default=None,
-                   help=f"Spin time in seconds to wait for discovery (default: {DEFAULT_SPIN_TIME} for lists, "
-                   f"up to {LOOKUP_TIME} for the look-up of one topic)")
-    p.add_argument("--no-daemon", action="store_true", help="Accepted for ros2cli compatibility (no daemon here)")
+    p.add_argument(
+        "--spin-time",
+        type=float,
+        default=None,
+        help=f"Spin time in seconds to wait for discovery (default: {DEFAULT_SPIN_TIME} for lists, "
+        f"up to {LOOKUP_TIME} for the look-up of one topic)",
+    )
+    p.add_argument(
+        "--no-daemon", action="store_true", help="Accepted for ros2cli compatibility (no daemon here)"
+    )
     p.add_argument("-s", "--use-sim-time", action="store_true", help="Accepted for ros2cli compatibility")
 
 
@@ -211,15 +221,27 @@ def cmd_topic_echo(args: argparse.Namespace) -> int | str:
                         state["error"] = f"Invalid field '{args.field}': {exc}"
                         return
             if args.csv:
-                text = convert.message_to_csv(value, truncate_length=truncate) if not isinstance(
-                    value, (str, int, float, bool)) else str(value)
+                text = (
+                    convert.message_to_csv(value, truncate_length=truncate)
+                    if not isinstance(value, (str, int, float, bool))
+                    else str(value)
+                )
             elif args.field and not hasattr(value, "get_fields_and_field_types"):
-                text = convert.value_to_text(value, truncate_length=truncate, flow_style=args.flow_style) + "\n---"
+                text = (
+                    convert.value_to_text(value, truncate_length=truncate, flow_style=args.flow_style)
+                    + "\n---"
+                )
             else:
-                text = convert.message_to_yaml(
-                    value, truncate_length=truncate, no_arr=args.no_arr, no_str=args.no_str,
-                    flow_style=args.flow_style,
-                ) + "---"
+                text = (
+                    convert.message_to_yaml(
+                        value,
+                        truncate_length=truncate,
+                        no_arr=args.no_arr,
+                        no_str=args.no_str,
+                        flow_style=args.flow_style,
+                    )
+                    + "---"
+                )
             print(text, flush=True)
             state["received"] += 1
 
@@ -428,8 +450,24 @@ def cmd_service_call(args: argparse.Namespace) -> int | str:
 
 
 PRIMITIVES = {
-    "bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32", "uint32",
-    "int64", "uint64", "string", "wstring", "float", "double", "octet",
+    "bool",
+    "byte",
+    "char",
+    "float32",
+    "float64",
+    "int8",
+    "uint8",
+    "int16",
+    "uint16",
+    "int32",
+    "uint32",
+    "int64",
+    "uint64",
+    "string",
+    "wstring",
+    "float",
+    "double",
+    "octet",
 }
 
 
@@ -489,9 +527,15 @@ def cmd_interface_show(args: argparse.Namespace) -> int | str:
         return path
     package = args.type.split("/")[0]
     if path.suffix != ".msg":  # services and actions: sections separated by ---
-        print(path.read_text().rstrip("\n") if not args.no_comments else "\n".join(
-            ln.split("#", 1)[0].rstrip() for ln in path.read_text().splitlines() if ln.split("#", 1)[0].strip()
-            or ln.strip() == "---"))
+        print(
+            path.read_text().rstrip("\n")
+            if not args.no_comments
+            else "\n".join(
+                ln.split("#", 1)[0].rstrip()
+                for ln in path.read_text().splitlines()
+                if ln.split("#", 1)[0].strip() or ln.strip() == "---"
+            )
+        )
         return 0
     for line in _show_lines(path, package, 0, not args.no_comments):
         print(line)
@@ -541,11 +585,12 @@ def cmd_pkg_executables(args: argparse.Namespace) -> int | str:
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="ros2",
-        description="ros2 is an extensible command-line tool for ROS 2. (This is the bore propagator project's "
+        description="ros2 is an extensible command-line tool for ROS 2. (The bore propagator project's "
         "shim for PyPI-wheel installs; a real ros2cli is used instead when one is installed.)",
     )
-    commands = parser.add_subparsers(title="Commands", dest="command", metavar="Call `ros2 <command> -h` for "
-                                     "more detailed usage.")
+    commands = parser.add_subparsers(
+        title="Commands", dest="command", metavar="Call `ros2 <command> -h` for more detailed usage."
+    )
 
     run = commands.add_parser("run", help="Run a package specific executable")
     run.add_argument("--prefix", help="Prefix command, which should go before the executable")
@@ -559,7 +604,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = tverbs.add_parser("list", help="Output a list of available topics")
     add_strategy_args(p)
     p.add_argument("-t", "--show-types", action="store_true", help="Additionally show the topic type")
-    p.add_argument("-c", "--count-topics", action="store_true", help="Only display the number of topics discovered")
+    p.add_argument(
+        "-c", "--count-topics", action="store_true", help="Only display the number of topics discovered"
+    )
     p.add_argument("--include-hidden-topics", action="store_true", help="Consider hidden topics as well")
     p.set_defaults(func=cmd_topic_list)
 
@@ -570,9 +617,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("message_type", nargs="?", help="Type of the ROS message (e.g. 'std_msgs/msg/String')")
     p.add_argument("--csv", action="store_true", help="Output all recursive fields separated by commas")
     p.add_argument("--field", help="Echo a selected field of a message, e.g. 'header.stamp'")
-    p.add_argument("-f", "--full-length", action="store_true", help="Output all elements for arrays and strings")
-    p.add_argument("-l", "--truncate-length", type=int, default=DEFAULT_TRUNCATE_LENGTH,
-                   help="The length to truncate arrays, bytes, and strings to (default: 128)")
+    p.add_argument(
+        "-f", "--full-length", action="store_true", help="Output all elements for arrays and strings"
+    )
+    p.add_argument(
+        "-l",
+        "--truncate-length",
+        type=int,
+        default=DEFAULT_TRUNCATE_LENGTH,
+        help="The length to truncate arrays, bytes, and strings to (default: 128)",
+    )
     p.add_argument("--no-arr", action="store_true", help="Don't print array fields of messages")
     p.add_argument("--no-str", action="store_true", help="Don't print string fields of messages")
     p.add_argument("--flow-style", action="store_true", help="Print collections in the block style")
@@ -589,8 +643,12 @@ def build_parser() -> argparse.ArgumentParser:
     p = tverbs.add_parser("info", help="Print information about a topic")
     add_strategy_args(p)
     p.add_argument("topic_name", help="Name of the ROS topic to get info (e.g. '/chatter')")
-    p.add_argument("-v", "--verbose", action="store_true",
-                   help="Prints detailed information like the node name, node namespace, topic type, GUID and QoS")
+    p.add_argument(
+        "-v",
+        "--verbose",
+        action="store_true",
+        help="Prints detailed information like the node name, node namespace, topic type, GUID and QoS",
+    )
     p.set_defaults(func=cmd_topic_info)
 
     p = tverbs.add_parser("pub", help="Publish a message to a topic")
@@ -602,8 +660,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-r", "--rate", type=float, default=1.0, help="Publishing rate in Hz (default: 1)")
     p.add_argument("-1", "--once", action="store_true", help="Publish one message and exit")
     p.add_argument("-t", "--times", type=int, default=0, help="Publish this number of times and then exit")
-    p.add_argument("-w", "--wait-matching-subscriptions", type=int, default=None,
-                   help="Wait until finding the specified number of matching subscriptions")
+    p.add_argument(
+        "-w",
+        "--wait-matching-subscriptions",
+        type=int,
+        default=None,
+        help="Wait until finding the specified number of matching subscriptions",
+    )
     p.add_argument("--keep-alive", type=float, default=0.1, help="Keep publishing node alive for N seconds")
     p.set_defaults(func=cmd_topic_pub)
 
@@ -612,7 +675,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = nverbs.add_parser("list", help="Output a list of available nodes")
     add_strategy_args(p)
     p.add_argument("-a", "--all", action="store_true", help="Display all nodes even hidden ones")
-    p.add_argument("-c", "--count-nodes", action="store_true", help="Only display the number of nodes discovered")
+    p.add_argument(
+        "-c", "--count-nodes", action="store_true", help="Only display the number of nodes discovered"
+    )
     p.set_defaults(func=cmd_node_list)
 
     service = commands.add_parser("service", help="Various service related sub-commands")
@@ -627,7 +692,9 @@ def build_parser() -> argparse.ArgumentParser:
     add_strategy_args(p)
     p.add_argument("service_name", help="Name of the ROS service to call to (e.g. '/add_two_ints')")
     p.add_argument("service_type", help="Type of the ROS service (e.g. 'std_srvs/srv/Empty')")
-    p.add_argument("values", nargs="?", default="{}", help="Values to fill the service request with in YAML format")
+    p.add_argument(
+        "values", nargs="?", default="{}", help="Values to fill the service request with in YAML format"
+    )
     p.add_argument("-r", "--rate", type=float, default=None, help="Repeat the call at a specific rate in Hz")
     p.set_defaults(func=cmd_service_call)
 
@@ -652,7 +719,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("package_name", nargs="?", help="The package name")
     p.set_defaults(func=cmd_pkg_executables)
 
-    for sub, verbs in ((topic, tverbs), (node, nverbs), (service, sverbs), (interface, iverbs), (pkg, pverbs)):
+    for sub, verbs in (
+        (topic, tverbs),
+        (node, nverbs),
+        (service, sverbs),
+        (interface, iverbs),
+        (pkg, pverbs),
+    ):
         sub.set_defaults(func=None, verbs_parser=sub, verbs=verbs)
     return parser
 

@@ -100,7 +100,9 @@ _Dumper.add_representer(OrderedDict, _represent_ordereddict)
 
 
 def to_yaml(value: Any, *, flow_style: bool = False) -> str:
-    return yaml.dump(value, Dumper=_Dumper, allow_unicode=True, width=sys.maxsize, default_flow_style=flow_style)
+    return yaml.dump(
+        value, Dumper=_Dumper, allow_unicode=True, width=sys.maxsize, default_flow_style=flow_style
+    )
 
 
 def message_to_yaml(
@@ -149,7 +151,9 @@ def set_fields(msg: Any, values: dict[str, Any]) -> None:
     fields = msg.get_fields_and_field_types()
     for name, value in values.items():
         if name not in fields:
-            raise ValueError(f"Failed to populate field: '{type(msg).__name__}' object has no attribute '{name}'")
+            raise ValueError(
+                f"Failed to populate field: '{type(msg).__name__}' object has no attribute '{name}'"
+            )
         current = getattr(msg, name)
         if _is_message(current) and isinstance(value, dict):
             set_fields(current, value)

@@ -1,0 +1,98 @@
+"""The set-up's products: env.sh (loopback discovery, a working shell from nothing), the bootstrapper
+re-exec skipped, and the early check for missing system tools."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+ENV_SH = REPO / "env.sh"
+
+
+def in_clean_shell(script: str, **extra: str) -> subprocess.CompletedProcess[str]:
+    """Run ``script`` in bash with env.sh sourced, starting from a minimal environment."""
+    env = {"HOME": os.environ.get("HOME", "/root"), "PATH": "/usr/local/bin:/usr/bin:/bin", **extra}
+    return subprocess.run(
+        ["bash", "-c", f". '{ENV_SH}' && {script}"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=REPO,
+    )
+
+
+def test_env_sh_exists() -> None:
+    assert ENV_SH.is_file(), "run `make setup` first"
+
+
+def test_env_sh_sets_localhost_discovery() -> None:
+    out = in_clean_shell('echo "$ROS_AUTOMATIC_DISCOVERY_RANGE"')
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "LOCALHOST"
+
+
+def test_env_sh_keeps_the_users_discovery_range() -> None:
+    out = in_clean_shell('echo "$ROS_AUTOMATIC_DISCOVERY_RANGE"', ROS_AUTOMATIC_DISCOVERY_RANGE="OFF")
+    assert out.stdout.strip() == "OFF"
+
+
+def test_env_sh_gives_a_working_ros_shell() -> None:
+    out = in_clean_shell(
+        "python -c 'import rclpy, bore_msgs.msg, bore_control.config, std_srvs.srv; print(\"ok\")' && "
+        "command -v ros2 && ros2 pkg prefix bore_msgs"
+    )
+    assert out.returncode == 0, out.stderr
+    lines = out.stdout.splitlines()
+    assert lines[0] == "ok"
+    assert lines[-1] == str(REPO / "ros2_ws" / "install" / "bore_msgs")
+
+
+def test_env_sh_is_idempotent() -> None:
+    out = in_clean_shell(
+        f'a="$PATH|$AMENT_PREFIX_PATH|$LD_LIBRARY_PATH"; . "{ENV_SH}"; '
+        'b="$PATH|$AMENT_PREFIX_PATH|$LD_LIBRARY_PATH"; [ "$a" = "$b" ] && echo same'
+    )
+    assert out.stdout.strip() == "same", out.stderr
+
+
+def test_wheel_bootstrap_re_exec_is_skipped() -> None:
+    if Path("/opt/ros/jazzy").exists():
+        pytest.skip("ROS from /opt/ros/jazzy: no wheels, no bootstrapper")
+    out = in_clean_shell('echo "$_ROS_WHEELS_BOOTSTRAP_COMPLETE"; echo "$LD_LIBRARY_PATH"')
+    flag, ld_path = out.stdout.splitlines()[:2]
+    assert flag == "1"
+    assert str(REPO / ".venv" / "lib") in ld_path.split(":")
+
+
+def test_setup_names_missing_tools_before_doing_anything(tmp_path: Path) -> None:
+    bin_dir = tmp_path / "bin"
+    bin_dir.mkdir()
+    for tool in ("bash", "dirname", "python3"):
+        found = shutil.which(tool)
+        assert found
+        (bin_dir / tool).symlink_to(found)
+    venv = tmp_path / "must_not_exist"
+    env = {"PATH": str(bin_dir), "HOME": str(tmp_path), "BORE_ROS_DIR": str(tmp_path / "no_ros")}
+    out = subprocess.run(
+        [str(bin_dir / "bash"), str(REPO / "scripts" / "setup.sh")],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert out.returncode != 0
+    for name in ("cmake", "C++ compiler", "make"):
+        assert name in out.stderr
+    assert "apt-get install" in out.stderr
+    assert not venv.exists()
+
+
+def test_ci_script_only_runs_make_test() -> None:
+    lines = [ln for ln in (REPO / ".ci" / "run").read_text().splitlines() if ln.strip()]
+    assert lines[0] == "#!/usr/bin/env bash" and lines[-1] == "make test"
