@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from bore_control.config import load_robot_params
 from bore_sim.dynamics.modules import build_model
 from bore_sim.dynamics.spatial import quat_to_rotation
@@ -35,7 +34,9 @@ def pinocchio_model(model):
         else:
             jmodel = pin.JointModelRevoluteUnaligned(joint.axis)
         jid = pmodel.addJoint(root, jmodel, pin.SE3(joint.rotation, joint.translation), joint.name)
-        pmodel.appendBodyToJoint(jid, pin.Inertia(joint.mass, joint.com, joint.inertia_com), pin.SE3.Identity())
+        pmodel.appendBodyToJoint(
+            jid, pin.Inertia(joint.mass, joint.com, joint.inertia_com), pin.SE3.Identity()
+        )
     pmodel.gravity = pin.Motion(np.array([0.0, -model.gravity, 0.0]), np.zeros(3))
     return pmodel
 

@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
-
 from bore_control.config import load_robot_params, with_overrides
 from bore_sim.dynamics.modules import build_model
+from scipy.integrate import solve_ivp
 
 MODULES = ("am", "pm", "ehm")
 

@@ -22,6 +22,8 @@ setup(
             # Entry points are added by the dynamics (#3) and simulator (#5) issues.
             "bringup = bore_sim.bringup:main",
             "bench = bore_sim.bench:main",
+            "module_sim = bore_sim.module_sim:main",
+            "dynamics_bench = bore_sim.dyn_bench:main",
         ],
     },
 )

@@ -52,7 +52,9 @@ class PadContact:
         _check("youngs_modulus", self.youngs_modulus, self.youngs_modulus > 0, "(0, inf)")
         _check("clearance", self.clearance, self.clearance > 0, "(0, inf)")
         _check("restitution", self.restitution, 0.0 <= self.restitution <= 1.0, "[0, 1]")
-        _check("impact_velocity_floor", self.impact_velocity_floor, self.impact_velocity_floor > 0, "(0, inf)")
+        _check(
+            "impact_velocity_floor", self.impact_velocity_floor, self.impact_velocity_floor > 0, "(0, inf)"
+        )
         _check("friction_coefficient", self.friction_coefficient, self.friction_coefficient >= 0, "[0, inf)")
         _check("friction_stiffness", self.friction_stiffness, self.friction_stiffness > 0, "(0, inf)")
         _check("friction_damping", self.friction_damping, self.friction_damping >= 0, "[0, inf)")

@@ -36,7 +36,9 @@ class DrillingModel:
     def __post_init__(self) -> None:
         _check("diameter", self.diameter, self.diameter > 0, "(0, inf)")
         _check("entering_angle", self.entering_angle, 0 < self.entering_angle <= math.pi / 2, "(0, pi/2]")
-        _check("specific_cutting_force", self.specific_cutting_force, self.specific_cutting_force > 0, "(0, inf)")
+        _check(
+            "specific_cutting_force", self.specific_cutting_force, self.specific_cutting_force > 0, "(0, inf)"
+        )
 
     @classmethod
     def from_params(cls, params: RobotParams, feed_rate: float | None = None) -> DrillingModel:
@@ -69,7 +71,9 @@ class DrillingModel:
         """The feed rate (m/s) at which the face pushes back with ``feed_force``; 0 when not turning."""
         if abs(speed) < MIN_CUTTING_SPEED or feed_force <= 0.0:
             return 0.0
-        f_n = feed_force / (0.25 * self.diameter * 1e3 * math.sin(self.entering_angle) * self.specific_cutting_force)
+        f_n = feed_force / (
+            0.25 * self.diameter * 1e3 * math.sin(self.entering_angle) * self.specific_cutting_force
+        )
         return f_n * 1e-3 * abs(speed) / (2.0 * math.pi)
 
 

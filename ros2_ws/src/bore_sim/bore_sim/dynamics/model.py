@@ -53,7 +53,9 @@ class Joint:
         if not self.mass > 0:
             raise ValueError(f"joint {self.name}: mass = {self.mass!r}: out of range, valid range (0, inf)")
         if not self.lower < self.upper:
-            raise ValueError(f"joint {self.name}: lower = {self.lower!r} must be below upper = {self.upper!r}")
+            raise ValueError(
+                f"joint {self.name}: lower = {self.lower!r} must be below upper = {self.upper!r}"
+            )
 
 
 @dataclass(frozen=True)
@@ -258,7 +260,9 @@ class ModuleModel:
     def potential_energy(self, position: np.ndarray, quat: np.ndarray, q: np.ndarray) -> float:
         return self.total_mass * self.gravity * float(self.com_world(position, quat, q)[1])
 
-    def momentum_world(self, position: np.ndarray, quat: np.ndarray, q: np.ndarray, nu: np.ndarray) -> np.ndarray:
+    def momentum_world(
+        self, position: np.ndarray, quat: np.ndarray, q: np.ndarray, nu: np.ndarray
+    ) -> np.ndarray:
         """Spatial momentum [angular about the world origin; linear] in world coordinates."""
         h_ref = self.mass_matrix(q)[:6] @ nu  # momentum at the reference origin, reference coordinates
         rot = quat_to_rotation(quat)
@@ -292,7 +296,9 @@ class ModuleModel:
     # State vector for ODE solvers: [position(3), quat(4), q(nj), nu(6 + nj)].
 
     def pack(self, position, quat, q, nu) -> np.ndarray:
-        return np.concatenate((np.asarray(position, float), np.asarray(quat, float), np.asarray(q, float), nu))
+        return np.concatenate(
+            (np.asarray(position, float), np.asarray(quat, float), np.asarray(q, float), nu)
+        )
 
     def unpack(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         return y[:3], y[3:7], y[7 : 7 + self.nj], y[7 + self.nj :]

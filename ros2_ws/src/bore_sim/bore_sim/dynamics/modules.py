@@ -22,7 +22,6 @@ about x, a disc of length l_D across), pads uniform boxes (pad length x width x 
 from __future__ import annotations
 
 import numpy as np
-
 from bore_control.config import RobotParams
 
 from .model import Frame, Joint, ModuleModel

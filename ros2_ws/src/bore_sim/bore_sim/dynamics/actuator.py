@@ -1,0 +1,77 @@
+"""Joint actuators: a motor behind a lead screw (or gearbox) driven by a velocity command.
+
+The paper's controllers command joint velocities. The drive is modelled as a stiff velocity
+servo: the commanded velocity is integrated into a reference position (a lead screw is not
+back-drivable, so the nut holds its position), and the actuator force is a stiff spring-damper
+to it, ``F_m = k (q_ref + offset - q) + b (qdot_cmd - qdot)``, limited to the actuator's force.
+``offset`` displaces the joint (the module simulations inject their displacement disturbance
+there). On saturation the reference is pulled back so it does not wind up. The force's
+stiffness and damping go to the implicit integrator.
+
+Servo stiffness and damping are not in robot.yaml (the paper treats the joints as ideal
+velocity sources); these defaults make the servo fast and stiff against the loads here: a
+25 um lead-screw deflection at 250 N, 1.4 mrad of drill wind-up at 14 N m.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .model import ModuleModel
+
+PRISMATIC_SERVO_STIFFNESS = 1.0e7  # N/m
+PRISMATIC_SERVO_DAMPING = 2.0e3  # N s/m
+REVOLUTE_SERVO_STIFFNESS = 1.0e4  # N m/rad
+REVOLUTE_SERVO_DAMPING = 20.0  # N m s/rad
+
+
+class VelocityServo:
+    """Stiff velocity servos on every joint of a module model."""
+
+    def __init__(self, model: ModuleModel, max_effort: np.ndarray) -> None:
+        self.model = model
+        prismatic = np.array([j.kind == "prismatic" for j in model.joints])
+        self.stiffness = np.where(prismatic, PRISMATIC_SERVO_STIFFNESS, REVOLUTE_SERVO_STIFFNESS)
+        self.damping = np.where(prismatic, PRISMATIC_SERVO_DAMPING, REVOLUTE_SERVO_DAMPING)
+        self.max_effort = np.broadcast_to(np.asarray(max_effort, float), (model.nj,)).copy()
+        if np.any(self.max_effort <= 0):
+            raise ValueError(f"max_effort = {self.max_effort.tolist()}: out of range, valid range (0, inf)")
+        self.reference = np.zeros(model.nj)
+        self.effort = np.zeros(model.nj)
+        self.saturated = np.zeros(model.nj, dtype=bool)
+
+    def reset(self, q: np.ndarray) -> None:
+        self.reference = np.asarray(q, float).copy()
+        self.effort[:] = 0.0
+
+    def update(
+        self,
+        q: np.ndarray,
+        qdot: np.ndarray,
+        qdot_command: np.ndarray,
+        dt: float,
+        offset: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Actuator efforts (N or N m) for this step and their stiffness and damping (diagonals)."""
+        command = np.asarray(qdot_command, float)
+        shift = np.zeros(self.model.nj) if offset is None else np.asarray(offset, float)
+        self.reference = np.clip(self.reference + dt * command, self.model.lower, self.model.upper)
+        rate_error = command - qdot
+        effort = self.stiffness * (self.reference + shift - q) + self.damping * rate_error
+        limit = self.max_effort
+        self.saturated = np.abs(effort) > limit
+        # A limited force no longer grows with the position error (stiffness out of the implicit
+        # step, else it would act as a drag k dt qdot), but its damping stays in: without it a
+        # saturated servo bangs between its limits from one step to the next.
+        stiffness = np.where(self.saturated, 0.0, self.stiffness)
+        damping = self.damping
+        if np.any(self.saturated):
+            effort = np.clip(effort, -limit, limit)
+            sat = self.saturated
+            self.reference[sat] = (
+                q[sat]
+                - shift[sat]
+                + (effort[sat] - self.damping[sat] * rate_error[sat]) / (self.stiffness[sat])
+            )
+        self.effort = effort
+        return effort, stiffness, damping
