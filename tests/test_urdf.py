@@ -40,8 +40,18 @@ def test_joints_links_and_limits() -> None:
         assert float(right.find("limit").get("upper")) == pytest.approx(0.025)
         assert float(right.find("limit").get("effort")) == params.transmission.anchor_max_force
     links = {link.get("name") for link in root.findall("link")}
-    for name in ("bam_link", "bpm_link", "bpm_slider_link", "fam_link", "dpm_link", "dpm_slider_link",
-                 "ehm_link", "drill_link", "fam_pad_right_link", "bam_pad_left_link"):
+    for name in (
+        "bam_link",
+        "bpm_link",
+        "bpm_slider_link",
+        "fam_link",
+        "dpm_link",
+        "dpm_slider_link",
+        "ehm_link",
+        "drill_link",
+        "fam_pad_right_link",
+        "bam_pad_left_link",
+    ):
         assert name in links
     # bam_link is the root: never a child.
     assert "bam_link" not in {j.find("child").get("link") for j in joints.values()}
@@ -51,12 +61,23 @@ def test_masses_from_file_and_overrides() -> None:
     params = load_robot_params()
     root = _tree(generate_urdf(params))
     total = sum(float(link.find("inertial/mass").get("value")) for link in root.findall("link"))
-    expected = (params.ehm.body_mass + params.ehm.drill_mass + params.dpm.body_mass + params.dpm.slider_mass
-                + params.bpm.body_mass + params.bpm.slider_mass + params.fam.body_mass + params.bam.body_mass
-                + 2 * params.fam.pad_mass + 2 * params.bam.pad_mass)
+    expected = (
+        params.ehm.body_mass
+        + params.ehm.drill_mass
+        + params.dpm.body_mass
+        + params.dpm.slider_mass
+        + params.bpm.body_mass
+        + params.bpm.slider_mass
+        + params.fam.body_mass
+        + params.bam.body_mass
+        + 2 * params.fam.pad_mass
+        + 2 * params.bam.pad_mass
+    )
     assert total == pytest.approx(expected)
     heavier = with_overrides(params, fam__body_mass=2.0)
-    fam = next(link for link in _tree(generate_urdf(heavier)).findall("link") if link.get("name") == "fam_link")
+    fam = next(
+        link for link in _tree(generate_urdf(heavier)).findall("link") if link.get("name") == "fam_link"
+    )
     assert float(fam.find("inertial/mass").get("value")) == 2.0
 
 
@@ -66,11 +87,15 @@ def test_pybullet_loads_it_with_file_inertias(tmp_path) -> None:
     client = pybullet.connect(pybullet.DIRECT)
     try:
         body = pybullet.loadURDF(str(path), flags=pybullet.URDF_USE_INERTIA_FROM_FILE, physicsClientId=client)
-        names = [pybullet.getJointInfo(body, i, physicsClientId=client)[1].decode()
-                 for i in range(pybullet.getNumJoints(body, physicsClientId=client))]
+        names = [
+            pybullet.getJointInfo(body, i, physicsClientId=client)[1].decode()
+            for i in range(pybullet.getNumJoints(body, physicsClientId=client))
+        ]
         assert set(JOINT_NAMES) <= set(names)
         params = load_robot_params()
-        assert pybullet.getDynamicsInfo(body, -1, physicsClientId=client)[0] == pytest.approx(params.bam.body_mass)
+        assert pybullet.getDynamicsInfo(body, -1, physicsClientId=client)[0] == pytest.approx(
+            params.bam.body_mass
+        )
         drill = names.index("drill_joint")
         ixx = pybullet.getDynamicsInfo(body, drill, physicsClientId=client)[2][0]
         assert ixx == pytest.approx(params.ehm.drill_mass * params.ehm.drill_radius_of_gyration**2)
@@ -78,8 +103,14 @@ def test_pybullet_loads_it_with_file_inertias(tmp_path) -> None:
         state = pybullet.getLinkState(body, drill, computeForwardKinematics=1, physicsClientId=client)
         front = state[0][0] + 0.5 * params.ehm.drill_length
         rear = -0.5 * params.bam.body_length
-        length = (params.bam.body_length + params.bpm.length + params.fam.body_length + params.dpm.length
-                  + params.ehm.body_length + params.ehm.drill_length)
+        length = (
+            params.bam.body_length
+            + params.bpm.length
+            + params.fam.body_length
+            + params.dpm.length
+            + params.ehm.body_length
+            + params.ehm.drill_length
+        )
         assert front - rear == pytest.approx(length, abs=1e-6)
     finally:
         pybullet.disconnect(client)

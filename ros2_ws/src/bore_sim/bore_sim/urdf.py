@@ -6,8 +6,8 @@ module's orientation, so PyBullet's link (inertial) frames and the URDF link fra
 
 Layout along x, back to front, with the PMs retracted (joint value 0):
 
-    BAM body | BPM rear half | BPM front half | FAM body | DPM rear half | DPM front half | EHM body | bit
-    bam_link   bpm_link        bpm_slider_link  fam_link   dpm_link        dpm_slider_link  ehm_link   drill_link
+    BAM      | BPM rear | BPM front       | FAM      | DPM rear | DPM front       | EHM      | bit
+    bam_link | bpm_link | bpm_slider_link | fam_link | dpm_link | dpm_slider_link | ehm_link | drill_link
 
 Each PM is modelled as two 160 mm discs-with-screws of half its retracted length: the rear half
 (``*_link``, the module's base, ``body_mass``) is fixed to the module behind it, the front half
@@ -124,26 +124,68 @@ def _links(p: RobotParams, lay: RobotLayout) -> list[LinkGeometry]:
     r = lay.module_radius
     h = lay.half_lengths
     links = [
-        LinkGeometry("bam_link", p.bam.body_mass, _cylinder_inertia(p.bam.body_mass, r, 2 * h["bam_link"]),
-                     2 * h["bam_link"], r),
-        LinkGeometry("bpm_link", p.bpm.body_mass, _cylinder_inertia(p.bpm.body_mass, r, 2 * h["bpm_link"]),
-                     2 * h["bpm_link"], r),
-        LinkGeometry("bpm_slider_link", p.bpm.slider_mass,
-                     _cylinder_inertia(p.bpm.slider_mass, r, 2 * h["bpm_slider_link"]), 2 * h["bpm_slider_link"], r),
-        LinkGeometry("fam_link", p.fam.body_mass, _cylinder_inertia(p.fam.body_mass, r, 2 * h["fam_link"]),
-                     2 * h["fam_link"], r),
-        LinkGeometry("dpm_link", p.dpm.body_mass, _cylinder_inertia(p.dpm.body_mass, r, 2 * h["dpm_link"]),
-                     2 * h["dpm_link"], r),
-        LinkGeometry("dpm_slider_link", p.dpm.slider_mass,
-                     _cylinder_inertia(p.dpm.slider_mass, r, 2 * h["dpm_slider_link"]), 2 * h["dpm_slider_link"], r),
-        LinkGeometry("ehm_link", p.ehm.body_mass, _cylinder_inertia(p.ehm.body_mass, r, 2 * h["ehm_link"]),
-                     2 * h["ehm_link"], r),
+        LinkGeometry(
+            "bam_link",
+            p.bam.body_mass,
+            _cylinder_inertia(p.bam.body_mass, r, 2 * h["bam_link"]),
+            2 * h["bam_link"],
+            r,
+        ),
+        LinkGeometry(
+            "bpm_link",
+            p.bpm.body_mass,
+            _cylinder_inertia(p.bpm.body_mass, r, 2 * h["bpm_link"]),
+            2 * h["bpm_link"],
+            r,
+        ),
+        LinkGeometry(
+            "bpm_slider_link",
+            p.bpm.slider_mass,
+            _cylinder_inertia(p.bpm.slider_mass, r, 2 * h["bpm_slider_link"]),
+            2 * h["bpm_slider_link"],
+            r,
+        ),
+        LinkGeometry(
+            "fam_link",
+            p.fam.body_mass,
+            _cylinder_inertia(p.fam.body_mass, r, 2 * h["fam_link"]),
+            2 * h["fam_link"],
+            r,
+        ),
+        LinkGeometry(
+            "dpm_link",
+            p.dpm.body_mass,
+            _cylinder_inertia(p.dpm.body_mass, r, 2 * h["dpm_link"]),
+            2 * h["dpm_link"],
+            r,
+        ),
+        LinkGeometry(
+            "dpm_slider_link",
+            p.dpm.slider_mass,
+            _cylinder_inertia(p.dpm.slider_mass, r, 2 * h["dpm_slider_link"]),
+            2 * h["dpm_slider_link"],
+            r,
+        ),
+        LinkGeometry(
+            "ehm_link",
+            p.ehm.body_mass,
+            _cylinder_inertia(p.ehm.body_mass, r, 2 * h["ehm_link"]),
+            2 * h["ehm_link"],
+            r,
+        ),
     ]
     bit_r = lay.bore_radius
     m_bit = p.ehm.drill_mass
     transverse = _cylinder_inertia(m_bit, bit_r, 2 * h["drill_link"])[1]
-    links.append(LinkGeometry("drill_link", m_bit, (m_bit * p.ehm.drill_radius_of_gyration**2, transverse, transverse),
-                              2 * h["drill_link"], bit_r))
+    links.append(
+        LinkGeometry(
+            "drill_link",
+            m_bit,
+            (m_bit * p.ehm.drill_radius_of_gyration**2, transverse, transverse),
+            2 * h["drill_link"],
+            bit_r,
+        )
+    )
     for module in ("fam", "bam"):
         m = getattr(p, module).pad_mass
         inertia = _box_inertia(m, lay.pad_length, lay.pad_thickness, lay.pad_width)
@@ -187,15 +229,27 @@ def generate_urdf(params: RobotParams | None = None) -> str:
             )
         out += [
             f'  <link name="{link.name}">',
-            (f'    <inertial><origin xyz="0 0 0" rpy="0 0 0"/><mass value="{_f(link.mass)}"/>'
-            f'<inertia ixx="{_f(ixx)}" ixy="0" ixz="0" iyy="{_f(iyy)}" iyz="0" izz="{_f(izz)}"/></inertial>'),
+            (
+                f'    <inertial><origin xyz="0 0 0" rpy="0 0 0"/><mass value="{_f(link.mass)}"/>'
+                f'<inertia ixx="{_f(ixx)}" ixy="0" ixz="0" iyy="{_f(iyy)}" iyz="0" izz="{_f(izz)}"/>'
+                "</inertial>"
+            ),
             visual,
             "  </link>",
         ]
 
-    def joint(name: str, kind: str, parent: str, child: str, xyz: tuple[float, float, float],
-              axis: tuple[float, float, float] | None = None, lower: float = 0.0, upper: float = 0.0,
-              effort: float = 0.0, velocity: float = 0.0) -> None:
+    def joint(
+        name: str,
+        kind: str,
+        parent: str,
+        child: str,
+        xyz: tuple[float, float, float],
+        axis: tuple[float, float, float] | None = None,
+        lower: float = 0.0,
+        upper: float = 0.0,
+        effort: float = 0.0,
+        velocity: float = 0.0,
+    ) -> None:
         lines = [
             f'  <joint name="{name}" type="{kind}">',
             f'    <parent link="{parent}"/><child link="{child}"/>',
@@ -204,8 +258,10 @@ def generate_urdf(params: RobotParams | None = None) -> str:
         if axis is not None:
             lines.append(f'    <axis xyz="{_f(axis[0])} {_f(axis[1])} {_f(axis[2])}"/>')
             if kind == "prismatic":
-                lines.append(f'    <limit lower="{_f(lower)}" upper="{_f(upper)}" effort="{_f(effort)}" '
-                             f'velocity="{_f(velocity)}"/>')
+                lines.append(
+                    f'    <limit lower="{_f(lower)}" upper="{_f(upper)}" effort="{_f(effort)}" '
+                    f'velocity="{_f(velocity)}"/>'
+                )
             else:
                 lines.append(f'    <limit effort="{_f(effort)}" velocity="{_f(velocity)}"/>')
             lines.append('    <dynamics damping="0" friction="0"/>')
@@ -219,19 +275,56 @@ def generate_urdf(params: RobotParams | None = None) -> str:
     for module, parent in (("bam", "bam_link"), ("fam", "fam_link")):
         a = p.anchor(module)
         for side, sign in (("right", -1.0), ("left", 1.0)):
-            joint(f"{module}_pad_{side}_joint", "prismatic", parent, f"{module}_pad_{side}_link",
-                  (0.0, sign * lay.pad_offset, 0.0), (0.0, sign, 0.0), a.stroke_min, a.stroke_max,
-                  t.anchor_max_force, pad_speed)
+            joint(
+                f"{module}_pad_{side}_joint",
+                "prismatic",
+                parent,
+                f"{module}_pad_{side}_link",
+                (0.0, sign * lay.pad_offset, 0.0),
+                (0.0, sign, 0.0),
+                a.stroke_min,
+                a.stroke_max,
+                t.anchor_max_force,
+                pad_speed,
+            )
     joint("bpm_fixed_joint", "fixed", "bam_link", "bpm_link", (jx["bpm_fixed_joint"], 0.0, 0.0))
-    joint("bpm_joint", "prismatic", "bpm_link", "bpm_slider_link", (jx["bpm_joint"], 0.0, 0.0), (1.0, 0.0, 0.0),
-          p.bpm.stroke_min, p.bpm.stroke_max, t.propulsion_max_force, pm_speed)
+    joint(
+        "bpm_joint",
+        "prismatic",
+        "bpm_link",
+        "bpm_slider_link",
+        (jx["bpm_joint"], 0.0, 0.0),
+        (1.0, 0.0, 0.0),
+        p.bpm.stroke_min,
+        p.bpm.stroke_max,
+        t.propulsion_max_force,
+        pm_speed,
+    )
     joint("fam_fixed_joint", "fixed", "bpm_slider_link", "fam_link", (jx["fam_fixed_joint"], 0.0, 0.0))
     joint("dpm_fixed_joint", "fixed", "fam_link", "dpm_link", (jx["dpm_fixed_joint"], 0.0, 0.0))
-    joint("dpm_joint", "prismatic", "dpm_link", "dpm_slider_link", (jx["dpm_joint"], 0.0, 0.0), (1.0, 0.0, 0.0),
-          p.dpm.stroke_min, p.dpm.stroke_max, t.propulsion_max_force, pm_speed)
+    joint(
+        "dpm_joint",
+        "prismatic",
+        "dpm_link",
+        "dpm_slider_link",
+        (jx["dpm_joint"], 0.0, 0.0),
+        (1.0, 0.0, 0.0),
+        p.dpm.stroke_min,
+        p.dpm.stroke_max,
+        t.propulsion_max_force,
+        pm_speed,
+    )
     joint("ehm_fixed_joint", "fixed", "dpm_slider_link", "ehm_link", (jx["ehm_fixed_joint"], 0.0, 0.0))
-    joint("drill_joint", "continuous", "ehm_link", "drill_link", (jx["drill_joint"], 0.0, 0.0), (1.0, 0.0, 0.0),
-          effort=t.drill_max_torque, velocity=t.drill_motor_max_speed * t.drill_ratio)
+    joint(
+        "drill_joint",
+        "continuous",
+        "ehm_link",
+        "drill_link",
+        (jx["drill_joint"], 0.0, 0.0),
+        (1.0, 0.0, 0.0),
+        effort=t.drill_max_torque,
+        velocity=t.drill_motor_max_speed * t.drill_ratio,
+    )
     out.append("</robot>")
     return "\n".join(out) + "\n"
 
@@ -246,8 +339,12 @@ def write_urdf(path: str | Path, params: RobotParams | None = None) -> Path:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description="Generate the bore propagator URDF from robot.yaml.")
-    parser.add_argument("output", nargs="?", default=str(PACKAGE_URDF), help="output file (default: the package copy)")
-    parser.add_argument("--robot-file", default=None, help="robot parameter file (default: the packaged robot.yaml)")
+    parser.add_argument(
+        "output", nargs="?", default=str(PACKAGE_URDF), help="output file (default: the package copy)"
+    )
+    parser.add_argument(
+        "--robot-file", default=None, help="robot parameter file (default: the packaged robot.yaml)"
+    )
     args = parser.parse_args(argv)
     params = load_robot_params(args.robot_file) if args.robot_file else load_robot_params()
     print(write_urdf(args.output, params))

@@ -1,0 +1,234 @@
+"""BoreWorld (PyBullet core of the simulator): limits, hanging, contact forces, slip, drilling,
+determinism and convergence in the physics step. Deterministic: fixed command scripts, no clocks."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from bore_control.config import load_gains, load_robot_params, with_overrides
+
+pytest.importorskip("pybullet")
+
+from bore_sim.dynamics.contact import PadContact  # noqa: E402
+from bore_sim.world import MODULE_JOINTS, BoreWorld, check_command, joint_speed_limits  # noqa: E402
+
+ROBOT = load_robot_params()
+GAINS = load_gains()
+PAD_SPEED = ROBOT.transmission.anchor_motor_max_speed * ROBOT.transmission.anchor_ratio
+PM_SPEED = ROBOT.transmission.propulsion_motor_max_speed * ROBOT.transmission.propulsion_ratio
+
+
+def run(world: BoreWorld, seconds: float, commands: dict | None = None) -> None:
+    for _ in range(round(seconds * world.control_rate)):
+        world.step(commands)
+
+
+def positions(world: BoreWorld) -> np.ndarray:
+    p = world.module_states().positions
+    return np.array([p.ehm, p.dpm, p.fam, p.bpm, p.bam, p.face])
+
+
+def test_joint_limits_hold() -> None:
+    # No gravity and a very soft wall, so every joint can be driven into both of its limits.
+    free = with_overrides(ROBOT, gravity=0.0)
+    world = BoreWorld(free, youngs_modulus=1.0, face_gap=0.1, initial_pad_travel=0.010)
+    out = {"dpm": [PM_SPEED], "bpm": [PM_SPEED], "fam": [PAD_SPEED, PAD_SPEED], "bam": [PAD_SPEED, PAD_SPEED]}
+    back = {k: [-v for v in vals] for k, vals in out.items()}
+    for command, bound in ((out, "max"), (back, "min")):
+        for _ in range(400):  # 4 s: commands integrate to 2x the stroke
+            world.step(command)
+            joints = dict(zip(world.joint_states().name, world.joint_states().position, strict=False))
+            for name, q in joints.items():
+                if name == "drill_joint":
+                    continue
+                module = name.split("_")[0]
+                section = ROBOT.anchor(module) if "pad" in name else ROBOT.propulsion(module)
+                # 10 um: the constraint solver's transient overshoot when a joint stops at full speed.
+                assert section.stroke_min - 1e-5 <= q <= section.stroke_max + 1e-5, (name, q)
+        for name, q in joints.items():
+            if name != "drill_joint":
+                module = name.split("_")[0]
+                section = ROBOT.anchor(module) if "pad" in name else ROBOT.propulsion(module)
+                target = section.stroke_max if bound == "max" else section.stroke_min
+                assert q == pytest.approx(target, abs=2e-4), (name, q, bound)
+    world.close()
+
+
+def test_hangs_still_with_both_anchors_engaged() -> None:
+    world = BoreWorld(ROBOT)
+    run(world, 0.5)  # the bristles take the weight: elastic sag of a few micrometres
+    start = positions(world)
+    state = world.module_states()
+    assert min(state.fam.normal_force + state.bam.normal_force) > 0.9 * GAINS.gait.anchoring_force
+    run(world, 10.0)
+    drift = np.abs(positions(world) - start).max()
+    assert drift < 1e-4, drift
+    assert world.module_states().positions.lateral_offset < 1e-3
+    assert world.body_wall_contact_ticks == 0
+    world.close()
+
+
+@pytest.mark.parametrize("travel", [0.0155, 0.016, 0.0165])
+def test_pressing_a_pad_gives_the_contact_model_force(travel: float) -> None:
+    world = BoreWorld(ROBOT, initial_pad_travel=travel)
+    run(world, 0.5)
+    model = PadContact.from_params(ROBOT)
+    state = world.module_states()
+    for anchor in (state.fam, state.bam):
+        for pad in range(2):
+            expected = model.normal_force(model.penetration(anchor.pad_position[pad]), 0.0, 0.0)
+            assert anchor.normal_force[pad] == pytest.approx(expected, rel=0.01), (anchor.module, pad)
+    world.close()
+
+
+def test_softer_soil_gives_smaller_force() -> None:
+    soft = BoreWorld(ROBOT, youngs_modulus=ROBOT.soil.youngs_modulus_composite_soft, initial_pad_travel=0.016)
+    run(soft, 0.3)
+    model = PadContact.from_params(ROBOT, ROBOT.soil.youngs_modulus_composite_soft)
+    force = soft.module_states().fam.normal_force[0]
+    assert force == pytest.approx(model.normal_force(model.penetration(0.016), 0.0, 0.0), rel=0.01)
+    soft.close()
+
+
+def _anchored_on_fam_only() -> BoreWorld:
+    """FAM engaged at the anchoring force, BAM released; the face is out of reach."""
+    world = BoreWorld(ROBOT, face_gap=0.05)
+    retract = 0.5 * (world.pad_travel_for_force(GAINS.gait.anchoring_force) - 0.010)
+    run(world, retract / PAD_SPEED, {"bam": [-PAD_SPEED, -PAD_SPEED]})
+    run(world, 1.0)
+    state = world.module_states()
+    assert max(state.bam.normal_force) == 0.0
+    return world
+
+
+@pytest.mark.parametrize("fraction, slides", [(0.8, False), (1.2, True)])
+def test_slip_threshold(fraction: float, slides: bool) -> None:
+    world = _anchored_on_fam_only()
+    state = world.module_states()
+    capacity = ROBOT.soil.friction_coefficient * sum(state.fam.normal_force)
+    before = state.fam.axial_position
+    load = fraction * capacity
+    for k in range(50):  # ramp the pull along -x over 0.5 s (a step would overshoot the spring 2x)
+        world.set_external_load("fam_link", (-load * (k + 1) / 50, 0.0, 0.0))
+        world.step({})
+    start = world.module_states().fam.axial_position
+    run(world, 5.0)
+    state = world.module_states()
+    moved = abs(state.fam.axial_position - start)
+    if slides:
+        assert abs(state.fam.axial_position - before) > 1e-2
+    else:
+        # Stick is elastic: the bristles of both pads stretch by load / stiffness once, then hold.
+        elastic = load / (2 * ROBOT.soil.friction_stiffness)
+        assert abs(start - before) == pytest.approx(elastic, rel=0.25)
+        assert moved < 1e-4, moved
+        assert not any(state.fam.slipping)
+    world.close()
+
+
+def test_drilling_feed_rate_and_force() -> None:
+    world = BoreWorld(ROBOT)
+    feed = GAINS.gait.mission_feed_rate
+    speed = ROBOT.drilling.drilling_speed
+    command = {"ehm": [speed], "dpm": [feed]}
+    run(world, 15.0, command)
+    face0 = world.face_position
+    run(world, 5.0, command)
+    state = world.module_states()
+    rate = (world.face_position - face0) / 5.0
+    assert rate == pytest.approx(feed, rel=0.03)
+    assert state.ehm.feed_force == pytest.approx(ROBOT.drilling.feed_force, rel=0.10)
+    assert state.ehm.cutting_torque > 0.0 and state.ehm.speed == pytest.approx(speed, rel=1e-3)
+    # The anchors carry the feed reaction.
+    total = sum(state.fam.axial_friction) + sum(state.bam.axial_friction)
+    assert total == pytest.approx(state.ehm.feed_force, rel=0.05)
+    world.close()
+
+
+def test_face_is_a_wall_when_the_bit_does_not_turn() -> None:
+    world = BoreWorld(ROBOT)
+    face0 = world.face_position
+    run(world, 3.0, {"dpm": [GAINS.gait.mission_feed_rate]})
+    state = world.module_states()
+    assert world.face_position == face0
+    assert state.ehm.feed_force > 0.0 and state.ehm.cutting_torque == 0.0
+    world.close()
+
+
+def test_command_check() -> None:
+    limits = joint_speed_limits(ROBOT)
+    ok = check_command("fam", ["fam_pad_left_joint", "fam_pad_right_joint"], [0.001, -0.002], limits)
+    assert ok.velocities == (-0.002, 0.001) and not ok.rejected and not ok.clamped
+    assert check_command("fam", ["fam_pad_right_joint"], [0.0], limits).rejected
+    assert check_command("fam", ["bam_pad_right_joint", "fam_pad_left_joint"], [0.0, 0.0], limits).rejected
+    assert check_command("dpm", ["dpm_joint"], [math.nan], limits).rejected
+    assert check_command("dpm", ["dpm_joint"], [math.inf], limits).rejected
+    assert check_command("xyz", ["dpm_joint"], [0.0], limits).rejected
+    clamped = check_command("dpm", ["dpm_joint"], [1.0], limits)
+    assert clamped.clamped and clamped.velocities == (limits["dpm_joint"],)
+    assert set(MODULE_JOINTS) == {"ehm", "dpm", "fam", "bpm", "bam"}
+
+
+def _script(k: int, control_rate: float) -> dict:
+    """A 20 s gait-like command script: drill, release FAM, elongate BPM/contract DPM, lock, hold."""
+    t = k / control_rate
+    drill = ROBOT.drilling.drilling_speed
+    if t < 8.0:
+        return {"ehm": [drill], "dpm": [GAINS.gait.mission_feed_rate]}
+    if t < 8.6:
+        return {"fam": [-PAD_SPEED, -PAD_SPEED]}
+    if 10.0 <= t < 14.0:
+        return {"bpm": [1e-3], "dpm": [-1e-3]}
+    if 14.0 <= t < 14.6:
+        return {"fam": [PAD_SPEED, PAD_SPEED]}
+    return {}
+
+
+def _scripted_run(physics_rate: float, damping_limit: float | None = None) -> tuple[list, np.ndarray]:
+    world = BoreWorld(ROBOT, physics_rate=physics_rate, contact_damping_limit=damping_limit)
+    joints = []
+    trace = []
+    for k in range(round(20.0 * world.control_rate)):
+        world.step(_script(k, world.control_rate))
+        js = world.joint_states()
+        joints.append((tuple(js.position), tuple(js.velocity), tuple(js.effort)))
+        trace.append(positions(world))
+    world.close()
+    return joints, np.array(trace)
+
+
+def test_determinism_and_reset() -> None:
+    a, _ = _scripted_run(1000.0)
+    b, _ = _scripted_run(1000.0)
+    assert a == b  # bit-identical joint state streams
+    world = BoreWorld(ROBOT)
+    first = []
+    for k in range(200):
+        world.step(_script(k, 100.0))
+        first.append(tuple(world.joint_states().position))
+    world.reset()
+    again = []
+    for k in range(200):
+        world.step(_script(k, 100.0))
+        again.append(tuple(world.joint_states().position))
+    assert first == again
+    world.close()
+
+
+# Halving the physics step (1 kHz -> 2 kHz, same damping limit) moves the module positions of the
+# 20 s script by less than POSITION_TOLERANCE. Justification: the joints are position servos, so
+# the kinematics is exact per tick; what depends on the step is the elastic part (bristle stretch
+# F/k ~ 0.1 mm, face indentation F/(E* D) ~ 0.4 mm, pad penetration ~ 1 mm) and the instants at
+# which stick turns to slip, a first-order error of order (dt/tau) of those deflections with
+# tau ~ 2 ms to 2 s. 20 um is 5 % of the face indentation and 1 % of a gait step's 2 mm feed.
+POSITION_TOLERANCE = 2e-5
+
+
+def test_halving_the_physics_step() -> None:
+    limit = BoreWorld(ROBOT).contact_damping_limit
+    _, coarse = _scripted_run(1000.0, limit)
+    _, fine = _scripted_run(2000.0, limit)
+    difference = np.abs(coarse - fine).max()
+    assert difference < POSITION_TOLERANCE, difference
