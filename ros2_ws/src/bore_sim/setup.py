@@ -24,6 +24,8 @@ setup(
             "bench = bore_sim.bench:main",
             "module_sim = bore_sim.module_sim:main",
             "dynamics_bench = bore_sim.dyn_bench:main",
+            "simulator = bore_sim.simulator_node:main",  # simulator (#5)
+            "sim_bench = bore_sim.sim_bench:main",  # simulator (#5)
         ],
     },
 )

@@ -1,0 +1,397 @@
+"""``ros2 run bore_sim simulator``: the PyBullet world (:mod:`bore_sim.world`) as a ROS 2 node.
+
+Publishes /clock, /joint_states, /<module>/state (five modules), /sim/module_positions,
+/sim/status; subscribes /<module>/command (bore_msgs/VelocityCommand); service /sim/reset.
+
+Lockstep (default, DESIGN.md): publish tick k, wait for the five commands of tick k, step. The
+wait is event-driven: each command callback checks completion; a one-shot wall-clock timer
+(``command_timeout``) gives every module that did not answer its hold command (zero velocity),
+counts it and reports it in /sim/status. Before tick 0 the node waits (wall timer, startup only)
+until every command topic has a publisher and every state topic a subscriber, so tick 0 is the
+first state every controller sees. Real time: a wall timer at the control rate steps with the
+latest command of each module (older than ``command_timeout``: hold).
+
+Bad commands (NaN/inf, wrong joint names or counts) are rejected, commands beyond the motor speed
+are clamped (:func:`bore_sim.world.check_command`), counted in /sim/status and warned about
+(throttled); a rejected command counts as that module's answer with its hold command, so a bad
+controller does not stall lockstep, and nothing non-finite reaches the physics.
+
+Hot path: messages are built once and refilled in place; no per-tick logging.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from typing import Any
+
+import rclpy
+from bore_control._node_common import STATE_QOS, WARN_THROTTLE, ConfigurationError, declare, steady_clock
+from bore_control.config import ParameterError, load_gains, load_robot_params, with_overrides
+from bore_msgs.msg import (
+    AnchorState,
+    DrillState,
+    ModulePositions,
+    PropulsionState,
+    SimStatus,
+    VelocityCommand,
+)
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+
+from bore_sim.world import MODULE_JOINTS, MODULES, BoreWorld, check_command, joint_speed_limits
+
+CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
+INF = math.inf
+
+
+def _rng(lo: float, hi: float, lo_open: bool = False) -> dict:
+    return {"lo": lo, "hi": hi, "lo_open": lo_open, "hi_open": False}
+
+
+class SimulatorNode(Node):
+    """The simulator; ``**kwargs`` go to ``Node`` (e.g. ``parameter_overrides`` in-process)."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("simulator", **kwargs)
+        gains = load_gains()
+        self.clock_mode = declare(
+            self, "clock_mode", "lockstep", "lockstep or realtime", choices=("lockstep", "realtime")
+        )
+        physics_rate = declare(self, "physics_rate", 1000.0, "physics rate, Hz", _rng(1.0, 100000.0))
+        control_rate = declare(
+            self, "control_rate", gains.control_rate, "control rate, Hz", _rng(1.0, 10000.0)
+        )
+        self.command_timeout = declare(
+            self, "command_timeout", 0.5, "wall s to wait for a module's command", _rng(0.0, 3600.0, True)
+        )
+        robot_file = declare(self, "robot_file", "", "robot parameter file (empty: the packaged robot.yaml)")
+        youngs = declare(self, "youngs_modulus", 0.0, "soil E*, Pa (0: from the file)", _rng(0.0, 1e12))
+        friction = declare(
+            self, "friction_coefficient", -1.0, "pad friction mu (<0: from the file)", _rng(-1.0, 2.0)
+        )
+        self.max_sim_time = declare(
+            self, "max_sim_time", 0.0, "stop after this sim time, s (0: never)", _rng(0.0, 1e9)
+        )
+        travel = declare(
+            self,
+            "initial_pad_travel",
+            -1.0,
+            "initial pad travel, m (<0: at the anchoring force)",
+            _rng(-1.0, 0.025),
+        )
+        face_gap = declare(self, "face_gap", 0.0, "initial gap between bit and soil face, m", _rng(0.0, 10.0))
+        disturbance = declare(self, "disturbance", True, "rotating lateral drilling disturbance on/off")
+        self.wait_for_graph = declare(
+            self, "wait_for_controllers", True, "lockstep: publish tick 0 once all command publishers exist"
+        )
+        self.startup_timeout = declare(
+            self,
+            "startup_timeout",
+            0.0,
+            "wall s to wait for the graph before starting anyway (0: forever)",
+            _rng(0.0, 3600.0),
+        )
+        robot = load_robot_params(robot_file) if robot_file else load_robot_params()
+        if friction >= 0.0:
+            robot = with_overrides(robot, soil__friction_coefficient=float(friction))
+        self.world = BoreWorld(
+            robot,
+            physics_rate=physics_rate,
+            control_rate=control_rate,
+            gains=gains,
+            youngs_modulus=youngs if youngs > 0.0 else None,
+            initial_pad_travel=travel if travel >= 0.0 else None,
+            face_gap=face_gap,
+            disturbance=disturbance,
+        )
+        self.limits = joint_speed_limits(robot)
+        self.hold = {m: (0.0,) * len(MODULE_JOINTS[m]) for m in MODULES}
+        # Publishers and prebuilt messages.
+        self.pub_clock = self.create_publisher(Clock, "/clock", CLOCK_QOS)
+        self.pub_joints = self.create_publisher(JointState, "/joint_states", STATE_QOS)
+        self.pub_state = {
+            "ehm": self.create_publisher(DrillState, "/ehm/state", STATE_QOS),
+            "dpm": self.create_publisher(PropulsionState, "/dpm/state", STATE_QOS),
+            "fam": self.create_publisher(AnchorState, "/fam/state", STATE_QOS),
+            "bpm": self.create_publisher(PropulsionState, "/bpm/state", STATE_QOS),
+            "bam": self.create_publisher(AnchorState, "/bam/state", STATE_QOS),
+        }
+        self.pub_positions = self.create_publisher(ModulePositions, "/sim/module_positions", STATE_QOS)
+        self.pub_status = self.create_publisher(SimStatus, "/sim/status", STATE_QOS)
+        self.msg_clock = Clock()
+        self.msg_joints = JointState()
+        self.msg_joints.name = list(self.world.joint_states().name)
+        self.msg_state = {
+            "ehm": DrillState(),
+            "dpm": PropulsionState(module="dpm"),
+            "fam": AnchorState(module="fam"),
+            "bpm": PropulsionState(module="bpm"),
+            "bam": AnchorState(module="bam"),
+        }
+        for m, msg in self.msg_state.items():
+            msg.header.frame_id = f"{m}_link"
+        self.msg_positions = ModulePositions()
+        self.msg_positions.header.frame_id = "tunnel"
+        self.msg_status = SimStatus()
+        self.msg_status.clock_mode = (
+            SimStatus.MODE_LOCKSTEP if self.clock_mode == "lockstep" else SimStatus.MODE_REAL_TIME
+        )
+        # Counters.
+        self.rejected = 0
+        self.clamped = 0
+        self.timeouts = 0
+        self._last_warn: dict[str, float] = {}
+        self._rtf = 0.0
+        self._rtf_mark = (time.monotonic(), 0.0)
+        self.finished = False
+        # Commands.
+        self.answers: dict[str, tuple[float, ...]] = {}
+        self.latest: dict[str, tuple[tuple[float, ...], float]] = {}
+        for m in MODULES:
+            self.create_subscription(
+                VelocityCommand, f"/{m}/command", lambda msg, m=m: self._on_command(m, msg), STATE_QOS
+            )
+        self.create_service(Trigger, "/sim/reset", self._on_reset)
+        clock = steady_clock()
+        self.started = False
+        if self.clock_mode == "lockstep":
+            self._timeout = self.create_timer(
+                self.command_timeout, self._on_timeout, clock=clock, autostart=False
+            )
+            self._startup_t0 = time.monotonic()
+            if self.wait_for_graph:
+                self._startup = self.create_timer(0.05, self._check_graph, clock=clock)
+            else:
+                self._start()
+        else:
+            self._timer = self.create_timer(1.0 / control_rate, self._on_realtime_tick, clock=clock)
+            self._start()
+        self.get_logger().info(
+            f"simulator ready: {self.clock_mode}, physics {physics_rate:g} Hz, control {control_rate:g} Hz, "
+            f"{self.world.substeps} substeps per tick, command_timeout {self.command_timeout:g} s"
+        )
+
+    # ------------------------------------------------------------------ start-up and reset
+
+    def _check_graph(self) -> None:
+        missing = [m for m in MODULES if self.count_publishers(f"/{m}/command") == 0]
+        missing += [m for m in MODULES if self.pub_state[m].get_subscription_count() == 0]
+        waited = time.monotonic() - self._startup_t0
+        if missing and not (self.startup_timeout > 0.0 and waited >= self.startup_timeout):
+            return
+        self._startup.cancel()
+        self.destroy_timer(self._startup)
+        if missing:
+            self.get_logger().warning(f"starting without {sorted(set(missing))} after {waited:.1f} s")
+        self._start()
+
+    def _start(self) -> None:
+        self.started = True
+        self._rtf_mark = (time.monotonic(), self.world.time)
+        self._publish([])
+
+    def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        self.world.reset()
+        self.answers.clear()
+        self.latest.clear()
+        self.finished = False
+        if self.started:
+            self._publish([])
+        response.success = True
+        response.message = "simulation reset to tick 0"
+        return response
+
+    # ------------------------------------------------------------------ commands
+
+    def _warn(self, kind: str, text: str) -> None:
+        now = time.monotonic()
+        if now - self._last_warn.get(kind, -INF) >= WARN_THROTTLE:
+            self._last_warn[kind] = now
+            self.get_logger().warning(text)
+
+    def _checked(self, module: str, msg: VelocityCommand) -> tuple[float, ...]:
+        check = check_command(module, msg.joint_names, msg.joint_velocity, self.limits)
+        if msg.module and msg.module != module:
+            self.rejected += 1
+            self._warn("rejected", f"/{module}/command names module {msg.module!r}: rejected (hold)")
+            return self.hold[module]
+        if check.rejected:
+            self.rejected += 1
+            self._warn("rejected", f"/{module}/command rejected (hold applied): {check.reason}")
+            return self.hold[module]
+        if check.clamped:
+            self.clamped += 1
+            self._warn("clamped", f"/{module}/command clamped to the motor speed")
+        return check.velocities
+
+    def _on_command(self, module: str, msg: VelocityCommand) -> None:
+        if self.clock_mode != "lockstep":
+            self.latest[module] = (self._checked(module, msg), time.monotonic())
+            return
+        if not self.started or self.finished or msg.tick != self.world.tick or module in self.answers:
+            return  # stale, early or duplicate
+        self.answers[module] = self._checked(module, msg)
+        if len(self.answers) == len(MODULES):
+            self._timeout.cancel()
+            self._advance([])
+
+    def _on_timeout(self) -> None:
+        self._timeout.cancel()
+        if self.finished:
+            return
+        missing = [m for m in MODULES if m not in self.answers]
+        for m in missing:
+            self.answers[m] = self.hold[m]
+        self.timeouts += 1
+        self._warn(
+            "timeout", f"tick {self.world.tick}: no command from {missing} within {self.command_timeout:g} s"
+        )
+        self._advance(missing)
+
+    def _on_realtime_tick(self) -> None:
+        if self.finished:
+            return
+        now = time.monotonic()
+        stale = []
+        for m in MODULES:
+            entry = self.latest.get(m)
+            if entry is None or now - entry[1] > self.command_timeout:
+                stale.append(m)
+                self.answers[m] = self.hold[m]
+            else:
+                self.answers[m] = entry[0]
+        if stale and self.world.tick > 0:
+            self.timeouts += 1
+        self._advance(stale if self.world.tick > 0 else [])
+
+    def _advance(self, timed_out: list[str]) -> None:
+        self.world.step(self.answers)
+        self.answers = {}
+        if self.max_sim_time > 0.0 and self.world.time >= self.max_sim_time - 1e-12:
+            self.finished = True
+        self._publish(timed_out)
+
+    # ------------------------------------------------------------------ publishing
+
+    def _publish(self, timed_out: list[str]) -> None:
+        w = self.world
+        s = w.module_states()
+        sec = int(s.time)
+        nsec = int(round((s.time - sec) * 1e9))
+        if nsec >= 1_000_000_000:
+            sec, nsec = sec + 1, nsec - 1_000_000_000
+        tick = s.tick
+        c = self.msg_clock
+        c.clock.sec, c.clock.nanosec = sec, nsec
+        self.pub_clock.publish(c)
+        js = self.msg_joints
+        js.header.stamp.sec, js.header.stamp.nanosec = sec, nsec
+        js.position = s.joints.position
+        js.velocity = s.joints.velocity
+        js.effort = s.joints.effort
+        d = self.msg_state["ehm"]
+        d.header.stamp.sec, d.header.stamp.nanosec = sec, nsec
+        d.tick = tick
+        e = s.ehm
+        d.speed, d.cutting_torque, d.motor_torque = e.speed, e.cutting_torque, e.motor_torque
+        d.feed_force, d.face_position, d.feed_rate, d.axial_position = (
+            e.feed_force,
+            e.face_position,
+            e.feed_rate,
+            e.axial_position,
+        )
+        for m, st in (("dpm", s.dpm), ("bpm", s.bpm)):
+            p = self.msg_state[m]
+            p.header.stamp.sec, p.header.stamp.nanosec = sec, nsec
+            p.tick = tick
+            p.position, p.velocity, p.actuator_force, p.axial_position = (
+                st.position,
+                st.velocity,
+                st.actuator_force,
+                st.axial_position,
+            )
+        for m, st in (("fam", s.fam), ("bam", s.bam)):
+            a = self.msg_state[m]
+            a.header.stamp.sec, a.header.stamp.nanosec = sec, nsec
+            a.tick = tick
+            a.pad_position = st.pad_position
+            a.pad_velocity = st.pad_velocity
+            a.normal_force = st.normal_force
+            a.axial_friction = st.axial_friction
+            a.lateral_friction = st.lateral_friction
+            a.slipping = st.slipping
+            a.axial_position = st.axial_position
+        pos = self.msg_positions
+        pos.header.stamp.sec, pos.header.stamp.nanosec = sec, nsec
+        pos.tick = tick
+        q = s.positions
+        pos.ehm, pos.dpm, pos.fam, pos.bpm, pos.bam, pos.face, pos.lateral_offset = (
+            q.ehm,
+            q.dpm,
+            q.fam,
+            q.bpm,
+            q.bam,
+            q.face,
+            q.lateral_offset,
+        )
+        now = time.monotonic()
+        mark_wall, mark_sim = self._rtf_mark
+        if now - mark_wall >= 1.0:
+            self._rtf = (s.time - mark_sim) / (now - mark_wall)
+            self._rtf_mark = (now, s.time)
+        st = self.msg_status
+        st.header.stamp.sec, st.header.stamp.nanosec = sec, nsec
+        st.tick = tick
+        st.body_wall_contact_ticks = s.body_wall_contact_ticks
+        st.rejected_commands = self.rejected
+        st.clamped_commands = self.clamped
+        st.command_timeouts = self.timeouts
+        st.timed_out_modules = timed_out
+        st.real_time_factor = self._rtf
+        # States first (they trigger the controllers), then the rest.
+        for m in MODULES:
+            self.pub_state[m].publish(self.msg_state[m])
+        self.pub_joints.publish(js)
+        self.pub_positions.publish(pos)
+        self.pub_status.publish(st)
+        if self.clock_mode == "lockstep" and not self.finished:
+            self._timeout.reset()
+
+
+def main(args: list[str] | None = None) -> int:
+    rclpy.init(args=args)
+    try:
+        try:
+            node = SimulatorNode()
+        except (ParameterError, ConfigurationError, ValueError) as exc:
+            rclpy.logging.get_logger("simulator").error(f"bad parameter: {exc}")
+            print(f"[simulator] bad parameter: {exc}", file=sys.stderr, flush=True)
+            return 2
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        try:
+            while rclpy.ok() and not node.finished:
+                executor.spin_once()
+            if node.finished:
+                node.get_logger().info(
+                    f"max_sim_time {node.max_sim_time:g} s reached at tick {node.world.tick}"
+                )
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+        finally:
+            executor.shutdown()
+            node.world.close()
+            node.destroy_node()
+        return 0
+    finally:
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    sys.exit(main())
