@@ -1,0 +1,132 @@
+"""Simulator node: lockstep determinism across processes, timeouts, bad-command handling."""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+pytest.importorskip("pybullet")
+
+from bore_control._node_common import STATE_QOS  # noqa: E402
+from bore_msgs.msg import DrillState, SimStatus, VelocityCommand  # noqa: E402
+from bore_sim.world import MODULE_JOINTS  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+
+
+@pytest.fixture
+def ros():
+    rclpy.init()
+    yield
+    rclpy.try_shutdown()
+
+
+def _record_joint_states(ticks: int, timeout: float = 120.0) -> list[tuple]:
+    node = rclpy.create_node("joint_recorder")
+    stream: list[tuple] = []
+    node.create_subscription(
+        JointState,
+        "/joint_states",
+        lambda m: stream.append(
+            (
+                m.header.stamp.sec,
+                m.header.stamp.nanosec,
+                tuple(m.name),
+                tuple(m.position),
+                tuple(m.velocity),
+                tuple(m.effort),
+            )
+        ),
+        STATE_QOS,
+    )
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    deadline = time.monotonic() + timeout
+    while len(stream) < ticks and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.1)
+    executor.shutdown()
+    node.destroy_node()
+    return stream
+
+
+def test_lockstep_determinism_across_processes(spawn, ros) -> None:
+    runs = []
+    for _ in range(2):
+        sim = spawn(
+            sys.executable,
+            "-m",
+            "bore_sim.simulator_node",
+            "--ros-args",
+            "-p",
+            "max_sim_time:=1.0",
+            "-p",
+            "command_timeout:=5.0",
+            name="simulator",
+        )
+        responder = spawn(sys.executable, "-m", "bore_sim.sim_bench", "responder", name="responder")
+        stream = _record_joint_states(101)
+        assert sim.wait(timeout=60) == 0, sim.output()
+        responder.stop()
+        runs.append(stream)
+    a, b = runs
+    # The recorder may join after tick 0 in one run: compare the common tail (same stamps).
+    common = sorted({s[:2] for s in a} & {s[:2] for s in b})
+    assert len(common) >= 50
+    da = {s[:2]: s for s in a}
+    db = {s[:2]: s for s in b}
+    assert [da[k] for k in common] == [db[k] for k in common]
+    assert len(a[-1][3]) == 7
+
+
+def test_timeout_and_bad_commands_in_process(ros) -> None:
+    from bore_sim.simulator_node import SimulatorNode
+
+    sim = SimulatorNode(
+        parameter_overrides=[
+            Parameter("wait_for_controllers", value=False),
+            Parameter("command_timeout", value=0.3),
+        ]
+    )
+    node = rclpy.create_node("commander")
+    statuses: list[SimStatus] = []
+    drill_ticks: list[int] = []
+    node.create_subscription(SimStatus, "/sim/status", statuses.append, STATE_QOS)
+    pubs = {m: node.create_publisher(VelocityCommand, f"/{m}/command", STATE_QOS) for m in MODULE_JOINTS}
+    executor = SingleThreadedExecutor()
+    executor.add_node(sim)
+    executor.add_node(node)
+
+    def answer(state: DrillState) -> None:
+        drill_ticks.append(state.tick)
+        if state.tick != 1:
+            return  # tick 0: nobody answers -> timeout
+        for m, names in MODULE_JOINTS.items():
+            v = [0.0] * len(names)
+            if m == "fam":
+                v[0] = math.nan  # rejected
+            if m == "dpm":
+                v[0] = 10.0  # beyond the motor speed: clamped
+            pubs[m].publish(
+                VelocityCommand(tick=state.tick, module=m, joint_names=list(names), joint_velocity=v)
+            )
+
+    node.create_subscription(DrillState, "/ehm/state", answer, STATE_QOS)
+    deadline = time.monotonic() + 30.0
+    while (not statuses or statuses[-1].tick < 2) and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.1)
+    last = statuses[-1]
+    assert last.tick >= 2
+    assert last.command_timeouts == 1  # tick 0 only: tick 1 was answered by all five
+    assert last.rejected_commands == 1 and last.clamped_commands == 1
+    assert any(s.timed_out_modules for s in statuses)
+    js = sim.world.joint_states()
+    assert all(math.isfinite(q) for q in js.position)
+    executor.shutdown()
+    sim.world.close()
+    sim.destroy_node()
+    node.destroy_node()
