@@ -124,19 +124,81 @@ def test_dpm_feed_rate_limit_and_no_windup() -> None:
     assert law.update(1, True, pos, DT, 0.0) == 0.0  # drill not turning: no feed
 
 
-def test_drill_spins_up_through_filter_and_stops() -> None:
+def run_drill(law: DrillControl, drill_on: bool, seconds: float, speed: float = 0.0) -> list[float]:
+    """The drill on an ideal velocity servo: it follows its command within a tick."""
+    hist = []
+    for _ in range(round(seconds / DT)):
+        speed = law.update(drill_on, speed, DT)
+        hist.append(speed)
+    return hist
+
+
+def test_drill_gains_are_a_command_lag_not_a_reference_filter() -> None:
+    assert GAINS.drill.command_filter_tau == pytest.approx(0.2)  # paper's first-order transfer function
+    assert GAINS.drill.reference_filter_tau == 0.0
+
+
+def test_drill_spins_up_monotonically_and_settles() -> None:
+    law = DrillControl(ROBOT, GAINS)
+    target = ROBOT.drilling.drilling_speed
+    tau = GAINS.drill.command_filter_tau
+    hist = run_drill(law, True, 5.0)
+    steps = [b - a for a, b in zip([0.0, *hist], hist, strict=False)]
+    # Monotone-ish: the discrete PI zero does not cancel a pole exactly, 0.01 % overshoot remains.
+    assert min(steps) >= -1e-4 * target
+    assert max(hist) <= target * (1 + 1e-3)
+    # ~1/(tau s + 1): about 63 % of the drilling speed after tau
+    assert hist[round(tau / DT)] == pytest.approx(target * (1 - math.exp(-1.0)), abs=0.05 * target)
+    settled = next(k for k in range(len(hist)) if all(abs(h - target) < 5e-3 * target for h in hist[k:]))
+    assert settled * DT < 2.0, f"settled within 0.5 % only after {settled * DT:.2f} s"
+    error = [target - h for h in hist]
+    crossing = next((k for k in range(1, len(error)) if error[k] * error[k - 1] < 0), len(error))
+    signs = [e > 0 for e in error[crossing:] if abs(e) > 1e-9 * target]
+    assert all(a == b for a, b in zip(signs, signs[1:], strict=False)), "error alternates in sign"
+    assert law.pid.output <= TX.drill_motor_max_speed and not law.pid.saturated
+    hist = run_drill(law, False, 5.0, hist[-1])
+    assert abs(hist[-1]) < 1e-3 * target
+    assert min(hist) > -1e-3 * target  # spin-down without reversing
+
+
+def test_drill_closed_loop_poles_are_real_stable_and_near_minus_5() -> None:
+    """Discrete loop (I, c, y) with the ideal servo y[k+1] = c[k]: no pole on the negative axis."""
+    np = pytest.importorskip("numpy")
+    g = GAINS.drill
+    a = DT / (g.command_filter_tau + DT)
+    kp, kidt = g.kp, g.ki * DT
+    # I' = I - ki dt y;  c' = c + a (kp (r - y) + I - c);  y' = c'   (r = 0)
+    matrix = np.array([[1.0, 0.0, -kidt], [a, 1.0 - a, -a * kp], [a, 1.0 - a, -a * kp]])
+    poles = np.linalg.eigvals(matrix)
+    assert np.all(np.abs(poles) < 1.0)
+    assert np.all(poles.real > -1e-9), poles  # no alternating (negative real) modes
+    dominant = poles[np.argmax(np.abs(poles))]
+    assert abs(dominant) == pytest.approx(math.exp(-5.0 * DT), abs=0.01)  # continuous s = -5
+
+
+def test_drill_command_lag_stable_for_any_dt() -> None:
+    """The lag alone (drill held still, PID at its limit): monotone to the limit for any dt."""
+    limit = TX.drill_motor_max_speed
+    for dt in (1e-4, 0.01, 0.5, 5.0, 100.0):
+        law = DrillControl(ROBOT, GAINS)
+        commands = [law.update(True, 0.0, dt) / TX.drill_ratio for _ in range(round(max(20.0, 20 * dt) / dt))]
+        assert all(0.0 < a <= b <= limit for a, b in zip(commands, commands[1:], strict=False)), dt
+        assert commands[-1] == pytest.approx(limit, rel=1e-3), dt
+        if dt <= DT:  # back-calculation (T_t = kp/ki): the integral settles at the limit, no windup
+            assert law.pid.integral <= limit * (1 + 1e-6), dt
+
+
+@pytest.mark.parametrize("dt", [1e-3, 5e-3, 2e-2])
+def test_drill_closed_loop_converges_at_other_rates(dt: float) -> None:
     law = DrillControl(ROBOT, GAINS)
     speed = 0.0
-    tau = GAINS.drill.reference_filter_tau
-    hist = []
-    for _ in range(round(5.0 / DT)):
-        cmd = law.update(True, speed, DT)
-        speed = cmd  # velocity servo: the drill follows its command within a tick
-        hist.append(speed)
+    for _ in range(round(3.0 / dt)):
+        speed = law.update(True, speed, dt)
+    assert speed == pytest.approx(ROBOT.drilling.drilling_speed, rel=5e-3)
+
+
+def test_drill_reset_is_bumpless() -> None:
+    law = DrillControl(ROBOT, GAINS)
     target = ROBOT.drilling.drilling_speed
-    assert hist[-1] == pytest.approx(target, rel=1e-3)
-    assert max(hist) < 1.05 * target
-    assert hist[round(0.5 * tau / DT)] < target * (1 - math.exp(-0.5))  # slow spin-up, not a step
-    for _ in range(round(5.0 / DT)):
-        speed = law.update(False, speed, DT)
-    assert abs(speed) < 1e-3 * target
+    law.reset(target)
+    assert law.update(True, target, DT) == pytest.approx(target)

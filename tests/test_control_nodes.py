@@ -222,7 +222,7 @@ def test_drill_controller_spins_up(spawn: Callable[..., Any], harness: Harness) 
     harness.drill_state(0, 0.0)
     cmd = harness.command("ehm", 0)
     assert cmd is not None and list(cmd.joint_names) == ["drill_joint"]
-    assert 0.0 < cmd.joint_velocity[0] < ROBOT.drilling.drilling_speed  # through the reference filter
+    assert 0.0 < cmd.joint_velocity[0] < ROBOT.drilling.drilling_speed  # through the 0.2 s command lag
 
 
 def test_gait_node_steps_on_complete_ticks(spawn: Callable[..., Any], harness: Harness) -> None:
@@ -292,6 +292,7 @@ def test_gait_node_steps_on_complete_ticks(spawn: Callable[..., Any], harness: H
         ("anchor_node", ["module:=fam", "kp:=-1.0"], ["kp", "-1.0", "[0, 1e+06]"]),
         ("propulsion_node", ["module:=bpm", "ki:=abc"], ["ki", "abc"]),
         ("drill_node", ["reference_filter_tau:=-0.2"], ["reference_filter_tau", "-0.2"]),
+        ("drill_node", ["command_filter_tau:=11.0"], ["command_filter_tau", "11.0", "[0, 10]"]),
         ("gait_node", ["cycles:=0"], ["cycles", "0", "[1, 1000]"]),
         ("gait_node", ["anchoring_force:=10.0"], ["release_force"]),
     ],

@@ -195,6 +195,7 @@ class DrillGains:
     ki: float = nonneg(1e6)
     kd: float = nonneg(1e6)
     reference_filter_tau: float = nonneg(10.0)
+    command_filter_tau: float = nonneg(10.0)  # first-order lag on the PID's motor command
 
 
 @dataclass(frozen=True)
@@ -267,7 +268,8 @@ def _cross_checks_robot(p: RobotParams, problems: list[str]) -> None:
         sec = getattr(p, name)
         if sec.stroke_min >= sec.stroke_max:
             problems.append(
-                f"{name}.stroke_min = {sec.stroke_min!r}: must be below {name}.stroke_max = {sec.stroke_max!r}"
+                f"{name}.stroke_min = {sec.stroke_min!r}: must be below "
+                f"{name}.stroke_max = {sec.stroke_max!r}"
             )
     clearance = 0.5 * (p.geometry.drill_diameter - p.geometry.module_diameter)
     if p.geometry.drill_diameter <= p.geometry.module_diameter:

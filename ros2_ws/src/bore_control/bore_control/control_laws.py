@@ -192,9 +192,20 @@ class PropulsionControl:
 class DrillControl:
     """Speed control of the drill (EHM), error in rad/s.
 
-    ``drill_on``: a PID on the drill speed to ``robot.drilling.drilling_speed`` through the
-    first-order reference filter (``gains.drill.reference_filter_tau``, the paper's 0.2 s: slow
-    spin-up); off: the reference is zero, so the drill ramps down through the same filter.
+    ``drill_on``: a PID on the drill speed to ``robot.drilling.drilling_speed``; off: to zero.
+    The paper's "amplified by a first-order transfer function with a time constant of 0.2" is a
+    first-order lag in series with the PID's output, on the motor command
+    (``gains.drill.command_filter_tau``): the plant the PID sees is 1/(tau s + 1) (the velocity
+    servo follows its command within a tick), so Kp = 1, Ki = 5 give tau s^2 + (1 + Kp) s + Ki =
+    0.2 (s + 5)^2, a critically damped double pole at s = -5, and the PI zero cancels one of
+    them: the speed follows a step of the reference as 1/(0.2 s + 1) (slow spin-up, no
+    overshoot). Discretised by backward Euler, ``c += dt/(tau + dt) (u - c)``, stable for any
+    ``dt``; tau = 0 gives the PID's output directly. The PID's reference filter
+    (``gains.drill.reference_filter_tau``, 0 by default) can still be used on top.
+
+    Anti-windup: the PID limits its output to the motor's speed and back-calculates its integral
+    from that limited output; the filter's output is a convex combination of limited values, so
+    it never leaves the limits either and needs no anti-windup of its own.
     """
 
     def __init__(self, robot: RobotParams, gains: Gains) -> None:
@@ -202,6 +213,7 @@ class DrillControl:
         self.max_motor_speed = robot.transmission.drill_motor_max_speed
         self.drilling_speed = robot.drilling.drilling_speed
         g = gains.drill
+        self.command_filter_tau = g.command_filter_tau
         self.pid = PID(
             g.kp,
             g.ki,
@@ -210,19 +222,33 @@ class DrillControl:
             reference_filter_tau=g.reference_filter_tau,
             antiwindup="back_calculation",
         )
-        self.motor_velocity = 0.0
+        self._filter_dt = -1.0
+        self._filter_gain = 1.0
+        self.reference = 0.0  # the speed reference of the last step (rad/s)
+        self.pid_output = 0.0  # the PID's (limited) motor command before the lag (rad/s)
+        self.motor_velocity = 0.0  # the filtered motor command (rad/s)
         self.joint_velocity = 0.0
-        self.pid.reset(measurement=0.0, reference=0.0)
+        self.reset()
 
     def reset(self, speed: float = 0.0) -> None:
-        self.pid.reset(measurement=speed, reference=speed)
-        self.motor_velocity = 0.0
-        self.joint_velocity = 0.0
+        """Restart bumpless at drill speed ``speed`` (rad/s at the joint): command = that speed."""
+        motor = min(max(float(speed) / self.ratio, -self.max_motor_speed), self.max_motor_speed)
+        self.pid.reset(measurement=speed, reference=speed, output=motor)
+        self.reference = float(speed)
+        self.pid_output = motor
+        self.motor_velocity = motor
+        self.joint_velocity = motor * self.ratio
 
     def update(self, drill_on: bool, speed: float, dt: float) -> float:
         """One control step; returns (and stores) the drill joint velocity (rad/s)."""
         reference = self.drilling_speed if drill_on else 0.0
-        motor = self.pid.update(reference, speed, dt)
-        self.motor_velocity = motor
-        self.joint_velocity = motor * self.ratio
+        motor = self.pid.update(reference, speed, dt)  # validates dt and the inputs
+        if dt != self._filter_dt:
+            self._filter_dt = dt
+            self._filter_gain = dt / (self.command_filter_tau + dt)
+        self.reference = reference
+        self.pid_output = motor
+        command = self.motor_velocity + self._filter_gain * (motor - self.motor_velocity)
+        self.motor_velocity = command
+        self.joint_velocity = command * self.ratio
         return self.joint_velocity

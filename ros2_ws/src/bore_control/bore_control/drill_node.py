@@ -2,10 +2,12 @@
 
 Subscribes ``/ehm/state`` (bore_msgs/DrillState) and ``/gait/activation``; publishes
 ``/ehm/command`` (bore_msgs/VelocityCommand, joint ``drill_joint``) once per state, stamped with
-the state's tick (lockstep protocol of docs/DESIGN.md). ``drill_on``: to the drilling speed
-through the 0.2 s reference filter; off: down to zero through it. Parameters: ``module`` (only
-``ehm``), the drill gains (``kp``, ``ki``, ``kd``, ``reference_filter_tau``), ``control_rate``,
-``activation_wait``, ``lockstep``; defaults from gains.yaml.
+the state's tick (lockstep protocol of docs/DESIGN.md). ``drill_on``: a PID to the drilling speed
+whose motor command goes through the paper's 0.2 s first-order lag (slow spin-up); off: down to
+zero the same way (``DrillControl``). Parameters: ``module`` (only ``ehm``), the drill gains
+(``kp``, ``ki``, ``kd``, ``reference_filter_tau``, ``command_filter_tau``; each declared with its
+valid range from config.py), ``control_rate``, ``activation_wait``, ``lockstep``; defaults from
+gains.yaml.
 """
 
 from __future__ import annotations

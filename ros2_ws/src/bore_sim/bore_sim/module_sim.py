@@ -23,7 +23,7 @@ Scenario choices (the paper's switch times are not printed; these reproduce its 
   elongate at 0 s, contract at 10 s; f0 is the wrench that support applies.
 - EHM: O0 held likewise; drill on at 1 s, off at 7 s. The DPM feeds the bit so that its feed per
   revolution grows with the speed, f_n = f_n,ref * clip(w / w_ref, 0, 1) (v_f = v_f,paper *
-  clip(.)^2): the drilling load then ramps with the drill's filtered spin-up (SPEC section 3).
+  clip(.)^2): the drilling load then ramps with the drill's lagged spin-up (SPEC section 3).
 - Noise (AM, PM): band-limited white noise of power ``NOISE_POWER`` and sample time
   ``NOISE_SAMPLE_TIME`` (std sqrt(P / Ts) ~ 4.5e-5 m, zero-order hold), switched on
   ``NOISE_SETTLE_TIME`` after each switch; seeded, so runs are reproducible. AM: a displacement
@@ -173,8 +173,9 @@ def simulate_am(
             )
             offset = noise(t, activation == FORWARD and t - since >= NOISE_SETTLE_TIME)
         tau, stiffness, damping = tunnel.evaluate(state.position, rotation, terms, dt, offset)
-        effort, servo_k, servo_d = servo.update(state.q, state.nu[6:], command, dt)
-        tau[6:] += effort
+        servo_tau, servo_k, servo_d = servo.update(state.q, state.nu[6:], command, dt)
+        effort = servo.effort
+        tau[6:] += servo_tau
         stiffness[6:, 6:] += np.diag(servo_k)
         damping[6:, 6:] += np.diag(servo_d)
         tau_s, stiffness_s, damping_s = support.evaluate(state.position, rotation, terms)
@@ -274,9 +275,10 @@ def simulate_pm(
             activation, since = _activation_at(PM_SCHEDULE, t)
             command = np.array([control.update(activation, True, float(state.q[0]), dt * substeps)])
             offset = noise(t, t - since >= NOISE_SETTLE_TIME)
-        effort, servo_k, servo_d = servo.update(state.q, state.nu[6:], command, dt, offset)
+        servo_tau, servo_k, servo_d = servo.update(state.q, state.nu[6:], command, dt, offset)
+        effort = servo.effort
         tau = np.zeros(model.nv)
-        tau[6:] = effort
+        tau[6:] = servo_tau
         stiffness = np.zeros((model.nv, model.nv))
         damping = np.zeros((model.nv, model.nv))
         stiffness[6:, 6:] = np.diag(servo_k)
@@ -329,7 +331,7 @@ def _drilling_load(drilling: DrillingModel, robot: RobotParams, speed: float) ->
 def simulate_ehm(
     robot: RobotParams, gains: Gains, duration: float = EHM_DURATION, physics_rate: float = PHYSICS_RATE
 ) -> SimResult:
-    """Drill spin-up through the first-order reference filter; drilling force and moment while turning."""
+    """Drill spin-up through the first-order command lag; drilling force and moment while turning."""
     dt, substeps = _rates(gains, physics_rate)
     model = build_excavation_model(robot)
     servo = VelocityServo(model, robot.transmission.drill_max_torque)
@@ -343,7 +345,7 @@ def simulate_ehm(
     steps = int(round(duration / dt))
     columns = [
         "time_s", "drill_on", "drill_speed_rad_per_s", "speed_reference_rad_per_s", "speed_command_rad_per_s",
-        "feed_rate_m_per_s", "feed_force_N", "cutting_moment_Nm", "motor_torque_Nm",
+        "pid_output_rad_per_s", "feed_rate_m_per_s", "feed_force_N", "cutting_moment_Nm", "motor_torque_Nm",
         "f0_moment_x_Nm", "f0_moment_y_Nm", "f0_moment_z_Nm", "f0_force_x_N", "f0_force_y_N", "f0_force_z_N",
     ]  # fmt: skip
     rows = np.zeros((steps + 1, len(columns)))
@@ -364,8 +366,9 @@ def simulate_ehm(
         # The face pushes the bit back along -x and resists its rotation (paper: [M 0 0 -F 0 0]).
         load = np.array([-math.copysign(moment, speed), 0.0, 0.0, -feed_force, 0.0, 0.0])
         tau = model.wrench_force("O3", load, terms)
-        effort, servo_k, servo_d = servo.update(state.q, state.nu[6:], command, dt)
-        tau[6:] += effort
+        servo_tau, servo_k, servo_d = servo.update(state.q, state.nu[6:], command, dt)
+        effort = servo.effort
+        tau[6:] += servo_tau
         stiffness = np.zeros((model.nv, model.nv))
         damping = np.zeros((model.nv, model.nv))
         stiffness[6:, 6:] = np.diag(servo_k)
@@ -376,17 +379,21 @@ def simulate_ehm(
         wrench = to_o0 @ stepper.support_wrench
         filtered = control.pid.filtered_reference
         rows[k] = (
-            t, drill_on, speed, 0.0 if filtered is None else filtered, command[0],
-            feed_rate, feed_force, moment,
+            t, drill_on, speed, control.reference if filtered is None else filtered, command[0],
+            control.pid_output, feed_rate, feed_force, moment,
             effort[0], *wrench,
         )  # fmt: skip
-    rows[-1, 9:] = rows[-2, 9:]
+    rows[-1, 10:] = rows[-2, 10:]
     result = SimResult("ehm", columns, rows)
     t = result.column("time_s")
     moment = result.column("cutting_moment_Nm")
     on = (t >= EHM_DRILL_ON[0]) & (t < EHM_DRILL_ON[1])
     result.summary = {
         "final_speed_rad_per_s": float(result.column("drill_speed_rad_per_s")[on][-1]),
+        # Peak-to-peak speed over the last 2 s of drilling (a limit cycle shows up here).
+        "speed_ripple_rad_per_s": float(
+            np.ptp(result.column("drill_speed_rad_per_s")[on & (t >= EHM_DRILL_ON[1] - 2.0)])
+        ),
         "reference_speed_rad_per_s": reference_speed,
         "steady_feed_force_N": float(result.column("feed_force_N")[on][-1]),
         "steady_cutting_moment_Nm": float(moment[on][-1]),
@@ -447,7 +454,8 @@ def plot(result: SimResult, path: Path) -> None:
     else:
         fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
         axes[0].plot(t, c("drill_speed_rad_per_s"), label="drill speed $\\dot q_D$")
-        axes[0].plot(t, c("speed_reference_rad_per_s"), ls="--", label="filtered reference")
+        axes[0].plot(t, c("speed_reference_rad_per_s"), ls="--", label="reference")
+        axes[0].plot(t, c("speed_command_rad_per_s"), ls=":", label="motor command (after the 0.2 s lag)")
         axes[0].set_ylabel("speed [rad/s]")
         axes[1].plot(t, c("feed_force_N"), label="feed force $F_f$")
         axes[1].plot(t, -c("f0_force_x_N"), ls=":", label="$-f_0$: $F_x$")
@@ -455,7 +463,7 @@ def plot(result: SimResult, path: Path) -> None:
         axes[2].plot(t, c("cutting_moment_Nm"), label="cutting moment $M_{exc}$")
         axes[2].plot(t, c("motor_torque_Nm"), ls=":", label="motor torque")
         axes[2].set_ylabel("moment [N m]")
-        fig.suptitle("EHM: spin-up through the first-order filter and drilling load")
+        fig.suptitle("EHM: spin-up through the first-order command lag and drilling load")
     for ax in axes:
         ax.grid(True, lw=0.3)
         ax.legend(loc="best", fontsize=7)

@@ -9,7 +9,7 @@
 #   propulsion: position, mm         -> loop gain Kp * ratio = 100 rad/s/mm * 0.3183 mm/rad ~ 32 1/s
 #               (in metres the paper's Kp = 100 would give 0.03 1/s: the robot would never move;
 #                millimetres are the unit the paper plots PM displacement in)
-#   drill:      speed, rad/s         -> Kp = 1, Ki = 5 1/s on the filtered reference (tau = 0.2 s)
+#   drill:      speed, rad/s         -> Kp = 1, Ki = 5 1/s, then a first-order lag (tau = 0.2 s) on the command
 
 control_rate: 100.0           # Hz. PM deadbeat bound: Kp*ratio/rate = 0.32 < 1; the convergence test checks 100 vs 200 Hz
 
@@ -32,7 +32,16 @@ drill:
   kp: 1.0                     # (rad/s)/(rad/s), paper
   ki: 5.0                     # 1/s, paper
   kd: 0.0                     # paper
-  reference_filter_tau: 0.2   # s, paper's first-order filter on the speed reference
+  reference_filter_tau: 0.0   # s, optional first-order filter on the speed reference (off: the
+                              # paper's 0.2 s filter is the command lag below, not a reference filter)
+  command_filter_tau: 0.2     # s, paper: the EHM controller "is additionally amplified by a first-order
+                              # transfer function with a time constant of 0.2" = a first-order lag in
+                              # series with the PID output (the motor command). The velocity servo follows
+                              # its command within a tick, so the PID sees 1/(0.2 s + 1) and Kp = 1, Ki = 5
+                              # give 0.2 s^2 + 2 s + 5 = 0.2 (s + 5)^2: a critically damped double pole at
+                              # s = -5 (the PI zero cancels one: speed/reference = 1/(0.2 s + 1), a slow
+                              # spin-up). As a reference filter in front of a PID on the direct servo the
+                              # loop has poles near -0.975 (z): it alternated and limit-cycled at speed.
 
 gait:
   anchoring_force: 250.0      # N per pad, paper

@@ -52,26 +52,42 @@ class VelocityServo:
         dt: float,
         offset: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Actuator efforts (N or N m) for this step and their stiffness and damping (diagonals)."""
+        """Generalized force for ``tau`` and the servo's stiffness and damping (diagonals).
+
+        ``self.effort`` is the actuator force F_m to report (the predicted end-of-step force).
+
+        The integrator applies ``tau - dt K qdot' - D (qdot' - qdot)`` with the step's new rate
+        ``qdot'``, i.e. the spring-damper at the end of the step,
+        ``F' = k (q_ref' + offset - q - dt qdot') + b (qdot_cmd - qdot')``. Saturation is judged on
+        its prediction at ``qdot' = qdot`` (``self.effort``), not on the explicit
+        ``k (q_ref' + offset - q) + ...``, which carries an extra ``k dt qdot`` (63 N m at the drill's
+        60 rpm against a 40 N m limit: a spuriously saturated, limit-cycling servo).
+        """
         command = np.asarray(qdot_command, float)
-        shift = np.zeros(self.model.nj) if offset is None else np.asarray(offset, float)
+        qdot = np.asarray(qdot, float)
+        shift = 0.0 if offset is None else np.asarray(offset, float)
         self.reference = np.clip(self.reference + dt * command, self.model.lower, self.model.upper)
         rate_error = command - qdot
-        effort = self.stiffness * (self.reference + shift - q) + self.damping * rate_error
+        explicit = self.stiffness * (self.reference + shift - q) + self.damping * rate_error
+        predicted = explicit - dt * self.stiffness * qdot
         limit = self.max_effort
-        self.saturated = np.abs(effort) > limit
+        self.saturated = np.abs(predicted) > limit
+        if not self.saturated.any():
+            self.effort = predicted
+            return explicit, self.stiffness, self.damping
         # A limited force no longer grows with the position error (stiffness out of the implicit
         # step, else it would act as a drag k dt qdot), but its damping stays in: without it a
         # saturated servo bangs between its limits from one step to the next.
-        stiffness = np.where(self.saturated, 0.0, self.stiffness)
-        damping = self.damping
-        if np.any(self.saturated):
-            effort = np.clip(effort, -limit, limit)
-            sat = self.saturated
-            self.reference[sat] = (
-                q[sat]
-                - shift[sat]
-                + (effort[sat] - self.damping[sat] * rate_error[sat]) / (self.stiffness[sat])
-            )
-        self.effort = effort
-        return effort, stiffness, damping
+        sat = self.saturated
+        effort = np.where(sat, np.clip(predicted, -limit, limit), explicit)
+        stiffness = np.where(sat, 0.0, self.stiffness)
+        # Pull the reference back so that the predicted force is at the limit (no wind-up).
+        shift_sat = shift[sat] if np.ndim(shift) else shift
+        self.reference[sat] = (
+            q[sat]
+            - shift_sat
+            + dt * qdot[sat]
+            + (effort[sat] - self.damping[sat] * rate_error[sat]) / self.stiffness[sat]
+        )
+        self.effort = np.where(sat, effort, predicted)
+        return effort, stiffness, self.damping
