@@ -59,9 +59,11 @@ class VelocityServo:
         The integrator applies ``tau - dt K qdot' - D (qdot' - qdot)`` with the step's new rate
         ``qdot'``, i.e. the spring-damper at the end of the step,
         ``F' = k (q_ref' + offset - q - dt qdot') + b (qdot_cmd - qdot')``. Saturation is judged on
-        its prediction at ``qdot' = qdot`` (``self.effort``), not on the explicit
-        ``k (q_ref' + offset - q) + ...``, which carries an extra ``k dt qdot`` (63 N m at the drill's
-        60 rpm against a 40 N m limit: a spuriously saturated, limit-cycling servo).
+        its prediction for a servo that tracks, ``qdot' = qdot_cmd`` (``self.effort``, the spring at
+        the current deflection plus the rate damping), not on the explicit
+        ``k (q_ref' + offset - q) + ...``, which carries an extra ``k dt qdot_cmd`` (63 N m at the
+        drill's 60 rpm against a 40 N m limit: a spuriously saturated, limit-cycling servo). For a
+        servo at rest the two agree (the PM's displacement noise saturates it the same way).
         """
         command = np.asarray(qdot_command, float)
         qdot = np.asarray(qdot, float)
@@ -69,7 +71,7 @@ class VelocityServo:
         self.reference = np.clip(self.reference + dt * command, self.model.lower, self.model.upper)
         rate_error = command - qdot
         explicit = self.stiffness * (self.reference + shift - q) + self.damping * rate_error
-        predicted = explicit - dt * self.stiffness * qdot
+        predicted = explicit - dt * self.stiffness * command
         limit = self.max_effort
         self.saturated = np.abs(predicted) > limit
         if not self.saturated.any():
@@ -86,7 +88,7 @@ class VelocityServo:
         self.reference[sat] = (
             q[sat]
             - shift_sat
-            + dt * qdot[sat]
+            + dt * command[sat]
             + (effort[sat] - self.damping[sat] * rate_error[sat]) / self.stiffness[sat]
         )
         self.effort = np.where(sat, effort, predicted)
