@@ -27,9 +27,11 @@ from __future__ import annotations
 
 import argparse
 import datetime
+import inspect
 import json
 import math
 import os
+import shlex
 import signal
 import sys
 import threading
@@ -38,7 +40,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from bore_sim.mission.processes import NodeSpec, Supervisor, describe_exit, vm_hwm_kb
+from bore_sim.mission.processes import NodeSpec, Supervisor, cpu_seconds, describe_exit, vm_hwm_kb
 
 EXIT_OK, EXIT_ERROR, EXIT_BAD_PARAMETERS, EXIT_NODE_DIED, EXIT_WALL_TIME, EXIT_NOT_CONNECTED = (
     0,
@@ -88,6 +90,7 @@ class MissionConfig:
     physics_rate: float | None = None
     command_timeout: float | None = None
     extra_parameters: dict[str, dict[str, Any]] = field(default_factory=dict)  # node name -> params
+    node_commands: dict[str, list[str]] = field(default_factory=dict)  # node name -> command (wrappers)
 
     def validate(self) -> list[str]:
         """Problems with the values (names the option, the value and the valid range)."""
@@ -183,6 +186,8 @@ def node_specs(cfg: MissionConfig) -> list[NodeSpec]:
         specs.append(NodeSpec(controller_name(m), "bore_control", exe, module, params))
     for spec in specs:
         spec.parameters.update(cfg.extra_parameters.get(spec.name, {}))
+        if spec.name in cfg.node_commands:
+            spec.command = list(cfg.node_commands[spec.name])
     return specs
 
 
@@ -250,7 +255,6 @@ class Bringup:
         quiet: bool = False,
         max_wall_time: float | None = None,
         connect_timeout: float = 60.0,
-        executor: str = "events",
         plots: bool = True,
         stream: Any = None,
     ) -> None:
@@ -260,7 +264,7 @@ class Bringup:
         self.quiet = quiet
         self.max_wall_time = max_wall_time
         self.connect_timeout = connect_timeout
-        self.executor_kind = executor
+        self.executor_kind = "single"
         self.plots = plots
         self.stream = stream if stream is not None else sys.stdout
         self.specs = node_specs(cfg)
@@ -329,13 +333,8 @@ class Bringup:
         self.executor.add_node(self.recorder)
 
     def _make_executor(self) -> Any:
-        if self.executor_kind == "events":
-            try:
-                from rclpy.experimental import EventsExecutor
-
-                return EventsExecutor(context=self.context)
-            except ImportError:
-                pass
+        # rclpy's EventsExecutor (experimental in Jazzy) was tried: service clients never saw the
+        # gait's services become ready, and shutdown() blocked while spin() ran in another thread.
         from rclpy.executors import SingleThreadedExecutor
 
         return SingleThreadedExecutor(context=self.context)
@@ -373,7 +372,11 @@ class Bringup:
         module = importlib.import_module(spec.module)
         cls = getattr(module, NODE_CLASSES[spec.module])
         params = [Parameter(k, value=v) for k, v in spec.parameters.items()]
-        node = cls(spec.name, context=self.context, parameter_overrides=params)
+        kwargs: dict[str, Any] = {"context": self.context, "parameter_overrides": params}
+        if "node_name" in inspect.signature(cls.__init__).parameters:
+            node = cls(spec.name, **kwargs)
+        else:
+            node = cls(cli_args=["--ros-args", "-r", f"__node:={spec.name}"], **kwargs)
         self.composed_nodes[spec.name] = node
         self.executor.add_node(node)
         self.say(f"composed {spec.name}")
@@ -463,6 +466,7 @@ class Bringup:
 
         t_end = None if self.max_wall_time is None else self.t_start + self.max_wall_time
         x0: float | None = None
+        next_sample = 0.0
         while True:
             self._check_stop()
             self._check_nodes()
@@ -474,8 +478,9 @@ class Bringup:
                 self._progress(status, positions, x0, force=True)
                 self._end_progress_line()
                 return EXIT_OK
-            if self.supervisor is not None and int(time.monotonic() * 2) % 4 == 0:
-                self.supervisor.sample_memory()
+            if self.supervisor is not None and time.monotonic() >= next_sample:
+                self.supervisor.sample_memory()  # peak RSS and CPU of every node, every 2 s
+                next_sample = time.monotonic() + 2.0
             self._progress(status, positions, x0)
             if t_end is not None and time.monotonic() > t_end:
                 self.t_mission_end = time.monotonic()
@@ -546,6 +551,7 @@ class Bringup:
         if self.supervisor is not None:
             exit_codes = self.supervisor.stop_all()
         self.own_peak_kb = vm_hwm_kb()
+        self.own_cpu_s = cpu_seconds()
         if self.executor is not None:
             try:
                 self.executor.shutdown()
@@ -613,6 +619,10 @@ class Bringup:
                 for s in self.specs
             },
             "node_exit_codes": exit_codes,
+            "cpu_s": {
+                "bringup": round(getattr(self, "own_cpu_s", cpu_seconds()), 2),
+                **(self.supervisor.cpu_seconds() if self.supervisor is not None else {}),
+            },
             "died": None
             if died is None
             else {"node": died.name, "exit_code": died.code, "stderr": died.stderr},
@@ -665,13 +675,15 @@ def parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--max-wall-time", type=float, help="give up after this many wall seconds (exit 4)")
     p.add_argument("--connect-timeout", type=float, default=60.0, help="wall seconds to wait for the graph")
-    p.add_argument(
-        "--executor",
-        choices=("events", "single"),
-        default="events",
-        help="executor of this process (recorder; composed: every node)",
-    )
     p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    p.add_argument(
+        "--node-command",
+        action="append",
+        default=[],
+        metavar="NODE=COMMAND",
+        help="start NODE with COMMAND instead of its executable (ROS arguments are appended; "
+        "for wrappers and fault injection)",
+    )
     p.add_argument(
         "-p",
         "--param",
@@ -708,6 +720,13 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         print(f"bringup: {exc}", file=sys.stderr)
         return EXIT_BAD_PARAMETERS
+    commands: dict[str, list[str]] = {}
+    for item in args.node_command:
+        node, sep, command = item.partition("=")
+        if not sep or not command.strip():
+            print(f"bringup: --node-command {item!r}: expected NODE=COMMAND", file=sys.stderr)
+            return EXIT_BAD_PARAMETERS
+        commands[node] = shlex.split(command)
     cfg = MissionConfig(
         cycles=args.cycles,
         anchoring_force=args.anchoring_force,
@@ -718,6 +737,7 @@ def main(argv: list[str] | None = None) -> int:
         control_rate=args.control_rate,
         physics_rate=args.physics_rate,
         extra_parameters=extra,
+        node_commands=commands,
     )
     problems = cfg.validate()
     if problems:
@@ -735,7 +755,6 @@ def main(argv: list[str] | None = None) -> int:
         quiet=args.quiet,
         max_wall_time=args.max_wall_time,
         connect_timeout=args.connect_timeout,
-        executor=args.executor,
         plots=not args.no_plots,
     )
     b.install_signal_handlers()

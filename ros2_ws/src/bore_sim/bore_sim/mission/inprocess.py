@@ -47,11 +47,17 @@ class ActivationSnapshot:
     feed_rate: float
 
 
-def stamp_seconds(tick: int, control_rate: float) -> float:
-    """Sim time of tick k as the gait node reads it from a header stamp (sec + nanosec * 1e-9)."""
-    ns = int(round(tick * 1e9 / control_rate))
-    sec, nanosec = divmod(ns, 1_000_000_000)
-    return sec + nanosec * 1e-9
+def stamp_seconds(time_s: float) -> float:
+    """Sim time as the gait node reads it from the simulator's header stamp (sec + nanosec * 1e-9).
+
+    The simulator stamps ``sec = int(t)``, ``nanosec = round((t - sec) 1e9)``; the gait's dwell
+    comparisons see that rounded value, so the loop must too.
+    """
+    sec = int(time_s)
+    nsec = int(round((time_s - sec) * 1e9))
+    if nsec >= 1_000_000_000:
+        sec, nsec = sec + 1, nsec - 1_000_000_000
+    return sec + nsec * 1e-9
 
 
 @dataclass
@@ -95,7 +101,9 @@ def build(
     if friction is not None:
         robot = with_overrides(robot, soil__friction_coefficient=float(friction))
     rate = gains.control_rate
-    kwargs: dict[str, Any] = {"control_rate": rate, "gains": gains}
+    # The simulator node builds its world from the files' gains (its own parameters aside): the
+    # initial pad travel and the drilling model's reference feed do not follow the gait overrides.
+    kwargs: dict[str, Any] = {"control_rate": rate, "gains": load_gains()}
     if physics_rate is not None:
         kwargs["physics_rate"] = float(physics_rate)
     if youngs_modulus is not None:
@@ -135,7 +143,7 @@ def run_mission(max_sim_time: float = 2000.0, record: bool = True, **overrides: 
     ehm_law, dpm_law, fam_law, bpm_law, bam_law = (laws[m] for m in ("ehm", "dpm", "fam", "bpm", "bam"))
     while k <= max_ticks:
         st = world.module_states()
-        now = stamp_seconds(k, rate)
+        now = stamp_seconds(st.time)
         # --- gait (gait_node._on_*: inputs, then one step when all five states of tick k are in)
         inputs.drill_speed = st.ehm.speed
         inputs.dpm_position = st.dpm.position

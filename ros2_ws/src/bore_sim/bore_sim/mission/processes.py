@@ -128,6 +128,16 @@ def process_tree(pid: int) -> list[int]:
     return out
 
 
+def cpu_seconds(pid: int | str = "self") -> float:
+    """User + system CPU time of one process so far, s (0 if it is gone)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            fields = f.read().rsplit(")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError):
+        return 0.0
+
+
 def vm_hwm_kb(pid: int | str = "self") -> int:
     """Peak resident set size of one process, kB (0 if it is gone)."""
     try:
@@ -161,6 +171,7 @@ class Child:
         )
         self.started = time.monotonic()
         self.peak_kb: dict[int, int] = {}
+        self.cpu_s: dict[int, float] = {}
 
     @property
     def name(self) -> str:
@@ -178,6 +189,7 @@ class Child:
             return
         for pid in process_tree(self.proc.pid):
             self.peak_kb[pid] = max(self.peak_kb.get(pid, 0), vm_hwm_kb(pid))
+            self.cpu_s[pid] = max(self.cpu_s.get(pid, 0.0), cpu_seconds(pid))
 
     def signal_group(self, sig: int) -> None:
         try:
@@ -217,10 +229,10 @@ class Supervisor:
 
     def start(self, spec: NodeSpec, extra_args: Sequence[str] = ()) -> Child:
         if spec.command is not None:
-            command = list(spec.command) + list(extra_args)
+            command = list(spec.command)
         else:
             command = resolve_executable(spec.package, spec.executable, spec.module)
-            command = command + list(extra_args) + ros_arguments(spec.name, spec.parameters)
+        command = command + list(extra_args) + ros_arguments(spec.name, spec.parameters)
         child = Child(spec, command, self.log_dir, self.env)
         self.children.append(child)
         return child
@@ -239,6 +251,10 @@ class Supervisor:
     def peak_rss_kb(self) -> int:
         """Sum over every process started (and their children) of its peak resident set."""
         return sum(sum(c.peak_kb.values()) for c in self.children)
+
+    def cpu_seconds(self) -> dict[str, float]:
+        """CPU time (user + system) of every child, as last sampled."""
+        return {c.name: round(sum(c.cpu_s.values()), 2) for c in self.children}
 
     def pids(self) -> list[int]:
         return [c.pid for c in self.children]
