@@ -1,0 +1,199 @@
+"""End to end: the bringup runs the whole graph (every node its own process, lockstep).
+
+Runs shared by the tests (module-scoped, so each mission runs once per session):
+
+- ``default_run``: the paper's default mission (3 cycles, 250 N, 0.2 mm/s feed, ~300 s sim);
+- ``short_run``: the same with ``--cycles 1`` (~100 s sim), the graph in processes;
+- ``composed_run``: ``--cycles 1 --composed`` (all nodes in one process, still over ROS topics).
+
+Determinism: lockstep makes every run the same computation, so the short run, the composed run
+and the in-process loop (the same core code without middleware) must give identical summaries,
+and the first cycle of the default mission must equal the short mission's only cycle.
+
+Body-wall contacts: the default mission must have none (bound 0): the robot hangs on its pads
+and at least one anchor holds at every tick.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import pytest
+from bore_sim.mission.bagio import read_record, topic_counts
+from bore_sim.mission.recorder import KNOWN_TOPICS
+from bore_sim.mission.summary import comparable
+
+BRINGUP = [sys.executable, "-m", "bore_sim.bringup"]
+BODY_WALL_CONTACT_BOUND = 0
+MAX_WALL = "1500"  # s, a guard only: bringup exits 4 beyond it
+STATE_TOPICS = ("/ehm/state", "/dpm/state", "/fam/state", "/bpm/state", "/bam/state")
+
+
+def _env() -> dict[str, str]:
+    env = dict(os.environ)
+    env["PYTHONUNBUFFERED"] = "1"
+    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    return env
+
+
+def _run(out: Path, *args: str) -> tuple[subprocess.CompletedProcess, dict[str, Any]]:
+    proc = subprocess.run(
+        [*BRINGUP, "--out", str(out), "--max-wall-time", MAX_WALL, *args],
+        env=_env(),
+        capture_output=True,
+        text=True,
+        timeout=float(MAX_WALL) + 120,
+    )
+    summary_path = out / "summary.json"
+    detail = f"stdout:\n{proc.stdout[-3000:]}\nstderr:\n{proc.stderr[-3000:]}"
+    assert summary_path.exists(), f"no summary.json; {detail}"
+    return proc, json.loads(summary_path.read_text())
+
+
+@pytest.fixture(scope="module")
+def default_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subprocess.CompletedProcess, dict]:
+    out = tmp_path_factory.mktemp("default") / "run"
+    proc, summary = _run(out)
+    return out, proc, summary
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subprocess.CompletedProcess, dict]:
+    out = tmp_path_factory.mktemp("short") / "run"
+    proc, summary = _run(out, "--cycles", "1", "--no-plots", "--quiet")
+    return out, proc, summary
+
+
+@pytest.fixture(scope="module")
+def composed_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subprocess.CompletedProcess, dict]:
+    out = tmp_path_factory.mktemp("composed") / "run"
+    proc, summary = _run(out, "--cycles", "1", "--composed", "--no-plots", "--quiet")
+    return out, proc, summary
+
+
+def test_default_mission_reaches_done(default_run: tuple) -> None:
+    out, proc, s = default_run
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert s["reached_done"] is True
+    assert s["cycles_completed"] == 3 == s["cycles_target"]
+    assert s["advancement_mm"] > 0
+    assert len(s["advancement_per_cycle_mm"]) == 3
+    for a in s["advancement_per_cycle_mm"]:
+        assert 0 < a <= 20.0
+    assert s["anchor_held_every_tick"] is True, s["ticks_without_held_anchor"]
+    assert s["holding_force_n"] == 200.0
+    assert s["body_wall_contact_ticks"] <= BODY_WALL_CONTACT_BOUND
+    assert s["command_timeouts"] == 0
+    for key in ("slip_mm", "peak_pad_force_n", "time_in_state_s", "sim_time_s", "wall_time_s"):
+        assert key in s
+    assert set(s["peak_pad_force_n"]) == {"fam_right", "fam_left", "bam_right", "bam_left"}
+    # The table and the folder are printed; the figures are written.
+    assert "Mission summary" in proc.stdout and str(out.resolve()) in proc.stdout
+    for png in ("module_positions.png", "anchors.png", "propulsion.png"):
+        assert (out / png).stat().st_size > 10_000
+
+
+def test_default_mission_bag(default_run: tuple) -> None:
+    out, _proc, s = default_run
+    counts = topic_counts(out / "bag")
+    for topic in KNOWN_TOPICS:
+        assert counts.get(topic, 0) > 0, f"{topic} not recorded"
+    # One message per tick on every per-tick topic of the simulator, from tick 0 on, none lost.
+    rec = read_record(out / "bag", dt=0.01)
+    n = counts["/sim/module_positions"]
+    assert int(rec.tick[0]) == 0 and rec.n == n
+    for topic in (*STATE_TOPICS, "/joint_states", "/sim/status"):
+        assert counts[topic] == n, topic
+    # Every tick but possibly the last (stopped mid-tick) was answered by every controller.
+    for m in ("ehm", "dpm", "fam", "bpm", "bam"):
+        assert n - 1 <= counts[f"/{m}/command"] <= n
+    # The gait steps once per tick (plus nothing else on /gait/activation but a pause).
+    assert n - 2 <= counts["/gait/activation"] <= n + 1
+    assert counts["/clock"] >= 0.99 * n  # best effort by design
+    assert s["ticks"] <= n
+
+
+def test_two_lockstep_runs_identical(short_run: tuple, composed_run: tuple) -> None:
+    _, p1, a = short_run
+    _, p2, b = composed_run
+    assert p1.returncode == 0, p1.stderr[-3000:]
+    assert p2.returncode == 0, p2.stderr[-3000:]
+    assert a["reached_done"] and a["cycles_completed"] == 1
+    assert comparable(a) == comparable(b)
+
+
+def test_graph_equals_in_process_loop(short_run: tuple) -> None:
+    from bore_control.config import load_gains
+    from bore_sim.mission.inprocess import run_mission
+    from bore_sim.mission.summary import compute_summary
+
+    _, _, graph = short_run
+    res = run_mission(cycles=1)
+    inproc = compute_summary(res.record, holding_force=load_gains().gait.holding_force, cycles_target=1)
+    assert comparable(inproc) == comparable(graph)
+
+
+def test_first_cycle_of_default_mission_equals_short_mission(default_run: tuple, short_run: tuple) -> None:
+    assert default_run[2]["advancement_per_cycle_mm"][0] == short_run[2]["advancement_per_cycle_mm"][0]
+
+
+# --------------------------------------------------------------------------- stopping
+
+
+def _started_pids(output: str) -> dict[str, int]:
+    return {m.group(1): int(m.group(2)) for m in re.finditer(r"started (\S+)\s+pid (\d+)", output)}
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+def _wait_gone(pids: list[int], timeout: float = 20.0) -> list[int]:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        alive = [p for p in pids if _alive(p)]
+        if not alive:
+            return []
+        time.sleep(0.1)
+    return [p for p in pids if _alive(p)]
+
+
+def test_sigterm_leaves_no_process(spawn: Any, tmp_path: Path) -> None:
+    b = spawn(*BRINGUP, "--out", str(tmp_path / "run"), "--cycles", "1", "--no-plots", name="bringup")
+    assert b.wait_for_output("running the mission", timeout=180), b.output()[-3000:]
+    pids = _started_pids(b.output())
+    assert len(pids) == 7, pids
+    time.sleep(2.0)
+    os.kill(b.pid, signal.SIGTERM)  # the bringup process only: it must stop its nodes itself
+    assert b.wait(timeout=60) == 128 + signal.SIGTERM
+    assert _wait_gone(list(pids.values())) == []
+    assert "interrupted by SIGTERM" in b.output()
+    assert (tmp_path / "run" / "bag" / "metadata.yaml").exists()  # the bag was closed properly
+
+
+def test_killed_node_is_named_and_exit_is_non_zero(spawn: Any, tmp_path: Path) -> None:
+    b = spawn(*BRINGUP, "--out", str(tmp_path / "run"), "--cycles", "1", "--no-plots", name="bringup")
+    assert b.wait_for_output("running the mission", timeout=180), b.output()[-3000:]
+    pids = _started_pids(b.output())
+    time.sleep(2.0)
+    os.kill(pids["fam_controller"], signal.SIGKILL)
+    code = b.wait(timeout=60)
+    out = b.output()
+    assert code == 3, out[-3000:]
+    assert "node fam_controller" in out and "SIGKILL" in out
+    assert "/gait/pause" in out  # SAFE_HOLD was requested
+    assert _wait_gone(list(pids.values())) == []
+    s = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert s["run"]["died"]["node"] == "fam_controller"
