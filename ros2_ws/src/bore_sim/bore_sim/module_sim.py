@@ -161,6 +161,7 @@ def simulate_am(
     command = np.zeros(model.nj)
     activation = FORWARD
     offset = np.zeros(model.nj)
+    joint_diag = (np.arange(6, model.nv), np.arange(6, model.nv))
     for k in range(steps + 1):
         t = k * dt
         terms = stepper.terms(state)
@@ -176,15 +177,15 @@ def simulate_am(
         servo_tau, servo_k, servo_d = servo.update(state.q, state.nu[6:], command, dt)
         effort = servo.effort
         tau[6:] += servo_tau
-        stiffness[6:, 6:] += np.diag(servo_k)
-        damping[6:, 6:] += np.diag(servo_d)
+        stiffness[joint_diag] += servo_k
+        damping[joint_diag] += servo_d
         tau_s, stiffness_s, damping_s = support.evaluate(state.position, rotation, terms)
         tau += tau_s
         stiffness += stiffness_s
         damping += damping_s
         report = tunnel.report
         module_force = support.wrenches_world[:, 3:].sum(axis=0)
-        com = model.com_world(state.position, state.quat, state.q) - com0
+        com = state.position + rotation @ model.com_reference(state.q) - com0
         rows[k] = (
             t, activation, state.q[0], state.q[1], command[0], command[1], report.normal_force[0],
             report.normal_force[1], effort[0], effort[1], module_force[1], module_force[2],

@@ -39,6 +39,8 @@ class VelocityServo:
         self.reference = np.zeros(model.nj)
         self.effort = np.zeros(model.nj)
         self.saturated = np.zeros(model.nj, dtype=bool)
+        self._lower = model.lower
+        self._upper = model.upper
 
     def reset(self, q: np.ndarray) -> None:
         self.reference = np.asarray(q, float).copy()
@@ -68,7 +70,7 @@ class VelocityServo:
         command = np.asarray(qdot_command, float)
         qdot = np.asarray(qdot, float)
         shift = 0.0 if offset is None else np.asarray(offset, float)
-        self.reference = np.clip(self.reference + dt * command, self.model.lower, self.model.upper)
+        self.reference = np.minimum(np.maximum(self.reference + dt * command, self._lower), self._upper)
         rate_error = command - qdot
         explicit = self.stiffness * (self.reference + shift - q) + self.damping * rate_error
         predicted = explicit - dt * self.stiffness * command

@@ -33,16 +33,47 @@ class ConnectionSupport:
         self.anchors: list[tuple[np.ndarray, np.ndarray]] = []
         self.wrenches_world = np.zeros((len(frame_names), 6))  # [moment; force] at each frame, world axes
 
+        # Frames on the reference body (all the module simulations use): their Jacobians are
+        # constant, [X_f | 0], and so are J^T k J and J^T c J (the world rotation drops out of
+        # J_lin^T J_lin for isotropic k). Rotated to body axes (B = diag(R_f, R_f) X_f), the
+        # frame twists and the wrenches are evaluated for all frames at once.
+        self._on_base = all(model.frames[n].body == 0 for n in self.frame_names)
+        if self._on_base:
+            nf = len(self.frame_names)
+            jac = np.zeros((6 * nf, model.nv))
+            stiffness = np.zeros((model.nv, model.nv))
+            damping = np.zeros((model.nv, model.nv))
+            self._offsets = np.zeros((nf, 3))
+            for i, name in enumerate(self.frame_names):
+                frame = model.frames[name]
+                rows = np.zeros((6, model.nv))
+                rows[:, :6] = model._frame_x[name]
+                lin, ang = rows[3:], rows[:3]
+                stiffness += (
+                    CONNECTION_STIFFNESS * lin.T @ lin + CONNECTION_ROTATIONAL_STIFFNESS * ang.T @ ang
+                )
+                damping += CONNECTION_DAMPING * lin.T @ lin + CONNECTION_ROTATIONAL_DAMPING * ang.T @ ang
+                jac[6 * i : 6 * i + 3] = frame.rotation @ ang
+                jac[6 * i + 3 : 6 * i + 6] = frame.rotation @ lin
+                self._offsets[i] = frame.translation
+            self._jac_body = jac
+            self._stiffness = stiffness
+            self._damping = damping
+
     def reset(self, position: np.ndarray, rotation: np.ndarray, q: np.ndarray) -> None:
         self.anchors = []
         for name in self.frame_names:
             rot_ref, pos_ref = self.model.frame_placement(name, q)
             self.anchors.append((rotation @ rot_ref, position + rotation @ pos_ref))
+        self._anchor_points = np.array([a[1] for a in self.anchors])
+        self._base_rotation0 = np.asarray(rotation, float).copy()
 
     def evaluate(
         self, position: np.ndarray, rotation: np.ndarray, terms: Terms
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Generalized force of the connecting wrenches and their stiffness and damping."""
+        if self._on_base:
+            return self._evaluate_on_base(position, rotation, terms)
         model = self.model
         nv = model.nv
         tau = np.zeros(nv)
@@ -69,3 +100,27 @@ class ConnectionSupport:
             self.wrenches_world[i, :3] = moment
             self.wrenches_world[i, 3:] = force
         return tau, stiffness, damping
+
+    def _evaluate_on_base(
+        self, position: np.ndarray, rotation: np.ndarray, terms: Terms
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``evaluate`` for frames on the reference body, in body axes for all frames at once.
+
+        Each frame is held at its initial pose, so its orientation error R_f R_f0^T = R R_0^T is
+        the base's, one rotation vector for all frames.
+        """
+        nf = len(self.frame_names)
+        twists = (self._jac_body @ terms.nu).reshape(nf, 2, 3)  # [w; v] of each frame, body axes
+        # Spring: world offset of each frame from its anchor, in body axes (rows: d @ R = R^T d).
+        offsets = (position - self._anchor_points) @ rotation + self._offsets
+        forces = -CONNECTION_STIFFNESS * offsets - CONNECTION_DAMPING * twists[:, 1]
+        error = _rotation_vector(rotation @ self._base_rotation0.T)
+        moments = (
+            -CONNECTION_ROTATIONAL_STIFFNESS * (error @ rotation)
+            - CONNECTION_ROTATIONAL_DAMPING * twists[:, 0]
+        )
+        wrenches = np.concatenate((moments, forces), axis=1)  # (nf, 6), body axes
+        tau = self._jac_body.T @ wrenches.reshape(-1)
+        self.wrenches_world[:, :3] = moments @ rotation.T
+        self.wrenches_world[:, 3:] = forces @ rotation.T
+        return tau, self._stiffness.copy(), self._damping.copy()

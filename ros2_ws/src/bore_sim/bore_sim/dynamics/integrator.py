@@ -16,12 +16,22 @@ a SimulationError giving the time and the state. For high-accuracy work (energy 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg import lapack
 
 from .model import ModuleModel, SimulationError, Terms
 from .spatial import quat_integrate, quat_to_rotation
+
+
+def _solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """x = a^-1 b by LAPACK's gesv (LU with pivoting) without numpy.linalg's per-call overhead."""
+    _, _, x, info = lapack.dgesv(a, b)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"singular implicit-step matrix (LAPACK gesv info = {info})")
+    return x
 
 
 @dataclass
@@ -61,6 +71,8 @@ class ImplicitEulerStepper:
         self.fixed_base = fixed_base
         self.bias_form = bias_form
         self.free = np.arange(6 if fixed_base else 0, model.nv)
+        self._lower = model.lower.tolist()
+        self._upper = model.upper.tolist()
         self.support_wrench = np.zeros(6)  # reference-body wrench the support applies (fixed base)
 
     def terms(self, state: ModuleState) -> Terms:
@@ -77,36 +89,50 @@ class ImplicitEulerStepper:
     ) -> ModuleState:
         """Advance ``state`` in place by ``dt`` with generalized force ``tau`` (and its K, D)."""
         model = self.model
-        bias = terms.bias if self.bias_form == "default" else model.paper_bias(state.q, state.nu)
-        rhs = tau + model.gravity_force(state.q, state.quat, terms) - bias
-        lhs = terms.mass_matrix.copy()
+        nu0 = state.nu
+        bias = terms.bias if self.bias_form == "default" else model.paper_bias(state.q, nu0)
+        rotation = quat_to_rotation(state.quat)
+        # G = M [0; g_body; 0] (model.gravity_force), with the rotation computed once per step.
+        gravity = terms.mass_matrix[:, 3:6] @ (-model.gravity * rotation[1])
+        rhs = tau + gravity - bias
+        lhs = terms.mass_matrix
         if damping is not None:
-            lhs += dt * damping
+            lhs = lhs + dt * damping
         if stiffness is not None:
-            lhs += dt * dt * stiffness
-            rhs = rhs - dt * (stiffness @ state.nu)
-        free = self.free
+            lhs = lhs + (dt * dt) * stiffness
+            rhs = rhs - dt * (stiffness @ nu0)
+        elif damping is None:
+            lhs = lhs.copy()
         dnu = np.zeros(model.nv)
-        dnu[free] = np.linalg.solve(lhs[np.ix_(free, free)], dt * rhs[free])
         if self.fixed_base:
+            nfree = model.nv - 6
+            if nfree == 1:
+                dnu[6] = dt * rhs[6] / lhs[6, 6]
+            elif nfree:
+                dnu[6:] = _solve(lhs[6:, 6:], dt * rhs[6:])
             # The support supplies whatever keeps the base still: its wrench closes the base rows.
             self.support_wrench = (lhs[:6] @ dnu) / dt - rhs[:6]
-        nu = state.nu + dnu
-        if self.fixed_base:
+            nu = nu0 + dnu
             nu[:6] = 0.0
-        state.position = state.position + dt * (state.rotation @ nu[3:6])
+        else:
+            nu = nu0 + _solve(lhs, dt * rhs)
+        state.position = state.position + dt * (rotation @ nu[3:6])
         state.quat = quat_integrate(state.quat, nu[:3], dt)
         q = state.q + dt * nu[6:]
-        low, high = q < model.lower, q > model.upper
-        if np.any(low) or np.any(high):
-            q = np.clip(q, model.lower, model.upper)
-            rates = nu[6:]
-            rates[low] = np.maximum(rates[low], 0.0)
-            rates[high] = np.minimum(rates[high], 0.0)
+        q_values = q.tolist()
+        lower, upper = self._lower, self._upper
+        for i, value in enumerate(q_values):
+            if value < lower[i]:
+                q[i] = lower[i]
+                nu[6 + i] = max(nu[6 + i], 0.0)
+            elif value > upper[i]:
+                q[i] = upper[i]
+                nu[6 + i] = min(nu[6 + i], 0.0)
         state.q = q
         state.nu = nu
         state.time += dt
-        if not (np.all(np.isfinite(nu)) and np.all(np.isfinite(q)) and np.all(np.isfinite(state.position))):
+        # One sum: any nan or inf in the state makes it non-finite (inf - inf = nan).
+        if not math.isfinite(float(nu.sum()) + float(q.sum()) + float(state.position.sum())):
             raise SimulationError(
                 f"{model.name}: non-finite state at t = {state.time:.6f} s: "
                 f"position {state.position.tolist()}, "

@@ -21,6 +21,7 @@ the body twist. World axes are the paper's: gravity along -y.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -66,6 +67,19 @@ class Frame:
     body: int
     rotation: np.ndarray
     translation: np.ndarray
+
+
+_EYE3 = np.eye(3)
+_ZERO3 = np.zeros(3)
+_EYE3.flags.writeable = False
+_ZERO3.flags.writeable = False
+
+
+def _cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross products of two (n, 3) arrays (np.cross without its overhead)."""
+    a0, a1, a2 = a[:, 0], a[:, 1], a[:, 2]
+    b0, b1, b2 = b[:, 0], b[:, 1], b[:, 2]
+    return np.stack((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0), axis=1)
 
 
 def _axis_rotation(axis: np.ndarray, angle: float) -> np.ndarray:
@@ -128,6 +142,80 @@ class ModuleModel:
         self.lower = np.array([j.lower for j in self.joints])
         self.upper = np.array([j.upper for j in self.joints])
         self.total_mass = float(sum(self.masses))
+        self._build_caches()
+
+    def _build_caches(self) -> None:
+        """Constant parts of the kinematics, computed once (the models have a fixed structure).
+
+        The stacked body Jacobian J = [J_0; J_1; ...] (6 nb x nv) has the reference body's
+        identity block and each child's motion subspace fixed; only a child's motion transform
+        X_i(q_i) = [[R_i^T, 0], [-R_i^T [p_i]x, R_i^T]] changes, and it is affine in q_i
+        (prismatic: R_i constant, p_i = t + R a q_i) or in (sin q_i, 1 - cos q_i) (revolute,
+        Rodrigues: R_i^T = (I - s K + (1 - c) K^2) R_0^T with K = [a]x, p_i = t). The spatial
+        inertias form one constant block-diagonal matrix, so M = J^T (I J).
+        """
+        nb = 1 + self.nj
+        self.nb = nb
+        jac = np.zeros((6 * nb, self.nv))
+        jac[:6, :6] = np.eye(6)
+        self._joint_blocks: list[tuple] = []
+        for i, joint in enumerate(self.joints):
+            row = 6 * (i + 1)
+            jac[row : row + 6, 6 + i] = self.motion_subspaces[i]
+            rt = joint.rotation.T
+            if joint.kind == "prismatic":
+                jac[row : row + 3, :3] = rt
+                jac[row + 3 : row + 6, 3:6] = rt
+                moving = joint.rotation @ joint.axis
+                self._joint_blocks.append(
+                    (True, row, -rt @ skew(joint.translation), -rt @ skew(moving), moving)
+                )
+            else:
+                k = skew(joint.axis)
+                rots = (rt, -k @ rt, k @ k @ rt)
+                shift = -skew(joint.translation)
+                self._joint_blocks.append((False, row, rots, tuple(r @ shift for r in rots), None))
+        self._jac_template = jac
+        inertia = np.zeros((6 * nb, 6 * nb))
+        for b in range(nb):
+            inertia[6 * b : 6 * b + 6, 6 * b : 6 * b + 6] = self.inertias[b]
+        self._inertia_blocks = inertia
+        subspaces = np.zeros((nb, 6))
+        for i, s in enumerate(self.motion_subspaces):
+            subspaces[i + 1] = s
+        self._subspaces = subspaces
+        self._qdot_ext = np.zeros(nb)
+        # Frame transforms (constant in their body) and their motion transforms.
+        self._frame_x = {name: motion_transform(f.rotation, f.translation) for name, f in self.frames.items()}
+        # Placements of frames on the base or on a prismatic child: rotation constant, origin
+        # affine in the joint position (None: a revolute child, computed in frame_placement).
+        self._frame_affine: dict[str, tuple | None] = {}
+        for name, f in self.frames.items():
+            if f.body == 0:
+                self._frame_affine[name] = (f.rotation, f.translation, None, 0)
+                continue
+            joint = self.joints[f.body - 1]
+            if joint.kind != "prismatic":
+                self._frame_affine[name] = None
+                continue
+            self._frame_affine[name] = (
+                joint.rotation @ f.rotation,
+                joint.translation + joint.rotation @ f.translation,
+                joint.rotation @ joint.axis,
+                f.body - 1,
+            )
+        # CoM in the reference frame: base and prismatic bodies contribute affinely in q.
+        com_const = self.masses[0] * self.coms[0]
+        com_lin = np.zeros((3, self.nj))
+        self._revolute_bodies = []
+        for i, joint in enumerate(self.joints):
+            if joint.kind == "prismatic":
+                com_const = com_const + joint.mass * (joint.translation + joint.rotation @ self.coms[i + 1])
+                com_lin[:, i] = joint.mass * (joint.rotation @ joint.axis)
+            else:
+                self._revolute_bodies.append(i + 1)
+        self._com_const = com_const
+        self._com_lin = com_lin
 
     # ------------------------------------------------------------------ kinematics
 
@@ -142,33 +230,66 @@ class ModuleModel:
         return joint.rotation @ _axis_rotation(joint.axis, qi), joint.translation
 
     def terms(self, q: np.ndarray, nu: np.ndarray, with_bias: bool = True) -> Terms:
-        """Placements, Jacobians, body velocities, M and (optionally) the bias h at (q, nu)."""
+        """Placements, Jacobians, body velocities, M and (optionally) the bias h at (q, nu).
+
+        Vectorized over the bodies on the cached structure (``_build_caches``)::
+
+            J = [J_0; ...; J_n],  v = J nu,  M = J^T (I J),
+            h = J^T (I (v x (S qdot)) + v x* (I v))    (per body: Jdot nu = v x (S qdot), 0 for the base)
+        """
         q = np.asarray(q, float)
         nu = np.asarray(nu, float)
-        rotations, translations, jacobians, velocities = [], [], [], []
-        mass = np.zeros((self.nv, self.nv))
-        bias = np.zeros(self.nv)
-        for b in range(1 + self.nj):
-            rot, pos = self.body_placement(b, q)
-            jac = np.zeros((6, self.nv))
-            if b == 0:
-                jac[:, :6] = np.eye(6)
+        jac = self._jac_template.copy()
+        rotations: list = [_EYE3]
+        translations: list = [_ZERO3]
+        q_values = q.tolist()
+        for i, (prismatic, row, a, b, moving) in enumerate(self._joint_blocks):
+            qi = q_values[i]
+            joint = self.joints[i]
+            if prismatic:
+                jac[row + 3 : row + 6, :3] = a + qi * b
+                rotations.append(joint.rotation)
+                translations.append(joint.translation + qi * moving)
             else:
-                jac[:, :6] = motion_transform(rot, pos)
-                jac[:, 5 + b] = self.motion_subspaces[b - 1]
-            inertia = self.inertias[b]
-            vel = jac @ nu
-            inertia_jac = inertia @ jac
-            mass += jac.T @ inertia_jac
-            if with_bias:
-                # I Jdot nu: for a child, Jdot nu = v x (S qdot); the reference body has Jdot = 0.
-                acc = np.zeros(6) if b == 0 else crm(vel) @ (self.motion_subspaces[b - 1] * nu[5 + b])
-                bias += jac.T @ (inertia @ acc + crf(vel) @ (inertia @ vel))
-            rotations.append(rot)
-            translations.append(pos)
-            jacobians.append(jac)
-            velocities.append(vel)
-        return Terms(q, nu, rotations, translations, jacobians, velocities, mass, bias if with_bias else None)
+                s, c = math.sin(qi), 1.0 - math.cos(qi)
+                rt = a[0] + s * a[1] + c * a[2]
+                jac[row : row + 3, :3] = rt
+                jac[row + 3 : row + 6, 3:6] = rt
+                jac[row + 3 : row + 6, :3] = b[0] + s * b[1] + c * b[2]
+                rotations.append(rt.T)
+                translations.append(joint.translation)
+        nb = self.nb
+        vel = jac @ nu
+        inertia_jac = self._inertia_blocks @ jac
+        mass = jac.T @ inertia_jac
+        bias = None
+        if with_bias:
+            momentum = (inertia_jac @ nu).reshape(nb, 2, 3)
+            qdot = self._qdot_ext.copy()
+            qdot[1:] = nu[6:]
+            joint_motion = (self._subspaces * qdot[:, None]).reshape(nb, 2, 3)
+            v = vel.reshape(nb, 2, 3)
+            w, lin = v[:, 0], v[:, 1]
+            # Six batches of 3-vector cross products at once:
+            # motion v x m = [w x m_w; w x m_v + lin x m_w], force v x* f = [w x n + lin x f; w x f].
+            left = np.concatenate((w, w, lin, w, lin, w))
+            right = np.concatenate(
+                (
+                    joint_motion[:, 0],
+                    joint_motion[:, 1],
+                    joint_motion[:, 0],
+                    momentum[:, 0],
+                    momentum[:, 1],
+                    momentum[:, 1],
+                )
+            )
+            cross = _cross_rows(left, right).reshape(6, nb, 3)
+            acc = np.concatenate((cross[0], cross[1] + cross[2]), axis=1)  # (nb, 6): Jdot nu per body
+            force = np.concatenate((cross[3] + cross[4], cross[5]), axis=1)  # (nb, 6): v x* I v
+            bias = jac.T @ (self._inertia_blocks @ acc.reshape(-1) + force.reshape(-1))
+        jacobians = [jac[6 * b : 6 * b + 6] for b in range(nb)]
+        velocities = [vel[6 * b : 6 * b + 6] for b in range(nb)]
+        return Terms(q, nu, rotations, translations, jacobians, velocities, mass, bias)
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         return self.terms(q, np.zeros(self.nv), with_bias=False).mass_matrix
@@ -213,29 +334,33 @@ class ModuleModel:
 
     def gravity_body(self, quat: np.ndarray) -> np.ndarray:
         """The gravity acceleration in reference-body coordinates, rotated by the base orientation."""
-        return quat_to_rotation(quat).T @ np.array([0.0, -self.gravity, 0.0])
+        x, y, z, w = (float(v) for v in quat)  # -g times row 1 of R(quat): R^T [0, -g, 0]
+        g = -self.gravity
+        return np.array(
+            [g * 2.0 * (x * y + z * w), g * (1.0 - 2.0 * (x * x + z * z)), g * 2.0 * (y * z - x * w)]
+        )
 
     def gravity_force(self, q: np.ndarray, quat: np.ndarray, terms: Terms | None = None) -> np.ndarray:
         """G(q): generalized gravity force (right-hand side of the paper's EoM)."""
+        # sum_i J_i^T I_i (J_i [a; 0]) = M [a; 0] for the uniform field a = [0; g_body] of the base.
         t = terms if terms is not None else self.terms(q, np.zeros(self.nv), with_bias=False)
-        field_ref = np.concatenate((np.zeros(3), self.gravity_body(quat)))
-        out = np.zeros(self.nv)
-        for b in range(1 + self.nj):
-            out += t.jacobians[b].T @ (self.inertias[b] @ (t.jacobians[b][:, :6] @ field_ref))
-        return out
+        return t.mass_matrix[:, 3:6] @ self.gravity_body(quat)
 
     # ------------------------------------------------------------------ frames and wrenches
 
     def frame_placement(self, name: str, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Orientation and origin of a named frame in the reference frame."""
+        affine = self._frame_affine[name]
+        if affine is not None:
+            rot, pos, moving, index = affine
+            return rot, pos if moving is None else pos + float(q[index]) * moving
         frame = self.frames[name]
         rot, pos = self.body_placement(frame.body, q)
         return rot @ frame.rotation, pos + rot @ frame.translation
 
     def frame_jacobian(self, name: str, terms: Terms) -> np.ndarray:
         """6 x nv Jacobian of a named frame's twist in its own coordinates."""
-        frame = self.frames[name]
-        return motion_transform(frame.rotation, frame.translation) @ terms.jacobians[frame.body]
+        return self._frame_x[name] @ terms.jacobians[self.frames[name].body]
 
     def wrench_force(self, name: str, wrench: np.ndarray, terms: Terms) -> np.ndarray:
         """Generalized force of a spatial force [n; f] applied at a named frame (frame coordinates)."""
@@ -248,10 +373,10 @@ class ModuleModel:
 
     def com_reference(self, q: np.ndarray) -> np.ndarray:
         """The module's centre of mass in the reference frame."""
-        total = np.zeros(3)
-        for b in range(1 + self.nj):
+        total = self._com_const + self._com_lin @ np.asarray(q, float)
+        for b in self._revolute_bodies:
             rot, pos = self.body_placement(b, q)
-            total += self.masses[b] * (pos + rot @ self.coms[b])
+            total = total + self.masses[b] * (pos + rot @ self.coms[b])
         return total / self.total_mass
 
     def com_world(self, position: np.ndarray, quat: np.ndarray, q: np.ndarray) -> np.ndarray:

@@ -8,6 +8,8 @@ frame B sits at ``p`` (in A coordinates) with orientation ``R`` (B's axes as col
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 Array = np.ndarray
@@ -121,7 +123,7 @@ def box_inertia(mass: float, size_x: float, size_y: float, size_z: float) -> Arr
 
 def quat_to_rotation(quat: Array) -> Array:
     """Rotation matrix of a unit quaternion in scalar-last order (x, y, z, w), as scipy and Pinocchio."""
-    x, y, z, w = quat
+    x, y, z, w = (float(v) for v in quat)
     return np.array(
         [
             [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
@@ -147,21 +149,26 @@ def quat_derivative(quat: Array, omega_body: Array) -> Array:
 
 def quat_integrate(quat: Array, omega_body: Array, dt: float) -> Array:
     """Exact update for a body-frame angular velocity held over ``dt``, renormalised."""
-    angle = float(np.linalg.norm(omega_body)) * dt
+    x1, y1, z1, w1 = (float(v) for v in quat)
+    wx, wy, wz = (float(v) for v in omega_body)
+    rate = math.sqrt(wx * wx + wy * wy + wz * wz)
+    angle = rate * dt
     if angle < 1e-12:
-        out = quat + dt * quat_derivative(quat, omega_body)
-    else:
-        axis = omega_body / np.linalg.norm(omega_body)
-        s = np.sin(0.5 * angle)
-        dq = np.array([axis[0] * s, axis[1] * s, axis[2] * s, np.cos(0.5 * angle)])
-        x1, y1, z1, w1 = quat
-        x2, y2, z2, w2 = dq
-        out = np.array(
-            [
-                w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-                w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-                w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
-                w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
-            ]
+        h = 0.5 * dt  # first order: q + dt * quat_derivative(q, omega)
+        out = (
+            x1 + h * (w1 * wx + y1 * wz - z1 * wy),
+            y1 + h * (w1 * wy + z1 * wx - x1 * wz),
+            z1 + h * (w1 * wz + x1 * wy - y1 * wx),
+            w1 + h * (-x1 * wx - y1 * wy - z1 * wz),
         )
-    return out / np.linalg.norm(out)
+    else:
+        s = math.sin(0.5 * angle) / rate
+        x2, y2, z2, w2 = wx * s, wy * s, wz * s, math.cos(0.5 * angle)
+        out = (
+            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+        )
+    norm = math.sqrt(out[0] * out[0] + out[1] * out[1] + out[2] * out[2] + out[3] * out[3])
+    return np.array(out) / norm

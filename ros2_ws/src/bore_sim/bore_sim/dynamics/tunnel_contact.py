@@ -12,12 +12,38 @@ the offset r_p about the pad's CoM (paper Eq. "wrench contact", with the transpo
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from .contact import ImpactMemory, PadContact, StickSlipFriction
 from .model import ModuleModel, Terms
+
+
+def _friction_2d(
+    friction: StickSlipFriction, x0: float, x1: float, v0: float, v1: float, normal_force: float
+) -> tuple[float, float, bool]:
+    """``StickSlipFriction.update`` (dims 2) on floats, the same law and state (its ``anchor``)."""
+    anchor = friction.anchor
+    if anchor is None or normal_force <= 0.0:
+        friction.anchor = np.array((x0, x1))
+        return 0.0, 0.0, normal_force <= 0.0
+    a0, a1 = anchor.tolist()
+    contact = friction.contact
+    k = contact.friction_stiffness
+    t0 = -k * (x0 - a0) - contact.friction_damping * v0
+    t1 = -k * (x1 - a1) - contact.friction_damping * v1
+    limit = contact.friction_coefficient * normal_force
+    magnitude = math.sqrt(t0 * t0 + t1 * t1)
+    if magnitude <= limit:
+        return t0, t1, False
+    if magnitude > 0.0:
+        scale = limit / magnitude
+        t0, t1 = t0 * scale, t1 * scale
+    # Slip: drag the anchor so that the spring alone carries the limited force next time.
+    friction.anchor = np.array((x0 + t0 / k, x1 + t1 / k))
+    return t0, t1, True
 
 
 @dataclass
@@ -48,6 +74,13 @@ class TunnelWallContacts:
         self.frictions = [StickSlipFriction(c, dims=2) for c in contacts]
         n = len(contacts)
         self.report = ContactReport(np.zeros(n), np.zeros(n), np.zeros(n, dtype=bool), np.zeros((n, 3)))
+        # Constant per contact frame: its body and the linear rows of its motion transform.
+        self._bodies = [model.frames[name].body for name in self.frame_names]
+        self._frame_lin = [model._frame_x[name][3:] for name in self.frame_names]
+        self._rows = np.zeros((3 * n, model.nv))
+        self._coeff_force = np.zeros(3 * n)
+        self._coeff_k = np.zeros(3 * n)
+        self._coeff_c = np.zeros(3 * n)
 
     def reset(self) -> None:
         for impact in self.impacts:
@@ -69,51 +102,57 @@ class TunnelWallContacts:
         disturbance); it does not enter the penetration rate.
         """
         model = self.model
-        nv = model.nv
-        tau = np.zeros(nv)
-        stiffness = np.zeros((nv, nv))
-        damping = np.zeros((nv, nv))
         report = self.report
-        for i, (contact, name) in enumerate(zip(self.contacts, self.frame_names, strict=True)):
-            rot_ref, pos_ref = model.frame_placement(name, terms.q)
-            rot_world = rotation @ rot_ref
-            point = position + rotation @ pos_ref
-            # Linear velocity of the contact point, world axes, and its Jacobian.
-            jac_point = rot_world @ model.frame_jacobian(name, terms)[3:]
-            velocity = jac_point @ terms.nu
-            radial = np.hypot(point[1], point[2])
-            normal = np.array([0.0, point[1] / radial, point[2] / radial])
-            circumferential = np.array([0.0, -normal[2], normal[1]])
+        q = terms.q
+        nu = terms.nu
+        rows = self._rows
+        coeff_force = self._coeff_force
+        coeff_k = self._coeff_k
+        coeff_c = self._coeff_c
+        pos_w = position.tolist()
+        for i, contact in enumerate(self.contacts):
+            name = self.frame_names[i]
+            rot_ref, pos_ref = model.frame_placement(name, q)
+            px, py, pz = (rotation @ pos_ref).tolist()
+            px += pos_w[0]
+            py += pos_w[1]
+            pz += pos_w[2]
+            radial = math.hypot(py, pz)
+            ny, nz = py / radial, pz / radial
+            # Rows: the wall normal n, the tunnel axis and the circumferential direction c (world
+            # axes); projected onto them, the contact point's linear Jacobian (frame coordinates,
+            # rotated to the world) gives the penetration rate and the tangential velocities.
+            basis = np.array(((0.0, ny, nz), (1.0, 0.0, 0.0), (0.0, -nz, ny)))
+            proj = ((basis @ rotation) @ rot_ref) @ self._frame_lin[i]
+            jac = proj @ terms.jacobians[self._bodies[i]]
+            rows[3 * i : 3 * i + 3] = jac
+            rate, v_axial, v_circ = (jac @ nu).tolist()
             travel = radial - self.module_radius + (0.0 if disturbance is None else float(disturbance[i]))
             delta = contact.penetration(travel)
-            rate = float(normal @ velocity)
             impact = self.impacts[i].update(delta, rate)
             f_n = contact.normal_force(delta, rate, impact)
-            tangential_position = np.array([point[0], self.wall_radius * np.arctan2(point[2], point[1])])
-            tangential_velocity = np.array([velocity[0], circumferential @ velocity])
-            f_t, slipping = self.frictions[i].update(tangential_position, tangential_velocity, f_n, dt)
-            force = -f_n * normal + f_t[0] * np.array([1.0, 0.0, 0.0]) + f_t[1] * circumferential
-            tau += jac_point.T @ force
-            k_w = np.zeros((3, 3))
-            c_w = np.zeros((3, 3))
+            f_axial, f_circ, slipping = _friction_2d(
+                self.frictions[i], px, self.wall_radius * math.atan2(pz, py), v_axial, v_circ, f_n
+            )
+            coeff_force[3 * i : 3 * i + 3] = (-f_n, f_axial, f_circ)
+            k_n = c_n = k_t = c_t = 0.0
             if f_n > 0.0:
                 impact_floor = max(impact, contact.impact_velocity_floor)
                 damping_factor = 0.75 * (1.0 - contact.restitution**2)
-                k_n = contact.normal_stiffness(delta) * (1.0 + damping_factor * rate / impact_floor)
+                k_n = max(contact.normal_stiffness(delta) * (1.0 + damping_factor * rate / impact_floor), 0.0)
                 c_n = contact.elastic_force(delta) * damping_factor / impact_floor
-                nn = np.outer(normal, normal)
-                k_w += max(k_n, 0.0) * nn
-                c_w += c_n * nn
                 if not slipping:
-                    tt = np.outer([1.0, 0.0, 0.0], [1.0, 0.0, 0.0]) + np.outer(
-                        circumferential, circumferential
-                    )
-                    k_w += contact.friction_stiffness * tt
-                    c_w += contact.friction_damping * tt
-                stiffness += jac_point.T @ k_w @ jac_point
-                damping += jac_point.T @ c_w @ jac_point
+                    k_t = contact.friction_stiffness
+                    c_t = contact.friction_damping
+            coeff_k[3 * i : 3 * i + 3] = (k_n, k_t, k_t)
+            coeff_c[3 * i : 3 * i + 3] = (c_n, c_t, c_t)
             report.normal_force[i] = f_n
             report.penetration[i] = delta
             report.slipping[i] = slipping
-            report.force_world[i] = force
+            report.force_world[i] = (f_axial, -f_n * ny - f_circ * nz, -f_n * nz + f_circ * ny)
+        # Forces, stiffness and damping of all contacts at once: J^T f, J^T diag(k) J, J^T diag(c) J.
+        rows_t = rows.T
+        tau = rows_t @ coeff_force
+        stiffness = (rows_t * coeff_k) @ rows
+        damping = (rows_t * coeff_c) @ rows
         return tau, stiffness, damping
