@@ -21,5 +21,6 @@ fi
 echo "run: the bringup is not built yet; starting the config_check node instead (ros2 run bore_control config_check)"
 ros2 run bore_control config_check &
 node=$!
-trap 'kill -INT $node 2>/dev/null || true; wait $node 2>/dev/null || true' EXIT
+# (a background job of a script ignores SIGINT, so stop the node with SIGTERM, which rclpy also handles)
+trap 'kill -TERM $node 2>/dev/null || true; wait $node 2>/dev/null || true' EXIT
 ros2 topic echo /bore/config std_msgs/msg/String --once --full-length

@@ -220,6 +220,8 @@ EOS
     cat <<'EOS'
 # Network rule: DDS discovery stays on this machine unless the user chose otherwise.
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
+# Fast DDS: participants re-announce every 0.5 s (not 3 s), so daemon-less `ros2` calls discover quickly.
+export FASTRTPS_DEFAULT_PROFILES_FILE="${FASTRTPS_DEFAULT_PROFILES_FILE:-$_bore_root/tools/ros2cli/fastdds_discovery.xml}"
 unset _bore_cur _bore_d
 EOS
 } >"$tmp_env"

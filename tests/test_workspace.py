@@ -96,3 +96,10 @@ def test_setup_names_missing_tools_before_doing_anything(tmp_path: Path) -> None
 def test_ci_script_only_runs_make_test() -> None:
     lines = [ln for ln in (REPO / ".ci" / "run").read_text().splitlines() if ln.strip()]
     assert lines[0] == "#!/usr/bin/env bash" and lines[-1] == "make test"
+
+
+def test_env_sh_sets_fast_dds_discovery_profile() -> None:
+    out = in_clean_shell('echo "$FASTRTPS_DEFAULT_PROFILES_FILE"')
+    assert Path(out.stdout.strip()).is_file()
+    out = in_clean_shell('echo "$FASTRTPS_DEFAULT_PROFILES_FILE"', FASTRTPS_DEFAULT_PROFILES_FILE="/mine.xml")
+    assert out.stdout.strip() == "/mine.xml"

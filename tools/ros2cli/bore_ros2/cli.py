@@ -34,6 +34,7 @@ class Graph:
     """A hidden node and an executor, spun in short slices so Ctrl-C is handled promptly."""
 
     def __init__(self) -> None:
+        _keep_stdout_for_output()
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
 
@@ -68,6 +69,18 @@ class Graph:
             self.node.destroy_node()
         finally:
             self.rclpy.try_shutdown()
+
+
+def _keep_stdout_for_output() -> None:
+    """Send native writes to fd 1 (Fast DDS logs its transport errors there, from its own thread) to
+    stderr, so that stdout carries only the command's output (YAML of `topic echo` stays parseable)."""
+    if getattr(_keep_stdout_for_output, "done", False):
+        return
+    _keep_stdout_for_output.done = True  # type: ignore[attr-defined]
+    sys.stdout.flush()
+    out_fd = os.dup(1)
+    os.dup2(2, 1)
+    sys.stdout = os.fdopen(out_fd, "w", buffering=1, encoding=sys.stdout.encoding, errors="replace")
 
 
 @contextmanager
