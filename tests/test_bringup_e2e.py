@@ -121,7 +121,30 @@ def test_default_mission_bag(default_run: tuple) -> None:
     assert s["ticks"] <= n
 
 
+@pytest.fixture(scope="module")
+def inprocess_summary() -> dict:
+    from bore_control.config import load_gains
+    from bore_sim.mission.inprocess import run_mission
+    from bore_sim.mission.summary import compute_summary
+
+    res = run_mission(cycles=1)
+    return compute_summary(res.record, holding_force=load_gains().gait.holding_force, cycles_target=1)
+
+
+def test_composed_equals_in_process_loop(composed_run: tuple, inprocess_summary: dict) -> None:
+    """The graph in one executor and the core loop without middleware: the same computation."""
+    _, proc, composed = composed_run
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert composed["reached_done"] and composed["cycles_completed"] == 1
+    assert comparable(composed) == comparable(inprocess_summary)
+
+
 def test_two_lockstep_runs_identical(short_run: tuple, composed_run: tuple) -> None:
+    """Every node its own process vs all in one process: two lockstep runs, identical summaries.
+
+    Needs each controller to use exactly the activation of tick k-1 at tick k (DESIGN.md), also
+    when the gait's activation k reaches it before its own state k.
+    """
     _, p1, a = short_run
     _, p2, b = composed_run
     assert p1.returncode == 0, p1.stderr[-3000:]
@@ -130,15 +153,8 @@ def test_two_lockstep_runs_identical(short_run: tuple, composed_run: tuple) -> N
     assert comparable(a) == comparable(b)
 
 
-def test_graph_equals_in_process_loop(short_run: tuple) -> None:
-    from bore_control.config import load_gains
-    from bore_sim.mission.inprocess import run_mission
-    from bore_sim.mission.summary import compute_summary
-
-    _, _, graph = short_run
-    res = run_mission(cycles=1)
-    inproc = compute_summary(res.record, holding_force=load_gains().gait.holding_force, cycles_target=1)
-    assert comparable(inproc) == comparable(graph)
+def test_graph_equals_in_process_loop(short_run: tuple, inprocess_summary: dict) -> None:
+    assert comparable(inprocess_summary) == comparable(short_run[2])
 
 
 def test_first_cycle_of_default_mission_equals_short_mission(default_run: tuple, short_run: tuple) -> None:

@@ -265,6 +265,7 @@ class Bringup:
         self.max_wall_time = max_wall_time
         self.connect_timeout = connect_timeout
         self.executor_kind = "single"
+        self.profile_path: Path | None = None
         self.plots = plots
         self.stream = stream if stream is not None else sys.stdout
         self.specs = node_specs(cfg)
@@ -340,12 +341,21 @@ class Bringup:
         return SingleThreadedExecutor(context=self.context)
 
     def _spin(self) -> None:
+        prof = None
+        if self.profile_path is not None:
+            import cProfile
+
+            prof = cProfile.Profile()
+            prof.enable()
         try:
             self.executor.spin()
         except BaseException as exc:  # noqa: BLE001 - reported by the main thread
             if self.context is not None and self.context.ok():
                 self._spin_error = exc
         finally:
+            if prof is not None:
+                prof.disable()
+                prof.dump_stats(str(self.profile_path))
             self._wake.set()
 
     def _start_spinning(self) -> None:
@@ -475,6 +485,7 @@ class Bringup:
                 x0 = positions.bam
             if status is not None and status.state == STATE_DONE:
                 self.t_mission_end = time.monotonic()
+                self._await_tick(status.tick + 1)
                 self._progress(status, positions, x0, force=True)
                 self._end_progress_line()
                 return EXIT_OK
@@ -491,6 +502,19 @@ class Bringup:
                 )
                 return EXIT_WALL_TIME
             self._wake.wait(0.1)
+
+    def _await_tick(self, tick: int, timeout: float = 5.0) -> None:
+        """Wait until the simulator's state of ``tick`` is recorded: the first tick with DONE in force
+        (the summary's window ends there), whatever the mode and the scheduling."""
+        from bore_msgs.msg import ModulePositions
+
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            pos = self.recorder.latest("/sim/module_positions", ModulePositions)
+            if pos is not None and pos.tick >= tick:
+                return
+            self._check_nodes()
+            self._wake.wait(0.01)
 
     def run(self) -> int:
         """Run the mission; returns the process exit code."""
@@ -677,6 +701,12 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--connect-timeout", type=float, default=60.0, help="wall seconds to wait for the graph")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
     p.add_argument(
+        "--profile",
+        type=Path,
+        metavar="FILE",
+        help="cProfile the executor thread of this process (composed: every node) into FILE",
+    )
+    p.add_argument(
         "--node-command",
         action="append",
         default=[],
@@ -757,6 +787,7 @@ def main(argv: list[str] | None = None) -> int:
         connect_timeout=args.connect_timeout,
         plots=not args.no_plots,
     )
+    b.profile_path = args.profile
     b.install_signal_handlers()
     return b.run()
 
