@@ -55,7 +55,7 @@ import numpy as np
 import pybullet as pb
 from bore_control.config import Gains, RobotParams, load_gains
 
-from bore_sim.dynamics.contact import ImpactMemory, PadContact, StickSlipFriction
+from bore_sim.dynamics.contact import ImpactMemoryBank, PadContact, StickSlipFrictionBank
 from bore_sim.dynamics.drilling import DrillingModel
 from bore_sim.urdf import JOINT_NAMES, RobotLayout, generate_urdf
 
@@ -89,6 +89,11 @@ PAD_LINKS: tuple[str, ...] = (
     "bam_pad_right_link",
     "bam_pad_left_link",
 )
+
+
+_C1 = np.array([1, 2, 0])  # cross product w x r = w[:, _C1] r[:, _C2] - w[:, _C2] r[:, _C1]
+_C2 = np.array([2, 0, 1])
+_TANGENT = np.array([-1.0, 1.0])  # t = e_x x n = (-n_z, n_y) from n[::-1]
 
 
 class SimulationDiverged(RuntimeError):
@@ -428,6 +433,33 @@ class BoreWorld:
         self._oy = self._pts.offset[:, 1].tolist()
         self._extra = self._pts.extra.tolist()
         self._nominal = [tuple(v) for v in self._pts.nominal.tolist()]
+        # Per-point arrays of the vectorised pass; every point's model is self.contact with its own
+        # length (same clearance, E*, restitution, floor), so one vectorised call serves them all.
+        self._p_len = np.array([m.length for m in contacts])
+        self._half_pad = half_pad
+        self._p_ox = self._pts.offset[:, :1].copy()  # (n, 1)
+        self._p_oy = self._pts.offset[:, 1:2].copy()
+        self._p_e = self._pts.extra[:, None].copy()
+        self._p_extra_in = self._pts.extra - lay.bore_radius
+        n0 = self._pts.nominal[: self.n_pad_points]
+        self._p_n0y, self._p_n0z = n0[:, 0].copy(), n0[:, 1].copy()
+        # Rotation columns [R00 R10 R20 R01 R11 R21] = const + (q (x) q).ravel() @ map, per link.
+        rot = np.zeros((16, 6))
+        const = np.array([1.0, 0.0, 0.0, 0.0, 1.0, 0.0])
+        x, y, z, w = 0, 1, 2, 3
+        terms = (
+            {(y, y): -2.0, (z, z): -2.0},  # R00 = 1 - 2(yy + zz)
+            {(x, y): 2.0, (z, w): 2.0},  # R10 = 2(xy + zw)
+            {(x, z): 2.0, (y, w): -2.0},  # R20 = 2(xz - yw)
+            {(x, y): 2.0, (z, w): -2.0},  # R01 = 2(xy - zw)
+            {(x, x): -2.0, (z, z): -2.0},  # R11 = 1 - 2(xx + zz)
+            {(y, z): 2.0, (x, w): 2.0},  # R21 = 2(yz + xw)
+        )
+        for col, t in enumerate(terms):
+            for (i, j), coef in t.items():
+                rot[4 * i + j, col] = coef
+        self._rot_map, self._rot_const = rot, const
+        self._drill_row = rows["drill_link"]
         self._bit_half = lay.half_lengths["drill_link"]
         self._geometry_map = self._make_geometry_map()
         self._ones = np.ones((len(self._fetch_links) + 1, 1))
@@ -525,15 +557,14 @@ class BoreWorld:
             physicsClientId=c,
         )
         self._servo_velocity = np.zeros(len(self._servo_names))
-        self._apply_servos()
+        self._servo_sent: tuple[list[float], list[float]] | None = None
+        self._apply_servos(force=True)
         # Contact memories.
         n = len(self._pts.kind)
-        self._impact = [ImpactMemory() for _ in range(n)]
-        self._friction = [
-            StickSlipFriction(self._pts.contact[i], dims=2) if self._pts.kind[i] == "pad" else None
-            for i in range(n)
-        ]
+        self._impact = ImpactMemoryBank(n)
+        self._friction = StickSlipFrictionBank(self._half_pad, self.n_pad_points, dims=2)
         self._in_contact = np.zeros(n, dtype=bool)
+        self._any_contact = False
         self._fn = np.zeros(n)
         self._ft = np.zeros((n, 2))  # (axial, circumferential) friction per point
         self._fz = np.zeros(n)  # world z component of the friction force
@@ -575,13 +606,18 @@ class BoreWorld:
 
     # ------------------------------------------------------------------ stepping
 
-    def _apply_servos(self) -> None:
+    def _apply_servos(self, force: bool = False) -> None:
+        """Send the servo targets to PyBullet, unless they equal the last ones sent (a no-op)."""
+        sent = (self._servo_target.tolist(), self._servo_velocity.tolist())
+        if sent == self._servo_sent and not force:
+            return
+        self._servo_sent = sent
         pb.setJointMotorControlArray(
             self._body,
             self._servo_index,
             pb.POSITION_CONTROL,
-            targetPositions=self._servo_target.tolist(),
-            targetVelocities=self._servo_velocity.tolist(),
+            targetPositions=sent[0],
+            targetVelocities=sent[1],
             forces=self._servo_force,
             positionGains=[0.2] * len(self._servo_index),
             velocityGains=[1.0] * len(self._servo_index),
@@ -624,16 +660,21 @@ class BoreWorld:
         )
         self._body_contact_now = False
         lo, hi = self._servo_lo, self._servo_hi
-        for _ in range(self.substeps):
-            target = np.clip(self._servo_target + vel * self.dt, lo, hi)
-            if vel.any():
-                stopped = ((target >= hi) & (vel > 0)) | ((target <= lo) & (vel < 0))
-                if stopped.any():
-                    vel = np.where(stopped, 0.0, vel)
-                    self._servo_velocity = vel
-            self._servo_target = target
-            self._apply_servos()
-            self._apply_contact_forces()
+        dt = self.dt
+        moving = bool(vel.any())
+        last = self.substeps - 1
+        for k in range(self.substeps):
+            if moving or k == 0:  # a held servo's target stays put after the first clip
+                target = np.minimum(np.maximum(self._servo_target + vel * dt, lo), hi)
+                if moving:
+                    stopped = ((target >= hi) & (vel > 0)) | ((target <= lo) & (vel < 0))
+                    if stopped.any():
+                        vel = np.where(stopped, 0.0, vel)
+                        self._servo_velocity = vel
+                        moving = bool(vel.any())
+                self._servo_target = target
+                self._apply_servos()
+            self._apply_contact_forces(k == last)
             pb.stepSimulation(physicsClientId=c)
         if self._body_contact_now:
             self._body_contact_ticks += 1
@@ -649,33 +690,45 @@ class BoreWorld:
         else:
             self._loads[index] = tuple(float(f) for f in force)
 
-    def _apply_contact_forces(self) -> None:
+    def _apply_contact_forces(self, last: bool = True) -> None:
+        """Explicit forces of this substep: test loads, soil face, wall contacts (one numpy pass).
+
+        ``last``: the tick's last substep, where the message-level lateral offset is taken.
+        """
         c = self._client
         b = self._body
+        apply = pb.applyExternalForce
+        frame = pb.WORLD_FRAME
         for index, load in self._loads.items():
             if index == -1:
                 at = pb.getBasePositionAndOrientation(b, physicsClientId=c)[0]
             else:
                 at = pb.getLinkState(b, index, physicsClientId=c)[0]
-            pb.applyExternalForce(b, index, load, at, pb.WORLD_FRAME, physicsClientId=c)
+            apply(b, index, load, at, frame, physicsClientId=c)
         base_pos, base_orn = pb.getBasePositionAndOrientation(b, physicsClientId=c)
         base_v, base_w = pb.getBaseVelocity(b, physicsClientId=c)
         states = pb.getLinkStates(b, self._fetch_indices, 1, 1, physicsClientId=c)
         rows = [base_pos + base_orn + base_v + base_w] + [s[0] + s[1] + s[6] + s[7] for s in states]
         a = np.array(rows)
         q = a[:, 3:7]
-        feat = np.concatenate(
-            (self._ones, a[:, 1:3], (q[:, :, None] * q[:, None, :]).reshape(-1, 16)), axis=1
-        )
-        yz = self._geometry_map @ feat.ravel()  # (2n,): y and z of every point, one matmul
-        py = yz[0::2]
-        pz = yz[1::2]
-        r = np.hypot(py, pz)
-        depth = r + self._pts.extra - self.layout.bore_radius
-        self._lateral_offset = float(r[self.n_pad_points :].max())
+        rot = (q[:, :, None] * q[:, None, :]).reshape(-1, 16) @ self._rot_map
+        rot += self._rot_const
+        # Every contact point on its link's axis: position p, velocity v + w x (p - c).
+        g = self._pts.link
+        ap = a[g]
+        rp = rot[g]
+        ro = rp[:, :3] * self._p_ox + rp[:, 3:] * self._p_oy
+        p = ap[:, :3] + ro
+        w = ap[:, 10:13]
+        v = ap[:, 7:10] + (w[:, _C1] * ro[:, _C2] - w[:, _C2] * ro[:, _C1])
+        yz = p[:, 1:]
+        r = np.hypot(yz[:, 0], yz[:, 1])
+        depth = r + self._p_extra_in
+        if last:
+            self._lateral_offset = float(r[self.n_pad_points :].max())
         dt = self.dt
         # ---- soil face and drilling (on the bit, every substep)
-        d = a[self._rows["drill_link"]].tolist()
+        d = rows[self._drill_row]
         dx_, dy_, dz_, dw_ = d[3], d[4], d[5], d[6]
         axis = (
             1.0 - 2.0 * (dy_ * dy_ + dz_ * dz_),
@@ -684,7 +737,7 @@ class BoreWorld:
         )
         h = self._bit_half
         tip = (d[0] + h * axis[0], d[1] + h * axis[1], d[2] + h * axis[2])
-        angle, speed = pb.getJointState(b, self._drill_index, physicsClientId=c)[:2]
+        speed = pb.getJointState(b, self._drill_index, physicsClientId=c)[1]
         indent = tip[0] - self.face_position
         force = self.face_stiffness * indent if indent > 0.0 else 0.0
         cut = self.drilling.feed_rate_for_force(force, speed) if force > 0.0 else 0.0
@@ -703,94 +756,66 @@ class BoreWorld:
                 uy = 1.0 - 2.0 * (dx_ * dx_ + dz_ * dz_)
                 uz = 2.0 * (dy_ * dz_ + dx_ * dw_)
                 fx, fy, fz = fx + lat * ux, fy + lat * uy, fz + lat * uz
-            pb.applyExternalForce(b, drill_link, (fx, fy, fz), tip, pb.WORLD_FRAME, physicsClientId=c)
+            apply(b, drill_link, (fx, fy, fz), tip, frame, physicsClientId=c)
             if moment > 0.0:
                 m = -moment if speed > 0.0 else moment
                 pb.applyExternalTorque(
-                    b, drill_link, (m * axis[0], m * axis[1], m * axis[2]), pb.WORLD_FRAME, physicsClientId=c
+                    b, drill_link, (m * axis[0], m * axis[1], m * axis[2]), frame, physicsClientId=c
                 )
-        # ---- wall contacts: only points touching now or until the last substep
-        active = depth > 0.0
-        active |= self._in_contact
-        if not active.any():
+        # ---- wall contacts: points touching now or until the last substep (all points at once;
+        # the untouched ones come out with zero force and unchanged state)
+        touching = depth > 0.0
+        hit = touching.nonzero()[0].tolist()
+        if not hit and not self._any_contact:
             return
-        idx = np.flatnonzero(active).tolist()
-        depth_l = depth.tolist()
-        rows_l = a.tolist()
-        py_l = py.tolist()
-        pz_l = pz.tolist()
-        r_l = r.tolist()
-        ox_l = self._ox
-        extra_l = self._extra
-        n_pad = self.n_pad_points
-        n_body = n_pad + self.n_body_points
-        cap = self.contact_damping_limit
-        t_scale = self._friction_velocity_scale
-        bore = self.layout.bore_radius
-        qx, qy, qz, qw = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-        c0x = (1.0 - 2.0 * (qy * qy + qz * qz)).tolist()
-        c1x = (2.0 * (qx * qy - qz * qw)).tolist()
-        oy_l = self._oy
-        li_l = self._li
-        for i in idx:
-            dep = depth_l[i]
-            fric = self._friction[i]
-            row = li_l[i]
-            rr = r_l[i] if r_l[i] > 1e-12 else 1e-12
-            ny, nz = py_l[i] / rr, pz_l[i] / rr
-            e = extra_l[i]
-            L = rows_l[row]
-            px = L[0] + ox_l[i] * c0x[row] + oy_l[i] * c1x[row]
-            qy_, qz_ = py_l[i] + e * ny, pz_l[i] + e * nz
-            # Velocity of the contact point: v + w x (p - c).
-            rx, ry, rz = px - L[0], qy_ - L[1], qz_ - L[2]
-            wx, wy, wz = L[10], L[11], L[12]
-            vx = L[7] + wy * rz - wz * ry
-            vy = L[8] + wz * rx - wx * rz
-            vz = L[9] + wx * ry - wy * rx
-            if dep <= 0.0:
-                self._impact[i].update(0.0, 0.0)
-                if fric is not None:
-                    fric.update((px, 0.0), (vx, 0.0), 0.0, dt)
-                self._in_contact[i] = False
-                self._fn[i] = 0.0
-                self._ft[i] = 0.0
-                self._fz[i] = 0.0
-                self._slip[i] = False
-                continue
-            self._in_contact[i] = True
-            if n_pad <= i < n_body:
-                self._body_contact_now = True
-            model = self._pts.contact[i]
-            rate = vy * ny + vz * nz
-            impact = self._impact[i].update(dep, rate)
-            elastic = model.elastic_force(dep)
-            damping = model.normal_force(dep, rate, impact) - elastic
-            limit = cap * abs(rate)
-            fn = elastic + (limit if damping > limit else (-limit if damping < -limit else damping))
-            if fn < 0.0:
-                fn = 0.0
-            fx, fy, fz = 0.0, -fn * ny, -fn * nz
-            if fric is not None:
-                # Tangent (e_x x n) and the wall arc measured from the pad's nominal direction.
-                ty, tz = -nz, ny
-                n0y, n0z = self._nominal[i]
-                arc = bore * math.atan2(n0y * qz_ - n0z * qy_, n0y * qy_ + n0z * qz_)
-                vt = vy * ty + vz * tz
-                ft, slip = fric.update((px, arc), (vx * t_scale, vt * t_scale), fn, dt)
-                fa, fs = float(ft[0]), float(ft[1])
-                fx += fa
-                fy += fs * ty
-                fz += fs * tz
-                ft_row = self._ft[i]
-                ft_row[0] = fa
-                ft_row[1] = fs
-                self._fz[i] = fs * tz
-                self._slip[i] = slip
-            self._fn[i] = fn
-            pb.applyExternalForce(
-                b, self._pt_link[i], (fx, fy, fz), (px, qy_, qz_), pb.WORLD_FRAME, physicsClientId=c
-            )
+        n = yz / np.maximum(r, 1e-12)[:, None]  # outward unit normal (y, z)
+        rate = v[:, 1] * n[:, 0] + v[:, 2] * n[:, 1]
+        impact = self._impact.update(depth, rate)
+        model = self.contact
+        elastic, damping = model.normal_force_parts(depth, rate, impact, self._p_len)
+        damping -= elastic
+        limit = self.contact_damping_limit * np.abs(rate)
+        fn = np.maximum(elastic + np.minimum(np.maximum(damping, -limit), limit), 0.0)
+        f = np.empty((len(depth), 3))
+        f[:, 0] = 0.0
+        np.multiply(n, -fn[:, None], out=f[:, 1:])
+        k = self.n_pad_points
+        active_p = touching[:k] | self._in_contact[:k]
+        if np.count_nonzero(active_p):
+            # Pads: friction on the wall, tangent t = e_x x n, arc from the pad's nominal direction.
+            qy_, qz_ = yz[:k, 0], yz[:k, 1]
+            n0y, n0z = self._p_n0y, self._p_n0z
+            arc = self.layout.bore_radius * np.arctan2(n0y * qz_ - n0z * qy_, n0y * qy_ + n0z * qz_)
+            t = n[:k, ::-1] * _TANGENT
+            vp = v[:k]
+            x_t = np.empty((k, 2))
+            x_t[:, 0] = p[:k, 0]
+            x_t[:, 1] = arc * touching[:k]
+            v_t = np.empty((k, 2))
+            v_t[:, 0] = vp[:, 0]
+            v_t[:, 1] = vp[:, 1] * t[:, 0] + vp[:, 2] * t[:, 1]
+            v_t *= self._friction_velocity_scale
+            ft, slip = self._friction.update(x_t, v_t, fn[:k], dt, active_p)
+            f[:k, 0] = ft[:, 0]
+            ftz = ft[:, 1:] * t
+            f[:k, 1:] += ftz
+            self._ft[:k] = ft
+            self._fz[:k] = ftz[:, 1]
+            self._slip[:k] = slip & touching[:k]
+        self._in_contact = touching
+        self._any_contact = bool(hit)
+        self._fn = fn
+        if not hit:
+            return
+        if not self._body_contact_now and np.count_nonzero(touching[k : k + self.n_body_points]):
+            self._body_contact_now = True
+        at = p
+        at[:, 1:] += self._p_e * n  # on the surface that touches the wall
+        forces = f.tolist()
+        points = at.tolist()
+        links = self._pt_link
+        for i in hit:
+            apply(b, links[i], forces[i], points[i], frame, physicsClientId=c)
 
     # ------------------------------------------------------------------ state
 

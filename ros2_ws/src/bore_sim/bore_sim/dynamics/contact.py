@@ -92,14 +92,44 @@ class PadContact:
         """delta = max(0, q - dR) for an outward pad travel q (m)."""
         return max(0.0, pad_travel - self.clearance)
 
-    def elastic_force(self, penetration: float) -> float:
-        """The undamped part K delta^n (N), 0 without penetration."""
+    def elastic_force(self, penetration: float, length=None) -> float:
+        """The undamped part K delta^n (N), 0 without penetration.
+
+        Vectorised (numpy arrays or ``length`` given): elementwise, with ``length`` (m, float or
+        one per point; default ``self.length``) in place of L, so one model serves contact points
+        of different lengths (all else equal).
+        """
+        if length is not None or isinstance(penetration, np.ndarray):
+            return self.normal_force_parts(penetration, 0.0, 0.0, length)[0]
         if penetration <= 0.0:
             return 0.0
         return self.stiffness * penetration**self.exponent
 
-    def normal_force(self, penetration: float, penetration_rate: float, impact_velocity: float) -> float:
-        """Normal force (N, >= 0) at ``penetration`` (m), its rate (m/s) and the impact velocity (m/s)."""
+    def normal_force_parts(self, penetration, penetration_rate, impact_velocity, length=None):
+        """(elastic part, normal force) of :meth:`normal_force`, elementwise on numpy arrays.
+
+        ``length``: as in :meth:`elastic_force`. The same law as the scalar methods, one pass.
+        """
+        if length is None:
+            stiffness = self.stiffness
+        else:
+            stiffness = self.coefficient_a * np.asarray(length, dtype=float) * self.youngs_modulus
+            stiffness /= self.clearance
+        elastic = stiffness * np.maximum(penetration, 0.0) ** self.exponent  # 0 where delta <= 0
+        impact = np.maximum(np.abs(impact_velocity), self.impact_velocity_floor)
+        damping = 0.75 * (1.0 - self.restitution**2) * np.asarray(penetration_rate, dtype=float) / impact
+        force = elastic * (1.0 + damping)
+        return elastic, np.maximum(force, 0.0, out=force if isinstance(force, np.ndarray) else None)
+
+    def normal_force(
+        self, penetration: float, penetration_rate: float, impact_velocity: float, length=None
+    ) -> float:
+        """Normal force (N, >= 0) at ``penetration`` (m), its rate (m/s) and the impact velocity (m/s).
+
+        Vectorised like :meth:`elastic_force` (arrays broadcast elementwise, ``length`` per point).
+        """
+        if length is not None or isinstance(penetration, np.ndarray):
+            return self.normal_force_parts(penetration, penetration_rate, impact_velocity, length)[1]
         if penetration <= 0.0:
             return 0.0
         impact = max(abs(impact_velocity), self.impact_velocity_floor)
@@ -178,3 +208,97 @@ class StickSlipFriction:
         # Slip: drag the anchor so that the spring alone carries the limited force next time.
         self.anchor = x + force / k
         return force, True
+
+
+class ImpactMemoryBank:
+    """:class:`ImpactMemory` for ``n`` contact points at once (same semantics per point, numpy)."""
+
+    def __init__(self, n: int) -> None:
+        self.in_contact = np.zeros(n, dtype=bool)
+        self.impact_velocity = np.zeros(n)
+
+    def reset(self) -> None:
+        self.in_contact[:] = False
+        self.impact_velocity[:] = 0.0
+
+    def update(self, penetration: np.ndarray, penetration_rate: np.ndarray) -> np.ndarray:
+        """Impact velocities of all ``n`` points, as :meth:`ImpactMemory.update` of each."""
+        touching = penetration > 0.0
+        first = touching > self.in_contact  # touching now, not before
+        impact = self.impact_velocity * touching
+        if np.count_nonzero(first):
+            np.copyto(impact, np.abs(penetration_rate), where=first)
+        self.in_contact = touching
+        self.impact_velocity = impact
+        return impact
+
+
+class StickSlipFrictionBank:
+    """:class:`StickSlipFriction` for ``n`` contact points of one contact model at once.
+
+    Same law and semantics per point (bristle spring to an anchor, stick within mu F_n, slip drags
+    the anchor; unloaded, the anchor follows the point and the force is zero), on (n, dims)
+    arrays. Points outside ``active`` are not updated at all (as if ``update`` were not called
+    for them): they keep their anchors and get zero force.
+    """
+
+    def __init__(self, contact: PadContact, n: int, dims: int = 2) -> None:
+        if dims not in (1, 2, 3):
+            raise ValueError(f"dims = {dims!r}: out of range, valid range 1..3")
+        self.contact = contact
+        self.n = n
+        self.dims = dims
+        self.anchor = np.zeros((n, dims))
+        self.has_anchor = np.zeros(n, dtype=bool)
+
+    def reset(self, tangential_position=None) -> None:
+        """Put the anchors at ``tangential_position`` ((n, dims); None: no anchors yet)."""
+        if tangential_position is None:
+            self.anchor = np.zeros((self.n, self.dims))
+            self.has_anchor = np.zeros(self.n, dtype=bool)
+        else:
+            self.anchor = np.array(tangential_position, dtype=float).reshape(self.n, self.dims)
+            self.has_anchor = np.ones(self.n, dtype=bool)
+
+    def update(
+        self,
+        tangential_position: np.ndarray,
+        tangential_velocity: np.ndarray,
+        normal_force: np.ndarray,
+        dt: float,
+        active: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Friction forces ((n, dims)) on the points and whether each slips (False where inactive)."""
+        x = tangential_position
+        fn = normal_force
+        loaded = fn > 0.0
+        engaged = loaded & self.has_anchor
+        if active is not None:
+            engaged &= active
+        k = self.contact.friction_stiffness
+        trial = x - self.anchor
+        trial *= -k
+        trial -= self.contact.friction_damping * tangential_velocity
+        limit = self.contact.friction_coefficient * fn
+        if self.dims == 2:
+            magnitude = np.hypot(trial[:, 0], trial[:, 1])
+        else:
+            magnitude = np.sqrt((trial * trial).sum(axis=1))
+        slipping = magnitude > limit
+        slipping &= engaged
+        n_engaged = np.count_nonzero(engaged)
+        if n_engaged == self.n and not np.count_nonzero(slipping):
+            return trial, slipping  # all stick: anchors stay
+        scale = np.ones(self.n)
+        np.divide(limit, magnitude, out=scale, where=slipping)
+        scale *= engaged
+        force = trial * scale[:, None]
+        # Engaged: the anchor stays (stick) or is dragged (slip); unloaded: it follows the point.
+        np.copyto(self.anchor, x + force / k, where=slipping[:, None])
+        follow = ~engaged if active is None else active & ~engaged
+        np.copyto(self.anchor, x, where=follow[:, None])
+        if active is None:
+            self.has_anchor[:] = True
+            return force, slipping | ~loaded
+        self.has_anchor |= active
+        return force, slipping | (active & ~loaded)
