@@ -66,6 +66,7 @@ NODE_CLASSES = {
     "bore_control.drill_node": "DrillControllerNode",
 }
 SIMULATOR = "simulator"
+LOCKSTEP_WAIT_S = 5.0
 GAIT = "gait_state_machine"
 
 
@@ -111,6 +112,7 @@ class MissionConfig:
             ("--feed-rate", self.feed_rate, 1e-7, 0.01),
             ("--control-rate", self.control_rate, 1.0, 10000.0),
             ("--physics-rate", self.physics_rate, 1.0, 100000.0),
+            ("--command-timeout", self.command_timeout, 0.001, 3600.0),
         ]
         for name, value, lo, hi in checks:
             if value is None:
@@ -157,8 +159,13 @@ def node_specs(cfg: MissionConfig) -> list[NodeSpec]:
         sim["control_rate"] = float(cfg.control_rate)
     if cfg.physics_rate is not None:
         sim["physics_rate"] = float(cfg.physics_rate)
-    if cfg.command_timeout is not None:
-        sim["command_timeout"] = float(cfg.command_timeout)
+    # Lockstep waits (wall seconds): the simulator for a command, a controller for the activation
+    # of tick k-1. Longer than the nodes' 0.5 s defaults, so that discovery on a loaded machine
+    # (a controller that has not matched the gait's activation publisher yet at tick 1) costs
+    # time, not a hold command; a node that dies is caught by the supervision anyway.
+    wait = float(cfg.command_timeout) if cfg.command_timeout is not None else LOCKSTEP_WAIT_S
+    if lockstep or cfg.command_timeout is not None:
+        sim["command_timeout"] = wait
     if cfg.youngs_modulus is not None:
         sim["youngs_modulus"] = float(cfg.youngs_modulus)
     if cfg.friction is not None:
@@ -177,6 +184,8 @@ def node_specs(cfg: MissionConfig) -> list[NodeSpec]:
     for m in MODULES:
         exe, module = CONTROLLER_OF[m]
         params: dict[str, Any] = {"lockstep": lockstep}
+        if lockstep:
+            params["activation_wait"] = wait
         if m != "ehm":
             params = {"module": m, **params}
         if m in ("fam", "bam") and cfg.anchoring_force is not None:
@@ -690,6 +699,12 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--clock-mode", choices=("lockstep", "realtime"), default="lockstep")
     p.add_argument("--control-rate", type=float, help="control rate, Hz (default 100)")
     p.add_argument("--physics-rate", type=float, help="physics rate, Hz (default: the simulator's)")
+    p.add_argument(
+        "--command-timeout",
+        type=float,
+        help=f"lockstep: wall s the simulator waits for a command and a controller for the activation "
+        f"(default {LOCKSTEP_WAIT_S:g})",
+    )
     p.add_argument("--out", type=Path, help="output folder (default runs/<timestamp>)")
     p.add_argument("--quiet", action="store_true", help="no progress, no table (the output path is printed)")
     p.add_argument(
@@ -766,6 +781,7 @@ def main(argv: list[str] | None = None) -> int:
         clock_mode=args.clock_mode,
         control_rate=args.control_rate,
         physics_rate=args.physics_rate,
+        command_timeout=args.command_timeout,
         extra_parameters=extra,
         node_commands=commands,
     )
