@@ -4,6 +4,7 @@ determinism and convergence in the physics step. Deterministic: fixed command sc
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -11,7 +12,13 @@ from bore_control.config import load_gains, load_robot_params, with_overrides
 
 pytest.importorskip("pybullet")
 
-from bore_sim.dynamics.contact import PadContact  # noqa: E402
+from bore_sim.dynamics.contact import (  # noqa: E402
+    ImpactMemory,
+    ImpactMemoryBank,
+    PadContact,
+    StickSlipFriction,
+    StickSlipFrictionBank,
+)
 from bore_sim.world import MODULE_JOINTS, BoreWorld, check_command, joint_speed_limits  # noqa: E402
 
 ROBOT = load_robot_params()
@@ -232,3 +239,113 @@ def test_halving_the_physics_step() -> None:
     _, fine = _scripted_run(2000.0, limit)
     difference = np.abs(coarse - fine).max()
     assert difference < POSITION_TOLERANCE, difference
+
+
+def test_vectorised_contact_laws_match_the_scalar_ones() -> None:
+    """The banks BoreWorld uses give what the scalar classes give, point by point (to round-off)."""
+    rng = np.random.default_rng(7)
+    model = PadContact.from_params(ROBOT)
+    n, steps = 6, 400
+    lengths = np.linspace(0.01, 0.08, n)
+    scalar_models = [replace(model, length=L) for L in lengths]
+    impacts = [ImpactMemory() for _ in range(n)]
+    frictions = [StickSlipFriction(model, dims=2) for _ in range(n)]
+    impact_bank = ImpactMemoryBank(n)
+    friction_bank = StickSlipFrictionBank(model, n, dims=2)
+    x = np.zeros((n, 2))
+    for _ in range(steps):
+        depth = rng.normal(2e-4, 6e-4, n)
+        rate = rng.normal(0.0, 0.01, n)
+        x += rng.normal(0.0, 2e-4, (n, 2))
+        v = rng.normal(0.0, 0.01, (n, 2))
+        active = rng.random(n) < 0.8
+        impact = impact_bank.update(depth, rate)
+        elastic, normal = model.normal_force_parts(depth, rate, impact, lengths)
+        fn = np.where(active, normal, 0.0)
+        force, slip = friction_bank.update(x, v, fn, 1e-3, active)
+        for i in range(n):
+            imp = impacts[i].update(depth[i], rate[i])
+            assert impact[i] == imp
+            assert elastic[i] == pytest.approx(scalar_models[i].elastic_force(depth[i]), rel=1e-13, abs=1e-12)
+            assert normal[i] == pytest.approx(
+                scalar_models[i].normal_force(depth[i], rate[i], imp), rel=1e-13, abs=1e-12
+            )
+            if active[i]:
+                f, sl = frictions[i].update(x[i], v[i], fn[i], 1e-3)
+                assert force[i] == pytest.approx(f, rel=1e-12, abs=1e-9) and slip[i] == sl
+            else:
+                assert not force[i].any() and not slip[i]
+
+
+# Module positions (ehm, dpm, fam, bpm, bam, face) at ticks 29, 59, ..., 149 of _golden_run, from the
+# scalar per-point implementation this file's BoreWorld replaced (commit cd123e5). The vectorised
+# contact pass must give the same physics to float round-off.
+GOLDEN_POSITIONS = [
+    [
+        0.48505033848651957,
+        0.3499903765185894,
+        0.24999037679754085,
+        0.09999037721596805,
+        -9.652484828393153e-06,
+        0.605003960637853,
+    ],
+    [
+        0.4849577840830422,
+        0.3498785397660787,
+        0.24987909825239074,
+        0.09987993598185882,
+        -0.00012118276166473563,
+        0.6050069638942902,
+    ],
+    [
+        0.4849531137416048,
+        0.3499777787492525,
+        0.24999599837505415,
+        0.09982377706025779,
+        -0.0001585129577546706,
+        0.6050069638942902,
+    ],
+    [
+        0.4847988987233833,
+        0.3498244627600062,
+        0.24984339908343062,
+        0.09957226220838619,
+        -0.00040879946183150755,
+        0.6050069638942902,
+    ],
+    [
+        0.4848741023398682,
+        0.34989977118345084,
+        0.24991878514166016,
+        0.09964675427296364,
+        -0.00033423205467426724,
+        0.6050069638942902,
+    ],
+]
+
+
+def test_trajectory_matches_the_reference_implementation() -> None:
+    """1.5 s with drilling, pad release and re-contact, propulsion and a slip under a pull."""
+
+    def command(k: int) -> dict:
+        if k < 40:
+            return {"ehm": [ROBOT.drilling.drilling_speed], "dpm": [GAINS.gait.mission_feed_rate]}
+        if k < 70:
+            return {"fam": [-PAD_SPEED, -PAD_SPEED], "bam": [-0.5 * PAD_SPEED, -0.5 * PAD_SPEED]}
+        if k < 100:
+            return {"bpm": [1e-3], "dpm": [-1e-3], "fam": [PAD_SPEED, PAD_SPEED]}
+        return {"bam": [PAD_SPEED, PAD_SPEED]}
+
+    world = BoreWorld(ROBOT)
+    got, slipped = [], False
+    for k in range(150):
+        world.set_external_load("fam_link", (-150.0, 0.0, 0.0) if 100 <= k < 130 else None)
+        world.step(command(k))
+        state = world.module_states()
+        slipped |= any(state.fam.slipping) or any(state.bam.slipping)
+        if k % 30 == 29:
+            got.append(positions(world))
+    world.close()
+    assert slipped
+    difference = np.abs(np.array(got) - np.array(GOLDEN_POSITIONS)).max()
+    assert difference < 1e-9, difference
