@@ -40,12 +40,13 @@ def test_typestore_has_bore_msgs() -> None:
         assert f"bore_msgs/msg/{name}" in store.types
 
 
-def test_recorder_writes_every_topic(tmp_path: Path) -> None:
+@pytest.mark.parametrize("mode", ["executor", "take_loop"])
+def test_recorder_writes_every_topic(tmp_path: Path, mode: str) -> None:
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
     try:
         ex = SingleThreadedExecutor(context=ctx)
-        rec = BagRecorder(tmp_path / "bag", context=ctx, discover_period=0.2)
+        rec = BagRecorder(tmp_path / "bag", context=ctx, discover_period=0.2 if mode == "executor" else 0.0)
         pub_node = rclpy.create_node("fake_graph", context=ctx)
         pubs = {
             t: pub_node.create_publisher(
@@ -56,7 +57,12 @@ def test_recorder_writes_every_topic(tmp_path: Path) -> None:
         extra = pub_node.create_publisher(String, "/extra/topic", 10)
         listened: list[int] = []
         rec.listen("/gait/status", "bore_msgs/msg/GaitStatus", lambda m: listened.append(m.tick))
-        ex.add_node(rec)
+        if mode == "executor":
+            ex.add_node(rec)
+        else:
+            rec.start_take_loop()
+            # Discovery is the caller's job in this mode: a timer on another node does it.
+            pub_node.create_timer(0.2, rec.discover)
         ex.add_node(pub_node)
         assert _spin_until(
             ex,

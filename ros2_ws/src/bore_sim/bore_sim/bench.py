@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import datetime
 import json
+import os
 import subprocess
 import sys
 import time
@@ -41,10 +42,12 @@ def mode_command(mode: str, out: Path, extra: list[str]) -> list[str]:
     return cmd
 
 
-def run_mode(mode: str, out: Path, extra: list[str], timeout: float) -> dict[str, Any]:
+def run_mode(mode: str, out: Path, extra: list[str], timeout: float, domain_id: int) -> dict[str, Any]:
     cmd = mode_command(mode, out, extra)
     t0 = time.monotonic()
-    proc = subprocess.run(cmd, env=child_environment(), capture_output=True, text=True, timeout=timeout)
+    env = child_environment()
+    env["ROS_DOMAIN_ID"] = str(domain_id)
+    proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=timeout)
     total = time.monotonic() - t0
     summary_path = out / "summary.json"
     result: dict[str, Any] = {"mode": mode, "exit_code": proc.returncode, "total_wall_s": round(total, 2)}
@@ -75,6 +78,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     p.add_argument("--cycles", type=int, help="gait cycles (default: the paper's 3)")
     p.add_argument("--timeout", type=float, default=3600.0, help="wall seconds per mode")
+    p.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID of the runs (default: picked from the pid)")
     args = p.parse_args(argv)
     modes = [m for m in args.modes.split(",") if m]
     bad = [m for m in modes if m not in MODES]
@@ -84,10 +88,13 @@ def main(argv: list[str] | None = None) -> int:
     out = args.out or Path("runs") / ("bench-" + datetime.datetime.now().strftime("%Y%m%d-%H%M%S"))
     out.mkdir(parents=True, exist_ok=True)
     extra = ["--cycles", str(args.cycles)] if args.cycles is not None else []
+    # A domain of its own (unless given): another graph on the machine must not mix with the runs.
+    domain = args.domain_id if args.domain_id is not None else 20 + os.getpid() % 80
     results: dict[str, dict[str, Any]] = {}
+    print(f"bench: ROS_DOMAIN_ID={domain}, runs in {out}", flush=True)
     for mode in modes:
         print(f"bench: {mode} ...", flush=True)
-        r = run_mode(mode, out / mode, extra, args.timeout)
+        r = run_mode(mode, out / mode, extra, args.timeout, domain)
         results[mode] = r
         if "rtf" in r:
             ok = (r["rtf"] or 0) >= TARGETS[mode] and (r["rss_mb"] or 0) < RSS_LIMIT_MB

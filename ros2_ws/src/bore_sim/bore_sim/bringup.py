@@ -252,6 +252,10 @@ class NodeDied(RuntimeError):
         super().__init__(f"node {name}" + (f" (pid {pid})" if pid else "") + f" died: {what}")
 
 
+class GraphBusy(RuntimeError):
+    """Nodes of our names already exist on this ROS domain."""
+
+
 class Bringup:
     """One mission: start, connect, run, stop, summarise. Use :meth:`run`."""
 
@@ -282,6 +286,7 @@ class Bringup:
         self._wake = threading.Event()
         self.supervisor: Supervisor | None = None
         self.recorder: Any = None
+        self.control: Any = None
         self.context: Any = None
         self.executor: Any = None
         self._spin_thread: threading.Thread | None = None
@@ -331,16 +336,44 @@ class Bringup:
         rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
         from bore_sim.mission.recorder import BagRecorder
 
-        self.recorder = BagRecorder(self.out / "bag", context=self.context)
+        # The recorder serves its subscriptions from its own thread (no executor, see
+        # BagRecorder.start_take_loop); the service clients live on a small node of the executor.
+        self.recorder = BagRecorder(self.out / "bag", context=self.context, discover_period=0.0)
         self.recorder.keep_latest("/gait/status")
         self.recorder.keep_latest("/sim/module_positions")
+        self.recorder.start_take_loop()
+        self._next_discover = 0.0
+        from rclpy.node import Node
         from std_srvs.srv import Trigger
 
         self._trigger = Trigger
-        self.start_client = self.recorder.create_client(Trigger, "/gait/start")
-        self.pause_client = self.recorder.create_client(Trigger, "/gait/pause")
+        self.control = Node("bringup", context=self.context)
+        self.start_client = self.control.create_client(Trigger, "/gait/start")
+        self.pause_client = self.control.create_client(Trigger, "/gait/pause")
         self.executor = self._make_executor()
-        self.executor.add_node(self.recorder)
+        self.executor.add_node(self.control)
+
+    def _preflight(self, settle: float = 1.2) -> None:
+        """Refuse to start next to another graph on the same ROS domain (their topics would mix)."""
+        ours = {s.name for s in self.specs}
+        deadline = time.monotonic() + settle
+        while time.monotonic() < deadline:
+            self._check_stop()
+            foreign = sorted(ours & set(self.recorder.get_node_names()))
+            if foreign:
+                domain = os.environ.get("ROS_DOMAIN_ID", "0")
+                raise GraphBusy(
+                    f"another graph runs on ROS_DOMAIN_ID={domain} (nodes {', '.join(foreign)} exist): "
+                    f"stop it or pick another domain with --domain-id"
+                )
+            self._wake.wait(0.1)
+
+    def _discover(self) -> None:
+        """Record topics that appeared since the last scan (once a second)."""
+        now = time.monotonic()
+        if now >= self._next_discover:
+            self._next_discover = now + 1.0
+            self.recorder.discover()
 
     def _make_executor(self) -> Any:
         # rclpy's EventsExecutor (experimental in Jazzy) was tried: service clients never saw the
@@ -418,6 +451,7 @@ class Bringup:
         while time.monotonic() < deadline:
             self._check_stop()
             self._check_nodes()
+            self._discover()
             missing = missing_connections(self.recorder, specs, phase)
             if phase == "gait" and not self.start_client.service_is_ready():
                 missing.append("/gait/start service")
@@ -489,6 +523,7 @@ class Bringup:
         while True:
             self._check_stop()
             self._check_nodes()
+            self._discover()
             status, positions = self._status()
             if x0 is None and positions is not None:
                 x0 = positions.bam
@@ -535,6 +570,7 @@ class Bringup:
             if not self.composed:
                 self.supervisor = Supervisor(self.out / "logs")
             self._start_spinning()
+            self._preflight()
             first = [SIMULATOR, GAIT]
             self._start_nodes(first)
             self._wait_connected("gait", set(first))
@@ -563,7 +599,7 @@ class Bringup:
             if exc.name != GAIT:
                 self.error(self.pause_gait())
             code = EXIT_NODE_DIED
-        except TimeoutError as exc:
+        except (TimeoutError, GraphBusy) as exc:
             self.error(str(exc))
             code = EXIT_NOT_CONNECTED
         except Exception as exc:  # noqa: BLE001 - reported, then everything is stopped
@@ -591,6 +627,7 @@ class Bringup:
             except Exception:  # noqa: BLE001, S110 - shutting down anyway
                 pass
         if self.recorder is not None:
+            self.recorder.stop_take_loop()
             self.recorder.close()
         if self._spin_thread is not None and self.context is not None:
             try:
@@ -603,9 +640,11 @@ class Bringup:
                 node.destroy_node()
             except Exception:  # noqa: BLE001, S110
                 pass
-        if self.recorder is not None:
+        for extra in (self.control, self.recorder):
+            if extra is None:
+                continue
             try:
-                self.recorder.destroy_node()
+                extra.destroy_node()
             except Exception:  # noqa: BLE001, S110
                 pass
         return exit_codes
@@ -705,6 +744,11 @@ def parser() -> argparse.ArgumentParser:
         help=f"lockstep: wall s the simulator waits for a command and a controller for the activation "
         f"(default {LOCKSTEP_WAIT_S:g})",
     )
+    p.add_argument(
+        "--domain-id",
+        type=int,
+        help="ROS_DOMAIN_ID of this graph (default: the environment's); two graphs on one domain mix",
+    )
     p.add_argument("--out", type=Path, help="output folder (default runs/<timestamp>)")
     p.add_argument("--quiet", action="store_true", help="no progress, no table (the output path is printed)")
     p.add_argument(
@@ -794,6 +838,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"bringup: {out}/bag exists already; choose a fresh --out", file=sys.stderr)
         return EXIT_BAD_PARAMETERS
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    if args.domain_id is not None:
+        if not 0 <= args.domain_id <= 101:
+            print(f"bringup: --domain-id {args.domain_id}: out of range, valid [0, 101]", file=sys.stderr)
+            return EXIT_BAD_PARAMETERS
+        os.environ["ROS_DOMAIN_ID"] = str(args.domain_id)  # this process and every node it starts
     b = Bringup(
         cfg,
         out,

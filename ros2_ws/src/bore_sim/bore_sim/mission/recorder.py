@@ -186,9 +186,14 @@ class BagRecorder(Node):
             )
         self.counts[topic] = 0
         is_clock = topic == "/clock"
-        self._subs[topic] = self.create_subscription(
+        sub = self.create_subscription(
             cls, topic, lambda data, t=topic, c=is_clock: self._on_raw(t, data, c), qos, raw=True
         )
+        with self._lock:
+            self._subs[topic] = sub
+            self._dirty = True
+        if getattr(self, "_loop_thread", None) is not None:
+            self._gc.trigger()
         return True
 
     def discover(self) -> None:
@@ -227,6 +232,67 @@ class BagRecorder(Node):
             self._writer.write(self._conns[topic], self.stamp_ns, data)
         self.counts[topic] += 1
 
+    # ------------------------------------------------------------------ own take loop
+    def start_take_loop(self) -> None:
+        """Serve the subscriptions from a thread of their own instead of an executor.
+
+        One wait set over the recorder's subscriptions (rebuilt only when a topic is added), and
+        every ready subscription drained with non-blocking takes: per message a take and a write,
+        without the executor's per-callback machinery (rclpy's executors rebuild their wait set
+        over every entity of every node at each wake-up). The node must then not be added to an
+        executor; call :meth:`discover` from elsewhere to pick up new topics.
+        """
+        from rclpy.guard_condition import GuardCondition
+
+        self._gc = GuardCondition(None, None, context=self.context)
+        self._stop_loop = threading.Event()
+        self._dirty = False
+        self._loop_thread = threading.Thread(target=self._take_loop, name="recorder-take-loop", daemon=True)
+        self._loop_thread.start()
+
+    def stop_take_loop(self, timeout: float = 5.0) -> None:
+        thread = getattr(self, "_loop_thread", None)
+        if thread is None:
+            return
+        self._stop_loop.set()
+        self._gc.trigger()
+        thread.join(timeout)
+        self._loop_thread = None
+
+    def _take_loop(self) -> None:
+        from contextlib import ExitStack
+
+        from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
+        ctx = self.context
+        while not self._stop_loop.is_set() and ctx.ok():
+            with self._lock:
+                subs = [(t, sub, t == "/clock") for t, sub in self._subs.items()]
+                self._dirty = False
+            with ExitStack() as stack:
+                for _t, sub, _c in subs:
+                    stack.enter_context(sub.handle)
+                stack.enter_context(self._gc.handle)
+                stack.enter_context(ctx.handle)
+                ws = _rclpy.WaitSet(len(subs), 1, 0, 0, 0, 0, ctx.handle)
+                while not self._stop_loop.is_set() and not self._dirty:
+                    ws.clear_entities()
+                    for _t, sub, _c in subs:
+                        ws.add_subscription(sub.handle)
+                    ws.add_guard_condition(self._gc.handle)
+                    ws.wait(200_000_000)
+                    ready = ws.get_ready_entities("subscription")
+                    if not ready:
+                        continue
+                    for topic, sub, is_clock in subs:
+                        if sub.handle.pointer not in ready:
+                            continue
+                        while True:
+                            taken = sub.handle.take_message(sub.msg_type, True)
+                            if taken is None:
+                                break
+                            self._on_raw(topic, taken[0], is_clock)
+
     def close(self) -> None:
         """Finish the bag (metadata.yaml, MCAP summary). Idempotent."""
         with self._lock:
@@ -235,5 +301,6 @@ class BagRecorder(Node):
                 self._writer = None
 
     def destroy_node(self) -> None:
+        self.stop_take_loop()
         self.close()
         super().destroy_node()
