@@ -16,7 +16,11 @@ are clamped (:func:`bore_sim.world.check_command`), counted in /sim/status and w
 (throttled); a rejected command counts as that module's answer with its hold command, so a bad
 controller does not stall lockstep, and nothing non-finite reaches the physics.
 
-Hot path: messages are built once and refilled in place; no per-tick logging.
+Hot path: messages are built once and refilled in place; no per-tick logging. Lean entity set:
+no parameter services (``ros2 param`` is not used here; ``--ros-args -p`` overrides still work;
+pass ``start_parameter_services=True`` to get them), so the executor's wait set is the five
+command subscriptions, /sim/reset and the one-shot timeout timer. ``main`` spins one
+SingleThreadedExecutor, built once, until ``max_sim_time`` (a future), with no polling.
 """
 
 from __future__ import annotations
@@ -40,6 +44,7 @@ from bore_msgs.msg import (
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
@@ -58,6 +63,7 @@ class SimulatorNode(Node):
     """The simulator; ``**kwargs`` go to ``Node`` (e.g. ``parameter_overrides`` in-process)."""
 
     def __init__(self, **kwargs: Any) -> None:
+        kwargs.setdefault("start_parameter_services", False)
         super().__init__("simulator", **kwargs)
         gains = load_gains()
         self.clock_mode = declare(
@@ -150,6 +156,7 @@ class SimulatorNode(Node):
         self._rtf = 0.0
         self._rtf_mark = (time.monotonic(), 0.0)
         self.finished = False
+        self.done = Future()  # completed when max_sim_time is reached
         # Commands.
         self.answers: dict[str, tuple[float, ...]] = {}
         self.latest: dict[str, tuple[tuple[float, ...], float]] = {}
@@ -201,6 +208,8 @@ class SimulatorNode(Node):
         self.answers.clear()
         self.latest.clear()
         self.finished = False
+        if self.done.done():
+            self.done = Future()
         if self.started:
             self._publish([])
         response.success = True
@@ -276,6 +285,8 @@ class SimulatorNode(Node):
         if self.max_sim_time > 0.0 and self.world.time >= self.max_sim_time - 1e-12:
             self.finished = True
         self._publish(timed_out)
+        if self.finished and not self.done.done():
+            self.done.set_result(self.world.tick)
 
     # ------------------------------------------------------------------ publishing
 
@@ -376,8 +387,7 @@ def main(args: list[str] | None = None) -> int:
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         try:
-            while rclpy.ok() and not node.finished:
-                executor.spin_once()
+            executor.spin_until_future_complete(node.done)
             if node.finished:
                 node.get_logger().info(
                     f"max_sim_time {node.max_sim_time:g} s reached at tick {node.world.tick}"
