@@ -781,6 +781,9 @@ class BoreWorld:
         np.multiply(n, -fn[:, None], out=f[:, 1:])
         k = self.n_pad_points
         active_p = touching[:k] | self._in_contact[:k]
+        # A point that touches again starts a fresh bristle at its new position: the anchor left
+        # where it last lost contact would otherwise kick the pad back toward that spot.
+        self._friction.has_anchor[touching[:k] & ~self._in_contact[:k]] = False
         if np.count_nonzero(active_p):
             # Pads: friction on the wall, tangent t = e_x x n, arc from the pad's nominal direction.
             qy_, qz_ = yz[:k, 0], yz[:k, 1]
