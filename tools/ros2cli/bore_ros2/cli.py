@@ -758,6 +758,13 @@ def main(argv: list[str] | None = None) -> int:
         rc = args.func(args)
     except KeyboardInterrupt:
         return 0
+    except BrokenPipeError:  # e.g. `ros2 topic echo /x | head`
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
+    except Exception as exc:
+        if type(exc).__name__ == "ExternalShutdownException":  # rclpy shut down by SIGINT/SIGTERM
+            return 0
+        raise
     if isinstance(rc, str):
         print(rc, file=sys.stderr)
         return 1
