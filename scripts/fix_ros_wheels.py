@@ -16,7 +16,9 @@ import sysconfig
 from pathlib import Path
 
 BUILD_PREFIX = r"/opt/python/cp\d+-cp\d+[a-z]*"
-NUMPY_INCLUDE = re.compile(BUILD_PREFIX + r"/lib/python[\d.]+[a-z]*/site-packages/numpy/(?:_core|core)/include")
+NUMPY_INCLUDE = re.compile(
+    BUILD_PREFIX + r"/lib/python[\d.]+[a-z]*/site-packages/numpy/(?:_core|core)/include"
+)
 PY_INCLUDE = re.compile(BUILD_PREFIX + r"/include/python[\d.]+[a-z]*")
 PREFIX = re.compile(BUILD_PREFIX)
 

@@ -64,7 +64,9 @@ class ConfigCheckNode(Node):
         robot_file = self.declare_parameter(
             "robot_file",
             str(config.ROBOT_FILE),
-            ParameterDescriptor(description="Path of the robot and soil parameter file (robot.yaml)", read_only=True),
+            ParameterDescriptor(
+                description="Path of the robot and soil parameter file (robot.yaml)", read_only=True
+            ),
         ).value
         gains_file = self.declare_parameter(
             "gains_file",
