@@ -34,7 +34,23 @@ from pathlib import Path
 from bore_control.config import RobotParams, load_robot_params
 
 ROBOT_NAME = "bore_propagator"
+# The committed copy in the source tree (what setup.py installs to share/bore_sim/urdf).
 PACKAGE_URDF = Path(__file__).resolve().parents[1] / "urdf" / f"{ROBOT_NAME}.urdf"
+
+
+def installed_urdf_path() -> Path:
+    """The URDF installed with bore_sim (share/bore_sim/urdf), found through the ament index.
+
+    Falls back to the source-tree copy when bore_sim is imported from its source folder.
+    """
+    try:
+        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+    except ImportError:
+        return PACKAGE_URDF
+    try:
+        return Path(get_package_share_directory("bore_sim")) / "urdf" / f"{ROBOT_NAME}.urdf"
+    except PackageNotFoundError:
+        return PACKAGE_URDF
 
 JOINT_NAMES: tuple[str, ...] = (
     "drill_joint",
