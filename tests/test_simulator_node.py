@@ -21,9 +21,13 @@ from sensor_msgs.msg import JointState  # noqa: E402
 
 @pytest.fixture
 def ros():
-    rclpy.init()
+    # Another test module of the same pytest process may hold the default context already.
+    started_here = not rclpy.ok()
+    if started_here:
+        rclpy.init()
     yield
-    rclpy.try_shutdown()
+    if started_here:
+        rclpy.try_shutdown()
 
 
 def _record_joint_states(ticks: int, timeout: float = 120.0) -> list[tuple]:
