@@ -38,12 +38,6 @@ pytestmark = pytest.mark.timeout(1800)
 BRINGUP = [sys.executable, "-m", "bore_sim.bringup"]
 BODY_WALL_CONTACT_BOUND = 0
 MAX_WALL = "1500"  # s, a guard only: bringup exits 4 beyond it
-RACE = pytest.mark.xfail(
-    strict=False,
-    reason="bore_control LockstepController answers state k with the newest activation, which is tick k "
-    "when the gait's activation k arrives before the controller's own state k (multi-process scheduling); "
-    "DESIGN.md requires tick k-1. Remove this marker once the controller keeps the activation of k-1.",
-)
 STATE_TOPICS = ("/ehm/state", "/dpm/state", "/fam/state", "/bpm/state", "/bam/state")
 
 
@@ -149,7 +143,6 @@ def test_composed_equals_in_process_loop(composed_run: tuple, inprocess_summary:
     assert comparable(composed) == comparable(inprocess_summary)
 
 
-@RACE
 def test_two_lockstep_runs_identical(short_run: tuple, composed_run: tuple) -> None:
     """Every node its own process vs all in one process: two lockstep runs, identical summaries.
 
@@ -164,12 +157,10 @@ def test_two_lockstep_runs_identical(short_run: tuple, composed_run: tuple) -> N
     assert comparable(a) == comparable(b)
 
 
-@RACE
 def test_graph_equals_in_process_loop(short_run: tuple, inprocess_summary: dict) -> None:
     assert comparable(inprocess_summary) == comparable(short_run[2])
 
 
-@RACE
 def test_first_cycle_of_default_mission_equals_short_mission(default_run: tuple, short_run: tuple) -> None:
     assert default_run[2]["advancement_per_cycle_mm"][0] == short_run[2]["advancement_per_cycle_mm"][0]
 

@@ -158,13 +158,16 @@ def test_anchor_controller_lockstep(spawn: Callable[..., Any], harness: Harness)
     assert cmd is not None, proc.output()
     assert list(cmd.joint_names) == ["fam_pad_right_joint", "fam_pad_left_joint"]
     assert cmd.module == "fam"
+    # tick 0 has no activation of tick <= -1: HOLD, even though activation 0 is already in
+    assert list(cmd.joint_velocity) == [0.0, 0.0]
+    harness.anchor_state("fam", 1, force=0.0, pos=0.0)
+    cmd = harness.command("fam", 1)  # tick 1 uses activation 0
+    assert cmd is not None, proc.output()
     # not in contact: the force error drives the pads out at the motor's speed
     assert list(cmd.motor_velocity) == pytest.approx([TX.anchor_motor_max_speed] * 2)
     assert list(cmd.joint_velocity) == pytest.approx([TX.anchor_motor_max_speed * TX.anchor_ratio] * 2)
 
     # tick 2 needs the activation of tick >= 1: the state waits for it
-    harness.anchor_state("fam", 1, force=0.0, pos=0.001)
-    assert harness.command("fam", 1) is not None  # tick 1 uses activation 0
     harness.anchor_state("fam", 2, force=0.0, pos=0.002)
     assert harness.command("fam", 2, timeout=0.2) is None
     harness.activation(1, state=Activation.STATE_ELONGATING_BPM, fam=-1)
@@ -201,15 +204,17 @@ def test_propulsion_controller_feed_rate_and_interlock(spawn: Callable[..., Any]
     harness.prop_state("dpm", 0, 0.001)
     cmd = harness.command("dpm", 0)
     assert cmd is not None and list(cmd.joint_names) == ["dpm_joint"]
-    assert cmd.joint_velocity[0] == pytest.approx(feed, rel=1e-9)
-    harness.activation(0, state=Activation.STATE_ELONGATING_BPM, dpm=-1, propulsion_enabled=False)
-    time.sleep(0.2)
-    harness.prop_state("dpm", 1, 0.019)
-    cmd = harness.command("dpm", 1)
-    assert cmd is not None and cmd.joint_velocity[0] == 0.0  # interlock: hold
-    harness.activation(1, state=Activation.STATE_ELONGATING_BPM, dpm=-1, propulsion_enabled=True)
+    assert cmd.joint_velocity[0] == 0.0  # tick 0: HOLD (no activation of tick <= -1)
+    harness.prop_state("dpm", 1, 0.001)
+    cmd = harness.command("dpm", 1)  # activation 0
+    assert cmd is not None and cmd.joint_velocity[0] == pytest.approx(feed, rel=1e-9)
+    harness.activation(1, state=Activation.STATE_ELONGATING_BPM, dpm=-1, propulsion_enabled=False)
     harness.prop_state("dpm", 2, 0.019)
-    cmd = harness.command("dpm", 2)
+    cmd = harness.command("dpm", 2)  # waits for activation 1
+    assert cmd is not None and cmd.joint_velocity[0] == 0.0  # interlock: hold
+    harness.activation(2, state=Activation.STATE_ELONGATING_BPM, dpm=-1, propulsion_enabled=True)
+    harness.prop_state("dpm", 3, 0.019)
+    cmd = harness.command("dpm", 3)
     assert cmd is not None
     assert cmd.joint_velocity[0] == pytest.approx(-TX.propulsion_motor_max_speed * TX.propulsion_ratio)
 
@@ -222,6 +227,10 @@ def test_drill_controller_spins_up(spawn: Callable[..., Any], harness: Harness) 
     harness.drill_state(0, 0.0)
     cmd = harness.command("ehm", 0)
     assert cmd is not None and list(cmd.joint_names) == ["drill_joint"]
+    assert cmd.joint_velocity[0] == 0.0  # tick 0: HOLD
+    harness.drill_state(1, 0.0)
+    cmd = harness.command("ehm", 1)  # activation 0: drill on
+    assert cmd is not None
     assert 0.0 < cmd.joint_velocity[0] < ROBOT.drilling.drilling_speed  # through the 0.2 s command lag
 
 
@@ -306,3 +315,71 @@ def test_bad_parameters_exit_nonzero(
     assert rc != 0, out
     for text in expect:
         assert text in out, out
+
+
+# ------------------------------------------------------------------ activation selection (in-process)
+
+
+def _act(tick: int, **fields: Any) -> Activation:
+    msg = Harness.stamp(Activation(), tick)
+    for k, v in fields.items():
+        setattr(msg, k, v)
+    return msg
+
+
+def test_select_activation_rule() -> None:
+    from bore_control._node_common import select_activation
+
+    a0, a1 = _act(0), _act(1)
+    assert select_activation(None, None, 0) is None
+    assert select_activation(None, a0, 0) is None  # k = 0: HOLD even with activation 0 known
+    assert select_activation(None, a0, 1) is a0
+    assert select_activation(a0, a1, 1) is a0  # activation 1 came before state 1: tick 0 is used
+    assert select_activation(a0, a1, 2) is a1
+    assert select_activation(a0, a1, 1, lockstep=False) is a1  # real-time mode: the newest
+
+
+def test_activation_of_tick_k_before_state_k_uses_k_minus_1() -> None:
+    """The race of the graph: activation k arrives before the controller's own state k."""
+    from bore_control.propulsion_node import PropulsionControllerNode
+
+    if not rclpy.ok():
+        rclpy.init()
+    node = PropulsionControllerNode("test_select_dpm", start_parameter_services=False)
+    used: list[Any] = []
+    orig = node.compute
+
+    def spy(msg: Any, activation: Any) -> None:
+        used.append(None if activation is None else activation.tick)
+        orig(msg, activation)
+
+    node.compute = spy  # type: ignore[method-assign]
+    try:
+        feed = 1.0e-4
+        node._on_activation(_act(0, dpm=1, propulsion_enabled=True, feed_rate=feed, state=Activation.STATE_DRILLING))
+
+        def state(k: int) -> PropulsionState:
+            m = Harness.stamp(PropulsionState(), k)
+            m.module = "dpm"
+            m.position = 0.001
+            return m
+
+        node._on_state(state(0))
+        assert used == [None]  # k = 0: HOLD
+        assert node._cmd.joint_velocity[0] == 0.0
+        # activation 1 (interlock: hold) arrives before state 1: state 1 must still use activation 0
+        node._on_activation(_act(1, dpm=-1, propulsion_enabled=False, state=Activation.STATE_ELONGATING_BPM))
+        node._on_state(state(1))
+        assert used == [None, 0]
+        assert node._cmd.joint_velocity[0] == pytest.approx(feed, rel=1e-9)
+        # state 2 in order: activation 1
+        node._on_state(state(2))
+        assert used == [None, 0, 1] and node._cmd.joint_velocity[0] == 0.0
+        # state 3 before activation 2: it waits, and activation 2 releases it with tick 2
+        node._on_state(state(3))
+        assert used == [None, 0, 1] and node._pending is not None
+        node._on_activation(_act(2, dpm=-1, propulsion_enabled=True, state=Activation.STATE_ELONGATING_BPM))
+        assert used == [None, 0, 1, 2] and node._pending is None
+        assert node.commands_sent == 4
+    finally:
+        node.destroy_node()

@@ -210,11 +210,31 @@ def node_name_for(args: list[str] | None, suffix: str, default: str, valid: tupl
     return default
 
 
+def select_activation(prev: Any, newest: Any, tick: int, lockstep: bool = True) -> Any:
+    """The activation a controller uses at state ``tick``: the latest of ``prev``/``newest`` (the two
+    most recent activations, ``prev.tick < newest.tick``) with tick <= ``tick - 1``, or None (HOLD).
+
+    In lockstep the newest activation can be of tick k (the gait stepped on state k before this
+    controller processed its own state k) but never newer, so the two slots are enough. Outside
+    lockstep (the simulator's real-time mode) the newest is used.
+    """
+    if not lockstep:
+        return newest
+    if newest is not None and newest.tick < tick:
+        return newest
+    if prev is not None and prev.tick < tick:
+        return prev
+    return None
+
+
 class LockstepController(Node):
     """Base of the module controllers: the lockstep protocol of DESIGN.md, command publishing.
 
     On the module's state of tick k the controller computes its command with the latest activation
-    of tick >= k-1 (at k = 0 whatever it has). If that activation has not arrived, the state waits
+    of tick <= k-1 (HOLD if there is none, so always HOLD at k = 0): it keeps the activation before
+    the newest, because the gait's activation of tick k may arrive before the controller's own state
+    k (the gait and the controllers run in parallel) and must not be used before tick k+1 (see
+    :func:`select_activation`). If no activation of tick >= k-1 has arrived, the state waits
     (event-driven: the activation's arrival processes it) for at most ``activation_wait`` wall
     seconds, after which the last known activation (or HOLD) is used and the wait counted; after
     such a timeout the controller does not wait again until an activation arrives, so a missing
@@ -264,8 +284,10 @@ class LockstepController(Node):
         self.dropped_activations = 0
         self.activation_timeouts = 0
         self.commands_sent = 0
-        self._activation: Any = None
+        self._activation: Any = None  # newest activation (highest tick)
+        self._activation_prev: Any = None  # the one before it (lower tick)
         self._activation_tick = -1
+        self._last_state_tick = -1
         self._gait_lost = False
         self._pending: Any = None
         self._cmd = VelocityCommand()
@@ -311,10 +333,14 @@ class LockstepController(Node):
                 throttle_duration_sec=WARN_THROTTLE,
             )
             return
-        if msg.tick < self._activation_tick:
+        tick = msg.tick
+        if tick < self._activation_tick:
             return
+        if tick > self._activation_tick:
+            self._activation_prev = self._activation
+        # same tick: a republish (e.g. /gait/pause's SAFE_HOLD) replaces the newest, prev stays
         self._activation = msg
-        self._activation_tick = msg.tick
+        self._activation_tick = tick
         self._gait_lost = False
         pending = self._pending
         if pending is not None and msg.tick + 1 >= pending.tick:
@@ -338,6 +364,10 @@ class LockstepController(Node):
             self._publish(msg)
             return
         tick = msg.tick
+        if tick < self._last_state_tick:  # ticks went back (/sim/reset): forget the old activations
+            self._activation = self._activation_prev = None
+            self._activation_tick = -1
+        self._last_state_tick = tick
         if self.lockstep and tick > 0 and self._activation_tick + 1 < tick and not self._gait_lost:
             self._pending = msg
             self._wait_timer.reset()
@@ -360,7 +390,7 @@ class LockstepController(Node):
         self._answer(pending)
 
     def _answer(self, msg: Any) -> None:
-        self.compute(msg, self._activation)
+        self.compute(msg, select_activation(self._activation_prev, self._activation, msg.tick, self.lockstep))
         self._publish(msg)
 
     def _publish(self, msg: Any) -> None:
