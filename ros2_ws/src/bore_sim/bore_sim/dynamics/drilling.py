@@ -18,13 +18,10 @@ from dataclasses import dataclass
 
 from bore_control.config import RobotParams
 
+from .contact import _check
+
 # Below this spindle speed (rad/s) the bit counts as not turning: f_n = v_f / n would diverge.
 MIN_CUTTING_SPEED = 1e-6
-
-
-def _check(name: str, value: float, ok: bool, valid: str) -> None:
-    if not (math.isfinite(value) and ok):
-        raise ValueError(f"{name} = {value!r}: out of range, valid range {valid}")
 
 
 @dataclass(frozen=True)

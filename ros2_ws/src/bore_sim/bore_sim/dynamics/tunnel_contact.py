@@ -6,8 +6,9 @@ its radial distance minus the wall radius, i.e. ``PadContact.penetration`` of th
 pad travel (radial distance - module radius): with a centred module this is the paper's
 delta = q - dR, and it also sees the body's own motion, so the wall is fixed in the world.
 Normal force by ``PadContact``, friction in the wall's tangent plane (axial, circumferential)
-by ``StickSlipFriction``. The force acts at the contact point, so J^T f carries the moment of
-the offset r_p about the pad's CoM (paper Eq. "wrench contact", with the transpose).
+by ``StickSlipFrictionBank`` (all pads at once; impact velocities by ``ImpactMemoryBank``), the
+laws of ``contact`` unchanged. The force acts at the contact point, so J^T f carries the moment
+of the offset r_p about the pad's CoM (paper Eq. "wrench contact", with the transpose).
 """
 
 from __future__ import annotations
@@ -17,33 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .contact import ImpactMemory, PadContact, StickSlipFriction
+from .contact import ImpactMemoryBank, PadContact, StickSlipFrictionBank
 from .model import ModuleModel, Terms
-
-
-def _friction_2d(
-    friction: StickSlipFriction, x0: float, x1: float, v0: float, v1: float, normal_force: float
-) -> tuple[float, float, bool]:
-    """``StickSlipFriction.update`` (dims 2) on floats, the same law and state (its ``anchor``)."""
-    anchor = friction.anchor
-    if anchor is None or normal_force <= 0.0:
-        friction.anchor = np.array((x0, x1))
-        return 0.0, 0.0, normal_force <= 0.0
-    a0, a1 = anchor.tolist()
-    contact = friction.contact
-    k = contact.friction_stiffness
-    t0 = -k * (x0 - a0) - contact.friction_damping * v0
-    t1 = -k * (x1 - a1) - contact.friction_damping * v1
-    limit = contact.friction_coefficient * normal_force
-    magnitude = math.sqrt(t0 * t0 + t1 * t1)
-    if magnitude <= limit:
-        return t0, t1, False
-    if magnitude > 0.0:
-        scale = limit / magnitude
-        t0, t1 = t0 * scale, t1 * scale
-    # Slip: drag the anchor so that the spring alone carries the limited force next time.
-    friction.anchor = np.array((x0 + t0 / k, x1 + t1 / k))
-    return t0, t1, True
 
 
 @dataclass
@@ -70,9 +46,20 @@ class TunnelWallContacts:
         self.frame_names = list(frame_names)
         self.wall_radius = float(wall_radius)
         self.module_radius = float(module_radius)
-        self.impacts = [ImpactMemory() for _ in contacts]
-        self.frictions = [StickSlipFriction(c, dims=2) for c in contacts]
         n = len(contacts)
+        friction_law = {(c.friction_coefficient, c.friction_stiffness, c.friction_damping) for c in contacts}
+        if len(friction_law) != 1:
+            raise ValueError(
+                f"friction (coefficient, stiffness, damping) = {sorted(friction_law)}: the pads must "
+                "share one friction law (only E*, L may differ)"
+            )
+        self.impacts = ImpactMemoryBank(n)
+        self.friction = StickSlipFrictionBank(contacts[0], n, dims=2)
+        self._tangential = np.zeros((n, 2))
+        self._tangential_rate = np.zeros((n, 2))
+        self._penetration = np.zeros(n)
+        self._penetration_rate = np.zeros(n)
+        self._normal = np.zeros(n)
         self.report = ContactReport(np.zeros(n), np.zeros(n), np.zeros(n, dtype=bool), np.zeros((n, 3)))
         # Constant per contact frame: its body and the linear rows of its motion transform.
         self._bodies = [model.frames[name].body for name in self.frame_names]
@@ -83,10 +70,8 @@ class TunnelWallContacts:
         self._coeff_c = np.zeros(3 * n)
 
     def reset(self) -> None:
-        for impact in self.impacts:
-            impact.reset()
-        for friction in self.frictions:
-            friction.anchor = None
+        self.impacts.reset()
+        self.friction.reset()
 
     def evaluate(
         self,
@@ -110,6 +95,11 @@ class TunnelWallContacts:
         coeff_k = self._coeff_k
         coeff_c = self._coeff_c
         pos_w = position.tolist()
+        tangential = self._tangential
+        tangential_rate = self._tangential_rate
+        penetration = self._penetration
+        penetration_rate = self._penetration_rate
+        normals = []
         for i, contact in enumerate(self.contacts):
             name = self.frame_names[i]
             rot_ref, pos_ref = model.frame_placement(name, q)
@@ -119,6 +109,7 @@ class TunnelWallContacts:
             pz += pos_w[2]
             radial = math.hypot(py, pz)
             ny, nz = py / radial, pz / radial
+            normals.append((ny, nz))
             # Rows: the wall normal n, the tunnel axis and the circumferential direction c (world
             # axes); projected onto them, the contact point's linear Jacobian (frame coordinates,
             # rotated to the world) gives the penetration rate and the tangential velocities.
@@ -128,27 +119,37 @@ class TunnelWallContacts:
             rows[3 * i : 3 * i + 3] = jac
             rate, v_axial, v_circ = (jac @ nu).tolist()
             travel = radial - self.module_radius + (0.0 if disturbance is None else float(disturbance[i]))
-            delta = contact.penetration(travel)
-            impact = self.impacts[i].update(delta, rate)
-            f_n = contact.normal_force(delta, rate, impact)
-            f_axial, f_circ, slipping = _friction_2d(
-                self.frictions[i], px, self.wall_radius * math.atan2(pz, py), v_axial, v_circ, f_n
-            )
+            penetration[i] = contact.penetration(travel)
+            penetration_rate[i] = rate
+            tangential[i] = (px, self.wall_radius * math.atan2(pz, py))
+            tangential_rate[i] = (v_axial, v_circ)
+        impacts = self.impacts.update(penetration, penetration_rate).tolist()
+        deltas = penetration.tolist()
+        rates = penetration_rate.tolist()
+        f_ns = self._normal
+        for i, contact in enumerate(self.contacts):
+            f_ns[i] = contact.normal_force(deltas[i], rates[i], impacts[i])
+        frictions, slipping = self.friction.update(tangential, tangential_rate, f_ns, dt)
+        report.normal_force[:] = f_ns
+        report.penetration[:] = penetration
+        report.slipping[:] = slipping
+        for i, contact in enumerate(self.contacts):
+            f_n, delta, rate, impact = float(f_ns[i]), deltas[i], rates[i], impacts[i]
+            f_axial, f_circ = frictions[i].tolist()
             coeff_force[3 * i : 3 * i + 3] = (-f_n, f_axial, f_circ)
             k_n = c_n = k_t = c_t = 0.0
             if f_n > 0.0:
+                # Linearisation of PadContact.normal_force in delta and its rate (implicit step).
                 impact_floor = max(impact, contact.impact_velocity_floor)
                 damping_factor = 0.75 * (1.0 - contact.restitution**2)
                 k_n = max(contact.normal_stiffness(delta) * (1.0 + damping_factor * rate / impact_floor), 0.0)
                 c_n = contact.elastic_force(delta) * damping_factor / impact_floor
-                if not slipping:
+                if not slipping[i]:
                     k_t = contact.friction_stiffness
                     c_t = contact.friction_damping
             coeff_k[3 * i : 3 * i + 3] = (k_n, k_t, k_t)
             coeff_c[3 * i : 3 * i + 3] = (c_n, c_t, c_t)
-            report.normal_force[i] = f_n
-            report.penetration[i] = delta
-            report.slipping[i] = slipping
+            ny, nz = normals[i]
             report.force_world[i] = (f_axial, -f_n * ny - f_circ * nz, -f_n * nz + f_circ * ny)
         # Forces, stiffness and damping of all contacts at once: J^T f, J^T diag(k) J, J^T diag(c) J.
         rows_t = rows.T
