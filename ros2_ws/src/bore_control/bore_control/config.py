@@ -14,9 +14,10 @@ from __future__ import annotations
 import dataclasses
 import math
 import re
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import yaml
 
@@ -136,8 +137,21 @@ class Drilling:
     entering_angle: float = field(metadata=_range(0.0, math.pi / 2, lo_open=True))
     paper_feed_rate: float = positive(1.0)
     drilling_speed: float = positive(1e3)
-    speed_filter_tau: float = nonneg(10.0)
     lateral_disturbance_ratio: float = within(0.0, 1.0)
+
+
+@dataclass(frozen=True)
+class ModelParams:
+    """Compliances of the dynamics models that the paper leaves out (ideal joints and supports)."""
+
+    prismatic_servo_stiffness: float = within(1e3, 1e10)  # N/m
+    prismatic_servo_damping: float = within(0.0, 1e6)  # N s/m
+    revolute_servo_stiffness: float = within(1.0, 1e8)  # N m/rad
+    revolute_servo_damping: float = within(0.0, 1e4)  # N m s/rad
+    connection_stiffness: float = within(1e3, 1e10)  # N/m per connecting frame
+    connection_damping: float = within(0.0, 1e6)  # N s/m
+    connection_rotational_stiffness: float = within(1.0, 1e8)  # N m/rad
+    connection_rotational_damping: float = within(0.0, 1e4)  # N m s/rad
 
 
 @dataclass(frozen=True)
@@ -153,6 +167,7 @@ class RobotParams:
     transmission: Transmission
     soil: Soil
     drilling: Drilling
+    model: ModelParams
     gravity: float = nonneg(100.0)
 
     def anchor(self, module: str) -> Anchor:

@@ -141,13 +141,13 @@ def simulate_am(
         wall_radius=0.5 * robot.geometry.drill_diameter,
         module_radius=0.5 * robot.geometry.module_diameter,
     )
-    servo = VelocityServo(model, robot.transmission.anchor_max_force)
+    servo = VelocityServo(model, robot.transmission.anchor_max_force, robot.model)
     control = AnchorControl(robot, gains, module)
     stepper = ImplicitEulerStepper(model)
     state = ModuleState.at_rest(model)
     servo.reset(state.q)
     noise = BandLimitedNoise(noise_power, NOISE_SAMPLE_TIME, model.nj, seed)
-    support = ConnectionSupport(model, ["O0", "O4"])
+    support = ConnectionSupport(model, ["O0", "O4"], robot.model)
     support.reset(state.position, state.rotation, state.q)
     com0 = model.com_world(state.position, state.quat, state.q)
     steps = int(round(duration / dt))
@@ -254,7 +254,7 @@ def simulate_pm(
     """Elongate / contract a propulsion module held at O0, position PID of the paper, noise."""
     dt, substeps = _rates(gains, physics_rate)
     model = build_propulsion_model(robot, module)
-    servo = VelocityServo(model, robot.transmission.propulsion_max_force)
+    servo = VelocityServo(model, robot.transmission.propulsion_max_force, robot.model)
     control = PropulsionControl(robot, gains, module)
     stepper = ImplicitEulerStepper(model, fixed_base=True)
     state = ModuleState.at_rest(model)
@@ -335,7 +335,7 @@ def simulate_ehm(
     """Drill spin-up through the first-order command lag; drilling force and moment while turning."""
     dt, substeps = _rates(gains, physics_rate)
     model = build_excavation_model(robot)
-    servo = VelocityServo(model, robot.transmission.drill_max_torque)
+    servo = VelocityServo(model, robot.transmission.drill_max_torque, robot.model)
     control = DrillControl(robot, gains)
     drilling = DrillingModel.from_params(robot)
     stepper = ImplicitEulerStepper(model, fixed_base=True)

@@ -77,7 +77,20 @@ drilling:
   entering_angle: 1.5707963267948966  # rad, kappa_r = 90 deg, paper
   paper_feed_rate: 5.0e-5     # m/s, v_f = 0.05 mm/s, paper (module simulation of the EHM)
   drilling_speed: 6.283185307179586   # rad/s, 60 rpm at the bit (chosen); k_c is solved from F_f at this speed
-  speed_filter_tau: 0.2       # s, first-order filter on the drill speed reference, paper
   lateral_disturbance_ratio: 0.1  # lateral force at the bit / face force, rotating with the bit (simulator; chosen: ~15 N at 150 N)
+
+# Compliances of the dynamics models (bore_sim.dynamics: module simulations, oracle tests). The
+# paper treats the joints as ideal velocity sources and gives no connection compliance; these
+# make the servos and supports stiff against the loads here while the implicit 1 ms step stays
+# stable (it is for any stiffness). Not used by the PyBullet world.
+model:
+  prismatic_servo_stiffness: 1.0e+7   # N/m, lead-screw servo: 25 um deflection at 250 N pad force (chosen)
+  prismatic_servo_damping: 2.0e+3     # N s/m, servo rate damping: ~0.8 of critical for a 0.15 kg pad on 1e7 N/m (chosen)
+  revolute_servo_stiffness: 1.0e+4    # N m/rad, drill servo: 1.4 mrad wind-up at the 14 N m cutting moment (chosen)
+  revolute_servo_damping: 20.0        # N m s/rad, drill servo rate damping (chosen)
+  connection_stiffness: 1.0e+7        # N/m per connecting frame O0/O4: a stiff mechanical joint, um-level deflection at 10 N (chosen)
+  connection_damping: 5.0e+3          # N s/m, connection damping (chosen)
+  connection_rotational_stiffness: 1.0e+5  # N m/rad, connection tilt stiffness (chosen)
+  connection_rotational_damping: 50.0      # N m s/rad (chosen)
 
 gravity: 9.81                 # m/s^2, along -y of the paper's module frame (-z in REP 103)

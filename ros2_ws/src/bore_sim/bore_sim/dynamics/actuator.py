@@ -8,31 +8,29 @@ to it, ``F_m = k (q_ref + offset - q) + b (qdot_cmd - qdot)``, limited to the ac
 there). On saturation the reference is pulled back so it does not wind up. The force's
 stiffness and damping go to the implicit integrator.
 
-Servo stiffness and damping are not in robot.yaml (the paper treats the joints as ideal
-velocity sources); these defaults make the servo fast and stiff against the loads here: a
-25 um lead-screw deflection at 250 N, 1.4 mrad of drill wind-up at 14 N m.
+Servo stiffness and damping come from robot.yaml's ``model`` section (the paper treats the
+joints as ideal velocity sources; the values there and why are commented in the file).
 """
 
 from __future__ import annotations
 
 import numpy as np
+from bore_control.config import ModelParams
 
 from .model import ModuleModel
-
-PRISMATIC_SERVO_STIFFNESS = 1.0e7  # N/m
-PRISMATIC_SERVO_DAMPING = 2.0e3  # N s/m
-REVOLUTE_SERVO_STIFFNESS = 1.0e4  # N m/rad
-REVOLUTE_SERVO_DAMPING = 20.0  # N m s/rad
 
 
 class VelocityServo:
     """Stiff velocity servos on every joint of a module model."""
 
-    def __init__(self, model: ModuleModel, max_effort: np.ndarray) -> None:
+    def __init__(self, model: ModuleModel, max_effort: np.ndarray, params: ModelParams) -> None:
+        """``params``: robot.yaml's ``model`` section (servo stiffness and damping)."""
         self.model = model
         prismatic = np.array([j.kind == "prismatic" for j in model.joints])
-        self.stiffness = np.where(prismatic, PRISMATIC_SERVO_STIFFNESS, REVOLUTE_SERVO_STIFFNESS)
-        self.damping = np.where(prismatic, PRISMATIC_SERVO_DAMPING, REVOLUTE_SERVO_DAMPING)
+        self.stiffness = np.where(
+            prismatic, params.prismatic_servo_stiffness, params.revolute_servo_stiffness
+        )
+        self.damping = np.where(prismatic, params.prismatic_servo_damping, params.revolute_servo_damping)
         self.max_effort = np.broadcast_to(np.asarray(max_effort, float), (model.nj,)).copy()
         if np.any(self.max_effort <= 0):
             raise ValueError(f"max_effort = {self.max_effort.tolist()}: out of range, valid range (0, inf)")

@@ -3,20 +3,16 @@
 In the robot an anchoring module hangs between its propulsion modules, and the robot is held by
 its other anchor. For a module simulation the neighbours are a 6-dof spring-damper that holds
 each connecting frame (O0, O4) at its initial pose in the world; the wrench it applies is the
-paper's f0 / f4. Stiffness and damping are not in robot.yaml (the paper gives no connection
-compliance); the defaults are those of a stiff mechanical joint.
+paper's f0 / f4. Stiffness and damping come from robot.yaml's ``model`` section (the paper gives
+no connection compliance; there they are those of a stiff mechanical joint).
 """
 
 from __future__ import annotations
 
 import numpy as np
+from bore_control.config import ModelParams
 
 from .model import ModuleModel, Terms
-
-CONNECTION_STIFFNESS = 1.0e7  # N/m per connecting frame
-CONNECTION_DAMPING = 5.0e3  # N s/m
-CONNECTION_ROTATIONAL_STIFFNESS = 1.0e5  # N m/rad
-CONNECTION_ROTATIONAL_DAMPING = 50.0  # N m s/rad
 
 
 def _rotation_vector(rotation: np.ndarray) -> np.ndarray:
@@ -27,8 +23,15 @@ def _rotation_vector(rotation: np.ndarray) -> np.ndarray:
 
 
 class ConnectionSupport:
-    def __init__(self, model: ModuleModel, frame_names: list[str]) -> None:
+    def __init__(self, model: ModuleModel, frame_names: list[str], params: ModelParams) -> None:
+        """``params``: robot.yaml's ``model`` section (connection stiffness and damping)."""
         self.model = model
+        self.stiffness = params.connection_stiffness
+        self.damping = params.connection_damping
+        self.rotational_stiffness = params.connection_rotational_stiffness
+        self.rotational_damping = params.connection_rotational_damping
+        k_lin, c_lin = self.stiffness, self.damping
+        k_rot, c_rot = self.rotational_stiffness, self.rotational_damping
         self.frame_names = list(frame_names)
         self.anchors: list[tuple[np.ndarray, np.ndarray]] = []
         self.wrenches_world = np.zeros((len(frame_names), 6))  # [moment; force] at each frame, world axes
@@ -49,10 +52,8 @@ class ConnectionSupport:
                 rows = np.zeros((6, model.nv))
                 rows[:, :6] = model._frame_x[name]
                 lin, ang = rows[3:], rows[:3]
-                stiffness += (
-                    CONNECTION_STIFFNESS * lin.T @ lin + CONNECTION_ROTATIONAL_STIFFNESS * ang.T @ ang
-                )
-                damping += CONNECTION_DAMPING * lin.T @ lin + CONNECTION_ROTATIONAL_DAMPING * ang.T @ ang
+                stiffness += k_lin * lin.T @ lin + k_rot * ang.T @ ang
+                damping += c_lin * lin.T @ lin + c_rot * ang.T @ ang
                 jac[6 * i : 6 * i + 3] = frame.rotation @ ang
                 jac[6 * i + 3 : 6 * i + 6] = frame.rotation @ lin
                 self._offsets[i] = frame.translation
@@ -76,6 +77,8 @@ class ConnectionSupport:
             return self._evaluate_on_base(position, rotation, terms)
         model = self.model
         nv = model.nv
+        k_lin, c_lin = self.stiffness, self.damping
+        k_rot, c_rot = self.rotational_stiffness, self.rotational_damping
         tau = np.zeros(nv)
         stiffness = np.zeros((nv, nv))
         damping = np.zeros((nv, nv))
@@ -87,16 +90,11 @@ class ConnectionSupport:
             jac_lin = rot_world @ jac[3:]
             jac_ang = rot_world @ jac[:3]
             anchor_rot, anchor_pos = self.anchors[i]
-            force = -CONNECTION_STIFFNESS * (point - anchor_pos) - CONNECTION_DAMPING * (jac_lin @ terms.nu)
-            moment = -CONNECTION_ROTATIONAL_STIFFNESS * _rotation_vector(
-                rot_world @ anchor_rot.T
-            ) - CONNECTION_ROTATIONAL_DAMPING * (jac_ang @ terms.nu)
+            force = -k_lin * (point - anchor_pos) - c_lin * (jac_lin @ terms.nu)
+            moment = -k_rot * _rotation_vector(rot_world @ anchor_rot.T) - c_rot * (jac_ang @ terms.nu)
             tau += jac_lin.T @ force + jac_ang.T @ moment
-            stiffness += CONNECTION_STIFFNESS * jac_lin.T @ jac_lin
-            stiffness += CONNECTION_ROTATIONAL_STIFFNESS * jac_ang.T @ jac_ang
-            damping += (
-                CONNECTION_DAMPING * jac_lin.T @ jac_lin + CONNECTION_ROTATIONAL_DAMPING * jac_ang.T @ jac_ang
-            )
+            stiffness += k_lin * jac_lin.T @ jac_lin + k_rot * jac_ang.T @ jac_ang
+            damping += c_lin * jac_lin.T @ jac_lin + c_rot * jac_ang.T @ jac_ang
             self.wrenches_world[i, :3] = moment
             self.wrenches_world[i, 3:] = force
         return tau, stiffness, damping
@@ -113,12 +111,9 @@ class ConnectionSupport:
         twists = (self._jac_body @ terms.nu).reshape(nf, 2, 3)  # [w; v] of each frame, body axes
         # Spring: world offset of each frame from its anchor, in body axes (rows: d @ R = R^T d).
         offsets = (position - self._anchor_points) @ rotation + self._offsets
-        forces = -CONNECTION_STIFFNESS * offsets - CONNECTION_DAMPING * twists[:, 1]
+        forces = -self.stiffness * offsets - self.damping * twists[:, 1]
         error = _rotation_vector(rotation @ self._base_rotation0.T)
-        moments = (
-            -CONNECTION_ROTATIONAL_STIFFNESS * (error @ rotation)
-            - CONNECTION_ROTATIONAL_DAMPING * twists[:, 0]
-        )
+        moments = -self.rotational_stiffness * (error @ rotation) - self.rotational_damping * twists[:, 0]
         wrenches = np.concatenate((moments, forces), axis=1)  # (nf, 6), body axes
         tau = self._jac_body.T @ wrenches.reshape(-1)
         self.wrenches_world[:, :3] = moments @ rotation.T
