@@ -193,7 +193,7 @@ def simulate_am(
             state.position[2], offset[0], offset[1], report.slipping[0], report.slipping[1],
         )  # fmt: skip
         if k < steps:
-            stepper.step(state, terms, dt, tau, stiffness, damping)
+            stepper.step(state, terms, dt, tau, stiffness, damping, rotation)
     result = SimResult("am", columns, rows)
     _summarise_am(result, gains)
     return result

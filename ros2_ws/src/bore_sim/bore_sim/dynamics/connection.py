@@ -58,6 +58,9 @@ class ConnectionSupport:
                 jac[6 * i + 3 : 6 * i + 6] = frame.rotation @ lin
                 self._offsets[i] = frame.translation
             self._jac_body = jac
+            # Constant: returned as they are by every evaluate (read-only, callers add them).
+            stiffness.flags.writeable = False
+            damping.flags.writeable = False
             self._stiffness = stiffness
             self._damping = damping
 
@@ -72,7 +75,11 @@ class ConnectionSupport:
     def evaluate(
         self, position: np.ndarray, rotation: np.ndarray, terms: Terms
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Generalized force of the connecting wrenches and their stiffness and damping."""
+        """Generalized force of the connecting wrenches and their stiffness and damping.
+
+        For frames on the reference body the stiffness and damping are constant and returned as
+        read-only arrays (add them, do not modify them in place).
+        """
         if self._on_base:
             return self._evaluate_on_base(position, rotation, terms)
         model = self.model
@@ -118,4 +125,4 @@ class ConnectionSupport:
         tau = self._jac_body.T @ wrenches.reshape(-1)
         self.wrenches_world[:, :3] = moments @ rotation.T
         self.wrenches_world[:, 3:] = forces @ rotation.T
-        return tau, self._stiffness.copy(), self._damping.copy()
+        return tau, self._stiffness, self._damping

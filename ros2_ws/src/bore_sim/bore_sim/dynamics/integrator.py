@@ -86,12 +86,17 @@ class ImplicitEulerStepper:
         tau: np.ndarray,
         stiffness: np.ndarray | None = None,
         damping: np.ndarray | None = None,
+        rotation: np.ndarray | None = None,
     ) -> ModuleState:
-        """Advance ``state`` in place by ``dt`` with generalized force ``tau`` (and its K, D)."""
+        """Advance ``state`` in place by ``dt`` with generalized force ``tau`` (and its K, D).
+
+        ``rotation``: the base's rotation matrix at ``state`` if the caller has it already.
+        """
         model = self.model
         nu0 = state.nu
         bias = terms.bias if self.bias_form == "default" else model.paper_bias(state.q, nu0)
-        rotation = quat_to_rotation(state.quat)
+        if rotation is None:
+            rotation = quat_to_rotation(state.quat)
         # G = M [0; g_body; 0] (model.gravity_force), with the rotation computed once per step.
         gravity = terms.mass_matrix[:, 3:6] @ (-model.gravity * rotation[1])
         rhs = tau + gravity - bias

@@ -64,6 +64,14 @@ class TunnelWallContacts:
         # Constant per contact frame: its body and the linear rows of its motion transform.
         self._bodies = [model.frames[name].body for name in self.frame_names]
         self._frame_lin = [model._frame_x[name][3:] for name in self.frame_names]
+        # Frames whose orientation in the reference frame is constant (on the base or on a
+        # prismatic child): their rot_ref @ X_lin is cached (None: computed each evaluation).
+        self._proj_const = []
+        for name, lin in zip(self.frame_names, self._frame_lin, strict=True):
+            fixed = model._frame_affine.get(name) is not None
+            self._proj_const.append(
+                model.frame_placement(name, np.zeros(model.nj))[0] @ lin if fixed else None
+            )
         self._rows = np.zeros((3 * n, model.nv))
         self._coeff_force = np.zeros(3 * n)
         self._coeff_k = np.zeros(3 * n)
@@ -114,7 +122,10 @@ class TunnelWallContacts:
             # axes); projected onto them, the contact point's linear Jacobian (frame coordinates,
             # rotated to the world) gives the penetration rate and the tangential velocities.
             basis = np.array(((0.0, ny, nz), (1.0, 0.0, 0.0), (0.0, -nz, ny)))
-            proj = ((basis @ rotation) @ rot_ref) @ self._frame_lin[i]
+            proj_const = self._proj_const[i]
+            if proj_const is None:
+                proj_const = rot_ref @ self._frame_lin[i]
+            proj = (basis @ rotation) @ proj_const
             jac = proj @ terms.jacobians[self._bodies[i]]
             rows[3 * i : 3 * i + 3] = jac
             rate, v_axial, v_circ = (jac @ nu).tolist()
