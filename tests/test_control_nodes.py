@@ -356,7 +356,9 @@ def test_activation_of_tick_k_before_state_k_uses_k_minus_1() -> None:
     node.compute = spy  # type: ignore[method-assign]
     try:
         feed = 1.0e-4
-        node._on_activation(_act(0, dpm=1, propulsion_enabled=True, feed_rate=feed, state=Activation.STATE_DRILLING))
+        node._on_activation(
+            _act(0, dpm=1, propulsion_enabled=True, feed_rate=feed, state=Activation.STATE_DRILLING)
+        )
 
         def state(k: int) -> PropulsionState:
             m = Harness.stamp(PropulsionState(), k)
@@ -381,5 +383,53 @@ def test_activation_of_tick_k_before_state_k_uses_k_minus_1() -> None:
         node._on_activation(_act(2, dpm=-1, propulsion_enabled=True, state=Activation.STATE_ELONGATING_BPM))
         assert used == [None, 0, 1, 2] and node._pending is None
         assert node.commands_sent == 4
+    finally:
+        node.destroy_node()
+
+
+def test_gait_steps_on_the_states_of_its_tick_when_a_newer_state_overtakes() -> None:
+    """The gait's race of the graph: /ehm/state of tick k+1 arrives before /bam/state of tick k."""
+    from bore_control.gait_node import GaitStateMachineNode
+    from rclpy.parameter import Parameter
+
+    if not rclpy.ok():
+        rclpy.init()
+    node = GaitStateMachineNode("test_gait_stage", parameter_overrides=[Parameter("autostart", value=True)])
+    seen: list[tuple[int, float]] = []
+    step = node.core.step
+
+    def spy(inputs: Any, now: float) -> Any:
+        seen.append((node.last_tick, inputs.drill_speed))
+        return step(inputs, now)
+
+    node.core.step = spy  # type: ignore[method-assign]
+    f = GAINS.gait.anchoring_force
+
+    def send(module: str, k: int) -> None:
+        if module == "ehm":
+            m = Harness.stamp(DrillState(), k)
+            m.speed = 10.0 * k
+            node._on_ehm(m)
+        elif module in ("fam", "bam"):
+            m = Harness.stamp(AnchorState(), k)
+            m.module, m.normal_force, m.pad_position = module, [f, f], [0.016, 0.016]
+            (node._on_fam if module == "fam" else node._on_bam)(m)
+        else:
+            m = Harness.stamp(PropulsionState(), k)
+            m.module, m.position = module, 0.001
+            (node._on_dpm if module == "dpm" else node._on_bpm)(m)
+
+    try:
+        for m in ("ehm", "dpm", "fam", "bpm", "bam"):
+            send(m, 0)
+        for m in ("ehm", "dpm", "fam", "bpm"):
+            send(m, 1)
+        send("ehm", 2)  # overtakes bam of tick 1
+        assert seen == [(0, 0.0)]
+        send("bam", 1)
+        assert seen == [(0, 0.0), (1, 10.0)]  # tick 1 stepped on the drill speed of tick 1, not 2
+        for m in ("dpm", "fam", "bpm", "bam"):
+            send(m, 2)
+        assert seen[-1] == (2, 20.0)
     finally:
         node.destroy_node()

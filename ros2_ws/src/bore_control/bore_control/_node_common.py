@@ -15,6 +15,7 @@ import rclpy
 import rclpy.executors
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -38,6 +39,35 @@ LATCHED_QOS = QoSProfile(
 
 #: Seconds between two warnings of the same kind (NaN inputs, activation timeouts).
 WARN_THROTTLE = 5.0
+
+
+def no_pub_events() -> PublisherEventCallbacks:
+    """Publisher event callbacks with rclpy's defaults off (no QoS event handlers in the wait set).
+
+    rclpy's executors rebuild the wait set over every entity at each wake-up; each default handler
+    (incompatible QoS, incompatible type) is one more entity per publisher and subscription, and in
+    the lockstep graph nothing reacts to those events (the topics and QoS are fixed by DESIGN.md).
+    """
+    return PublisherEventCallbacks(use_default_callbacks=False)
+
+
+def no_sub_events() -> SubscriptionEventCallbacks:
+    """Subscription event callbacks with rclpy's defaults off (see :func:`no_pub_events`)."""
+    return SubscriptionEventCallbacks(use_default_callbacks=False)
+
+
+def lean_node(node: Node) -> None:
+    """Remove the QoS event handlers rclpy gave the node's own /parameter_events publisher."""
+    pub = getattr(node, "_parameter_event_publisher", None)
+    handlers = list(getattr(pub, "event_handlers", None) or ())
+    for handler in handlers:
+        try:
+            node.remove_waitable(handler)
+        except ValueError:
+            continue
+        handler.destroy()
+    if handlers:
+        pub.event_handlers = []
 
 
 class ConfigurationError(ValueError):
@@ -249,7 +279,10 @@ class LockstepController(Node):
     KIND = "controller"
 
     def __init__(self, node_name: str, **kwargs: Any) -> None:
+        # No parameter services (nothing here sets parameters at run time; -p overrides still apply).
+        kwargs.setdefault("start_parameter_services", False)
         super().__init__(node_name, **kwargs)
+        lean_node(self)
         from bore_msgs.msg import Activation, VelocityCommand
 
         from bore_control.config import load_gains, load_robot_params
@@ -293,12 +326,18 @@ class LockstepController(Node):
         self._cmd = VelocityCommand()
         self._cmd.module = module
         self._cmd.joint_names = list(self.joint_names())
-        self._pub = self.create_publisher(VelocityCommand, f"/{module}/command", STATE_QOS)
+        self._pub = self.create_publisher(
+            VelocityCommand, f"/{module}/command", STATE_QOS, event_callbacks=no_pub_events()
+        )
         self._wait_timer = self.create_timer(
             self.activation_wait, self._on_wait_timeout, clock=steady_clock(), autostart=False
         )
-        self.create_subscription(Activation, "/gait/activation", self._on_activation, LATCHED_QOS)
-        self.create_subscription(self.STATE_TYPE, f"/{module}/state", self._on_state, STATE_QOS)
+        self.create_subscription(
+            Activation, "/gait/activation", self._on_activation, LATCHED_QOS, event_callbacks=no_sub_events()
+        )
+        self.create_subscription(
+            self.STATE_TYPE, f"/{module}/state", self._on_state, STATE_QOS, event_callbacks=no_sub_events()
+        )
         self.get_logger().info(f"{module} {self.KIND} ready (dt {self.dt:g} s, lockstep {self.lockstep})")
 
     # ---------------------------------------------------------------- subclass interface

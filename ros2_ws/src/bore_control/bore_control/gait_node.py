@@ -21,7 +21,17 @@ from bore_msgs.msg import Activation, AnchorState, DrillState, GaitStatus, Propu
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
-from bore_control._node_common import LATCHED_QOS, STATE_QOS, WARN_THROTTLE, declare, declare_section, run
+from bore_control._node_common import (
+    LATCHED_QOS,
+    STATE_QOS,
+    WARN_THROTTLE,
+    declare,
+    declare_section,
+    lean_node,
+    no_pub_events,
+    no_sub_events,
+    run,
+)
 from bore_control.config import load_gains, load_robot_params, with_overrides
 from bore_control.gait import MODULES, GaitInputs, GaitState, GaitStateMachine
 
@@ -32,7 +42,9 @@ class GaitStateMachineNode(Node):
     """The gait state machine node (see the module docstring)."""
 
     def __init__(self, node_name: str = "gait_state_machine", **kwargs: Any) -> None:
+        kwargs.setdefault("start_parameter_services", False)  # -p overrides still apply
         super().__init__(node_name, **kwargs)
+        lean_node(self)
         robot = load_robot_params()
         gains = load_gains()
         changes = declare_section(self, gains.gait)
@@ -49,7 +61,9 @@ class GaitStateMachineNode(Node):
         self.status_period = 1.0 / rate
         self.core = GaitStateMachine(robot, gains)
         self.inputs = GaitInputs()
-        self.ticks = [-1, -1, -1, -1, -1]
+        self.ticks = [-1, -1, -1, -1, -1]  # newest tick seen per module
+        self._stage: dict[int, list[Any]] = {}  # tick -> the five states of that tick (None: not yet)
+        self._apply = (self._apply_ehm, self._apply_dpm, self._apply_fam, self._apply_bpm, self._apply_bam)
         self.last_tick = -1  # tick of the last step
         self.dropped_inputs = 0
         self._next_status = 0.0
@@ -58,13 +72,21 @@ class GaitStateMachineNode(Node):
         self._act = Activation()
         self._status = GaitStatus()
         self._status.cycles_target = self.core.cycles
-        self._act_pub = self.create_publisher(Activation, "/gait/activation", LATCHED_QOS)
-        self._status_pub = self.create_publisher(GaitStatus, "/gait/status", LATCHED_QOS)
-        self.create_subscription(DrillState, "/ehm/state", self._on_ehm, STATE_QOS)
-        self.create_subscription(PropulsionState, "/dpm/state", self._on_dpm, STATE_QOS)
-        self.create_subscription(AnchorState, "/fam/state", self._on_fam, STATE_QOS)
-        self.create_subscription(PropulsionState, "/bpm/state", self._on_bpm, STATE_QOS)
-        self.create_subscription(AnchorState, "/bam/state", self._on_bam, STATE_QOS)
+        pe = no_pub_events
+        self._act_pub = self.create_publisher(
+            Activation, "/gait/activation", LATCHED_QOS, event_callbacks=pe()
+        )
+        self._status_pub = self.create_publisher(
+            GaitStatus, "/gait/status", LATCHED_QOS, event_callbacks=pe()
+        )
+        for kind, topic, cb in (
+            (DrillState, "/ehm/state", self._on_ehm),
+            (PropulsionState, "/dpm/state", self._on_dpm),
+            (AnchorState, "/fam/state", self._on_fam),
+            (PropulsionState, "/bpm/state", self._on_bpm),
+            (AnchorState, "/bam/state", self._on_bam),
+        ):
+            self.create_subscription(kind, topic, cb, STATE_QOS, event_callbacks=no_sub_events())
         self.create_service(Trigger, "/gait/start", self._srv_start)
         self.create_service(Trigger, "/gait/pause", self._srv_pause)
         self.create_service(Trigger, "/gait/resume", self._srv_resume)
@@ -89,58 +111,126 @@ class GaitStateMachineNode(Node):
             f"({self.dropped_inputs} dropped so far)",
             throttle_duration_sec=WARN_THROTTLE,
         )
-        self._arrived(index, msg, valid=False)
 
-    def _on_ehm(self, msg: DrillState) -> None:
+    # Applying one state to the inputs (at step time, see _arrived): False when it holds NaN or inf.
+    def _apply_ehm(self, msg: DrillState) -> bool:
         speed = msg.speed
         if not math.isfinite(speed):
-            self._drop(_EHM, msg)
-            return
+            return False
         self.inputs.drill_speed = speed
+        return True
+
+    def _apply_dpm(self, msg: PropulsionState) -> bool:
+        if not math.isfinite(msg.position):
+            return False
+        self.inputs.dpm_position = msg.position
+        return True
+
+    def _apply_bpm(self, msg: PropulsionState) -> bool:
+        if not math.isfinite(msg.position):
+            return False
+        self.inputs.bpm_position = msg.position
+        return True
+
+    @staticmethod
+    def _apply_anchor(forces: list[float], msg: AnchorState) -> bool:
+        f0, f1 = float(msg.normal_force[0]), float(msg.normal_force[1])
+        if not math.isfinite(f0 + f1):
+            return False
+        forces[0] = f0
+        forces[1] = f1
+        return True
+
+    def _apply_fam(self, msg: AnchorState) -> bool:
+        return self._apply_anchor(self.inputs.fam_force, msg)
+
+    def _apply_bam(self, msg: AnchorState) -> bool:
+        return self._apply_anchor(self.inputs.bam_force, msg)
+
+    def _on_ehm(self, msg: DrillState) -> None:
         self._arrived(_EHM, msg)
 
     def _on_dpm(self, msg: PropulsionState) -> None:
-        if not math.isfinite(msg.position):
-            self._drop(_DPM, msg)
-            return
-        self.inputs.dpm_position = msg.position
         self._arrived(_DPM, msg)
 
+    def _on_fam(self, msg: AnchorState) -> None:
+        self._arrived(_FAM, msg)
+
     def _on_bpm(self, msg: PropulsionState) -> None:
-        if not math.isfinite(msg.position):
-            self._drop(_BPM, msg)
-            return
-        self.inputs.bpm_position = msg.position
         self._arrived(_BPM, msg)
 
-    def _anchor(self, index: int, forces: list[float], msg: AnchorState) -> None:
-        f0, f1 = float(msg.normal_force[0]), float(msg.normal_force[1])
-        if not math.isfinite(f0 + f1):
-            self._drop(index, msg)
-            return
-        forces[0] = f0
-        forces[1] = f1
-        self._arrived(index, msg)
-
-    def _on_fam(self, msg: AnchorState) -> None:
-        self._anchor(_FAM, self.inputs.fam_force, msg)
-
     def _on_bam(self, msg: AnchorState) -> None:
-        self._anchor(_BAM, self.inputs.bam_force, msg)
+        self._arrived(_BAM, msg)
 
-    def _arrived(self, index: int, msg: Any, valid: bool = True) -> None:
+    def _arrived(self, index: int, msg: Any) -> None:
+        """Stage the state under its tick; step on tick k once all five states of tick k are in.
+
+        The gait runs off the critical path (the controllers use activation k-1 at tick k), so the
+        simulator may already publish tick k+1 while the gait still waits for a state of tick k:
+        a state of a newer tick is staged, not applied, so step k sees exactly the states of tick k.
+        """
         tick = msg.tick
+        if tick <= self.last_tick:
+            return  # old or duplicate
+        row = self._stage.get(tick)
+        if row is None:
+            row = self._stage[tick] = [None, None, None, None, None]
+        row[index] = msg
+        self.ticks[index] = max(self.ticks[index], tick)
         stamp = msg.header.stamp
         now = stamp.sec + stamp.nanosec * 1e-9
-        self.ticks[index] = tick
-        if valid:
-            self.inputs.stamps[index] = now
-        if tick <= self.last_tick:
+        stepped = False
+        ticks = self.ticks
+        while self._stage:
+            # tick k is decided once every module delivered its state of tick k or a newer one (a state
+            # lost in a burst beyond the queue depth never comes: the module keeps its last values)
+            oldest = min(self._stage)
+            nxt = self._stage[oldest]
+            if None in nxt and not all(nxt[i] is not None or ticks[i] > oldest for i in range(5)):
+                break
+            self._consume(oldest)
+            stepped = True
+        if stepped or not self._stage:
             return
-        if min(self.ticks) == tick:
-            self._step(tick, now, stamp)
-        elif min(self.inputs.stamps) < now - self._stale_limit and min(self.ticks) >= 0:
-            self._step(tick, now, stamp)  # the core sees the stale module and enters SAFE_HOLD
+        if min(self.ticks) < 0:
+            return
+        # some module lags: how old is its newest state (as applied so far plus what is staged)?
+        lag_stamps = list(self.inputs.stamps)
+        for k in sorted(self._stage):
+            for i, m in enumerate(self._stage[k]):
+                if m is not None:
+                    st = m.header.stamp
+                    lag_stamps[i] = st.sec + st.nanosec * 1e-9
+        if min(lag_stamps) < now - self._stale_limit:
+            # step on what there is: the core sees the stale module and enters SAFE_HOLD
+            for k in sorted(self._stage):
+                if k < tick:
+                    self._apply_row(self._stage.pop(k))
+            self._consume(tick, now, stamp)
+
+    def _apply_row(self, row: list[Any]) -> None:
+        apply = self._apply
+        stamps = self.inputs.stamps
+        for i, m in enumerate(row):
+            if m is None:
+                continue
+            if apply[i](m):
+                st = m.header.stamp
+                stamps[i] = st.sec + st.nanosec * 1e-9
+            else:
+                self._drop(i, m)
+
+    def _consume(self, tick: int, now: float | None = None, stamp: Any = None) -> None:
+        row = self._stage.pop(tick, None)
+        if row is not None:
+            self._apply_row(row)
+            if stamp is None:
+                stamp = next(m for m in row if m is not None).header.stamp
+        for k in [k for k in self._stage if k <= tick]:
+            del self._stage[k]
+        if now is None:
+            now = stamp.sec + stamp.nanosec * 1e-9
+        self._step(tick, now, stamp)
 
     # ---------------------------------------------------------------- step and publish
 

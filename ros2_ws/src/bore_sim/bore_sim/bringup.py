@@ -347,7 +347,7 @@ class Bringup:
         from std_srvs.srv import Trigger
 
         self._trigger = Trigger
-        self.control = Node("bringup", context=self.context)
+        self.control = Node("bringup", context=self.context, start_parameter_services=False)
         self.start_client = self.control.create_client(Trigger, "/gait/start")
         self.pause_client = self.control.create_client(Trigger, "/gait/pause")
         self.executor = self._make_executor()

@@ -31,7 +31,16 @@ import time
 from typing import Any
 
 import rclpy
-from bore_control._node_common import STATE_QOS, WARN_THROTTLE, ConfigurationError, declare, steady_clock
+from bore_control._node_common import (
+    STATE_QOS,
+    WARN_THROTTLE,
+    ConfigurationError,
+    declare,
+    lean_node,
+    no_pub_events,
+    no_sub_events,
+    steady_clock,
+)
 from bore_control.config import ParameterError, load_gains, load_robot_params, with_overrides
 from bore_msgs.msg import (
     AnchorState,
@@ -65,6 +74,7 @@ class SimulatorNode(Node):
     def __init__(self, **kwargs: Any) -> None:
         kwargs.setdefault("start_parameter_services", False)
         super().__init__("simulator", **kwargs)
+        lean_node(self)
         gains = load_gains()
         self.clock_mode = declare(
             self, "clock_mode", "lockstep", "lockstep or realtime", choices=("lockstep", "realtime")
@@ -119,17 +129,33 @@ class SimulatorNode(Node):
         self.limits = joint_speed_limits(robot)
         self.hold = {m: (0.0,) * len(MODULE_JOINTS[m]) for m in MODULES}
         # Publishers and prebuilt messages.
-        self.pub_clock = self.create_publisher(Clock, "/clock", CLOCK_QOS)
-        self.pub_joints = self.create_publisher(JointState, "/joint_states", STATE_QOS)
+        self.pub_clock = self.create_publisher(Clock, "/clock", CLOCK_QOS, event_callbacks=no_pub_events())
+        self.pub_joints = self.create_publisher(
+            JointState, "/joint_states", STATE_QOS, event_callbacks=no_pub_events()
+        )
         self.pub_state = {
-            "ehm": self.create_publisher(DrillState, "/ehm/state", STATE_QOS),
-            "dpm": self.create_publisher(PropulsionState, "/dpm/state", STATE_QOS),
-            "fam": self.create_publisher(AnchorState, "/fam/state", STATE_QOS),
-            "bpm": self.create_publisher(PropulsionState, "/bpm/state", STATE_QOS),
-            "bam": self.create_publisher(AnchorState, "/bam/state", STATE_QOS),
+            "ehm": self.create_publisher(
+                DrillState, "/ehm/state", STATE_QOS, event_callbacks=no_pub_events()
+            ),
+            "dpm": self.create_publisher(
+                PropulsionState, "/dpm/state", STATE_QOS, event_callbacks=no_pub_events()
+            ),
+            "fam": self.create_publisher(
+                AnchorState, "/fam/state", STATE_QOS, event_callbacks=no_pub_events()
+            ),
+            "bpm": self.create_publisher(
+                PropulsionState, "/bpm/state", STATE_QOS, event_callbacks=no_pub_events()
+            ),
+            "bam": self.create_publisher(
+                AnchorState, "/bam/state", STATE_QOS, event_callbacks=no_pub_events()
+            ),
         }
-        self.pub_positions = self.create_publisher(ModulePositions, "/sim/module_positions", STATE_QOS)
-        self.pub_status = self.create_publisher(SimStatus, "/sim/status", STATE_QOS)
+        self.pub_positions = self.create_publisher(
+            ModulePositions, "/sim/module_positions", STATE_QOS, event_callbacks=no_pub_events()
+        )
+        self.pub_status = self.create_publisher(
+            SimStatus, "/sim/status", STATE_QOS, event_callbacks=no_pub_events()
+        )
         self.msg_clock = Clock()
         self.msg_joints = JointState()
         self.msg_joints.name = list(self.world.joint_states().name)
@@ -162,7 +188,11 @@ class SimulatorNode(Node):
         self.latest: dict[str, tuple[tuple[float, ...], float]] = {}
         for m in MODULES:
             self.create_subscription(
-                VelocityCommand, f"/{m}/command", lambda msg, m=m: self._on_command(m, msg), STATE_QOS
+                VelocityCommand,
+                f"/{m}/command",
+                lambda msg, m=m: self._on_command(m, msg),
+                STATE_QOS,
+                event_callbacks=no_sub_events(),
             )
         self.create_service(Trigger, "/sim/reset", self._on_reset)
         clock = steady_clock()

@@ -21,6 +21,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import (
     DurabilityPolicy,
@@ -127,7 +128,11 @@ class BagRecorder(Node):
         exclude: tuple[str, ...] = (),
         **kwargs: Any,
     ) -> None:
+        kwargs.setdefault("start_parameter_services", False)
         super().__init__(node_name, **kwargs)
+        from bore_control._node_common import lean_node
+
+        lean_node(self)
         self.bag_dir = Path(bag_dir)
         self._store = make_typestore()
         self._lock = threading.Lock()
@@ -187,7 +192,12 @@ class BagRecorder(Node):
         self.counts[topic] = 0
         is_clock = topic == "/clock"
         sub = self.create_subscription(
-            cls, topic, lambda data, t=topic, c=is_clock: self._on_raw(t, data, c), qos, raw=True
+            cls,
+            topic,
+            lambda data, t=topic, c=is_clock: self._on_raw(t, data, c),
+            qos,
+            raw=True,
+            event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False),
         )
         with self._lock:
             self._subs[topic] = sub
