@@ -37,6 +37,18 @@ LATCHED_QOS = QoSProfile(
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
 
+#: The controllers' /gait/activation subscription: the topic's QoS (reliable, transient local: a late
+#: joiner gets the current activation) with a reader queue of 10 instead of 1. With keep-last-1 on the
+#: reader, activations k-1 and k arriving before the controller takes either leave only k, and state k
+#: would then be answered with k-2 (seen in the multi-process graph). Reader depth is not part of QoS
+#: matching, so this stays compatible with the keep-last-1 publisher of DESIGN.md.
+ACTIVATION_SUB_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+
 #: Seconds between two warnings of the same kind (NaN inputs, activation timeouts).
 WARN_THROTTLE = 5.0
 
@@ -333,7 +345,11 @@ class LockstepController(Node):
             self.activation_wait, self._on_wait_timeout, clock=steady_clock(), autostart=False
         )
         self.create_subscription(
-            Activation, "/gait/activation", self._on_activation, LATCHED_QOS, event_callbacks=no_sub_events()
+            Activation,
+            "/gait/activation",
+            self._on_activation,
+            ACTIVATION_SUB_QOS,
+            event_callbacks=no_sub_events(),
         )
         self.create_subscription(
             self.STATE_TYPE, f"/{module}/state", self._on_state, STATE_QOS, event_callbacks=no_sub_events()
