@@ -11,7 +11,7 @@
 #                millimetres are the unit the paper plots PM displacement in)
 #   drill:      speed, rad/s         -> Kp = 1, Ki = 5 1/s, then a first-order lag (tau = 0.2 s) on the command
 
-control_rate: 100.0           # Hz. PM deadbeat bound: Kp*ratio/rate = 0.32 < 1; the convergence test checks 100 vs 200 Hz
+control_rate: 100.0           # Hz. PM deadbeat bound: Kp*ratio/rate = 0.32 < 1. tests/test_bench_convergence.py: 100 vs 200 Hz, 1 cycle in-process: advancement 16.725 vs 16.705 mm (50 Hz: 16.760 mm, also within 0.5 mm; kept at 100 Hz: two unit tests assume it)
 
 anchor:
   kp: 4.0                     # rad/s per N, paper
