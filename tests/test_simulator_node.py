@@ -12,6 +12,7 @@ rclpy = pytest.importorskip("rclpy")
 pytest.importorskip("pybullet")
 
 from bore_control._node_common import STATE_QOS  # noqa: E402
+from bore_control.config import load_gains  # noqa: E402
 from bore_msgs.msg import DrillState, SimStatus, VelocityCommand  # noqa: E402
 from bore_sim.world import MODULE_JOINTS  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
@@ -73,14 +74,14 @@ def test_lockstep_determinism_across_processes(spawn, ros) -> None:
             name="simulator",
         )
         responder = spawn(sys.executable, "-m", "bore_sim.sim_bench", "responder", name="responder")
-        stream = _record_joint_states(101)
+        stream = _record_joint_states(round(load_gains().control_rate) + 1)  # max_sim_time 1 s
         assert sim.wait(timeout=60) == 0, sim.output()
         responder.stop()
         runs.append(stream)
     a, b = runs
     # The recorder may join after tick 0 in one run: compare the common tail (same stamps).
     common = sorted({s[:2] for s in a} & {s[:2] for s in b})
-    assert len(common) >= 50
+    assert len(common) >= round(load_gains().control_rate) // 2
     da = {s[:2]: s for s in a}
     db = {s[:2]: s for s in b}
     assert [da[k] for k in common] == [db[k] for k in common]
