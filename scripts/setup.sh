@@ -206,6 +206,8 @@ if [ -n "${BASH_VERSION:-}" ]; then
 else
     . "$_bore_root/ros2_ws/install/setup.sh"
 fi
+# The project's commands (bringup, bench, module_sim, ...) as plain commands too, not only via `ros2 run`.
+_bore_prepend PATH "$_bore_root/ros2_ws/install/bore_sim/lib/bore_sim"
 EOS
     if [[ $MODE == wheels ]]; then
         cat <<EOS

@@ -110,12 +110,13 @@ def test_default_mission_bag(default_run: tuple) -> None:
     counts = topic_counts(out / "bag")
     for topic in KNOWN_TOPICS:
         assert counts.get(topic, 0) > 0, f"{topic} not recorded"
-    # One message per tick on every per-tick topic of the simulator, from tick 0 on, none lost.
+    # One message per tick on every per-tick topic of the simulator, from tick 0 on, none lost; the
+    # stop may cut the last tick between two of its publishes.
     rec = read_record(out / "bag", dt=0.01)
     n = counts["/sim/module_positions"]
     assert int(rec.tick[0]) == 0 and rec.n == n
     for topic in (*STATE_TOPICS, "/joint_states", "/sim/status"):
-        assert counts[topic] == n, topic
+        assert abs(counts[topic] - n) <= 1, (topic, counts[topic], n)
     # Every tick but possibly the last (stopped mid-tick) was answered by every controller.
     for m in ("ehm", "dpm", "fam", "bpm", "bam"):
         assert n - 1 <= counts[f"/{m}/command"] <= n

@@ -154,7 +154,9 @@ class MissionConfig:
 def node_specs(cfg: MissionConfig) -> list[NodeSpec]:
     """The seven nodes of the graph with their parameters (only values that differ from the files)."""
     lockstep = cfg.clock_mode == "lockstep"
-    sim: dict[str, Any] = {"clock_mode": cfg.clock_mode}
+    # The simulator waits for /sim/start: bringup calls it once its recorder is connected to every
+    # publisher, so the bag holds the run from tick 0 (commands of the first ticks included).
+    sim: dict[str, Any] = {"clock_mode": cfg.clock_mode, "autostart": False}
     if cfg.control_rate is not None:
         sim["control_rate"] = float(cfg.control_rate)
     if cfg.physics_rate is not None:
@@ -349,6 +351,7 @@ class Bringup:
         self._trigger = Trigger
         self.control = Node("bringup", context=self.context, start_parameter_services=False)
         self.start_client = self.control.create_client(Trigger, "/gait/start")
+        self.sim_start_client = self.control.create_client(Trigger, "/sim/start")
         self.pause_client = self.control.create_client(Trigger, "/gait/pause")
         self.executor = self._make_executor()
         self.executor.add_node(self.control)
@@ -455,6 +458,17 @@ class Bringup:
             missing = missing_connections(self.recorder, specs, phase)
             if phase == "gait" and not self.start_client.service_is_ready():
                 missing.append("/gait/start service")
+            if phase == "all" and SIMULATOR in names:
+                from bore_sim.mission.recorder import KNOWN_TOPICS as known_topics
+
+                if not self.sim_start_client.service_is_ready():
+                    missing.append("/sim/start service")
+                if names >= {s.name for s in self.specs}:
+                    missing += [
+                        f"{topic} -> recorder"
+                        for topic in known_topics
+                        if self.recorder.publisher_count(topic) < 1
+                    ]
             if not missing:
                 return
             self._wake.wait(0.05)
@@ -580,6 +594,9 @@ class Bringup:
             self.say(f"gait started: {res.message}")
             self._start_nodes([s.name for s in self.specs if s.name not in first])
             self._wait_connected("all", {s.name for s in self.specs})
+            res = self._call(self.sim_start_client, 10.0)
+            if res is None or not res.success:
+                raise RuntimeError(f"/sim/start failed: {res.message if res is not None else 'no answer'}")
             self.t_mission_start = time.monotonic()
             self.say(
                 f"graph connected after {self.t_mission_start - self.t_start:.1f} s; running the mission "

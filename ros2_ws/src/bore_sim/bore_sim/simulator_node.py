@@ -106,6 +106,13 @@ class SimulatorNode(Node):
         self.wait_for_graph = declare(
             self, "wait_for_controllers", True, "lockstep: publish tick 0 once all command publishers exist"
         )
+        self.autostart = declare(
+            self,
+            "autostart",
+            True,
+            "start stepping on its own; false: wait for /sim/start (bringup uses it so its recorder "
+            "is connected to every publisher before tick 0)",
+        )
         self.startup_timeout = declare(
             self,
             "startup_timeout",
@@ -195,26 +202,48 @@ class SimulatorNode(Node):
                 event_callbacks=no_sub_events(),
             )
         self.create_service(Trigger, "/sim/reset", self._on_reset)
-        clock = steady_clock()
+        self.create_service(Trigger, "/sim/start", self._on_start_request)
+        self._clock = steady_clock()
+        self._control_rate = control_rate
         self.started = False
+        self._start_requested = False
         if self.clock_mode == "lockstep":
             self._timeout = self.create_timer(
-                self.command_timeout, self._on_timeout, clock=clock, autostart=False
+                self.command_timeout, self._on_timeout, clock=self._clock, autostart=False
             )
-            self._startup_t0 = time.monotonic()
-            if self.wait_for_graph:
-                self._startup = self.create_timer(0.05, self._check_graph, clock=clock)
-            else:
-                self._start()
-        else:
-            self._timer = self.create_timer(1.0 / control_rate, self._on_realtime_tick, clock=clock)
-            self._start()
+        if self.autostart:
+            self._begin()
         self.get_logger().info(
             f"simulator ready: {self.clock_mode}, physics {physics_rate:g} Hz, control {control_rate:g} Hz, "
             f"{self.world.substeps} substeps per tick, command_timeout {self.command_timeout:g} s"
         )
 
     # ------------------------------------------------------------------ start-up and reset
+
+    def _begin(self) -> None:
+        """Start stepping: in lockstep once the graph is complete (or at once), else on the wall clock."""
+        self._start_requested = True
+        if self.clock_mode == "lockstep":
+            self._startup_t0 = time.monotonic()
+            if self.wait_for_graph:
+                self._startup = self.create_timer(0.05, self._check_graph, clock=self._clock)
+            else:
+                self._start()
+        else:
+            self._timer = self.create_timer(
+                1.0 / self._control_rate, self._on_realtime_tick, clock=self._clock
+            )
+            self._start()
+
+    def _on_start_request(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        if self._start_requested:
+            response.success = True
+            response.message = "already started" if self.started else "starting once the graph is complete"
+            return response
+        self._begin()
+        response.success = True
+        response.message = "started" if self.started else "starting once the graph is complete"
+        return response
 
     def _check_graph(self) -> None:
         missing = [m for m in MODULES if self.count_publishers(f"/{m}/command") == 0]
