@@ -93,7 +93,14 @@ def test_topic_list_node_list_and_info(config_check, ros_env) -> None:
     typed = ros2("topic", "list", "-t", env=ros_env).stdout.splitlines()
     assert "/bore/config [std_msgs/msg/String]" in typed
     assert poll(lambda: "/config_check" in ros2("node", "list", env=ros_env).stdout.splitlines(), 60)
-    info = ros2("topic", "info", "/bore/config", "-v", env=ros_env)
+    verbose: dict[str, object] = {}
+
+    def named() -> bool:
+        verbose["info"] = ros2("topic", "info", "/bore/config", "-v", env=ros_env)
+        return "Node name: config_check" in verbose["info"].stdout
+
+    assert poll(named, 60), verbose
+    info = verbose["info"]
     assert info.returncode == 0, info.stderr
     assert info.stdout.startswith("Type: std_msgs/msg/String\n")
     assert "Publisher count: 1" in info.stdout

@@ -327,6 +327,19 @@ def cmd_topic_info(args: argparse.Namespace) -> int | str:
         if not g.spin_for(args.spin_time, until=lambda: bool(g.topic_types(topic))):
             return f"Unknown topic '{topic}'"
         g.spin_for(0.2)  # let the remaining endpoints of a just-discovered topic arrive
+        if args.verbose:
+            # A fresh process can learn of an endpoint before the node that owns it (the node name
+            # then reads _NODE_NAME_UNKNOWN_); give the participant data a moment to follow.
+            g.spin_for(
+                2.0,
+                until=lambda: all(
+                    i.node_name != "_NODE_NAME_UNKNOWN_"
+                    for i in (
+                        *g.node.get_publishers_info_by_topic(topic),
+                        *g.node.get_subscriptions_info_by_topic(topic),
+                    )
+                ),
+            )
         types = g.topic_types(topic)
         end = "\n\n" if args.verbose else "\n"
         print(f"Type: {', '.join(types)}", end=end)
