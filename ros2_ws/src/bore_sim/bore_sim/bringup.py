@@ -640,7 +640,7 @@ class Bringup:
         self.own_cpu_s = cpu_seconds()
         if self.executor is not None:
             try:
-                self.executor.shutdown()
+                self.executor.shutdown(timeout_sec=5.0)  # never block the exit on a stuck callback
             except Exception:  # noqa: BLE001, S110 - shutting down anyway
                 pass
         if self.recorder is not None:
