@@ -453,6 +453,11 @@ def main(args: list[str] | None = None) -> int:
                 )
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
+        except Exception:
+            # SIGTERM shuts the context down under a running callback, whose next publish then
+            # fails; that is a normal stop, not an error to report.
+            if rclpy.ok():
+                raise
         finally:
             executor.shutdown()
             node.world.close()
