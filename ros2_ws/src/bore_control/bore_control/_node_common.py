@@ -22,10 +22,12 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from bore_control.config import ParameterError
 
-#: /<module>/state, /<module>/command, /joint_states: reliable, keep last 10 (DESIGN.md).
+#: /<module>/state, /<module>/command, /joint_states: reliable, keep last 100 (DESIGN.md). The writer's
+#: history is what a slow reader can still get: with 10, a recorder starved for a few ticks on a loaded
+#: machine lost 4 ticks of every topic; 100 covers a 1 s stall at 100 Hz.
 STATE_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
-    depth=10,
+    depth=100,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )

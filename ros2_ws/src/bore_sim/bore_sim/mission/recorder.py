@@ -43,7 +43,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from bore_sim.mission.bagio import make_typestore
 
 RELIABLE_10 = QoSProfile(
-    depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE
+    depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE
 )
 LATCHED_1 = QoSProfile(
     depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
