@@ -11,18 +11,9 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+from roundtrip_helper import TYPES  # the list the helper process round-trips: one list for both sides
 
 HELPER = Path(__file__).with_name("roundtrip_helper.py")
-TYPES = [
-    "Activation",
-    "AnchorState",
-    "PropulsionState",
-    "DrillState",
-    "VelocityCommand",
-    "ModulePositions",
-    "GaitStatus",
-    "SimStatus",
-]
 
 
 @pytest.fixture(scope="module")
