@@ -174,12 +174,14 @@ def test_anchor_controller_lockstep(spawn: Callable[..., Any], harness: Harness)
     cmd = harness.command("fam", 2)
     assert cmd is not None and cmd.joint_velocity[0] > 0.0  # retract target 10 mm is outward of 2 mm
 
-    # with no activation of tick >= 2 the node answers tick 3 after activation_wait, with the last one
+    # with no activation of tick >= 2 the node answers tick 3 after activation_wait: the gait is lost,
+    # and the anchor acts on SAFE_HOLD (engage), not on the last activation (release: retract to 10 mm)
     harness.anchor_state("fam", 3, pos=0.012)
     assert harness.command("fam", 3, timeout=0.2) is None
     cmd = harness.command("fam", 3, timeout=5.0)
-    assert cmd is not None and cmd.joint_velocity[0] < 0.0  # retracting to 10 mm
+    assert cmd is not None and cmd.joint_velocity[0] > 0.0  # engaging: out toward the wall
     assert proc.wait_for_output("no activation of tick >= 2", 5.0)
+    assert proc.wait_for_output("acting on SAFE_HOLD", 5.0)
     # the gait is taken as lost: the next tick is answered without waiting, until an activation comes
     harness.anchor_state("fam", 4, pos=0.012)
     assert harness.command("fam", 4) is not None

@@ -8,6 +8,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import sys
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -285,6 +286,15 @@ class LockstepController(Node):
     gait costs one wait, not one per tick. With ``lockstep`` false (the simulator's real-time
     mode) it never waits. States holding NaN or inf are dropped, counted, warned about
     (throttled), and answered with the module's hold command so lockstep does not stall.
+
+    Watchdogs (docs/DESIGN.md, "Faults"): the gait counts as lost after a lockstep wait timed out
+    (wall time, ``activation_wait``) or when the activation in use is older than
+    ``activation_timeout`` seconds of sim time against the state being answered; while it is lost
+    the controller acts on the SAFE_HOLD activation (anchors engage and keep their force, PMs
+    stop, the drill stops), not on the last activation it had. Without any state for
+    ``state_timeout`` wall seconds (the simulator is gone) it sends its hold command once.
+    Fault injection (:mod:`bore_control.faults`, parameter ``faults``): drop and delay of
+    /gait/activation, NaN in its own command, a frozen /<module>/state.
     """
 
     #: subclasses set these
@@ -325,17 +335,41 @@ class LockstepController(Node):
             meta={"lo": 0.0, "hi": 60.0, "lo_open": True, "hi_open": False},
         )
         self.lockstep = declare(self, "lockstep", True, "lockstep protocol (false: simulator real-time mode)")
+        self.activation_timeout = declare(
+            self,
+            "activation_timeout",
+            0.25,
+            "sim s: an activation older than this (against the state's stamp) means the gait is lost",
+            meta={"lo": 0.0, "hi": 3600.0, "lo_open": True, "hi_open": False},
+        )
+        self.state_timeout = declare(
+            self,
+            "state_timeout",
+            2.0,
+            "wall s without a module state before the hold command is sent (simulator lost)",
+            meta={"lo": 0.0, "hi": 3600.0, "lo_open": True, "hi_open": False},
+        )
+        fault_text = declare(self, "faults", "", "injected faults, ';'-separated (bore_control.faults)")
+        seed = declare(
+            self, "fault_seed", 0, "seed of the dropped-message choice", meta={"lo": 0, "hi": 2**31 - 1}
+        )
         self.configure()  # subclass: parameters and control law
+        self._setup_faults(fault_text, seed)
 
         self.dropped_states = 0
         self.dropped_activations = 0
         self.activation_timeouts = 0
         self.commands_sent = 0
+        self.safe_hold_ticks = 0  # ticks answered with the SAFE_HOLD activation (gait lost)
+        self.state_timeouts = 0
         self._activation: Any = None  # newest activation (highest tick)
         self._activation_prev: Any = None  # the one before it (lower tick)
-        self._activation_tick = -1
+        self._activation_tick = -1  # newest tick that arrived (stored, or lost by an injected drop)
         self._last_state_tick = -1
+        self._last_state_wall = -math.inf
         self._gait_lost = False
+        self._safe = self._safe_activation(Activation)
+        self._was_lost = False
         self._pending: Any = None
         self._cmd = VelocityCommand()
         self._cmd.module = module
@@ -356,7 +390,70 @@ class LockstepController(Node):
         self.create_subscription(
             self.STATE_TYPE, f"/{module}/state", self._on_state, STATE_QOS, event_callbacks=no_sub_events()
         )
-        self.get_logger().info(f"{module} {self.KIND} ready (dt {self.dt:g} s, lockstep {self.lockstep})")
+        self._state_watchdog = self.create_timer(
+            self.state_timeout / 2.0, self._on_state_watchdog, clock=steady_clock()
+        )
+        faults = f", faults {'; '.join(f.text for f in self.faults)}" if self.faults else ""
+        self.get_logger().info(
+            f"{module} {self.KIND} ready (dt {self.dt:g} s, lockstep {self.lockstep}{faults})"
+        )
+
+    # ---------------------------------------------------------------- safety and faults
+
+    @staticmethod
+    def _safe_activation(activation_type: Any) -> Any:
+        """The SAFE_HOLD activation of the gait's table: both anchors engage, nothing else moves."""
+        from bore_control.gait import ACTIVATION_TABLE, GaitState
+
+        dpm, fam, bpm, bam, drill_on = ACTIVATION_TABLE[GaitState.SAFE_HOLD]
+        a = activation_type()
+        a.state = int(GaitState.SAFE_HOLD)
+        a.dpm, a.fam, a.bpm, a.bam, a.drill_on = dpm, fam, bpm, bam, drill_on
+        a.propulsion_enabled = False
+        a.feed_rate = 0.0
+        return a
+
+    def _setup_faults(self, text: str, seed: int) -> None:
+        from bore_control.faults import (
+            ACTIVATION_TOPIC,
+            CommandFaults,
+            DelayLine,
+            LinkFaults,
+            SensorFreeze,
+            max_delay_ticks,
+            parse_faults,
+        )
+
+        faults, problems = parse_faults(t for t in text.split(";") if t.strip())
+        if problems:
+            raise ConfigurationError(f"parameter faults = {text!r}: " + "; ".join(problems))
+        self.faults = [
+            f
+            for f in faults
+            if f.target in (ACTIVATION_TOPIC, f"/{self.module}/command", f"/{self.module}/state")
+        ]
+        self._act_link = LinkFaults(self.faults, ACTIVATION_TOPIC, self.dt, seed)
+        self._act_delay = (
+            DelayLine(max_delay_ticks(self.faults, self.dt)) if self._act_link.delays else None
+        )
+        self._nan = CommandFaults(self.faults, f"/{self.module}/command")
+        self._freeze = SensorFreeze(self.faults, f"/{self.module}/state")
+
+    def _on_state_watchdog(self) -> None:
+        if self._last_state_tick < 0 or self._pending is not None:
+            return
+        silent = time.monotonic() - self._last_state_wall
+        if silent < self.state_timeout or self.commands_sent == 0:
+            return
+        self.state_timeouts += 1
+        self.get_logger().warn(
+            f"no /{self.module}/state for {silent:.1f} s (wall): simulator lost, sent the hold command "
+            f"({self.state_timeouts} times so far)",
+            throttle_duration_sec=WARN_THROTTLE,
+        )
+        self.hold()
+        self._pub.publish(self._cmd)
+        self._last_state_wall = time.monotonic()  # once per state_timeout, not at every check
 
     # ---------------------------------------------------------------- subclass interface
 
@@ -393,14 +490,29 @@ class LockstepController(Node):
         tick = msg.tick
         if tick < self._activation_tick:
             return
+        link = self._act_link
+        if link.enabled and tick > self._activation_tick:
+            st = msg.header.stamp
+            if link.drop(tick, st.sec + st.nanosec * 1e-9):
+                # Lost on the way: the tick counts as arrived (no lockstep wait), its content is gone.
+                self._activation_tick = tick
+                self._release_pending(tick)
+                return
+            if self._act_delay is not None:
+                self._act_delay.push(tick, msg)
         if tick > self._activation_tick:
             self._activation_prev = self._activation
         # same tick: a republish (e.g. /gait/pause's SAFE_HOLD) replaces the newest, prev stays
         self._activation = msg
         self._activation_tick = tick
+        if self._gait_lost:
+            self.get_logger().info(f"activation of tick {tick} arrived: gait back")
         self._gait_lost = False
+        self._release_pending(tick)
+
+    def _release_pending(self, tick: int) -> None:
         pending = self._pending
-        if pending is not None and msg.tick + 1 >= pending.tick:
+        if pending is not None and tick + 1 >= pending.tick:
             self._wait_timer.cancel()
             self._pending = None
             self._answer(pending)
@@ -424,7 +536,13 @@ class LockstepController(Node):
         if tick < self._last_state_tick:  # ticks went back (/sim/reset): forget the old activations
             self._activation = self._activation_prev = None
             self._activation_tick = -1
+            if self._act_delay is not None:
+                self._act_delay.clear()
         self._last_state_tick = tick
+        self._last_state_wall = time.monotonic()
+        if self._freeze.enabled:
+            st = msg.header.stamp
+            msg = self._freeze.apply(msg, st.sec + st.nanosec * 1e-9)
         if self.lockstep and tick > 0 and self._activation_tick + 1 < tick and not self._gait_lost:
             self._pending = msg
             self._wait_timer.reset()
@@ -439,20 +557,58 @@ class LockstepController(Node):
         self.activation_timeouts += 1
         self._gait_lost = True
         self.get_logger().warn(
-            f"no activation of tick >= {pending.tick - 1} within {self.activation_wait:g} s: using "
-            f"{'the last known activation' if self._activation is not None else 'HOLD'} "
-            f"({self.activation_timeouts} timeouts so far)",
+            f"no activation of tick >= {pending.tick - 1} within {self.activation_wait:g} s (wall): gait "
+            f"lost, acting on SAFE_HOLD ({self.activation_timeouts} timeouts so far)",
             throttle_duration_sec=WARN_THROTTLE,
         )
         self._answer(pending)
 
+    def _select(self, msg: Any) -> Any:
+        """The activation to act on at ``msg``'s tick (None: HOLD; the SAFE_HOLD one: gait lost)."""
+        tick = msg.tick
+        if self._act_delay is not None:
+            st = msg.header.stamp
+            late = self._act_link.delay_ticks(st.sec + st.nanosec * 1e-9)
+            act = (
+                self._act_delay.newest_at_most(tick - 1 - late)
+                if self.lockstep
+                else self._act_delay.newest_at_most(tick - late)
+            )
+        else:
+            act = select_activation(self._activation_prev, self._activation, tick, self.lockstep)
+        lost = self._gait_lost
+        if not lost and tick > 0:
+            # sim-time watchdog: the activation in use (or none at all) is too old for this state
+            st = msg.header.stamp
+            now = st.sec + st.nanosec * 1e-9
+            if act is not None:  # None is HOLD already (no activation of an earlier tick yet)
+                at = act.header.stamp
+                lost = now - (at.sec + at.nanosec * 1e-9) > self.activation_timeout
+        if lost:
+            if not self._was_lost:
+                self.get_logger().warn(
+                    f"tick {tick}: gait lost (activation older than {self.activation_timeout:g} s of "
+                    f"sim time or a timed-out wait): acting on SAFE_HOLD until it is back"
+                )
+            self._was_lost = True
+            self.safe_hold_ticks += 1
+            return self._safe
+        self._was_lost = False
+        return act
+
     def _answer(self, msg: Any) -> None:
-        self.compute(msg, select_activation(self._activation_prev, self._activation, msg.tick, self.lockstep))
+        self.compute(msg, self._select(msg))
         self._publish(msg)
 
     def _publish(self, msg: Any) -> None:
         cmd = self._cmd
         cmd.header.stamp = msg.header.stamp
         cmd.tick = msg.tick
+        if self._nan.enabled:
+            st = msg.header.stamp
+            if self._nan.corrupt(st.sec + st.nanosec * 1e-9):
+                n = len(cmd.joint_names)
+                cmd.joint_velocity = [math.nan] * n
+                cmd.motor_velocity = [math.nan] * n
         self._pub.publish(cmd)
         self.commands_sent += 1

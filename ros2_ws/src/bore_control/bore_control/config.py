@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -24,6 +25,24 @@ import yaml
 CONFIG_DIR = Path(__file__).resolve().parent / "config"
 ROBOT_FILE = CONFIG_DIR / "robot.yaml"
 GAINS_FILE = CONFIG_DIR / "gains.yaml"
+# Environment variables that select the files loaded when no path is given: one setting reaches
+# every node process (they inherit the environment) and the in-process code alike.
+ROBOT_ENV = "BORE_ROBOT_CONFIG"
+GAINS_ENV = "BORE_GAINS_CONFIG"
+# Sections of robot.yaml a soil file may override.
+SOIL_SECTIONS = ("soil", "drilling")
+
+
+def robot_file() -> Path:
+    """The robot.yaml loaded by default: ``$BORE_ROBOT_CONFIG`` if set (non-empty), else the packaged one."""
+    value = os.environ.get(ROBOT_ENV, "")
+    return Path(value) if value else ROBOT_FILE
+
+
+def gains_file() -> Path:
+    """The gains.yaml loaded by default: ``$BORE_GAINS_CONFIG`` if set (non-empty), else the packaged one."""
+    value = os.environ.get(GAINS_ENV, "")
+    return Path(value) if value else GAINS_FILE
 
 
 class ParameterError(ValueError):
@@ -253,29 +272,47 @@ def _build(cls: type, data: Any, path: str, problems: list[str]) -> Any:
     values: dict[str, Any] = {}
     for name, f in fields.items():
         dotted = f"{path}{name}"
+        ftype = f.type if isinstance(f.type, str) else f.type.__name__
         if name not in data:
-            problems.append(f"{dotted}: missing")
+            # Say what belongs there, so the message alone is enough to fix the file.
+            if dataclasses.is_dataclass(globals().get(ftype)):
+                expected = f"a mapping of {ftype} keys"
+            else:
+                expected = f"{'an integer' if ftype == 'int' else 'a number'} in {_describe(f.metadata)}"
+            problems.append(f"{dotted}: missing (expected {expected})")
             continue
         raw = data[name]
-        ftype = f.type if isinstance(f.type, str) else f.type.__name__
         if dataclasses.is_dataclass(globals().get(ftype)):
             values[name] = _build(globals()[ftype], raw, dotted + ".", problems)
             continue
-        meta = f.metadata
-        if ftype == "int":
-            if isinstance(raw, bool) or not isinstance(raw, int):
-                problems.append(f"{dotted} = {raw!r}: expected an integer in {_describe(meta)}")
-                continue
-        elif isinstance(raw, bool) or not isinstance(raw, (int, float)):
-            problems.append(f"{dotted} = {raw!r}: expected a number in {_describe(meta)}")
-            continue
-        if not math.isfinite(raw) or not _in_range(raw, meta):
-            problems.append(f"{dotted} = {raw!r}: out of range, valid range {_describe(meta)}")
-            continue
-        values[name] = int(raw) if ftype == "int" else float(raw)
+        value = _check_value(f, raw, dotted, problems)
+        if value is not None:
+            values[name] = value
     if len(values) != len(fields) or any(v is None for v in values.values()):
         return None
     return cls(**values)
+
+
+def _check_value(f: dataclasses.Field, raw: Any, dotted: str, problems: list[str]) -> int | float | None:
+    """The value of scalar field ``f``, or None after appending what is wrong with ``raw``."""
+    meta = f.metadata
+    ftype = f.type if isinstance(f.type, str) else f.type.__name__
+    if ftype == "int":
+        if isinstance(raw, bool) or not isinstance(raw, int):
+            problems.append(f"{dotted} = {raw!r}: expected an integer in {_describe(meta)}")
+            return None
+    elif isinstance(raw, bool) or not isinstance(raw, (int, float)):
+        problems.append(f"{dotted} = {raw!r}: expected a number in {_describe(meta)}")
+        return None
+    if not math.isfinite(raw):
+        problems.append(
+            f"{dotted} = {raw!r}: out of range (not a finite number), valid range {_describe(meta)}"
+        )
+        return None
+    if not _in_range(raw, meta):
+        problems.append(f"{dotted} = {raw!r}: out of range, valid range {_describe(meta)}")
+        return None
+    return int(raw) if ftype == "int" else float(raw)
 
 
 def _cross_checks_robot(p: RobotParams, problems: list[str]) -> None:
@@ -340,11 +377,17 @@ def _read_yaml(path: Path) -> Any:
     try:
         text = Path(path).read_text()
     except OSError as exc:
-        raise ParameterError([f"cannot read {path}: {exc.strerror}"], str(path)) from exc
+        raise ParameterError([f"cannot read {path}: {exc.strerror or exc}"], str(path)) from exc
+    except UnicodeDecodeError as exc:
+        raise ParameterError([f"cannot read {path}: not a text file ({exc.reason})"], str(path)) from exc
     try:
         return yaml.load(text, Loader=_Yaml12FloatLoader)  # noqa: S506 (a SafeLoader)
     except yaml.YAMLError as exc:
-        raise ParameterError([f"not valid YAML: {exc}"], str(path)) from exc
+        # One line (the default str() spans several): what is wrong and where.
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        what = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise ParameterError([f"not valid YAML: {what}{where}"], str(path)) from exc
 
 
 def robot_params_from_dict(data: Mapping[str, Any], source: str = "") -> RobotParams:
@@ -370,15 +413,71 @@ def gains_from_dict(data: Mapping[str, Any], source: str = "") -> Gains:
 
 
 def load_robot_params(path: str | Path | None = None) -> RobotParams:
-    """Load robot.yaml (the packaged one unless ``path`` is given) and validate it."""
-    path = Path(path) if path is not None else ROBOT_FILE
+    """Load robot.yaml (:func:`robot_file` unless ``path`` is given) and validate it."""
+    path = Path(path) if path is not None else robot_file()
     return robot_params_from_dict(_read_yaml(path), str(path))
 
 
 def load_gains(path: str | Path | None = None) -> Gains:
-    """Load gains.yaml (the packaged one unless ``path`` is given) and validate it."""
-    path = Path(path) if path is not None else GAINS_FILE
+    """Load gains.yaml (:func:`gains_file` unless ``path`` is given) and validate it."""
+    path = Path(path) if path is not None else gains_file()
     return gains_from_dict(_read_yaml(path), str(path))
+
+
+def soil_overlay_from_dict(data: Any, source: str = "") -> dict[str, dict[str, float]]:
+    """Validate the content of a soil file: a ``soil:`` mapping (and optionally ``drilling:``) whose
+    keys override robot.yaml's sections of the same name. Every key is optional; each given one is
+    checked against its field's type and range (cross checks need the whole robot: see
+    :func:`apply_soil_overlay`)."""
+    problems: list[str] = []
+    sections = {"soil": Soil, "drilling": Drilling}
+    overlay: dict[str, dict[str, float]] = {}
+    if not isinstance(data, Mapping):
+        shown = "an empty file" if data is None else f"{type(data).__name__} {data!r}"
+        raise ParameterError(
+            [f"<root>: expected a mapping with a soil: section (and optionally drilling:), got {shown}"],
+            source,
+        )
+    for key in data:
+        if key not in sections:
+            problems.append(f"{key}: unknown section (valid sections: {', '.join(SOIL_SECTIONS)})")
+    if "soil" not in data:
+        problems.append("soil: missing (a soil file overrides robot.yaml's soil: section)")
+    for name, cls in sections.items():
+        if name not in data:
+            continue
+        raw_section = data[name]
+        if not isinstance(raw_section, Mapping):
+            problems.append(f"{name} = {raw_section!r}: expected a mapping of {cls.__name__} keys")
+            continue
+        fields = {f.name: f for f in dataclasses.fields(cls)}
+        values: dict[str, float] = {}
+        for key, raw in raw_section.items():
+            if key not in fields:
+                problems.append(f"{name}.{key}: unknown key (valid keys: {', '.join(fields)})")
+                continue
+            value = _check_value(fields[key], raw, f"{name}.{key}", problems)
+            if value is not None:
+                values[key] = value
+        overlay[name] = values
+    if problems:
+        raise ParameterError(problems, source)
+    return overlay
+
+
+def load_soil_overlay(path: str | Path) -> dict[str, dict[str, float]]:
+    """Load and validate a soil file (see :func:`soil_overlay_from_dict`)."""
+    return soil_overlay_from_dict(_read_yaml(Path(path)), str(path))
+
+
+def apply_soil_overlay(robot_data: Mapping[str, Any], overlay: Mapping[str, Mapping[str, Any]]) -> dict:
+    """A copy of robot.yaml's content with the soil file's values in place (validate it with
+    :func:`robot_params_from_dict`)."""
+    merged = {key: dict(value) if isinstance(value, Mapping) else value for key, value in robot_data.items()}
+    for section, values in overlay.items():
+        base = merged.get(section)
+        merged[section] = {**(base if isinstance(base, Mapping) else {}), **values}
+    return merged
 
 
 def with_overrides(params: Any, **changes: Any) -> Any:

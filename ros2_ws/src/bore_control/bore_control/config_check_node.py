@@ -63,15 +63,21 @@ class ConfigCheckNode(Node):
         super().__init__("config_check", **kwargs)
         robot_file = self.declare_parameter(
             "robot_file",
-            str(config.ROBOT_FILE),
+            str(config.robot_file()),  # $BORE_ROBOT_CONFIG if set: the file every node loads
             ParameterDescriptor(
-                description="Path of the robot and soil parameter file (robot.yaml)", read_only=True
+                description="Path of the robot and soil parameter file (robot.yaml; default "
+                f"${config.ROBOT_ENV} or the packaged one)",
+                read_only=True,
             ),
         ).value
         gains_file = self.declare_parameter(
             "gains_file",
-            str(config.GAINS_FILE),
-            ParameterDescriptor(description="Path of the controller gains file (gains.yaml)", read_only=True),
+            str(config.gains_file()),  # $BORE_GAINS_CONFIG if set
+            ParameterDescriptor(
+                description="Path of the controller gains file (gains.yaml; default "
+                f"${config.GAINS_ENV} or the packaged one)",
+                read_only=True,
+            ),
         ).value
         self.summary = summary_yaml(robot_file, gains_file)  # ParameterError propagates to main()
         self.publisher = self.create_publisher(String, "/bore/config", LATCHED)

@@ -200,6 +200,17 @@ class GaitStateMachine:
         self._enter(GaitState.SAFE_HOLD, reason)
         return True, f"SAFE_HOLD (resume returns to {self.resume_state.name})"
 
+    def restore(self, state: GaitState, cycle: int) -> None:
+        """Start as a restarted gait: in SAFE_HOLD with ``cycle`` cycles done, resume returns to
+        ``state`` (a running state), so the mission goes on where the previous gait stopped."""
+        if state not in RUNNING_STATES:
+            raise ValueError(f"resume state {state.name}: not a running state")
+        if not 0 <= cycle < self.cycles:
+            raise ValueError(f"resume cycle {cycle}: out of range [0, {self.cycles - 1}]")
+        self.cycle = cycle
+        self.resume_state = state
+        self._enter(GaitState.SAFE_HOLD, f"restarted: resume returns to {state.name} (cycle {cycle})")
+
     def resume(self) -> tuple[bool, str]:
         """Leave SAFE_HOLD for the state it was entered from (refused while inputs are stale)."""
         if self.state != GaitState.SAFE_HOLD:

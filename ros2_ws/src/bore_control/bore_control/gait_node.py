@@ -15,6 +15,7 @@ has and the core enters SAFE_HOLD. ``/gait/status`` is published on every transi
 from __future__ import annotations
 
 import math
+import time
 from typing import Any
 
 from bore_msgs.msg import Activation, AnchorState, DrillState, GaitStatus, PropulsionState
@@ -25,15 +26,17 @@ from bore_control._node_common import (
     LATCHED_QOS,
     STATE_QOS,
     WARN_THROTTLE,
+    ConfigurationError,
     declare,
     declare_section,
     lean_node,
     no_pub_events,
     no_sub_events,
     run,
+    steady_clock,
 )
 from bore_control.config import load_gains, load_robot_params, with_overrides
-from bore_control.gait import MODULES, GaitInputs, GaitState, GaitStateMachine
+from bore_control.gait import MODULES, RUNNING_STATES, GaitInputs, GaitState, GaitStateMachine
 
 _EHM, _DPM, _FAM, _BPM, _BAM = range(5)
 
@@ -59,7 +62,30 @@ class GaitStateMachineNode(Node):
             meta={"lo": 0.0, "hi": 1000.0, "lo_open": True, "hi_open": False},
         )
         self.status_period = 1.0 / rate
+        self.input_wall_timeout = declare(
+            self,
+            "input_wall_timeout",
+            2.0,
+            "wall s without any module state before a running gait enters SAFE_HOLD (simulator lost)",
+            meta={"lo": 0.0, "hi": 3600.0, "lo_open": True, "hi_open": False},
+        )
+        running = tuple(s.name for s in RUNNING_STATES)
+        resume_state = declare(
+            self,
+            "resume_state",
+            "",
+            "restart of a gait that died: start in SAFE_HOLD, resume returns to this state",
+            choices=("", *sorted(running)),
+        )
+        resume_cycle = declare(
+            self, "resume_cycle", 0, "restart: cycles already done", meta={"lo": 0, "hi": 1000}
+        )
         self.core = GaitStateMachine(robot, gains)
+        if resume_state:
+            try:
+                self.core.restore(GaitState[resume_state], resume_cycle)
+            except ValueError as exc:
+                raise ConfigurationError(f"parameter resume_cycle = {resume_cycle}: {exc}") from None
         self.inputs = GaitInputs()
         self.ticks = [-1, -1, -1, -1, -1]  # newest tick seen per module
         self._stage: dict[int, list[Any]] = {}  # tick -> the five states of that tick (None: not yet)
@@ -91,7 +117,11 @@ class GaitStateMachineNode(Node):
         self.create_service(Trigger, "/gait/pause", self._srv_pause)
         self.create_service(Trigger, "/gait/resume", self._srv_resume)
         self._stamp = None  # header stamp of the newest state
-        if self.autostart:
+        self._last_input_wall = time.monotonic()
+        self.create_timer(
+            min(0.5, self.input_wall_timeout / 2.0), self._on_input_watchdog, clock=steady_clock()
+        )
+        if self.autostart and not resume_state:
             self.core.start()
         self._publish_status()
         self.get_logger().info(
@@ -162,6 +192,18 @@ class GaitStateMachineNode(Node):
     def _on_bam(self, msg: AnchorState) -> None:
         self._arrived(_BAM, msg)
 
+    def _on_input_watchdog(self) -> None:
+        """Wall-time watchdog: a running gait with no module state at all (the simulator is gone or
+        stalled) enters SAFE_HOLD; the sim-time check of the core cannot fire without states."""
+        silent = time.monotonic() - self._last_input_wall
+        if silent < self.input_wall_timeout or not self.core.running:
+            return
+        self.core.pause(f"no module state for {silent:.1f} s (wall)")
+        self.get_logger().warn(f"SAFE_HOLD: {self.core.reason}")
+        self.core.refresh_output(self.inputs if self.last_tick >= 0 else None)
+        self._publish_activation(self.last_tick, self._stamp)
+        self._publish_status()
+
     def _arrived(self, index: int, msg: Any) -> None:
         """Stage the state under its tick; step on tick k once all five states of tick k are in.
 
@@ -170,6 +212,7 @@ class GaitStateMachineNode(Node):
         a state of a newer tick is staged, not applied, so step k sees exactly the states of tick k.
         """
         tick = msg.tick
+        self._last_input_wall = time.monotonic()
         if tick <= self.last_tick:
             return  # old or duplicate
         row = self._stage.get(tick)
@@ -274,6 +317,7 @@ class GaitStateMachineNode(Node):
         st.time_in_state = core.time_in_state()
         st.running = core.running
         st.reason = core.reason
+        st.resume_state_name = core.resume_state.name if core.state == GaitState.SAFE_HOLD else ""
         st.dropped_inputs = self.dropped_inputs
         self._status_pub.publish(st)
         self._next_status = (math.floor(core.now / self.status_period) + 1) * self.status_period

@@ -10,3 +10,4 @@ float64 time_in_state           # s (sim time) since the current state was enter
 bool running                    # true between start and DONE, false in IDLE, DONE and SAFE_HOLD
 string reason                   # why the last transition happened (e.g. "FAM anchored", "stale input: /bam/state")
 uint32 dropped_inputs           # module states dropped for holding NaN or inf
+string resume_state_name        # in SAFE_HOLD: the state /gait/resume returns to, else ""

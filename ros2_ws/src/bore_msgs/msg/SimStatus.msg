@@ -12,3 +12,5 @@ uint64 clamped_commands         # commands clamped to the motor speed limit
 uint64 command_timeouts         # ticks where a module did not answer in time and got its hold command
 string[] timed_out_modules      # modules that timed out in this tick
 float64 real_time_factor        # sim seconds per wall second over the last second
+string[] lost_modules           # lockstep: modules that missed a wait and are waited for only briefly
+uint64 dropped_commands         # commands lost to an injected drop fault (bore_control.faults)

@@ -79,6 +79,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--cycles", type=int, help="gait cycles (default: the paper's 3)")
     p.add_argument("--timeout", type=float, default=3600.0, help="wall seconds per mode")
     p.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID of the runs (default: picked from the pid)")
+    for name, what in (("robot", "robot and soil"), ("gains", "gains"), ("soil", "soil")):
+        p.add_argument(f"--{name}-config", type=Path, metavar="FILE", help=f"{what} file, as bringup's")
     args = p.parse_args(argv)
     modes = [m for m in args.modes.split(",") if m]
     bad = [m for m in modes if m not in MODES]
@@ -86,6 +88,16 @@ def main(argv: list[str] | None = None) -> int:
         print(f"bench: unknown mode(s) {bad}; valid: {', '.join(MODES)}", file=sys.stderr)
         return 2
     out = args.out or Path("runs") / ("bench-" + datetime.datetime.now().strftime("%Y%m%d-%H%M%S"))
+    if args.robot_config or args.gains_config or args.soil_config:
+        from bore_sim.mission.config_files import prepare_config
+
+        # Checked once, before any mode runs; the merged files reach all three modes (the in-process
+        # loop has no such options) through the environment that child_environment() copies.
+        env, problems = prepare_config(args.robot_config, args.gains_config, args.soil_config, out)
+        if problems:
+            print("bench: refusing to start, bad configuration:\n  " + "\n  ".join(problems), file=sys.stderr)
+            return 2
+        os.environ.update(env)
     out.mkdir(parents=True, exist_ok=True)
     extra = ["--cycles", str(args.cycles)] if args.cycles is not None else []
     # A domain of its own (unless given): another graph on the machine must not mix with the runs.

@@ -9,7 +9,9 @@ connected, starts the gait, runs the mission until DONE and writes into the outp
 - ``summary.json``: the mission summary computed from the bag (:mod:`bore_sim.mission.summary`),
   also printed as a table;
 - ``module_positions.png``, ``anchors.png``, ``propulsion.png``: the paper's Unity figures;
-- ``logs/``: stdout and stderr of every node process.
+- ``logs/``: stdout and stderr of every node process;
+- ``config/``: the effective ``robot.yaml`` (``--soil-config`` merged in) and ``gains.yaml`` every
+  node of the run loaded (``--robot-config``, ``--gains-config``; :mod:`bore_sim.mission.config_files`).
 
 Start order (what makes two lockstep runs identical): the simulator and the gait first; once the
 gait listens to the module states and /gait/start answers, the gait is started (ENGAGING, no
@@ -19,13 +21,15 @@ command publishers, so the gait's first step is tick 0 of the simulation, in eve
 Ctrl-C / SIGTERM stop every process started (process groups, SIGINT then SIGTERM then SIGKILL)
 and leave none behind. If a node dies, the robot is put in SAFE_HOLD where that is possible
 (/gait/pause), the node's name, exit code and last stderr lines are reported, and bringup exits
-with a non-zero code. Exit codes: 0 mission DONE, 1 error, 2 bad parameters, 3 a node died,
+with a non-zero code. Exit codes: 0 mission DONE, 1 error, 2 bad parameters or configuration
+files (nothing started, every bad entry named), 3 a node died,
 4 wall-time limit, 5 the graph did not connect, 130/143 interrupted by SIGINT/SIGTERM.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import datetime
 import inspect
 import json
@@ -90,6 +94,10 @@ class MissionConfig:
     control_rate: float | None = None
     physics_rate: float | None = None
     command_timeout: float | None = None
+    faults: list[str] = field(default_factory=list)  # bore_control.faults strings
+    fault_seed: int = 0
+    restart: str | None = None  # never | on-failure; None: on-failure if a kill fault is given
+    max_restarts: int = 3  # per node
     extra_parameters: dict[str, dict[str, Any]] = field(default_factory=dict)  # node name -> params
     node_commands: dict[str, list[str]] = field(default_factory=dict)  # node name -> command (wrappers)
 
@@ -119,12 +127,39 @@ class MissionConfig:
                 continue
             if not (isinstance(value, (int, float)) and math.isfinite(value) and lo <= value <= hi):
                 problems.append(f"{name} {value!r}: out of range, valid range [{lo:g}, {hi:g}]")
+        from bore_control.faults import parse_faults
+
+        faults, fault_problems = parse_faults(self.faults)
+        problems += fault_problems
+        killable = {GAIT, *(controller_name(m) for m in MODULES)}
+        for f in faults:
+            if f.kind == "kill" and f.target not in killable:
+                problems.append(
+                    f"--fault {f.text!r}: node {f.target!r} cannot be killed and restarted; one of "
+                    f"{', '.join(sorted(killable))} (the simulator stands in for the hardware)"
+                )
+        if self.restart not in (None, "never", "on-failure"):
+            problems.append(f"--restart {self.restart!r}: expected never or on-failure")
+        if not 0 <= self.max_restarts <= 100:
+            problems.append(f"--max-restarts {self.max_restarts}: out of range, valid range [0, 100]")
+        if not 0 <= self.fault_seed <= 2**31 - 1:
+            problems.append(f"--fault-seed {self.fault_seed}: out of range, valid range [0, 2147483647]")
         if self.anchoring_force is not None and self.anchoring_force < gains.gait.holding_force:
             problems.append(
                 f"--anchoring-force {self.anchoring_force:g}: below the holding force "
                 f"{gains.gait.holding_force:g} N of gains.yaml, the anchors could never count as held"
             )
         return problems
+
+    def restart_policy(self) -> str:
+        if self.restart is not None:
+            return self.restart
+        return "on-failure" if any(f.strip().startswith("kill:") for f in self.faults) else "never"
+
+    def fault_list(self) -> list[Any]:
+        from bore_control.faults import parse_faults
+
+        return parse_faults(self.faults)[0]
 
     def resolved(self) -> dict[str, Any]:
         """Every figure of the mission, the files' values filled in."""
@@ -172,7 +207,14 @@ def node_specs(cfg: MissionConfig) -> list[NodeSpec]:
         sim["youngs_modulus"] = float(cfg.youngs_modulus)
     if cfg.friction is not None:
         sim["friction_coefficient"] = float(cfg.friction)
-    gait: dict[str, Any] = {}
+    # Faults the nodes inject themselves (link, NaN, freeze); each node keeps the ones on its topics.
+    node_faults = ";".join(f.text for f in cfg.fault_list() if f.kind != "kill")
+    if node_faults:
+        sim["faults"] = node_faults
+        if cfg.fault_seed:
+            sim["fault_seed"] = int(cfg.fault_seed)
+    # The gait's wall-time watchdog must not fire while the lockstep graph waits out a dead node.
+    gait: dict[str, Any] = {"input_wall_timeout": 2.0 * wait + 1.0} if lockstep else {}
     if cfg.cycles is not None:
         gait["cycles"] = int(cfg.cycles)
     if cfg.anchoring_force is not None:
@@ -194,6 +236,10 @@ def node_specs(cfg: MissionConfig) -> list[NodeSpec]:
             params["anchoring_force"] = float(cfg.anchoring_force)
         if cfg.control_rate is not None:
             params["control_rate"] = float(cfg.control_rate)
+        if node_faults:
+            params["faults"] = node_faults
+            if cfg.fault_seed:
+                params["fault_seed"] = int(cfg.fault_seed)
         specs.append(NodeSpec(controller_name(m), "bore_control", exe, module, params))
     for spec in specs:
         spec.parameters.update(cfg.extra_parameters.get(spec.name, {}))
@@ -299,6 +345,12 @@ class Bringup:
         self.t_mission_end: float | None = None
         self._last_progress = 0.0
         self._progress_width = 0
+        # Faults and recovery (issue 7): kills still to inject, what happened, restarts per node.
+        self.restart_policy = cfg.restart_policy()
+        self.pending_kills = [f for f in cfg.fault_list() if f.kind == "kill"]
+        self.events: list[dict[str, Any]] = []
+        self.restarts: dict[str, int] = {}
+        self._killed: set[int] = set()  # pids bringup killed on purpose
 
     # ------------------------------------------------------------------ output
     def say(self, text: str) -> None:
@@ -343,6 +395,7 @@ class Bringup:
         self.recorder = BagRecorder(self.out / "bag", context=self.context, discover_period=0.0)
         self.recorder.keep_latest("/gait/status")
         self.recorder.keep_latest("/sim/module_positions")
+        self.recorder.keep_latest("/sim/status")
         self.recorder.start_take_loop()
         self._next_discover = 0.0
         from rclpy.node import Node
@@ -353,6 +406,7 @@ class Bringup:
         self.start_client = self.control.create_client(Trigger, "/gait/start")
         self.sim_start_client = self.control.create_client(Trigger, "/sim/start")
         self.pause_client = self.control.create_client(Trigger, "/gait/pause")
+        self.resume_client = self.control.create_client(Trigger, "/gait/resume")
         self.executor = self._make_executor()
         self.executor.add_node(self.control)
 
@@ -536,9 +590,10 @@ class Bringup:
         next_sample = 0.0
         while True:
             self._check_stop()
-            self._check_nodes()
+            self._supervise()
             self._discover()
             status, positions = self._status()
+            self._inject_kills(status)
             if x0 is None and positions is not None:
                 x0 = positions.bam
             if status is not None and status.state == STATE_DONE:
@@ -560,6 +615,147 @@ class Bringup:
                 )
                 return EXIT_WALL_TIME
             self._wake.wait(0.1)
+
+    # ------------------------------------------------------------------ faults and recovery
+    def _event(self, kind: str, node: str, **details: Any) -> dict[str, Any]:
+        from bore_msgs.msg import ModulePositions
+
+        pos = self.recorder.latest("/sim/module_positions", ModulePositions)
+        status, _ = self._status()
+        event = {
+            "event": kind,
+            "node": node,
+            "sim_time_s": round(self.recorder.stamp_ns * 1e-9, 3),
+            "tick": int(pos.tick) if pos is not None else None,
+            "gait_state": status.state_name if status is not None else None,
+            "cycle": int(status.cycle) if status is not None else None,
+            "wall_s": round(time.monotonic() - (self.t_mission_start or self.t_start), 3),
+            **details,
+        }
+        self.events.append(event)
+        return event
+
+    def _inject_kills(self, status: Any) -> None:
+        """SIGKILL the nodes whose kill fault is due (at a sim time, or in a gait state)."""
+        if not self.pending_kills or self.supervisor is None:
+            return
+        sim_t = self.recorder.stamp_ns * 1e-9
+        for f in list(self.pending_kills):
+            if f.phase:
+                due = (
+                    status is not None
+                    and status.state_name == f.phase
+                    and (f.phase_cycle < 0 or status.cycle == f.phase_cycle)
+                    and status.time_in_state >= f.start
+                )
+            else:
+                due = sim_t >= f.start
+            if not due:
+                continue
+            self.pending_kills.remove(f)
+            child = next((c for c in self.supervisor.children if c.name == f.target), None)
+            if child is None or child.poll() is not None:
+                continue
+            self._killed.add(child.pid)
+            child.signal_group(signal.SIGKILL)
+            self._event("killed", f.target, fault=f.text, pid=child.pid)
+            self.say(f"fault: killed {f.target} (pid {child.pid}) at t_sim {sim_t:.2f} s ({f.text})")
+
+    def _supervise(self) -> None:
+        """A dead node: restart it (policy on-failure, within --max-restarts) or end the mission."""
+        if self.supervisor is None or self.restart_policy == "never":
+            self._check_nodes()
+            return
+        if self._spin_error is not None:
+            self._check_nodes()
+        for child, code in self.supervisor.dead():
+            count = self.restarts.get(child.name, 0)
+            if count >= self.cfg.max_restarts:
+                raise NodeDied(child.name, code, child.stderr_tail(), child.pid)
+            self._recover(child, code)
+
+    def _recover(self, child: Any, code: int) -> None:
+        """Restart a dead node, wait until it rejoins, and resume the gait where it stopped."""
+        from bore_control.gait import RUNNING_STATES
+
+        name = child.name
+        self.restarts[name] = self.restarts.get(name, 0) + 1
+        injected = child.pid in self._killed
+        self._event(
+            "died", name, exit_code=code, injected=injected, stderr=[] if injected else child.stderr_tail(5)
+        )
+        self.error(
+            f"{name} (pid {child.pid}) died: {describe_exit(code)}; restarting it "
+            f"({self.restarts[name]}/{self.cfg.max_restarts})"
+        )
+        if name != GAIT:
+            self.error(self.pause_gait())
+        spec = child.spec
+        if name == GAIT:
+            status, _ = self._status()
+            if status is not None:
+                state = status.resume_state_name if status.state_name == "SAFE_HOLD" else status.state_name
+                if state in {s.name for s in RUNNING_STATES}:
+                    params = {**spec.parameters, "resume_state": state, "resume_cycle": int(status.cycle)}
+                    spec = dataclasses.replace(spec, parameters=params)
+        assert self.supervisor is not None
+        died_tick = self.events[-1]["tick"] or 0
+        new = self.supervisor.restart(child, spec)
+        self.say(f"restarted {name:<20} pid {new.pid}")
+        t0 = time.monotonic()
+        self._wait_connected("all", {s.name for s in self.specs})
+        if name != GAIT:
+            module = next(m for m in MODULES if controller_name(m) == name)
+            self._await_rejoined(module, died_tick)
+        ok, message = self._resume_gait()
+        self._event(
+            "restarted",
+            name,
+            pid=new.pid,
+            rejoin_wall_s=round(time.monotonic() - t0, 3),
+            resumed=ok,
+            resume_message=message,
+        )
+        if not ok:
+            raise RuntimeError(f"gait did not resume after restarting {name}: {message}")
+        self.say(f"{name} rejoined; gait {message}")
+
+    def _await_rejoined(self, module: str, died_tick: int, timeout: float = 30.0) -> None:
+        """Until the simulator has taken the restarted controller's commands: a few ticks past the
+        death in which the module was answered in time (the dead process cannot answer any more)."""
+        from bore_msgs.msg import SimStatus
+
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            self._check_stop()
+            self._check_nodes()
+            st = self.recorder.latest("/sim/status", SimStatus)
+            if (
+                st is not None
+                and st.tick >= died_tick + 3
+                and module not in st.lost_modules
+                and module not in st.timed_out_modules
+            ):
+                return
+            self._wake.wait(0.05)
+        raise TimeoutError(f"/{module}/command did not rejoin the lockstep within {timeout:g} s")
+
+    def _resume_gait(self, timeout: float = 20.0) -> tuple[bool, str]:
+        """/gait/resume until it succeeds (a restarted gait refuses while its inputs are stale)."""
+        deadline = time.monotonic() + timeout
+        message = "no answer"
+        while time.monotonic() < deadline:
+            self._check_stop()
+            if self.resume_client.service_is_ready():
+                res = self._call(self.resume_client, 2.0)
+                if res is not None:
+                    message = res.message
+                    if res.success:
+                        return True, message
+                    if message.startswith("not in SAFE_HOLD"):
+                        return True, message  # nothing to resume (e.g. the gait was not paused)
+            self._wake.wait(0.1)
+        return False, message
 
     def _await_tick(self, tick: int, timeout: float = 5.0) -> None:
         """Wait until the simulator's state of ``tick`` is recorded: the first tick with DONE in force
@@ -718,6 +914,7 @@ class Bringup:
             "topic_counts": topic_counts(bag),
             "bag": str(bag),
         }
+        summary["faults"] = self._fault_summary(bag, rec, summary)
         (self.out / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=False) + "\n")
         if write_plots:
             try:
@@ -734,6 +931,26 @@ class Bringup:
         if not self.quiet:
             print(format_table(summary), file=self.stream, flush=True)
         print(f"output: {self.out.resolve()}", file=self.stream, flush=True)
+
+
+    def _fault_summary(self, bag: Path, rec: Any, summary: dict[str, Any]) -> dict[str, Any]:
+        """What was injected, what happened, and the invariants of issue 7 (all must be 0)."""
+        from bore_sim.mission.faultcheck import fault_invariants
+
+        try:
+            invariants = fault_invariants(bag, rec)
+        except Exception as exc:  # noqa: BLE001 - reported, the rest of the summary stands
+            invariants = {"error": f"{type(exc).__name__}: {exc}"}
+        invariants["ticks_without_held_anchor"] = summary.get("ticks_without_held_anchor")
+        return {
+            "injected": list(self.cfg.faults),
+            "seed": self.cfg.fault_seed,
+            "restart_policy": self.restart_policy,
+            "restarts": dict(self.restarts),
+            "kills_not_reached": [f.text for f in self.pending_kills],
+            "events": self.events,
+            "invariants": invariants,
+        }
 
 
 # --------------------------------------------------------------------------- command line
@@ -791,12 +1008,49 @@ def parser() -> argparse.ArgumentParser:
         "for wrappers and fault injection)",
     )
     p.add_argument(
+        "--fault",
+        action="append",
+        default=[],
+        metavar="SPEC",
+        help="inject a fault (repeatable): kill:NODE@T, kill:NODE@STATE[/CYCLE][+DT], "
+        "drop:TOPIC=FRACTION[@T0-T1], delay:TOPIC=SECONDS[@T0-T1], nan:/<module>/command[@T0-T1], "
+        "freeze:/<module>/state[@T0-T1]; times in sim seconds (docs/DESIGN.md, Faults)",
+    )
+    p.add_argument("--fault-seed", type=int, default=0, help="seed of the dropped-message choice (default 0)")
+    p.add_argument(
+        "--restart",
+        choices=("never", "on-failure"),
+        help="what to do when a node dies: never (stop, exit 3) or on-failure (restart it, resume the gait);"
+        " default: on-failure if a kill fault is given, else never",
+    )
+    p.add_argument(
+        "--max-restarts", type=int, default=3, help="restarts per node before giving up (default 3)"
+    )
+    p.add_argument(
         "-p",
         "--param",
         action="append",
         default=[],
         metavar="NODE:NAME:=VALUE",
         help="extra node parameter, e.g. simulator:command_timeout:=2.0 (repeatable)",
+    )
+    p.add_argument(
+        "--robot-config",
+        type=Path,
+        metavar="FILE",
+        help="robot and soil parameter file instead of the packaged robot.yaml (default $BORE_ROBOT_CONFIG)",
+    )
+    p.add_argument(
+        "--gains-config",
+        type=Path,
+        metavar="FILE",
+        help="gains and gait parameter file instead of the packaged gains.yaml (default $BORE_GAINS_CONFIG)",
+    )
+    p.add_argument(
+        "--soil-config",
+        type=Path,
+        metavar="FILE",
+        help="soil file: a soil: mapping (and optionally drilling:) overriding those sections of robot.yaml",
     )
     return p
 
@@ -843,13 +1097,13 @@ def main(argv: list[str] | None = None) -> int:
         control_rate=args.control_rate,
         physics_rate=args.physics_rate,
         command_timeout=args.command_timeout,
+        faults=list(args.fault),
+        fault_seed=args.fault_seed,
+        restart=args.restart,
+        max_restarts=args.max_restarts,
         extra_parameters=extra,
         node_commands=commands,
     )
-    problems = cfg.validate()
-    if problems:
-        print("bringup: refusing to start, bad parameters:\n  " + "\n  ".join(problems), file=sys.stderr)
-        return EXIT_BAD_PARAMETERS
     out = args.out if args.out is not None else default_out_dir()
     if (out / "bag").exists():
         print(f"bringup: {out}/bag exists already; choose a fresh --out", file=sys.stderr)
@@ -860,6 +1114,25 @@ def main(argv: list[str] | None = None) -> int:
             print(f"bringup: --domain-id {args.domain_id}: out of range, valid [0, 101]", file=sys.stderr)
             return EXIT_BAD_PARAMETERS
         os.environ["ROS_DOMAIN_ID"] = str(args.domain_id)  # this process and every node it starts
+    # The configuration files before anything reads them (cfg.validate() does) and before any node or
+    # ROS context exists: every bad entry of every file is named, nothing is started. Only good files
+    # are written, into <out>/config/, which then records what the run used.
+    from bore_sim.mission.config_files import CONFIG_SUBDIR, prepare_config
+
+    fresh = [d for d in (out, out / CONFIG_SUBDIR) if not d.exists()]  # removed again on a refusal
+    env, problems = prepare_config(args.robot_config, args.gains_config, args.soil_config, out)
+    if problems:
+        print("bringup: refusing to start, bad configuration:\n  " + "\n  ".join(problems), file=sys.stderr)
+        return EXIT_BAD_PARAMETERS
+    os.environ.update(env)  # this process (validate, resolved, composed nodes) and every node started
+    problems = cfg.validate()
+    if problems:
+        import shutil
+
+        for d in reversed(fresh):
+            shutil.rmtree(d, ignore_errors=True)
+        print("bringup: refusing to start, bad parameters:\n  " + "\n  ".join(problems), file=sys.stderr)
+        return EXIT_BAD_PARAMETERS
     b = Bringup(
         cfg,
         out,

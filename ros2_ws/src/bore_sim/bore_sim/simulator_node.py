@@ -11,6 +11,14 @@ until every command topic has a publisher and every state topic a subscriber, so
 first state every controller sees. Real time: a wall timer at the control rate steps with the
 latest command of each module (older than ``command_timeout``: hold).
 
+Watchdogs (docs/DESIGN.md, "Faults"): a module that missed the lockstep wait is *lost*; later
+ticks wait only ``lost_command_wait`` wall seconds for it (so a dead controller costs one long
+wait, and sim time goes on with its hold command while it is restarted), and it is waited for
+in full again once it answers a tick in time. In real time a command older than
+``command_timeout`` wall seconds or ``command_max_age`` sim seconds is replaced by the hold
+command. Injected faults (parameter ``faults``, :mod:`bore_control.faults`): drop and delay of
+/<module>/command, applied here as their receiver.
+
 Bad commands (NaN/inf, wrong joint names or counts) are rejected, commands beyond the motor speed
 are clamped (:func:`bore_sim.world.check_command`), counted in /sim/status and warned about
 (throttled); a rejected command counts as that module's answer with its hold command, so a bad
@@ -86,6 +94,24 @@ class SimulatorNode(Node):
         self.command_timeout = declare(
             self, "command_timeout", 0.5, "wall s to wait for a module's command", _rng(0.0, 3600.0, True)
         )
+        self.lost_wait = declare(
+            self,
+            "lost_command_wait",
+            0.05,
+            "lockstep: wall s to wait for a module that missed a wait (lost), until it answers again",
+            _rng(0.0, 3600.0, True),
+        )
+        self.command_max_age = declare(
+            self,
+            "command_max_age",
+            0.1,
+            "real time: sim s after which a module's latest command is stale (hold)",
+            _rng(0.0, 3600.0, True),
+        )
+        fault_text = declare(self, "faults", "", "injected faults, ';'-separated (bore_control.faults)")
+        fault_seed = declare(
+            self, "fault_seed", 0, "seed of the dropped-message choice", {"lo": 0, "hi": 2**31 - 1}
+        )
         robot_file = declare(self, "robot_file", "", "robot parameter file (empty: the packaged robot.yaml)")
         youngs = declare(self, "youngs_modulus", 0.0, "soil E*, Pa (0: from the file)", _rng(0.0, 1e12))
         friction = declare(
@@ -135,6 +161,7 @@ class SimulatorNode(Node):
         )
         self.limits = joint_speed_limits(robot)
         self.hold = {m: (0.0,) * len(MODULE_JOINTS[m]) for m in MODULES}
+        self._setup_faults(fault_text, fault_seed, 1.0 / control_rate)
         # Publishers and prebuilt messages.
         self.pub_clock = self.create_publisher(Clock, "/clock", CLOCK_QOS, event_callbacks=no_pub_events())
         self.pub_joints = self.create_publisher(
@@ -185,6 +212,7 @@ class SimulatorNode(Node):
         self.rejected = 0
         self.clamped = 0
         self.timeouts = 0
+        self.lost: set[str] = set()  # modules that missed a lockstep wait and have not answered since
         self._last_warn: dict[str, float] = {}
         self._rtf = 0.0
         self._rtf_mark = (time.monotonic(), 0.0)
@@ -192,7 +220,7 @@ class SimulatorNode(Node):
         self.done = Future()  # completed when max_sim_time is reached
         # Commands.
         self.answers: dict[str, tuple[float, ...]] = {}
-        self.latest: dict[str, tuple[tuple[float, ...], float]] = {}
+        self.latest: dict[str, tuple[tuple[float, ...], float, int]] = {}  # velocities, wall s, tick
         for m in MODULES:
             self.create_subscription(
                 VelocityCommand,
@@ -211,12 +239,32 @@ class SimulatorNode(Node):
             self._timeout = self.create_timer(
                 self.command_timeout, self._on_timeout, clock=self._clock, autostart=False
             )
+            self._lost_timer = self.create_timer(
+                self.lost_wait, self._on_timeout, clock=self._clock, autostart=False
+            )
         if self.autostart:
             self._begin()
         self.get_logger().info(
             f"simulator ready: {self.clock_mode}, physics {physics_rate:g} Hz, control {control_rate:g} Hz, "
             f"{self.world.substeps} substeps per tick, command_timeout {self.command_timeout:g} s"
         )
+
+    def _setup_faults(self, text: str, seed: int, dt: float) -> None:
+        from bore_control.faults import COMMAND_TOPICS, DelayLine, LinkFaults, max_delay_ticks, parse_faults
+
+        faults, problems = parse_faults(t for t in text.split(";") if t.strip())
+        if problems:
+            raise ConfigurationError(f"parameter faults = {text!r}: " + "; ".join(problems))
+        self.faults = [f for f in faults if f.target in COMMAND_TOPICS]
+        self.links = {m: LinkFaults(self.faults, f"/{m}/command", dt, seed) for m in MODULES}
+        self.delay_lines = {
+            m: DelayLine(max_delay_ticks(self.faults, dt)) for m in MODULES if self.links[m].delays
+        }
+        if self.faults:
+            self.get_logger().warning(f"fault injection: {'; '.join(f.text for f in self.faults)}")
+
+    def dropped_commands(self) -> int:
+        return sum(link.dropped for link in self.links.values())
 
     # ------------------------------------------------------------------ start-up and reset
 
@@ -266,6 +314,9 @@ class SimulatorNode(Node):
         self.world.reset()
         self.answers.clear()
         self.latest.clear()
+        self.lost.clear()
+        for line in self.delay_lines.values():
+            line.clear()
         self.finished = False
         if self.done.done():
             self.done = Future()
@@ -298,28 +349,69 @@ class SimulatorNode(Node):
             self._warn("clamped", f"/{module}/command clamped to the motor speed")
         return check.velocities
 
+    def _received(self, module: str, msg: VelocityCommand) -> tuple[float, ...] | None:
+        """The velocities this command carries to the physics after the injected link faults
+        (None: lost on the way; the hold command in lockstep, the previous one in real time)."""
+        link = self.links[module]
+        if not link.enabled:
+            return self._checked(module, msg)
+        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        if link.drop(msg.tick, t):
+            return None
+        velocities = self._checked(module, msg)
+        line = self.delay_lines.get(module)
+        if line is None:
+            return velocities
+        line.push(msg.tick, velocities)
+        late = link.delay_ticks(t)
+        if late == 0:
+            return velocities
+        older = line.newest_at_most(msg.tick - late)
+        return older if older is not None else self.hold[module]
+
     def _on_command(self, module: str, msg: VelocityCommand) -> None:
         if self.clock_mode != "lockstep":
-            self.latest[module] = (self._checked(module, msg), time.monotonic())
+            velocities = self._received(module, msg)
+            if velocities is not None:
+                self.latest[module] = (velocities, time.monotonic(), msg.tick)
             return
         if not self.started or self.finished or msg.tick != self.world.tick or module in self.answers:
+            if module in self.lost and msg.tick + 1 == self.world.tick:
+                # alive but one tick behind (restarted): wait for it in full from the next tick on
+                self.lost.discard(module)
+                self._warn("back", f"tick {self.world.tick}: /{module}/command answers again")
             return  # stale, early or duplicate
-        self.answers[module] = self._checked(module, msg)
+        velocities = self._received(module, msg)
+        self.answers[module] = velocities if velocities is not None else self.hold[module]
+        if module in self.lost:
+            self.lost.discard(module)
+            self._warn("back", f"tick {self.world.tick}: /{module}/command answers again")
         if len(self.answers) == len(MODULES):
             self._timeout.cancel()
+            self._lost_timer.cancel()
             self._advance([])
+        elif self.lost and all(m in self.answers or m in self.lost for m in MODULES):
+            # only lost modules are missing: give them the short wait
+            self._timeout.cancel()
+            if self._lost_timer.is_canceled():
+                self._lost_timer.reset()
 
     def _on_timeout(self) -> None:
         self._timeout.cancel()
+        self._lost_timer.cancel()
         if self.finished:
             return
         missing = [m for m in MODULES if m not in self.answers]
         for m in missing:
             self.answers[m] = self.hold[m]
         self.timeouts += 1
-        self._warn(
-            "timeout", f"tick {self.world.tick}: no command from {missing} within {self.command_timeout:g} s"
-        )
+        newly_lost = [m for m in missing if m not in self.lost]
+        if newly_lost:
+            self.lost.update(newly_lost)
+            self.get_logger().warning(
+                f"tick {self.world.tick}: no command from {newly_lost} within {self.command_timeout:g} s "
+                f"(wall): hold command applied; waiting at most {self.lost_wait:g} s for them from now on"
+            )
         self._advance(missing)
 
     def _on_realtime_tick(self) -> None:
@@ -327,9 +419,10 @@ class SimulatorNode(Node):
             return
         now = time.monotonic()
         stale = []
+        oldest_tick = self.world.tick - int(round(self.command_max_age * self._control_rate))
         for m in MODULES:
             entry = self.latest.get(m)
-            if entry is None or now - entry[1] > self.command_timeout:
+            if entry is None or now - entry[1] > self.command_timeout or entry[2] < oldest_tick:
                 stale.append(m)
                 self.answers[m] = self.hold[m]
             else:
@@ -423,6 +516,8 @@ class SimulatorNode(Node):
         st.clamped_commands = self.clamped
         st.command_timeouts = self.timeouts
         st.timed_out_modules = timed_out
+        st.lost_modules = sorted(self.lost)
+        st.dropped_commands = self.dropped_commands()
         st.real_time_factor = self._rtf
         # States first (they trigger the controllers), then the rest.
         for m in MODULES:
@@ -431,7 +526,10 @@ class SimulatorNode(Node):
         self.pub_positions.publish(pos)
         self.pub_status.publish(st)
         if self.clock_mode == "lockstep" and not self.finished:
-            self._timeout.reset()
+            if self.lost and len(self.lost) == len(MODULES):
+                self._lost_timer.reset()  # nobody to wait for in full
+            else:
+                self._timeout.reset()
 
 
 def main(args: list[str] | None = None) -> int:

@@ -72,6 +72,8 @@ def format_parameter(value: Any) -> str:
         return text if any(c in text for c in ".eEn") else text + ".0"
     if isinstance(value, (list, tuple)):
         return "[" + ", ".join(format_parameter(v) for v in value) + "]"
+    if isinstance(value, str) and (not value or any(c in value for c in ":@;#,[]{}'\" ")):
+        return "'" + value.replace("'", "''") + "'"  # a YAML string, whatever it holds
     return str(value)
 
 
@@ -153,11 +155,15 @@ def vm_hwm_kb(pid: int | str = "self") -> int:
 class Child:
     """A started node process."""
 
-    def __init__(self, spec: NodeSpec, command: list[str], log_dir: Path, env: Mapping[str, str]) -> None:
+    def __init__(
+        self, spec: NodeSpec, command: list[str], log_dir: Path, env: Mapping[str, str], instance: int = 0
+    ) -> None:
         self.spec = spec
         self.command = command
-        self.stdout_path = log_dir / f"{spec.name}.stdout.log"
-        self.stderr_path = log_dir / f"{spec.name}.stderr.log"
+        self.instance = instance  # 0: first start, n: n-th restart (its own log files)
+        stem = spec.name if instance == 0 else f"{spec.name}.restart{instance}"
+        self.stdout_path = log_dir / f"{stem}.stdout.log"
+        self.stderr_path = log_dir / f"{stem}.stderr.log"
         self._out = open(self.stdout_path, "wb")  # noqa: SIM115 - open for the child's lifetime
         self._err = open(self.stderr_path, "wb")  # noqa: SIM115
         self.proc = subprocess.Popen(
@@ -226,16 +232,29 @@ class Supervisor:
         self.log_dir.mkdir(parents=True, exist_ok=True)
         self.env = child_environment(env)
         self.children: list[Child] = []
+        self.retired: list[Child] = []  # children that died and were restarted (kept for accounting)
 
-    def start(self, spec: NodeSpec, extra_args: Sequence[str] = ()) -> Child:
+    def start(self, spec: NodeSpec, extra_args: Sequence[str] = (), instance: int = 0) -> Child:
         if spec.command is not None:
             command = list(spec.command)
         else:
             command = resolve_executable(spec.package, spec.executable, spec.module)
         command = command + list(extra_args) + ros_arguments(spec.name, spec.parameters)
-        child = Child(spec, command, self.log_dir, self.env)
+        child = Child(spec, command, self.log_dir, self.env, instance)
         self.children.append(child)
         return child
+
+    def restart(self, child: Child, spec: NodeSpec | None = None) -> Child:
+        """Start ``child``'s node again (with ``spec``, e.g. resume parameters), after it exited."""
+        child.signal_group(signal.SIGKILL)  # whatever is left of its group
+        try:
+            child.proc.wait(timeout=2.0)
+        except subprocess.TimeoutExpired:
+            pass
+        child.close_logs()
+        self.children.remove(child)
+        self.retired.append(child)
+        return self.start(spec if spec is not None else child.spec, instance=child.instance + 1)
 
     def dead(self) -> list[tuple[Child, int]]:
         """Children that have exited, with their exit codes."""
@@ -254,7 +273,10 @@ class Supervisor:
 
     def cpu_seconds(self) -> dict[str, float]:
         """CPU time (user + system) of every child, as last sampled."""
-        return {c.name: round(sum(c.cpu_s.values()), 2) for c in self.children}
+        out: dict[str, float] = {}
+        for c in self.retired + self.children:
+            out[c.name] = round(out.get(c.name, 0.0) + sum(c.cpu_s.values()), 2)
+        return out
 
     def pids(self) -> list[int]:
         return [c.pid for c in self.children]

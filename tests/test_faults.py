@@ -1,0 +1,253 @@
+"""Fault injection core (bore_control.faults), the gait's restore, and the nodes' watchdogs and
+injected faults, each node as its own process against a test harness (issue 7, parts 1 and 3)."""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from typing import Any
+
+import pytest
+from bore_control.config import load_gains, load_robot_params
+from bore_control.faults import (
+    CommandFaults,
+    DelayLine,
+    FaultError,
+    LinkFaults,
+    SensorFreeze,
+    parse_fault,
+    parse_faults,
+    unit_hash,
+)
+from bore_control.gait import GaitInputs, GaitState, GaitStateMachine
+from bore_msgs.msg import Activation, AnchorState
+from test_control_nodes import Harness, start, until
+
+ROBOT = load_robot_params()
+GAINS = load_gains()
+TX = ROBOT.transmission
+
+
+# --------------------------------------------------------------------------- grammar
+
+
+def test_parse_kill_at_time_and_in_a_phase() -> None:
+    f = parse_fault("kill:bam_controller@12.5")
+    assert (f.kind, f.target, f.start, f.phase) == ("kill", "bam_controller", 12.5, "")
+    f = parse_fault("kill:fam_controller@CONTRACTING_BPM/1+0.5")
+    assert (f.phase, f.phase_cycle, f.start) == ("CONTRACTING_BPM", 1, 0.5)
+    f = parse_fault("kill:gait_state_machine@DRILLING")
+    assert (f.phase, f.phase_cycle, f.start) == ("DRILLING", -1, 0.0)
+
+
+def test_parse_link_and_source_faults() -> None:
+    f = parse_fault("drop:/fam/command=0.1")
+    assert (f.kind, f.target, f.amount, f.start, f.end) == ("drop", "/fam/command", 0.1, 0.0, math.inf)
+    f = parse_fault("delay:/gait/activation=0.05@10-20")
+    assert (f.amount, f.start, f.end) == (0.05, 10.0, 20.0)
+    assert f.active(10.0) and f.active(19.99) and not f.active(20.0) and not f.active(9.9)
+    f = parse_fault("nan:/dpm/command@3-")
+    assert (f.kind, f.start, f.end) == ("nan", 3.0, math.inf)
+    assert parse_fault("freeze:/bam/state@1-2").kind == "freeze"
+
+
+@pytest.mark.parametrize(
+    ("text", "why"),
+    [
+        ("explode:/fam/command", "unknown kind 'explode'"),
+        ("drop:/fam/state=0.1", "drop acts on"),
+        ("drop:/fam/command=1.5", "not in [0, 1]"),
+        ("drop:/fam/command", "not in [0, 1]"),
+        ("delay:/bam/command=0", "not in (0, 10]"),
+        ("nan:/fam/state", "nan acts on"),
+        ("freeze:/fam/command", "freeze acts on"),
+        ("nan:/fam/command=3", "takes no value"),
+        ("nan:/fam/command@5-2", "ends before it starts"),
+        ("nan:/fam/command@soon", "window 'soon'"),
+        ("kill:fam_controller", "kill needs NODE@WHEN"),
+        ("kill:fam_controller@DIGGING", "neither a sim time"),
+    ],
+)
+def test_bad_fault_strings_are_named_with_the_grammar(text: str, why: str) -> None:
+    with pytest.raises(FaultError) as err:
+        parse_fault(text)
+    assert repr(text) in str(err.value) and why in str(err.value) and "expected kill:NODE@T" in str(err.value)
+    faults, problems = parse_faults([text, "drop:/fam/command=0.1"])
+    assert len(faults) == 1 and len(problems) == 1
+
+
+# --------------------------------------------------------------------------- decisions
+
+
+def test_drops_are_repeatable_and_of_the_asked_fraction() -> None:
+    f = [parse_fault("drop:/bpm/command=0.1")]
+    a, b = LinkFaults(f, "/bpm/command", 0.01, seed=3), LinkFaults(f, "/bpm/command", 0.01, seed=3)
+    da = [a.drop(k, k * 0.01) for k in range(20000)]
+    db = [b.drop(k, k * 0.01) for k in range(20000)]
+    assert da == db
+    assert a.dropped == sum(da)
+    assert 0.09 < sum(da) / len(da) < 0.11
+    other_seed = LinkFaults(f, "/bpm/command", 0.01, seed=4)
+    assert [other_seed.drop(k, k * 0.01) for k in range(20000)] != da
+    # another topic is not touched by this fault
+    assert not any(LinkFaults(f, "/fam/command", 0.01).drop(k, k * 0.01) for k in range(1000))
+    assert all(0.0 <= unit_hash(1, "/x", k) < 1.0 for k in range(1000))
+
+
+def test_drop_window_and_delay_ticks() -> None:
+    f = [parse_fault("drop:/fam/command=1.0@1-2"), parse_fault("delay:/fam/command=0.05@3-")]
+    link = LinkFaults(f, "/fam/command", 0.01)
+    assert not link.drop(50, 0.5) and link.drop(150, 1.5) and not link.drop(250, 2.5)
+    assert link.delay_ticks(2.0) == 0 and link.delay_ticks(3.5) == 5
+
+
+def test_delay_line_hands_out_the_newest_old_enough() -> None:
+    line = DelayLine(5)
+    for k in range(10):
+        line.push(k, f"c{k}")
+    assert line.newest_at_most(9 - 5) == "c4"
+    assert line.newest_at_most(2) is None  # older than the history kept (5 + 2 items)
+    line.push(7, "again")  # ticks went back (reset): newer entries are forgotten
+    assert line.newest_at_most(9) == "again"
+
+
+def test_nan_window_and_sensor_freeze() -> None:
+    nan = CommandFaults([parse_fault("nan:/dpm/command@1-2")], "/dpm/command")
+    assert [nan.corrupt(t) for t in (0.5, 1.0, 1.5, 2.0)] == [False, True, True, False]
+    assert nan.injected == 2
+    freeze = SensorFreeze([parse_fault("freeze:/fam/state@1-2")], "/fam/state")
+    seen = []
+    for k, force in enumerate((10.0, 20.0, 30.0, 40.0)):
+        m = AnchorState()
+        m.tick = k
+        m.normal_force = [force, force]
+        used = freeze.apply(m, 0.5 + 0.5 * k)
+        seen.append((used.tick, used.normal_force[0]))
+    assert seen == [(0, 10.0), (1, 20.0), (2, 20.0), (3, 40.0)]
+
+
+# --------------------------------------------------------------------------- gait restore
+
+
+def test_restored_gait_starts_in_safe_hold_and_resumes_where_it_stopped() -> None:
+    g = GaitStateMachine(ROBOT, GAINS)
+    g.restore(GaitState.CONTRACTING_BPM, 2)
+    assert g.state == GaitState.SAFE_HOLD and g.cycle == 2
+    out = g.step(GaitInputs(fam_force=[250.0, 250.0], bam_force=[250.0, 250.0], stamps=[0.0] * 5), 0.0)
+    assert (out.fam, out.bam, out.dpm, out.bpm, out.drill_on) == (1, 1, 0, 0, False)
+    ok, message = g.resume()
+    assert ok and g.state == GaitState.CONTRACTING_BPM and g.cycle == 2, message
+    with pytest.raises(ValueError, match="not a running state"):
+        GaitStateMachine(ROBOT, GAINS).restore(GaitState.DONE, 0)
+    with pytest.raises(ValueError, match="out of range"):
+        GaitStateMachine(ROBOT, GAINS).restore(GaitState.DRILLING, GAINS.gait.cycles)
+
+
+# --------------------------------------------------------------------------- nodes
+
+
+@pytest.fixture
+def harness() -> Any:
+    h = Harness()
+    yield h
+    h.close()
+
+
+def test_anchor_watchdog_in_sim_time_acts_on_safe_hold(spawn: Callable[..., Any], harness: Harness) -> None:
+    """Real-time mode (no lockstep wait): an activation older than activation_timeout (sim s) is stale."""
+    proc = start(spawn, "anchor_node", "module:=fam", "lockstep:=false", "activation_timeout:=0.1")
+    harness.ready("fam")
+    harness.activation(0, state=Activation.STATE_ELONGATING_BPM, fam=-1)
+    time.sleep(0.2)
+    harness.anchor_state("fam", 1, pos=0.012)
+    cmd = harness.command("fam", 1)
+    assert cmd is not None and cmd.joint_velocity[0] < 0.0, proc.output()  # releasing: retract to 10 mm
+    harness.anchor_state("fam", 30, pos=0.012)  # 0.30 s of sim time after the activation
+    cmd = harness.command("fam", 30)
+    assert cmd is not None and cmd.joint_velocity[0] > 0.0, proc.output()  # SAFE_HOLD: engage
+    assert proc.wait_for_output("gait lost", 5.0)
+    harness.activation(30, state=Activation.STATE_ELONGATING_BPM, fam=-1)
+    time.sleep(0.2)
+    harness.anchor_state("fam", 31, pos=0.012)
+    cmd = harness.command("fam", 31)
+    assert cmd is not None and cmd.joint_velocity[0] < 0.0  # the gait is back
+
+
+def test_injected_nan_command_and_frozen_sensor(spawn: Callable[..., Any], harness: Harness) -> None:
+    proc = start(
+        spawn,
+        "anchor_node",
+        "module:=bam",
+        "lockstep:=false",
+        "faults:=nan:/bam/command@0.05-0.1;freeze:/bam/state@0.15-",
+    )
+    harness.ready("bam")
+    harness.activation(0, bam=1)
+    time.sleep(0.2)
+    harness.anchor_state("bam", 1, force=0.0)
+    cmd = harness.command("bam", 1)
+    assert cmd is not None and all(math.isfinite(v) for v in cmd.joint_velocity), proc.output()
+    harness.anchor_state("bam", 6, force=0.0)  # t = 0.06: inside the NaN window
+    cmd = harness.command("bam", 6)
+    assert cmd is not None and all(math.isnan(v) for v in cmd.joint_velocity)
+    harness.anchor_state("bam", 16, force=0.0)  # t = 0.16: the sensor freezes at 0 N
+    assert harness.command("bam", 16) is not None
+    harness.anchor_state("bam", 17, force=400.0)  # above the target: a live sensor would back off
+    cmd = harness.command("bam", 17)
+    assert cmd is not None and cmd.motor_velocity[0] == pytest.approx(TX.anchor_motor_max_speed)
+
+
+def test_dropped_activation_is_not_waited_for(spawn: Callable[..., Any], harness: Harness) -> None:
+    """Lockstep: the activation of tick 2 is lost (t = 0.02 s); state 3 is answered at once with 1's."""
+    drop = "faults:=drop:/gait/activation=1.0@0.015-0.025"
+    proc = start(spawn, "anchor_node", "module:=fam", "activation_wait:=20.0", drop)
+    harness.ready("fam")
+    harness.activation(0, fam=1)
+    time.sleep(0.2)
+    harness.anchor_state("fam", 0)
+    assert harness.command("fam", 0) is not None, proc.output()
+    harness.anchor_state("fam", 1)
+    assert harness.command("fam", 1) is not None
+    harness.activation(1, state=Activation.STATE_ELONGATING_BPM, fam=-1)
+    harness.anchor_state("fam", 2, pos=0.012)
+    assert harness.command("fam", 2) is not None
+    harness.activation(2, fam=1)  # lost on the way
+    t0 = time.monotonic()
+    harness.anchor_state("fam", 3, pos=0.012)
+    cmd = harness.command("fam", 3, timeout=5.0)
+    assert cmd is not None and time.monotonic() - t0 < 5.0
+    assert cmd.joint_velocity[0] < 0.0  # activation 1 (release), not the lost 2 (engage)
+
+
+def test_restarted_gait_resumes_in_its_state(spawn: Callable[..., Any], harness: Harness) -> None:
+    proc = start(spawn, "gait_node", "resume_state:=ELONGATING_BPM", "resume_cycle:=1", "cycles:=3")
+    assert until(lambda: harness.statuses), proc.output()
+    st = harness.statuses[-1]
+    assert (st.state_name, st.resume_state_name, st.cycle) == ("SAFE_HOLD", "ELONGATING_BPM", 1)
+    for m in ("fam", "bam"):
+        harness.wait_subscribed(harness.pubs[m])
+
+    def tick(k: int) -> None:
+        harness.drill_state(k, 0.0)
+        harness.prop_state("dpm", k, 0.0)
+        harness.prop_state("bpm", k, 0.0)
+        harness.anchor_state("fam", k, force=250.0)
+        harness.anchor_state("bam", k, force=250.0)
+
+    tick(0)
+    assert until(lambda: [a for a in harness.activations if a.tick == 0]), proc.output()
+    assert harness.activations[-1].state == Activation.STATE_SAFE_HOLD
+    assert harness.call("/gait/resume").success
+    tick(1)
+    assert until(lambda: [a for a in harness.activations if a.tick == 1])
+    assert harness.activations[-1].state == Activation.STATE_ELONGATING_BPM
+    assert harness.activations[-1].cycle == 1
+
+
+def test_gait_wall_watchdog_enters_safe_hold(spawn: Callable[..., Any], harness: Harness) -> None:
+    proc = start(spawn, "gait_node", "autostart:=true", "input_wall_timeout:=0.5")
+    assert until(lambda: harness.statuses and harness.statuses[-1].running), proc.output()
+    assert until(lambda: harness.statuses[-1].state_name == "SAFE_HOLD", 10.0), proc.output()
+    assert "no module state" in harness.statuses[-1].reason
+    assert harness.statuses[-1].resume_state_name == "ENGAGING"
