@@ -153,3 +153,15 @@ def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
             except (ProcessLookupError, PermissionError):
                 pass
         session.exitstatus = pytest.ExitCode.TESTS_FAILED
+
+
+@pytest.fixture(scope="session")
+def inprocess_summary() -> dict:
+    """The fault-free 1-cycle mission of the in-process loop (the same computation as the lockstep
+    graph, without middleware): the reference of the end-to-end and fault tests."""
+    from bore_control.config import load_gains
+    from bore_sim.mission.inprocess import run_mission
+    from bore_sim.mission.summary import compute_summary
+
+    res = run_mission(cycles=1)
+    return compute_summary(res.record, holding_force=load_gains().gait.holding_force, cycles_target=1)

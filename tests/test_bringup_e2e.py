@@ -126,16 +126,6 @@ def test_default_mission_bag(default_run: tuple) -> None:
     assert s["ticks"] <= n
 
 
-@pytest.fixture(scope="module")
-def inprocess_summary() -> dict:
-    from bore_control.config import load_gains
-    from bore_sim.mission.inprocess import run_mission
-    from bore_sim.mission.summary import compute_summary
-
-    res = run_mission(cycles=1)
-    return compute_summary(res.record, holding_force=load_gains().gait.holding_force, cycles_target=1)
-
-
 def test_composed_equals_in_process_loop(composed_run: tuple, inprocess_summary: dict) -> None:
     """The graph in one executor and the core loop without middleware: the same computation."""
     _, proc, composed = composed_run

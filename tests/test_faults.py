@@ -248,6 +248,17 @@ def test_restarted_gait_resumes_in_its_state(spawn: Callable[..., Any], harness:
 def test_gait_wall_watchdog_enters_safe_hold(spawn: Callable[..., Any], harness: Harness) -> None:
     proc = start(spawn, "gait_node", "autostart:=true", "input_wall_timeout:=0.5")
     assert until(lambda: harness.statuses and harness.statuses[-1].running), proc.output()
+    time.sleep(1.5)  # no state yet: the simulator has not started, that is not a fault
+    assert harness.statuses[-1].state_name == "ENGAGING", proc.output()
+    for m in ("fam", "bam"):
+        harness.wait_subscribed(harness.pubs[m])
+    harness.drill_state(0, 0.0)
+    harness.prop_state("dpm", 0, 0.0)
+    harness.prop_state("bpm", 0, 0.0)
+    harness.anchor_state("fam", 0)
+    harness.anchor_state("bam", 0)
+    assert until(lambda: [a for a in harness.activations if a.tick == 0]), proc.output()
+    # then nothing for 0.5 s of wall time: the simulator is gone
     assert until(lambda: harness.statuses[-1].state_name == "SAFE_HOLD", 10.0), proc.output()
     assert "no module state" in harness.statuses[-1].reason
     assert harness.statuses[-1].resume_state_name == "ENGAGING"

@@ -149,6 +149,7 @@ class GaitStateMachine:
         self._anchored_since: float | None = None
         self._pending = ""
         self.stale_module = ""
+        self.stale_detail = ""
         self.output = GaitOutput()
         self.refresh_output()
 
@@ -216,7 +217,7 @@ class GaitStateMachine:
         if self.state != GaitState.SAFE_HOLD:
             return False, f"not in SAFE_HOLD ({self.state.name})"
         if self.stale_module:
-            return False, f"inputs stale: /{self.stale_module}/state"
+            return False, f"inputs stale: /{self.stale_module}/state ({self.stale_detail})"
         self._enter(self.resume_state, "resume requested")
         return True, f"resumed: {self.state.name}"
 
@@ -227,6 +228,7 @@ class GaitStateMachine:
         stamps = inputs.stamps
         for i in range(5):
             if stamps[i] < limit:
+                self.stale_detail = f"last state at {stamps[i]:.2f} s, now {now:.2f} s of sim time"
                 return MODULES[i]
         return ""
 

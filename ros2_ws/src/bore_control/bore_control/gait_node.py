@@ -10,6 +10,11 @@ has and the core enters SAFE_HOLD. ``/gait/status`` is published on every transi
 (``cycles``, ``anchoring_force``, ``mission_feed_rate``, ...), ``autostart`` (false),
 ``status_rate`` (10 Hz). States holding NaN or inf are dropped, counted
 (``GaitStatus.dropped_inputs``) and warned about (throttled).
+
+Watchdogs and restart (docs/DESIGN.md, "Faults"): with no module state at all for
+``input_wall_timeout`` wall seconds a running gait enters SAFE_HOLD. ``resume_state`` and
+``resume_cycle`` start a gait that replaces one that died: in SAFE_HOLD, with that many cycles
+done, and ``/gait/resume`` returns to ``resume_state`` (``GaitStatus.resume_state_name``).
 """
 
 from __future__ import annotations
@@ -193,8 +198,11 @@ class GaitStateMachineNode(Node):
         self._arrived(_BAM, msg)
 
     def _on_input_watchdog(self) -> None:
-        """Wall-time watchdog: a running gait with no module state at all (the simulator is gone or
-        stalled) enters SAFE_HOLD; the sim-time check of the core cannot fire without states."""
+        """Wall-time watchdog: a running gait that got module states and then none for
+        ``input_wall_timeout`` (the simulator is gone or stalled) enters SAFE_HOLD; the sim-time
+        check of the core cannot fire without states."""
+        if self.ticks == [-1, -1, -1, -1, -1]:
+            return  # no state yet: the simulator has not started (bringup starts the gait first)
         silent = time.monotonic() - self._last_input_wall
         if silent < self.input_wall_timeout or not self.core.running:
             return

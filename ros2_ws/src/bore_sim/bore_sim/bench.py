@@ -11,6 +11,13 @@ included; start-up is printed apart), real-time factor = sim time / wall time, p
 memory = the sum of the peak RSS (VmHWM) of every process of the mode. The last line is JSON:
 ``{"rtf_graph", "rtf_composed", "rtf_inprocess", "graph_over_inprocess", "rss_mb", ...}``.
 Targets on the 2-core machine: (a) >= 5x, (b) >= 10x, (c) >= 20x, all < 1 GB.
+
+Faults: ``--fault SPEC`` (repeatable), ``--fault-seed``, ``--restart``, ``--command-timeout`` go to
+bringup in the graph and composed modes (kill faults need the graph: in composed mode they are
+refused by bringup). The in-process loop has no messages to lose and no node to kill: with
+faults it is skipped and says so. ``--fault-matrix`` runs the fault-free mission and then each
+fault of :data:`FAULT_MATRIX` alone (graph mode, ``--cycles 1`` unless given) and prints the
+table of issue 7: the invariants (all must be 0) and the advancement against the fault-free run.
 """
 
 from __future__ import annotations
@@ -30,6 +37,23 @@ from bore_sim.mission.processes import child_environment, resolve_executable
 MODES = ("graph", "composed", "inprocess")
 TARGETS = {"graph": 5.0, "composed": 10.0, "inprocess": 20.0}
 RSS_LIMIT_MB = 1024.0
+#: The faults of the issue-7 table, each in the phase where it matters most (1-cycle mission).
+FAULT_MATRIX = (
+    "kill:fam_controller@CONTRACTING_BPM+0.5",  # the FAM is the only anchor
+    "kill:bam_controller@ELONGATING_BPM+0.5",  # the BAM is the only anchor, the BPM pushes on it
+    "kill:bpm_controller@ELONGATING_BPM+1",
+    "kill:dpm_controller@DRILLING+20",
+    "kill:ehm_controller@DRILLING+20",
+    "kill:gait_state_machine@DRILLING+20",
+    "drop:/fam/command=0.1;drop:/bam/command=0.1;drop:/dpm/command=0.1;drop:/bpm/command=0.1;"
+    "drop:/ehm/command=0.1",
+    "drop:/gait/activation=0.1",
+    "delay:/bpm/command=0.05;delay:/dpm/command=0.05",
+    "nan:/dpm/command@20-25",
+    "freeze:/fam/state@96-101",
+)
+#: lockstep wall waits in the fault runs: short, so an outage lasts in sim time too
+FAULT_COMMAND_TIMEOUT = 0.5
 
 
 def mode_command(mode: str, out: Path, extra: list[str]) -> list[str]:
@@ -70,6 +94,79 @@ def run_mode(mode: str, out: Path, extra: list[str], timeout: float, domain_id: 
     return result
 
 
+def _invariant_violations(summary: dict[str, Any]) -> int:
+    inv = summary.get("faults", {}).get("invariants", {})
+    return sum(
+        int(inv.get(k) or 0) for k in ("ticks_without_held_anchor", "missing_ticks", "nonfinite_joint_states")
+    )
+
+
+def fault_matrix(out: Path, cycles: list[str], timeout: float, domain: int) -> int:
+    """Run the fault-free mission and each fault of FAULT_MATRIX alone; print the table."""
+    out.mkdir(parents=True, exist_ok=True)
+    rows: list[dict[str, Any]] = []
+    base_adv: float | None = None
+    cases = [("none", [])] + [
+        (f, [a for spec in f.split(";") for a in ("--fault", spec)]) for f in FAULT_MATRIX
+    ]
+    for i, (name, args) in enumerate(cases):
+        folder = out / f"case{i:02d}"
+        print(f"bench: fault {i}/{len(cases) - 1}: {name} ...", flush=True)
+        extra = [*cycles, "--command-timeout", str(FAULT_COMMAND_TIMEOUT), *args]
+        r = run_mode("graph", folder, extra, timeout, domain)
+        s = json.loads((folder / "summary.json").read_text()) if (folder / "summary.json").exists() else {}
+        adv = s.get("advancement_mm")
+        if name == "none":
+            base_adv = adv
+        f = s.get("faults", {})
+        inv = f.get("invariants", {})
+        events = f.get("events", [])
+        outage = [
+            round(b["sim_time_s"] - a["sim_time_s"], 3)
+            for a, b in zip(events, events[1:], strict=False)
+            if a["event"] == "killed" and b["event"] in ("died", "restarted")
+        ]
+        rows.append(
+            {
+                "fault": name,
+                "exit_code": r["exit_code"],
+                "reached_done": s.get("reached_done"),
+                "violations": _invariant_violations(s) if s else None,
+                "ticks_without_held_anchor": inv.get("ticks_without_held_anchor"),
+                "missing_ticks": inv.get("missing_ticks"),
+                "nonfinite_joint_states": inv.get("nonfinite_joint_states"),
+                "rejected_commands": inv.get("rejected_commands"),
+                "dropped_commands": inv.get("dropped_commands"),
+                "command_timeout_ticks": inv.get("command_timeout_ticks"),
+                "restarts": sum(f.get("restarts", {}).values()),
+                "kills_not_reached": f.get("kills_not_reached"),
+                "advancement_mm": adv,
+                "vs_fault_free_pct": round(100.0 * (adv - base_adv) / base_adv, 2)
+                if adv is not None and base_adv
+                else None,
+                "sim_time_s": s.get("sim_time_s"),
+                "wall_time_s": s.get("mission_wall_time_s"),
+                "first_event_sim_s": events[0]["sim_time_s"] if events else None,
+                "outage_sim_s": outage,
+            }
+        )
+        print("  " + json.dumps(rows[-1]), flush=True)
+    (out / "fault_matrix.json").write_text(json.dumps(rows, indent=2) + "\n")
+    print(
+        "\n| fault | exit | DONE | violations | rejected / dropped / timed-out ticks "
+        "| advancement mm | vs fault-free |"
+    )
+    print("|---|---|---|---|---|---|---|")
+    for row in rows:
+        print(
+            f"| `{row['fault']}` | {row['exit_code']} | {row['reached_done']} | {row['violations']} | "
+            f"{row['rejected_commands']} / {row['dropped_commands']} / {row['command_timeout_ticks']} | "
+            f"{row['advancement_mm']} | {row['vs_fault_free_pct']} % |"
+        )
+    bad = [r for r in rows if r["exit_code"] != 0 or r["violations"] != 0]
+    return 1 if bad else 0
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="bench", description=__doc__.split("\n\n")[0])
     p.add_argument("--out", type=Path, help="folder for the runs (default runs/bench-<timestamp>)")
@@ -79,6 +176,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--cycles", type=int, help="gait cycles (default: the paper's 3)")
     p.add_argument("--timeout", type=float, default=3600.0, help="wall seconds per mode")
     p.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID of the runs (default: picked from the pid)")
+    p.add_argument("--fault", action="append", default=[], metavar="SPEC", help="fault, as bringup's")
+    p.add_argument("--fault-seed", type=int, help="as bringup's")
+    p.add_argument("--restart", choices=("never", "on-failure"), help="as bringup's")
+    p.add_argument("--command-timeout", type=float, help="as bringup's")
+    p.add_argument(
+        "--fault-matrix",
+        action="store_true",
+        help="the fault-free mission, then each fault of the issue-7 table alone (graph mode); "
+        "prints the table",
+    )
     for name, what in (("robot", "robot and soil"), ("gains", "gains"), ("soil", "soil")):
         p.add_argument(f"--{name}-config", type=Path, metavar="FILE", help=f"{what} file, as bringup's")
     args = p.parse_args(argv)
@@ -100,13 +207,31 @@ def main(argv: list[str] | None = None) -> int:
         os.environ.update(env)
     out.mkdir(parents=True, exist_ok=True)
     extra = ["--cycles", str(args.cycles)] if args.cycles is not None else []
+    fault_args: list[str] = []
+    for spec in args.fault:
+        fault_args += ["--fault", spec]
+    if args.fault_seed is not None:
+        fault_args += ["--fault-seed", str(args.fault_seed)]
+    if args.restart is not None:
+        fault_args += ["--restart", args.restart]
+    if args.command_timeout is not None:
+        fault_args += ["--command-timeout", str(args.command_timeout)]
+    if args.fault_matrix:
+        domain = args.domain_id if args.domain_id is not None else 20 + os.getpid() % 80
+        cycles = ["--cycles", str(args.cycles if args.cycles is not None else 1)]
+        return fault_matrix(out, cycles, args.timeout, domain)
     # A domain of its own (unless given): another graph on the machine must not mix with the runs.
     domain = args.domain_id if args.domain_id is not None else 20 + os.getpid() % 80
     results: dict[str, dict[str, Any]] = {}
     print(f"bench: ROS_DOMAIN_ID={domain}, runs in {out}", flush=True)
     for mode in modes:
+        if mode == "inprocess" and args.fault:
+            print("bench: inprocess skipped: fault injection needs the ROS graph (no messages to lose)")
+            continue
         print(f"bench: {mode} ...", flush=True)
-        r = run_mode(mode, out / mode, extra, args.timeout, domain)
+        r = run_mode(
+            mode, out / mode, extra + (fault_args if mode != "inprocess" else []), args.timeout, domain
+        )
         results[mode] = r
         if "rtf" in r:
             ok = (r["rtf"] or 0) >= TARGETS[mode] and (r["rss_mb"] or 0) < RSS_LIMIT_MB

@@ -707,7 +707,7 @@ class Bringup:
         if name != GAIT:
             module = next(m for m in MODULES if controller_name(m) == name)
             self._await_rejoined(module, died_tick)
-        ok, message = self._resume_gait()
+        ok, message = self._resume_gait(10.0 if name == GAIT else 20.0)
         self._event(
             "restarted",
             name,
@@ -716,6 +716,17 @@ class Bringup:
             resumed=ok,
             resume_message=message,
         )
+        if not ok and name == GAIT and self.restarts[name] < self.cfg.max_restarts:
+            # A restarted gait that stays unhealthy (its inputs never become fresh) is replaced again.
+            self.error(f"restarted {name} did not resume within 10 s ({message}): restarting it again")
+            new.signal_group(signal.SIGKILL)
+            self._killed.add(new.pid)
+            try:
+                new.proc.wait(timeout=5.0)
+            except Exception:  # noqa: BLE001, S110 - reaped by the next restart anyway
+                pass
+            self._recover(new, new.poll() if new.poll() is not None else -9)
+            return
         if not ok:
             raise RuntimeError(f"gait did not resume after restarting {name}: {message}")
         self.say(f"{name} rejoined; gait {message}")
@@ -1126,6 +1137,10 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_BAD_PARAMETERS
     os.environ.update(env)  # this process (validate, resolved, composed nodes) and every node started
     problems = cfg.validate()
+    if args.composed and any(f.strip().startswith("kill:") for f in cfg.faults):
+        problems.append("--fault kill:...: needs the nodes in processes (drop --composed)")
+    if args.composed and cfg.restart == "on-failure":
+        problems.append("--restart on-failure: needs the nodes in processes (drop --composed)")
     if problems:
         import shutil
 

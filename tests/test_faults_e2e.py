@@ -1,0 +1,151 @@
+"""End to end, issue 7: the whole graph (every node its own process, lockstep) through a 1-cycle
+mission while every control module and the gait are killed in turn, each in the phase where it
+matters most, and restarted by bringup; at the same time 10 % of every command topic and of
+/gait/activation are lost and the DPM controller sends NaN for 2 s of drilling.
+
+One run (module-scoped) carries all the faults, to keep the suite short; each test checks one
+property of it. Lockstep waits are 0.5 s (``--command-timeout``), so an outage lasts in sim time
+too: the simulator goes on with the dead module's hold command.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from bore_control.config import load_gains
+from bore_control.faults import unit_hash
+from bore_sim.mission.bagio import read_record
+
+pytestmark = pytest.mark.timeout(1800)
+
+GAINS = load_gains()
+DT = 1.0 / GAINS.control_rate
+MODULES = ("ehm", "dpm", "fam", "bpm", "bam")
+# Each module killed in the phase where it matters most, and the gait while drilling.
+KILLS = (
+    "kill:ehm_controller@DRILLING+3",
+    "kill:gait_state_machine@DRILLING+8",
+    "kill:dpm_controller@DRILLING+15",
+    "kill:bam_controller@ELONGATING_BPM+0.5",  # the BAM is the only anchor
+    "kill:bpm_controller@ELONGATING_BPM+1",  # the BPM pushes the robot on the BAM (after the resume)
+    "kill:fam_controller@CONTRACTING_BPM+0.5",  # the FAM is the only anchor
+)
+DROP = 0.1
+NAN_WINDOW = (40.0, 42.0)  # s of sim time, in DRILLING, away from the kills
+LOSSY = (
+    *(f"drop:/{m}/command={DROP}" for m in MODULES),
+    f"drop:/gait/activation={DROP}",
+    f"nan:/dpm/command@{NAN_WINDOW[0]:g}-{NAN_WINDOW[1]:g}",
+)
+SEED = 7
+
+
+@pytest.fixture(scope="module")
+def fault_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subprocess.CompletedProcess, dict]:
+    out = tmp_path_factory.mktemp("faults") / "run"
+    args = [sys.executable, "-m", "bore_sim.bringup", "--out", str(out), "--cycles", "1", "--no-plots"]
+    args += ["--quiet", "--command-timeout", "0.5", "--fault-seed", str(SEED), "--max-wall-time", "1200"]
+    for f in (*KILLS, *LOSSY):
+        args += ["--fault", f]
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    proc = subprocess.run(args, env=env, capture_output=True, text=True, timeout=1500)
+    detail = f"stdout:\n{proc.stdout[-3000:]}\nstderr:\n{proc.stderr[-4000:]}"
+    assert (out / "summary.json").exists(), detail
+    return out, proc, json.loads((out / "summary.json").read_text())
+
+
+def _events(summary: dict, kind: str) -> dict[str, dict]:
+    return {e["node"]: e for e in summary["faults"]["events"] if e["event"] == kind}
+
+
+def test_every_module_and_the_gait_killed_in_turn_the_mission_completes(
+    fault_run: tuple, inprocess_summary: dict
+) -> None:
+    _out, proc, s = fault_run
+    assert proc.returncode == 0, proc.stderr[-4000:]
+    assert s["reached_done"] and s["cycles_completed"] == 1
+    faults = s["faults"]
+    assert faults["kills_not_reached"] == [], faults["events"]
+    killed = set(_events(s, "killed"))
+    assert killed == {f.split(":")[1].split("@")[0] for f in KILLS}
+    assert faults["restarts"] == {name: 1 for name in killed}
+    restarted = _events(s, "restarted")
+    assert set(restarted) == killed and all(e["resumed"] for e in restarted.values()), restarted
+    # advancement within 10 % of the fault-free mission
+    ref = inprocess_summary["advancement_mm"]
+    assert abs(s["advancement_mm"] - ref) <= 0.1 * ref, (s["advancement_mm"], ref)
+
+
+def test_invariants_hold_through_every_fault(fault_run: tuple) -> None:
+    _out, _proc, s = fault_run
+    inv = s["faults"]["invariants"]
+    assert inv["ticks_without_held_anchor"] == 0 and s["anchor_held_every_tick"]
+    assert inv["missing_ticks"] == 0  # the bag covers the whole run, outages included
+    assert inv["nonfinite_joint_states"] == 0
+    assert s["body_wall_contact_ticks"] == 0
+
+
+def test_outages_last_in_sim_time(fault_run: tuple) -> None:
+    """The world did not wait for the restarts: the dead module was on hold for a while."""
+    _out, _proc, s = fault_run
+    killed, restarted = _events(s, "killed"), _events(s, "restarted")
+    outages = {n: restarted[n]["sim_time_s"] - killed[n]["sim_time_s"] for n in killed}
+    assert all(o > 0.0 for o in outages.values()), outages
+    assert max(outages.values()) >= 0.1, outages
+
+
+def test_gait_restarted_resumes_where_it_stopped(fault_run: tuple) -> None:
+    _out, _proc, s = fault_run
+    died = _events(s, "died")["gait_state_machine"]
+    back = _events(s, "restarted")["gait_state_machine"]
+    assert died["gait_state"] == "DRILLING" and died["cycle"] == 0
+    assert back["resume_message"] == "resumed: DRILLING", back
+
+
+def test_controllers_hold_while_the_gait_is_dead(fault_run: tuple) -> None:
+    """Between the gait's death and its return: both anchors keep their force, the PMs stop."""
+    out, _proc, s = fault_run
+    died = _events(s, "killed")["gait_state_machine"]["tick"]
+    back = _events(s, "restarted")["gait_state_machine"]["tick"]
+    rec = read_record(out / "bag", DT)
+    window = (rec.tick >= died) & (rec.tick <= back)
+    assert window.sum() >= 10, (died, back)
+    for a in ("fam", "bam"):
+        f = rec.anchors[a].normal_force[window]
+        assert f.min() >= GAINS.gait.holding_force, (a, f.min())
+    # once the controllers act on SAFE_HOLD the PMs stand still (a few ticks at the start may
+    # still use the last activation, within activation_timeout)
+    late = window & (rec.tick >= died + round(0.3 / DT))
+    for m in ("dpm", "bpm"):
+        x = rec.propulsion[m].position[late]
+        if x.size:
+            assert np.ptp(x) < 2e-5, (m, np.ptp(x))
+
+
+def test_ten_percent_of_commands_lost_are_counted(fault_run: tuple) -> None:
+    _out, _proc, s = fault_run
+    inv = s["faults"]["invariants"]
+    n = inv["recorded_ticks"]
+    assert 0.07 * 5 * n < inv["dropped_commands"] < 0.13 * 5 * n, (inv["dropped_commands"], n)
+
+
+def test_nan_commands_never_reach_the_physics_and_the_module_holds(fault_run: tuple) -> None:
+    out, _proc, s = fault_run
+    inv = s["faults"]["invariants"]
+    k0, k1 = round(NAN_WINDOW[0] / DT), round(NAN_WINDOW[1] / DT)
+    # every NaN command of the window was rejected, except the ones the drop fault took first
+    lost = sum(unit_hash(SEED, "/dpm/command", k) < DROP for k in range(k0, k1))
+    timed_out = inv["command_timeout_ticks"]
+    assert k1 - k0 - lost - timed_out <= inv["rejected_commands"] <= k1 - k0 - lost, inv
+    assert inv["nonfinite_joint_states"] == 0
+    rec = read_record(out / "bag", DT)
+    window = (rec.tick >= k0 + 1) & (rec.tick < k1)
+    x = rec.propulsion["dpm"].position[window]
+    # drilling feeds the DPM at 0.2 mm/s: 0.4 mm in the window without the fault; held: still
+    assert np.ptp(x) < 2e-5, np.ptp(x)
