@@ -85,6 +85,11 @@ def lean_node(node: Node) -> None:
         pub.event_handlers = []
 
 
+def seconds_range(hi: float = 3600.0) -> dict:
+    """Parameter range (0, hi] of a timeout or a wait, in seconds."""
+    return {"lo": 0.0, "hi": hi, "lo_open": True, "hi_open": False}
+
+
 class ConfigurationError(ValueError):
     """A node parameter is of the wrong type or out of range (the message names both)."""
 
@@ -332,7 +337,7 @@ class LockstepController(Node):
             "activation_wait",
             0.5,
             "wall seconds to wait for the activation of tick k-1",
-            meta={"lo": 0.0, "hi": 60.0, "lo_open": True, "hi_open": False},
+            meta=seconds_range(60.0),
         )
         self.lockstep = declare(self, "lockstep", True, "lockstep protocol (false: simulator real-time mode)")
         self.activation_timeout = declare(
@@ -340,14 +345,14 @@ class LockstepController(Node):
             "activation_timeout",
             0.25,
             "sim s: an activation older than this (against the state's stamp) means the gait is lost",
-            meta={"lo": 0.0, "hi": 3600.0, "lo_open": True, "hi_open": False},
+            meta=seconds_range(),
         )
         self.state_timeout = declare(
             self,
             "state_timeout",
             2.0,
             "wall s without a module state before the hold command is sent (simulator lost)",
-            meta={"lo": 0.0, "hi": 3600.0, "lo_open": True, "hi_open": False},
+            meta=seconds_range(),
         )
         fault_text = declare(self, "faults", "", "injected faults, ';'-separated (bore_control.faults)")
         seed = declare(

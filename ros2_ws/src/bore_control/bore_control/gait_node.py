@@ -38,6 +38,7 @@ from bore_control._node_common import (
     no_pub_events,
     no_sub_events,
     run,
+    seconds_range,
     steady_clock,
 )
 from bore_control.config import load_gains, load_robot_params, with_overrides
@@ -72,7 +73,7 @@ class GaitStateMachineNode(Node):
             "input_wall_timeout",
             2.0,
             "wall s without any module state before a running gait enters SAFE_HOLD (simulator lost)",
-            meta={"lo": 0.0, "hi": 3600.0, "lo_open": True, "hi_open": False},
+            meta=seconds_range(),
         )
         running = tuple(s.name for s in RUNNING_STATES)
         resume_state = declare(
