@@ -262,3 +262,34 @@ def test_gait_wall_watchdog_enters_safe_hold(spawn: Callable[..., Any], harness:
     assert until(lambda: harness.statuses[-1].state_name == "SAFE_HOLD", 10.0), proc.output()
     assert "no module state" in harness.statuses[-1].reason
     assert harness.statuses[-1].resume_state_name == "ENGAGING"
+
+
+def test_gait_recovers_from_a_module_that_lagged(spawn: Callable[..., Any], harness: Harness) -> None:
+    """A module whose states stopped for longer than stale_timeout puts the gait in SAFE_HOLD; once
+    they come again, even each one just after the others' (the gait then steps without waiting for
+    it), its inputs are fresh again and /gait/resume succeeds (a restarted gait hit this)."""
+    proc = start(spawn, "gait_node", "autostart:=true")
+    for m in ("ehm", "dpm", "fam", "bpm", "bam"):
+        harness.wait_subscribed(harness.pubs[m])
+    assert until(lambda: harness.statuses and harness.statuses[-1].running), proc.output()
+
+    def tick(k: int, with_dpm: bool = True) -> None:
+        harness.drill_state(k, 0.0)
+        harness.prop_state("bpm", k, 0.0)
+        harness.anchor_state("fam", k, force=250.0)
+        harness.anchor_state("bam", k, force=250.0)
+        if with_dpm:
+            harness.prop_state("dpm", k, 0.0)  # last: it arrives after the others
+
+    tick(0)
+    stale_ticks = round(GAINS.gait.stale_timeout * GAINS.control_rate) + 10
+    for k in range(1, stale_ticks):
+        tick(k, with_dpm=False)
+    assert until(lambda: harness.statuses[-1].state_name == "SAFE_HOLD", 10.0), proc.output()
+    assert "stale input: /dpm/state" in harness.statuses[-1].reason
+    for k in range(stale_ticks, stale_ticks + 20):
+        tick(k)
+        time.sleep(0.01)
+    assert until(lambda: harness.activations and harness.activations[-1].tick == stale_ticks + 19)
+    resp = harness.call("/gait/resume")
+    assert resp.success, resp.message

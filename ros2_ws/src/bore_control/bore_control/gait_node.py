@@ -223,7 +223,15 @@ class GaitStateMachineNode(Node):
         tick = msg.tick
         self._last_input_wall = time.monotonic()
         if tick <= self.last_tick:
-            return  # old or duplicate
+            # Old or duplicate. But a module that lagged made the gait step without it (below); its
+            # state of a tick already stepped is still its newest news: apply it if it is newer than
+            # what the inputs hold, or the module stays stale for good (each later state would again
+            # arrive just after the step it missed).
+            st = msg.header.stamp
+            t = st.sec + st.nanosec * 1e-9
+            if t > self.inputs.stamps[index]:
+                self._apply_row([msg if i == index else None for i in range(5)])
+            return
         row = self._stage.get(tick)
         if row is None:
             row = self._stage[tick] = [None, None, None, None, None]

@@ -121,10 +121,12 @@ def fault_matrix(out: Path, cycles: list[str], timeout: float, domain: int) -> i
         f = s.get("faults", {})
         inv = f.get("invariants", {})
         events = f.get("events", [])
+        # sim seconds from each kill to the resumed gait (the world went on meanwhile)
+        killed_at = {e["node"]: e["sim_time_s"] for e in events if e["event"] == "killed"}
         outage = [
-            round(b["sim_time_s"] - a["sim_time_s"], 3)
-            for a, b in zip(events, events[1:], strict=False)
-            if a["event"] == "killed" and b["event"] in ("died", "restarted")
+            round(e["sim_time_s"] - killed_at[e["node"]], 3)
+            for e in events
+            if e["event"] == "restarted" and e["node"] in killed_at
         ]
         rows.append(
             {
