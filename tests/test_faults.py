@@ -293,3 +293,25 @@ def test_gait_recovers_from_a_module_that_lagged(spawn: Callable[..., Any], harn
     assert until(lambda: harness.activations and harness.activations[-1].tick == stale_ticks + 19)
     resp = harness.call("/gait/resume")
     assert resp.success, resp.message
+
+
+def test_frozen_state_is_detected_and_the_anchor_holds(spawn: Callable[..., Any], harness: Harness) -> None:
+    """A state repeated bit for bit while the pads are driven is a stuck sensor: hold until it changes."""
+    proc = start(spawn, "anchor_node", "module:=fam", "lockstep:=false", "frozen_state_ticks:=10")
+    harness.ready("fam")
+    harness.activation(0, fam=1)
+    time.sleep(0.2)
+    for k in range(1, 11):  # the same reading (no contact) while driving the pads out
+        harness.anchor_state("fam", k, force=0.0, pos=0.012)
+        cmd = harness.command("fam", k)
+        assert cmd is not None and cmd.motor_velocity[0] == pytest.approx(TX.anchor_motor_max_speed)
+    harness.anchor_state("fam", 11, force=0.0, pos=0.012)
+    cmd = harness.command("fam", 11)
+    assert cmd is not None and list(cmd.joint_velocity) == [0.0, 0.0], proc.output()
+    assert proc.wait_for_output("sensor frozen", 5.0)
+    harness.anchor_state("fam", 12, force=0.0, pos=0.012)  # still frozen: still holding
+    cmd = harness.command("fam", 12)
+    assert cmd is not None and list(cmd.joint_velocity) == [0.0, 0.0]
+    harness.anchor_state("fam", 13, force=0.0, pos=0.0121)  # it moves again: control resumes
+    cmd = harness.command("fam", 13)
+    assert cmd is not None and cmd.motor_velocity[0] > 0.0

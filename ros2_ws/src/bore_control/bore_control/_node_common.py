@@ -354,6 +354,14 @@ class LockstepController(Node):
             "wall s without a module state before the hold command is sent (simulator lost)",
             meta=seconds_range(),
         )
+        self.frozen_limit = declare(
+            self,
+            "frozen_state_ticks",
+            25,
+            "ticks of a bit-identical state while commanding motion before the state counts as frozen "
+            "(a stuck sensor: hold until it changes; 0: off)",
+            meta={"lo": 0, "hi": 1000000},
+        )
         fault_text = declare(self, "faults", "", "injected faults, ';'-separated (bore_control.faults)")
         seed = declare(
             self, "fault_seed", 0, "seed of the dropped-message choice", meta={"lo": 0, "hi": 2**31 - 1}
@@ -375,6 +383,10 @@ class LockstepController(Node):
         self._gait_lost = False
         self._safe = self._safe_activation(Activation)
         self._was_lost = False
+        self._last_signature: Any = None
+        self._same_ticks = 0
+        self._frozen = False
+        self.frozen_detections = 0
         self._pending: Any = None
         self._cmd = VelocityCommand()
         self._cmd.module = module
@@ -470,6 +482,11 @@ class LockstepController(Node):
 
     def state_finite(self, msg: Any) -> bool:
         raise NotImplementedError
+
+    def state_signature(self, msg: Any) -> tuple[float, ...] | None:
+        """The measured values a live sensor never repeats bit for bit while the module moves
+        (None: no frozen-state check for this module)."""
+        return None
 
     def compute(self, msg: Any, activation: Any) -> None:
         """Fill ``self._cmd.joint_velocity`` and ``motor_velocity`` (activation None = HOLD)."""
@@ -602,8 +619,39 @@ class LockstepController(Node):
         return act
 
     def _answer(self, msg: Any) -> None:
-        self.compute(msg, self._select(msg))
+        if self.frozen_limit and self._state_frozen(msg):
+            self.hold()
+        else:
+            self.compute(msg, self._select(msg))
         self._publish(msg)
+
+    def _state_frozen(self, msg: Any) -> bool:
+        """Stuck-sensor watchdog: the state repeated bit for bit for ``frozen_state_ticks`` ticks
+        while the last command moved the module. Then hold until the state changes again: acting on
+        a frozen force reading, an anchor would squeeze on up to its actuator's limit."""
+        signature = self.state_signature(msg)
+        if signature is None:
+            return False
+        same = signature == self._last_signature
+        self._last_signature = signature
+        if self._frozen:
+            if same:
+                return True
+            self._frozen = False
+            self._same_ticks = 0
+            self.get_logger().info(f"tick {msg.tick}: /{self.module}/state changes again: control resumed")
+            return False
+        moving = any(abs(v) > 1e-9 for v in self._cmd.motor_velocity)
+        self._same_ticks = self._same_ticks + 1 if same and moving else 0
+        if self._same_ticks < self.frozen_limit:
+            return False
+        self._frozen = True
+        self.frozen_detections += 1
+        self.get_logger().warn(
+            f"tick {msg.tick}: /{self.module}/state unchanged for {self._same_ticks} ticks while commanding "
+            f"motion: sensor frozen, holding until it changes ({self.frozen_detections} so far)"
+        )
+        return True
 
     def _publish(self, msg: Any) -> None:
         cmd = self._cmd

@@ -55,6 +55,11 @@ class AnchorControllerNode(LockstepController):
         f0, f1 = msg.normal_force
         return math.isfinite(p0 + p1 + f0 + f1)
 
+    def state_signature(self, msg: AnchorState) -> tuple[float, ...]:
+        p0, p1 = msg.pad_position
+        f0, f1 = msg.normal_force
+        return (p0, p1, f0, f1)
+
     def compute(self, msg: AnchorState, activation: Any) -> None:
         act = 0 if activation is None else getattr(activation, self._attr)
         pos = self._pos

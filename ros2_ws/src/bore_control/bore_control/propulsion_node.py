@@ -60,6 +60,9 @@ class PropulsionControllerNode(LockstepController):
     def state_finite(self, msg: PropulsionState) -> bool:
         return math.isfinite(msg.position)
 
+    def state_signature(self, msg: PropulsionState) -> tuple[float, ...]:
+        return (msg.position, msg.velocity, msg.actuator_force)
+
     def compute(self, msg: PropulsionState, activation: Any) -> None:
         law = self.law
         if activation is None:
