@@ -199,8 +199,10 @@ def compute_summary(
 
 
 def comparable(summary: dict[str, Any]) -> dict[str, Any]:
-    """The summary without machine-dependent figures (wall times, memory), for run-to-run comparison."""
-    return {k: v for k, v in summary.items() if k not in WALL_KEYS and k != "run"}
+    """The summary without machine-dependent figures (wall times, memory) and without what only a
+    graph run has (``run``; ``faults``: injected faults, events with wall times, bag checks), for
+    run-to-run comparison."""
+    return {k: v for k, v in summary.items() if k not in WALL_KEYS and k not in ("run", "faults")}
 
 
 def format_table(summary: dict[str, Any]) -> str:
@@ -241,6 +243,21 @@ def format_table(summary: dict[str, Any]) -> str:
     row("command timeouts", summary.get("command_timeouts"))
     peak = summary.get("peak_pad_force_n", {})
     row("peak pad force", ", ".join(f"{k} {v} N" for k, v in peak.items()))
+    faults = summary.get("faults") or {}
+    if faults.get("injected") or faults.get("events"):
+        inv = faults.get("invariants", {})
+        row("faults injected", "; ".join(faults.get("injected", [])) or "none")
+        restarts = faults.get("restarts", {})
+        row("node restarts", ", ".join(f"{k} {v}" for k, v in restarts.items()) or "none")
+        row(
+            "invariant violations",
+            f"no held anchor {inv.get('ticks_without_held_anchor')}, missing ticks "
+            f"{inv.get('missing_ticks')}, non-finite joint states {inv.get('nonfinite_joint_states')}",
+        )
+        row(
+            "commands rejected / dropped",
+            f"{inv.get('rejected_commands')} / {inv.get('dropped_commands')}",
+        )
     lines.append("  " + "-" * 70)
     lines.append(
         f"  {'state':<18} {'time s':>9} {'FAM slip mm':>12} {'BAM slip mm':>12} {'slipping ticks F/B':>19}"
