@@ -165,3 +165,20 @@ def inprocess_summary() -> dict:
 
     res = run_mission(cycles=1)
     return compute_summary(res.record, holding_force=load_gains().gait.holding_force, cycles_target=1)
+
+
+def ros_init() -> None:
+    """rclpy.init() of the default context, also after it was shut down without being reset.
+
+    rclpy's signal handler shuts the default context down but leaves it in place, after which
+    ``rclpy.init()`` raises "Context.init() must only be called once" for every later test module
+    of the session (seen in a full run); a fresh default context is taken then.
+    """
+    import rclpy
+    from rclpy.utilities import get_default_context
+
+    try:
+        rclpy.init()
+    except RuntimeError:
+        get_default_context(shutting_down=True)  # drop the spent context; the next call makes a new one
+        rclpy.init()

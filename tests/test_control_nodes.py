@@ -15,6 +15,7 @@ rclpy = pytest.importorskip("rclpy")
 from bore_control._node_common import LATCHED_QOS, STATE_QOS  # noqa: E402
 from bore_control.config import load_gains, load_robot_params  # noqa: E402
 from bore_msgs.msg import Activation, AnchorState, DrillState, GaitStatus, PropulsionState, VelocityCommand  # noqa: E402
+from conftest import ros_init  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
@@ -39,7 +40,7 @@ class Harness:
 
     def __init__(self) -> None:
         if not rclpy.ok():
-            rclpy.init()
+            ros_init()
         self.node = rclpy.create_node(f"test_harness_{id(self)}")
         self.commands: dict[str, list[VelocityCommand]] = {m: [] for m in ("ehm", "dpm", "fam", "bpm", "bam")}
         self.activations: list[Activation] = []

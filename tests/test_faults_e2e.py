@@ -61,7 +61,12 @@ def fault_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subproces
 
 
 def _events(summary: dict, kind: str) -> dict[str, dict]:
-    return {e["node"]: e for e in summary["faults"]["events"] if e["event"] == kind}
+    """The first event of ``kind`` of each node."""
+    out: dict[str, dict] = {}
+    for e in summary["faults"]["events"]:
+        if e["event"] == kind:
+            out.setdefault(e["node"], e)
+    return out
 
 
 def test_every_module_and_the_gait_killed_in_turn_the_mission_completes(
@@ -74,9 +79,12 @@ def test_every_module_and_the_gait_killed_in_turn_the_mission_completes(
     assert faults["kills_not_reached"] == [], faults["events"]
     killed = set(_events(s, "killed"))
     assert killed == {f.split(":")[1].split("@")[0] for f in KILLS}
-    assert faults["restarts"] == {name: 1 for name in killed}
-    restarted = _events(s, "restarted")
-    assert set(restarted) == killed and all(e["resumed"] for e in restarted.values()), restarted
+    # one restart each; a restarted gait that never got discovered may be replaced once more
+    restarts = dict(faults["restarts"])
+    assert 1 <= restarts.pop("gait_state_machine", 0) <= 2, faults["restarts"]
+    assert restarts == {name: 1 for name in killed if name != "gait_state_machine"}
+    resumed = {e["node"] for e in faults["events"] if e["event"] == "restarted" and e["resumed"]}
+    assert resumed == killed, faults["events"]
     # advancement within 10 % of the fault-free mission
     ref = inprocess_summary["advancement_mm"]
     assert abs(s["advancement_mm"] - ref) <= 0.1 * ref, (s["advancement_mm"], ref)
@@ -94,7 +102,8 @@ def test_invariants_hold_through_every_fault(fault_run: tuple) -> None:
 def test_outages_last_in_sim_time(fault_run: tuple) -> None:
     """The world did not wait for the restarts: the dead module was on hold for a while."""
     _out, _proc, s = fault_run
-    killed, restarted = _events(s, "killed"), _events(s, "restarted")
+    killed = _events(s, "killed")
+    restarted = {e["node"]: e for e in s["faults"]["events"] if e["event"] == "restarted" and e["resumed"]}
     outages = {n: restarted[n]["sim_time_s"] - killed[n]["sim_time_s"] for n in killed}
     assert all(o > 0.0 for o in outages.values()), outages
     assert max(outages.values()) >= 0.1, outages
@@ -103,16 +112,18 @@ def test_outages_last_in_sim_time(fault_run: tuple) -> None:
 def test_gait_restarted_resumes_where_it_stopped(fault_run: tuple) -> None:
     _out, _proc, s = fault_run
     died = _events(s, "died")["gait_state_machine"]
-    back = _events(s, "restarted")["gait_state_machine"]
+    events = s["faults"]["events"]
+    back = [e for e in events if e["event"] == "restarted" and e["node"] == "gait_state_machine"]
     assert died["gait_state"] == "DRILLING" and died["cycle"] == 0
-    assert back["resume_message"] == "resumed: DRILLING", back
+    assert back[-1]["resumed"] and back[-1]["resume_message"] == "resumed: DRILLING", back
 
 
 def test_controllers_hold_while_the_gait_is_dead(fault_run: tuple) -> None:
     """Between the gait's death and its return: both anchors keep their force, the PMs stop."""
     out, _proc, s = fault_run
     died = _events(s, "killed")["gait_state_machine"]["tick"]
-    back = _events(s, "restarted")["gait_state_machine"]["tick"]
+    back = [e for e in s["faults"]["events"] if e["event"] == "restarted" and e["resumed"]]
+    back = next(e["tick"] for e in back if e["node"] == "gait_state_machine")
     rec = read_record(out / "bag", DT)
     window = (rec.tick >= died) & (rec.tick <= back)
     assert window.sum() >= 10, (died, back)

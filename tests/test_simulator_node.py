@@ -15,6 +15,7 @@ from bore_control._node_common import STATE_QOS  # noqa: E402
 from bore_control.config import load_gains  # noqa: E402
 from bore_msgs.msg import DrillState, SimStatus, VelocityCommand  # noqa: E402
 from bore_sim.world import MODULE_JOINTS  # noqa: E402
+from conftest import ros_init  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
@@ -25,7 +26,7 @@ def ros():
     # Another test module of the same pytest process may hold the default context already.
     started_here = not rclpy.ok()
     if started_here:
-        rclpy.init()
+        ros_init()
     yield
     if started_here:
         rclpy.try_shutdown()

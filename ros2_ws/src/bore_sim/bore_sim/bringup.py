@@ -707,7 +707,10 @@ class Bringup:
         if name != GAIT:
             module = next(m for m in MODULES if controller_name(m) == name)
             self._await_rejoined(module, died_tick)
-        ok, message = self._resume_gait(10.0 if name == GAIT else 20.0)
+        # A restarted gait gets longer: a participant that replaces a SIGKILLed one was once not
+        # discovered for over 20 s on a loaded machine (dead participants live on for the 10 s lease;
+        # Fast DDS has open issues on shared memory after a kill -9), then it is replaced again.
+        ok, message = self._resume_gait(25.0 if name == GAIT else 20.0)
         self._event(
             "restarted",
             name,
@@ -718,7 +721,7 @@ class Bringup:
         )
         if not ok and name == GAIT and self.restarts[name] < self.cfg.max_restarts:
             # A restarted gait that stays unhealthy (its inputs never become fresh) is replaced again.
-            self.error(f"restarted {name} did not resume within 10 s ({message}): restarting it again")
+            self.error(f"restarted {name} did not resume within 25 s ({message}): restarting it again")
             new.signal_group(signal.SIGKILL)
             self._killed.add(new.pid)
             try:
