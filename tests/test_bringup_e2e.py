@@ -117,9 +117,11 @@ def test_default_mission_bag(default_run: tuple) -> None:
     assert int(rec.tick[0]) == 0 and rec.n == n
     for topic in (*STATE_TOPICS, "/joint_states", "/sim/status"):
         assert abs(counts[topic] - n) <= 1, (topic, counts[topic], n)
-    # Every tick but possibly the last (stopped mid-tick) was answered by every controller.
+    # Every tick but possibly the last was answered by every controller. The simulator publishes the
+    # states of a tick before /sim/module_positions, so a stop between the two leaves some controllers
+    # with an answer to a tick whose positions were never published (n + 1, seen in a clean-clone run).
     for m in ("ehm", "dpm", "fam", "bpm", "bam"):
-        assert n - 1 <= counts[f"/{m}/command"] <= n
+        assert n - 1 <= counts[f"/{m}/command"] <= n + 1
     # The gait steps once per tick (plus nothing else on /gait/activation but a pause).
     assert n - 2 <= counts["/gait/activation"] <= n + 1
     assert counts["/clock"] >= 0.99 * n  # best effort by design

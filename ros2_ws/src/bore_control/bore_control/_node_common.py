@@ -463,13 +463,18 @@ class LockstepController(Node):
         if silent < self.state_timeout or self.commands_sent == 0:
             return
         self.state_timeouts += 1
+        # Real time: the simulator applies the latest command, so the hold command is what it must
+        # see. Lockstep: it applies nothing without a state of its own tick (and gives its own hold
+        # command on a timeout), so a repeated tick would only add a duplicate to the record.
+        action = "sent the hold command" if not self.lockstep else "nothing to command in lockstep"
         self.get_logger().warn(
-            f"no /{self.module}/state for {silent:.1f} s (wall): simulator lost, sent the hold command "
+            f"no /{self.module}/state for {silent:.1f} s (wall): simulator lost, {action} "
             f"({self.state_timeouts} times so far)",
             throttle_duration_sec=WARN_THROTTLE,
         )
-        self.hold()
-        self._pub.publish(self._cmd)
+        if not self.lockstep:
+            self.hold()
+            self._pub.publish(self._cmd)
         self._last_state_wall = time.monotonic()  # once per state_timeout, not at every check
 
     # ---------------------------------------------------------------- subclass interface
