@@ -156,22 +156,28 @@ def harness() -> Any:
 
 def test_anchor_watchdog_in_sim_time_acts_on_safe_hold(spawn: Callable[..., Any], harness: Harness) -> None:
     """Real-time mode (no lockstep wait): an activation older than activation_timeout (sim s) is stale."""
-    proc = start(spawn, "anchor_node", "module:=fam", "lockstep:=false", "activation_timeout:=0.1")
+    proc = start(spawn, "anchor_node", "module:=fam", "lockstep:=false", "activation_timeout:=1.0")
     harness.ready("fam")
+
+    def first_release(k0: int) -> int:
+        """States from tick k0 on until one is answered with the release (the activation arrived)."""
+        for k in range(k0, k0 + 50):  # 0.5 s of sim time, < activation_timeout
+            harness.anchor_state("fam", k, pos=0.012)
+            cmd = harness.command("fam", k)
+            assert cmd is not None, proc.output()
+            if cmd.joint_velocity[0] < 0.0:  # releasing: retract to 10 mm
+                return k
+            time.sleep(0.1)
+        raise AssertionError(f"the release activation never took effect\n{proc.output()}")
+
     harness.activation(0, state=Activation.STATE_ELONGATING_BPM, fam=-1)
-    time.sleep(0.2)
-    harness.anchor_state("fam", 1, pos=0.012)
-    cmd = harness.command("fam", 1)
-    assert cmd is not None and cmd.joint_velocity[0] < 0.0, proc.output()  # releasing: retract to 10 mm
-    harness.anchor_state("fam", 30, pos=0.012)  # 0.30 s of sim time after the activation
-    cmd = harness.command("fam", 30)
+    first_release(1)
+    harness.anchor_state("fam", 200, pos=0.012)  # 2 s of sim time after the activation
+    cmd = harness.command("fam", 200)
     assert cmd is not None and cmd.joint_velocity[0] > 0.0, proc.output()  # SAFE_HOLD: engage
     assert proc.wait_for_output("gait lost", 5.0)
-    harness.activation(30, state=Activation.STATE_ELONGATING_BPM, fam=-1)
-    time.sleep(0.2)
-    harness.anchor_state("fam", 31, pos=0.012)
-    cmd = harness.command("fam", 31)
-    assert cmd is not None and cmd.joint_velocity[0] < 0.0  # the gait is back
+    harness.activation(200, state=Activation.STATE_ELONGATING_BPM, fam=-1)
+    first_release(201)  # the gait is back
 
 
 def test_injected_nan_command_and_frozen_sensor(spawn: Callable[..., Any], harness: Harness) -> None:
@@ -300,18 +306,28 @@ def test_frozen_state_is_detected_and_the_anchor_holds(spawn: Callable[..., Any]
     proc = start(spawn, "anchor_node", "module:=fam", "lockstep:=false", "frozen_state_ticks:=10")
     harness.ready("fam")
     harness.activation(0, fam=1)
-    time.sleep(0.2)
-    for k in range(1, 11):  # the same reading (no contact) while driving the pads out
+    k = 1
+    while True:  # a live, moving reading until the engage activation takes effect
+        harness.anchor_state("fam", k, force=0.0, pos=0.005 + 1e-5 * k)
+        cmd = harness.command("fam", k)
+        assert cmd is not None and k < 50, proc.output()
+        k += 1
+        if cmd.motor_velocity[0] == pytest.approx(TX.anchor_motor_max_speed):
+            break
+        time.sleep(0.1)
+    start_tick = k
+    for k in range(start_tick, start_tick + 10):  # then the same reading (no contact), pads driven out
         harness.anchor_state("fam", k, force=0.0, pos=0.012)
         cmd = harness.command("fam", k)
         assert cmd is not None and cmd.motor_velocity[0] == pytest.approx(TX.anchor_motor_max_speed)
-    harness.anchor_state("fam", 11, force=0.0, pos=0.012)
-    cmd = harness.command("fam", 11)
+    k = start_tick + 10
+    harness.anchor_state("fam", k, force=0.0, pos=0.012)
+    cmd = harness.command("fam", k)
     assert cmd is not None and list(cmd.joint_velocity) == [0.0, 0.0], proc.output()
     assert proc.wait_for_output("sensor frozen", 5.0)
-    harness.anchor_state("fam", 12, force=0.0, pos=0.012)  # still frozen: still holding
-    cmd = harness.command("fam", 12)
+    harness.anchor_state("fam", k + 1, force=0.0, pos=0.012)  # still frozen: still holding
+    cmd = harness.command("fam", k + 1)
     assert cmd is not None and list(cmd.joint_velocity) == [0.0, 0.0]
-    harness.anchor_state("fam", 13, force=0.0, pos=0.0121)  # it moves again: control resumes
-    cmd = harness.command("fam", 13)
+    harness.anchor_state("fam", k + 2, force=0.0, pos=0.0121)  # it moves again: control resumes
+    cmd = harness.command("fam", k + 2)
     assert cmd is not None and cmd.motor_velocity[0] > 0.0

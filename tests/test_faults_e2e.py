@@ -115,7 +115,9 @@ def test_gait_restarted_resumes_where_it_stopped(fault_run: tuple) -> None:
     events = s["faults"]["events"]
     back = [e for e in events if e["event"] == "restarted" and e["node"] == "gait_state_machine"]
     assert died["gait_state"] == "DRILLING" and died["cycle"] == 0
-    assert back[-1]["resumed"] and back[-1]["resume_message"] == "resumed: DRILLING", back
+    # "resumed: DRILLING", or "not in SAFE_HOLD (DRILLING)" when an earlier request that timed out
+    # on the way (the new participant was still being discovered) had resumed it already
+    assert back[-1]["resumed"] and back[-1]["resume_message"].rstrip(")").endswith("DRILLING"), back
 
 
 def test_controllers_hold_while_the_gait_is_dead(fault_run: tuple) -> None:
