@@ -154,7 +154,7 @@ class MissionConfig:
     def restart_policy(self) -> str:
         if self.restart is not None:
             return self.restart
-        return "on-failure" if any(f.strip().startswith("kill:") for f in self.faults) else "never"
+        return "on-failure" if any(f.kind == "kill" for f in self.fault_list()) else "never"
 
     def fault_list(self) -> list[Any]:
         from bore_control.faults import parse_faults
@@ -1140,7 +1140,7 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_BAD_PARAMETERS
     os.environ.update(env)  # this process (validate, resolved, composed nodes) and every node started
     problems = cfg.validate()
-    if args.composed and any(f.strip().startswith("kill:") for f in cfg.faults):
+    if args.composed and any(f.kind == "kill" for f in cfg.fault_list()):
         problems.append("--fault kill:...: needs the nodes in processes (drop --composed)")
     if args.composed and cfg.restart == "on-failure":
         problems.append("--restart on-failure: needs the nodes in processes (drop --composed)")

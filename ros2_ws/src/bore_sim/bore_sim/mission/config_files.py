@@ -44,6 +44,17 @@ def _dump(path: Path, header: list[str], params: Any) -> None:
     path.write_text("".join(f"# {line}\n" for line in header) + body)
 
 
+def _validated(path: Path, data: Any, from_dict: Any, problems: list[str]) -> Any:
+    """``from_dict(data)`` (None if the file could not be read), its problems named with the file."""
+    if data is None:
+        return None
+    try:
+        return from_dict(data, str(path))
+    except config.ParameterError as exc:
+        problems.extend(_named(path, p) for p in exc.problems)
+        return None
+
+
 def prepare_config(
     robot: Path | None, gains: Path | None, soil: Path | None, out_dir: Path
 ) -> tuple[dict[str, str], list[str]]:
@@ -58,31 +69,14 @@ def prepare_config(
     robot_path = Path(robot) if robot is not None else config.robot_file()
     gains_path = Path(gains) if gains is not None else config.gains_file()
 
-    robot_params: config.RobotParams | None = None
     robot_data = _read(robot_path, problems)
-    if robot_data is not None:
-        try:
-            robot_params = config.robot_params_from_dict(robot_data, str(robot_path))
-        except config.ParameterError as exc:
-            problems.extend(_named(robot_path, p) for p in exc.problems)
-
-    gains_params: config.Gains | None = None
-    gains_data = _read(gains_path, problems)
-    if gains_data is not None:
-        try:
-            gains_params = config.gains_from_dict(gains_data, str(gains_path))
-        except config.ParameterError as exc:
-            problems.extend(_named(gains_path, p) for p in exc.problems)
+    robot_params = _validated(robot_path, robot_data, config.robot_params_from_dict, problems)
+    gains_params = _validated(gains_path, _read(gains_path, problems), config.gains_from_dict, problems)
 
     if soil is not None:
         soil_path = Path(soil)
         soil_data = _read(soil_path, problems)
-        overlay = None
-        if soil_data is not None:
-            try:
-                overlay = config.soil_overlay_from_dict(soil_data, str(soil_path))
-            except config.ParameterError as exc:
-                problems.extend(_named(soil_path, p) for p in exc.problems)
+        overlay = _validated(soil_path, soil_data, config.soil_overlay_from_dict, problems)
         # The cross checks (e.g. soil.radial_clearance against the geometry) need a good robot file;
         # what fails only after the merge is the soil file's doing.
         if overlay is not None and robot_params is not None:
