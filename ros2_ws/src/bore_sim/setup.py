@@ -26,6 +26,7 @@ setup(
             "dynamics_bench = bore_sim.dyn_bench:main",
             "simulator = bore_sim.simulator_node:main",  # simulator (#5)
             "sim_bench = bore_sim.sim_bench:main",  # simulator (#5)
+            "sweep = bore_sim.sweep:main",  # parameter studies on Dask (#13)
         ],
     },
 )

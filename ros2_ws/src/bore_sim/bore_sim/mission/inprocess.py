@@ -23,9 +23,12 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from bore_sim.mission.record import MissionRecord, RecordBuilder
+
+if TYPE_CHECKING:
+    from bore_control.config import Gains, RobotParams
 
 STATE_DONE = 7
 STATE_DRILLING = 2
@@ -77,16 +80,23 @@ def build(
     feed_rate: float | None = None,
     control_rate: float | None = None,
     physics_rate: float | None = None,
+    robot: RobotParams | None = None,
+    gains: Gains | None = None,
 ) -> tuple[Any, Any, Any, dict[str, Any], float]:
-    """World, gait, parameters and controllers, configured like bringup configures the nodes."""
+    """World, gait, parameters and controllers, configured like bringup configures the nodes.
+
+    ``robot``/``gains``: validated parameters that stand in for the files (``load_robot_params()``/
+    ``load_gains()``), e.g. a sweep point's; the named overrides apply on top of them.
+    """
     from bore_control.config import load_gains, load_robot_params, with_overrides
     from bore_control.control_laws import AnchorControl, DrillControl, PropulsionControl
     from bore_control.gait import GaitStateMachine
 
     from bore_sim.world import BoreWorld
 
-    robot = load_robot_params()
-    gains = load_gains()
+    robot = robot if robot is not None else load_robot_params()
+    file_gains = gains if gains is not None else load_gains()
+    gains = file_gains
     g: dict[str, Any] = {}
     if cycles is not None:
         g["gait__cycles"] = int(cycles)
@@ -103,7 +113,7 @@ def build(
     rate = gains.control_rate
     # The simulator node builds its world from the files' gains (its own parameters aside): the
     # initial pad travel and the drilling model's reference feed do not follow the gait overrides.
-    kwargs: dict[str, Any] = {"control_rate": rate, "gains": load_gains()}
+    kwargs: dict[str, Any] = {"control_rate": rate, "gains": file_gains}
     if physics_rate is not None:
         kwargs["physics_rate"] = float(physics_rate)
     if youngs_modulus is not None:
@@ -121,13 +131,20 @@ def build(
     return world, gait, (robot, gains), laws, rate
 
 
-def run_mission(max_sim_time: float = 2000.0, record: bool = True, **overrides: Any) -> InProcessResult:
-    """Run the mission to DONE (or ``max_sim_time``)."""
+def run_mission(
+    max_sim_time: float = 2000.0,
+    record: bool = True,
+    *,
+    robot: RobotParams | None = None,
+    gains: Gains | None = None,
+    **overrides: Any,
+) -> InProcessResult:
+    """Run the mission to DONE (or ``max_sim_time``); ``robot``/``gains`` as in :func:`build`."""
     from bore_control.gait import GaitInputs
 
     from bore_sim.world import MODULE_JOINTS, check_command, joint_speed_limits
 
-    world, gait, (robot, gains), laws, rate = build(**overrides)
+    world, gait, (robot, gains), laws, rate = build(robot=robot, gains=gains, **overrides)
     dt = 1.0 / rate
     limits = joint_speed_limits(robot)
     builder = RecordBuilder(dt)

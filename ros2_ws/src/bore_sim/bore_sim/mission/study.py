@@ -1,0 +1,399 @@
+"""Study files of ``sweep``: parse, validate and expand a parameter study into its design points.
+
+A study file is YAML with the top-level keys
+
+- ``cycles``: gait cycles of every point (``gait.cycles`` of the gains file; default: the base file's);
+- ``grid``: dotted key -> list of values; the design is the full product (first key slowest);
+- ``random``: dotted key -> ``[low, high]``, with ``points`` (how many) and ``seed`` (default 0):
+  a seeded Latin-hypercube design (:class:`scipy.stats.qmc.LatinHypercube`); integer parameters
+  are rounded;
+- ``plots``: result columns to plot against each swept key (default ``[advancement_mm]``);
+- ``max_sim_time``: sim seconds after which an in-process point stops (default 2000).
+
+Either ``grid`` or ``random``, not both.
+
+Dotted keys name one parameter of the robot file (robot.yaml: its sections ``geometry``, ``ehm``,
+..., ``soil``, ``drilling``, ``model`` and ``gravity``) or of the gains file (gains.yaml: ``anchor``,
+``propulsion``, ``drill``, ``gait`` and ``control_rate``). The first part, the section, decides the
+file: ``soil.youngs_modulus_composite`` is robot.yaml's, ``gait.anchoring_force`` gains.yaml's. A key
+may carry the file as a prefix (``robot.soil.friction_coefficient``, ``gains.gait.cycles``); a
+section name found in both files would need it.
+
+Every value is checked by the configuration's own validation (:mod:`bore_control.config`: type,
+range and the cross checks such as release force below anchoring force), on every point of the
+design, before anything runs; :class:`StudyError` lists every problem. Pure Python (PyYAML, scipy
+for the random design): no rclpy, no Dask.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import itertools
+import json
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from bore_control import config
+
+STUDY_KEYS = ("cycles", "grid", "random", "points", "seed", "plots", "max_sim_time")
+FILES = {"robot": config.RobotParams, "gains": config.Gains}
+DEFAULT_PLOTS = ("advancement_mm",)
+DEFAULT_MAX_SIM_TIME = 2000.0  # run_mission's default: a 3-cycle mission needs about 300 s
+MAX_POINTS = 100_000  # a guard against a typo (an extra zero) in points or a long grid
+
+
+class StudyError(ValueError):
+    """The study cannot run; ``problems`` names each bad entry."""
+
+    def __init__(self, problems: list[str]) -> None:
+        self.problems = list(problems)
+        super().__init__("bad study:\n  " + "\n  ".join(self.problems))
+
+
+@dataclass(frozen=True)
+class Param:
+    """A swept parameter: its dotted key as written, the file it belongs to and its path there."""
+
+    key: str
+    file: str  # "robot" or "gains"
+    path: tuple[str, ...]
+    is_int: bool
+
+
+@dataclass(frozen=True)
+class Point:
+    """One design point: the swept values and the effective files they give."""
+
+    index: int
+    values: dict[str, float | int]
+    robot: dict[str, Any]
+    gains: dict[str, Any]
+
+    def key(self, mode: str, max_sim_time: float | None) -> str:
+        """Hash of the effective configuration (and what else decides the outcome)."""
+        blob = json.dumps(
+            {"robot": self.robot, "gains": self.gains, "mode": mode, "max_sim_time": max_sim_time},
+            sort_keys=True,
+        )
+        return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+@dataclass(frozen=True)
+class Study:
+    path: Path
+    kind: str  # "grid" or "random"
+    params: tuple[Param, ...]
+    points: tuple[Point, ...]
+    plots: tuple[str, ...]
+    max_sim_time: float
+    cycles: int
+
+    @property
+    def keys(self) -> list[str]:
+        return [p.key for p in self.params]
+
+
+def _field_type(f: dataclasses.Field) -> str:
+    return f.type if isinstance(f.type, str) else f.type.__name__
+
+
+def _section_cls(f: dataclasses.Field) -> type | None:
+    cls = getattr(config, _field_type(f), None)
+    return cls if dataclasses.is_dataclass(cls) else None
+
+
+def _names(cls: type) -> list[str]:
+    return [f.name for f in dataclasses.fields(cls)]
+
+
+def valid_sections() -> str:
+    """The first parts a dotted key may start with, per file (for messages and ``--help``)."""
+    return "; ".join(f"{name}.yaml: {', '.join(_names(cls))}" for name, cls in FILES.items())
+
+
+def resolve_key(key: Any) -> tuple[Param | None, str | None]:
+    """The parameter a dotted key names, or None and what is wrong with it."""
+    if not isinstance(key, str) or not key:
+        return None, f"{key!r}: expected a dotted key such as gait.anchoring_force"
+    parts = key.split(".")
+    if parts[0] in FILES:
+        files, parts = [parts[0]], parts[1:]
+        if not parts:
+            return None, f"{key}: names a whole file; add the parameter (valid sections: {valid_sections()})"
+    else:
+        files = [name for name, cls in FILES.items() if parts[0] in _names(cls)]
+    if not files:
+        return None, f"{key}: unknown key (valid sections: {valid_sections()})"
+    if len(files) > 1:
+        return None, f"{key}: {parts[0]} is a section of both files; prefix robot. or gains."
+    cls: type = FILES[files[0]]
+    walked: list[str] = []
+    for i, part in enumerate(parts):
+        fields = {f.name: f for f in dataclasses.fields(cls)}
+        where = f"{'.'.join(walked)} of {files[0]}.yaml" if walked else f"{files[0]}.yaml"
+        if part not in fields:
+            return None, f"{key}: unknown key (valid keys of {where}: {', '.join(fields)})"
+        walked.append(part)
+        sub = _section_cls(fields[part])
+        last = i == len(parts) - 1
+        if sub is not None and last:
+            return None, f"{key}: a section, not a parameter (valid keys: {', '.join(_names(sub))})"
+        if sub is None and not last:
+            return None, f"{key}: {'.'.join(walked)} is a parameter and has no keys below it"
+        if sub is not None:
+            cls = sub
+        else:
+            return Param(key, files[0], tuple(parts), _field_type(fields[part]) == "int"), None
+    raise AssertionError("unreachable")
+
+
+def _set(data: dict[str, Any], path: tuple[str, ...], value: Any) -> dict[str, Any]:
+    """A copy of ``data`` with ``value`` at ``path`` (the sections on the way copied too)."""
+    out = dict(data)
+    node = out
+    for part in path[:-1]:
+        node[part] = dict(node[part])
+        node = node[part]
+    node[path[-1]] = value
+    return out
+
+
+def _validate(file: str, data: dict[str, Any]) -> list[str]:
+    """The configuration's own problems with ``data`` as the content of robot.yaml or gains.yaml."""
+    parse = config.robot_params_from_dict if file == "robot" else config.gains_from_dict
+    try:
+        parse(data, f"{file}.yaml")
+    except config.ParameterError as exc:
+        return list(exc.problems)
+    return []
+
+
+def _shown(p: Param, problem: str) -> str:
+    """A problem of the file in terms of the study's key (the config names it without a prefix)."""
+    inner = ".".join(p.path)
+    return problem.replace(inner, p.key, 1) if p.key != inner and problem.startswith(inner) else problem
+
+
+def _number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def load_study(
+    path: str | Path, robot_file: str | Path | None = None, gains_file: str | Path | None = None
+) -> Study:
+    """Read, validate and expand a study file against the base files (default: the effective
+    robot.yaml and gains.yaml, ``$BORE_ROBOT_CONFIG``/``$BORE_GAINS_CONFIG`` or the packaged ones).
+
+    Raises :class:`StudyError` naming every problem, each with its key and the valid range or type.
+    """
+    path = Path(path)
+    problems: list[str] = []
+    bases: dict[str, dict[str, Any]] = {}
+    for name, given, default, load in (
+        ("robot", robot_file, config.robot_file, config.load_robot_params),
+        ("gains", gains_file, config.gains_file, config.load_gains),
+    ):
+        file = Path(given) if given is not None else default()
+        try:
+            bases[name] = dataclasses.asdict(load(file))
+        except config.ParameterError as exc:
+            problems.extend(p if str(file) in p else f"{file}: {p}" for p in exc.problems)
+    try:
+        data = config._read_yaml(path)
+    except config.ParameterError as exc:
+        problems.extend(p if str(path) in p else f"{path}: {p}" for p in exc.problems)
+        raise StudyError(problems) from None
+    if problems:
+        raise StudyError(problems)
+
+    def bad(problem: str) -> None:
+        problems.append(f"{path}: {problem}")
+
+    if not isinstance(data, Mapping):
+        shown = "an empty file" if data is None else f"{type(data).__name__} {data!r}"
+        raise StudyError(
+            [f"{path}: expected a mapping with grid: or random: (and cycles, plots), got {shown}"]
+        )
+    for key in data:
+        if key not in STUDY_KEYS:
+            bad(f"{key}: unknown key (valid keys: {', '.join(STUDY_KEYS)})")
+
+    # --- cycles: gait.cycles of every point, checked by the gains file's own range
+    cycles = bases["gains"]["gait"]["cycles"]
+    if "cycles" in data:
+        cycle_problems = _validate("gains", _set(bases["gains"], ("gait", "cycles"), data["cycles"]))
+        for problem in cycle_problems:
+            bad(f"cycles: {problem}")
+        if not cycle_problems:
+            cycles = data["cycles"]
+            bases["gains"] = _set(bases["gains"], ("gait", "cycles"), cycles)
+
+    # --- max_sim_time: not a file's parameter (a limit of the in-process loop)
+    max_sim_time = DEFAULT_MAX_SIM_TIME
+    if "max_sim_time" in data:
+        v = data["max_sim_time"]
+        if not (_number(v) and math.isfinite(v) and v > 0):
+            bad(f"max_sim_time = {v!r}: expected a number of sim seconds in (0, inf)")
+        else:
+            max_sim_time = float(v)
+
+    # --- plots
+    plots: tuple[str, ...] = DEFAULT_PLOTS
+    if "plots" in data:
+        v = data["plots"]
+        if isinstance(v, str):
+            v = [v]
+        valid = plot_columns()
+        if not isinstance(v, list) or not all(isinstance(x, str) for x in v):
+            bad(f"plots = {v!r}: expected a list of figure names ({', '.join(valid)})")
+        else:
+            for x in v:
+                if x not in valid:
+                    bad(f"plots: {x}: unknown figure (valid: {', '.join(valid)})")
+            plots = tuple(v)
+
+    # --- the design
+    kinds = [k for k in ("grid", "random") if k in data]
+    if len(kinds) == 2:
+        bad("grid and random: give one of them, not both")
+    elif not kinds:
+        bad("no design: give grid: (key -> list of values) or random: (key -> [low, high], points, seed)")
+    kind = kinds[0] if kinds else "grid"
+    if kind == "grid":
+        for key in ("points", "seed"):
+            if key in data:
+                bad(f"{key}: only with random:, not with grid:")
+    spec = data.get(kind)
+    params: list[Param] = []
+    columns: list[list[Any]] = []
+    if kinds and not isinstance(spec, Mapping):
+        bad(f"{kind} = {spec!r}: expected a mapping of dotted keys")
+    elif kinds and not spec:
+        bad(f"{kind}: empty design (no keys)")
+    elif kinds:
+        seen: dict[tuple[str, tuple[str, ...]], str] = {}
+        for key, values in spec.items():
+            p, why = resolve_key(key)
+            if p is None:
+                bad(f"{kind}: {why}")
+                continue
+            if (p.file, p.path) in seen:
+                bad(f"{kind}: {key}: the same parameter as {seen[(p.file, p.path)]}")
+                continue
+            seen[(p.file, p.path)] = key
+            if p.file == "gains" and p.path == ("gait", "cycles") and "cycles" in data:
+                bad(f"{kind}: {key}: swept and also given as cycles:; drop one")
+                continue
+            vals = _grid_values(p, values, bad) if kind == "grid" else _random_range(p, values, bad)
+            if vals is None:
+                continue
+            # Each value alone against the base files: the config names key, value and range.
+            value_problems = []
+            for v in vals:
+                value_problems += [_shown(p, q) for q in _validate(p.file, _set(bases[p.file], p.path, v))]
+            for q in dict.fromkeys(value_problems):  # one line per distinct problem
+                bad(f"{kind}: {q}")
+            params.append(p)
+            columns.append(vals)
+        if kind == "random":
+            n = data.get("points")
+            seed = data.get("seed", 0)
+            if n is None:
+                bad("points: missing (random: needs the number of points)")
+            elif isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_POINTS:
+                bad(f"points = {n!r}: expected an integer in [1, {MAX_POINTS}]")
+            if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+                bad(f"seed = {seed!r}: expected an integer >= 0")
+    if problems:
+        raise StudyError(problems)
+
+    if kind == "grid":
+        size = math.prod(len(c) for c in columns)
+        if size > MAX_POINTS:
+            raise StudyError([f"{path}: grid: {size} points, more than {MAX_POINTS}"])
+        rows = [list(r) for r in itertools.product(*columns)]
+    else:
+        rows = _latin_hypercube(params, columns, int(data["points"]), int(data.get("seed", 0)))
+
+    # Every point as a whole (the cross checks combine keys, e.g. release vs anchoring force).
+    points: list[Point] = []
+    for i, row in enumerate(rows):
+        files = {name: base for name, base in bases.items()}
+        for p, v in zip(params, row, strict=True):
+            files[p.file] = _set(files[p.file], p.path, v)
+        values = {p.key: v for p, v in zip(params, row, strict=True)}
+        point_problems = _validate("robot", files["robot"]) + _validate("gains", files["gains"])
+        if point_problems:
+            shown = ", ".join(f"{k}={v}" for k, v in values.items())
+            problems.extend(f"{path}: point {i} ({shown}): {q}" for q in point_problems)
+            continue
+        points.append(Point(len(points), values, files["robot"], files["gains"]))
+    if problems:
+        raise StudyError(
+            problems[:50] + ([f"... and {len(problems) - 50} more"] if len(problems) > 50 else [])
+        )
+    return Study(path, kind, tuple(params), tuple(points), plots, max_sim_time, int(cycles))
+
+
+def _grid_values(p: Param, values: Any, bad: Any) -> list[Any] | None:
+    if not isinstance(values, list):
+        bad(f"grid: {p.key} = {values!r}: expected a list of values")
+        return None
+    if not values:
+        bad(f"grid: {p.key}: empty list (empty design)")
+        return None
+    dupes = sorted({repr(v) for v in values if values.count(v) > 1})
+    if dupes:
+        bad(f"grid: {p.key}: repeated value {', '.join(dupes)} (each value once)")
+        return None
+    return values
+
+
+def _random_range(p: Param, values: Any, bad: Any) -> list[Any] | None:
+    if not (isinstance(values, list) and len(values) == 2):
+        bad(f"random: {p.key} = {values!r}: expected [low, high]")
+        return None
+    lo, hi = values
+    if _number(lo) and _number(hi) and not lo < hi:
+        bad(f"random: {p.key} = {values!r}: low must be below high")
+        return None
+    return values  # both ends go through the configuration's check (types, range)
+
+
+def _latin_hypercube(params: list[Param], ranges: list[list[Any]], n: int, seed: int) -> list[list[Any]]:
+    from scipy.stats import qmc
+
+    unit = qmc.LatinHypercube(d=len(params), seed=seed).random(n)
+    rows: list[list[Any]] = []
+    seen: set[tuple[Any, ...]] = set()
+    for u in unit:
+        row: list[Any] = []
+        for p, (lo, hi), x in zip(params, ranges, u, strict=True):
+            v = lo + float(x) * (hi - lo)
+            row.append(int(round(v)) if p.is_int else v)
+        if tuple(row) not in seen:  # rounding integer keys can repeat a point; run it once
+            seen.add(tuple(row))
+            rows.append(row)
+    return rows
+
+
+def plot_columns() -> list[str]:
+    """The result columns a study may plot (numeric summary figures)."""
+    from bore_sim.mission.record import ANCHORS, PAD_NAMES, STATE_NAMES
+
+    cols = [
+        "advancement_mm",
+        "face_advance_mm",
+        "reached_done",
+        "cycles_completed",
+        "sim_time_s",
+        "wall_time_s",
+    ]
+    cols += [f"slip_{s}_{a}_mm" for s in STATE_NAMES.values() for a in ANCHORS]
+    cols += [f"peak_pad_force_{a}_{pad}_n" for a in ANCHORS for pad in PAD_NAMES]
+    cols += ["ticks_without_held_anchor", "body_wall_contact_ticks", "max_lateral_offset_mm"]
+    return cols
