@@ -5,13 +5,14 @@ PYTEST_ARGS ?=
 # Per-test limit (s): a hung ROS process fails its test instead of the run.
 TEST_TIMEOUT ?= 600
 
-.PHONY: help setup run test bench lint clean distclean
+.PHONY: help setup run test bench sweep lint clean distclean
 
 help:
 	@echo "make run    set up if needed, then run the mission (bringup) into runs/<timestamp>"
 	@echo "make test   set up if needed, then run every test"
 	@echo "make setup  create .venv, install pinned ROS 2 Jazzy wheels and tools, colcon build, write env.sh"
 	@echo "make bench  set up, then run the benchmarks"
+	@echo "make sweep  set up, then run a parameter study: make sweep ARGS=\"STUDY.yaml --out DIR\""
 	@echo "make lint   ruff check"
 	@echo "make clean  remove build products and env.sh (keeps .venv); distclean also removes .venv"
 
@@ -28,6 +29,9 @@ bench: setup
 	@. ./env.sh && if command -v bench >/dev/null 2>&1; then bench $(ARGS); \
 	elif [ -x ros2_ws/install/bore_sim/lib/bore_sim/bench ]; then ros2 run bore_sim bench $(ARGS); \
 	else echo "make bench: the bench command is not built yet (it comes with the bringup issue)"; fi
+
+sweep: setup
+	@. ./env.sh && ros2 run bore_sim sweep $(ARGS)
 
 lint: setup
 	@. ./env.sh && ruff check .

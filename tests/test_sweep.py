@@ -74,6 +74,15 @@ def _cluster(spawn, workers: int = 2) -> tuple[str, object]:
     return address, client
 
 
+def _shutdown(client: object) -> None:
+    """Stop scheduler and workers through the scheduler: quicker than signals (a worker that
+    gets SIGINT with its nanny waits 8 s before the nanny kills it); spawn's teardown reaps the rest."""
+    try:
+        client.shutdown()
+    finally:
+        client.close()
+
+
 def _check_complete(out: Path, n: int) -> list[dict[str, str]]:
     rows = _rows(out)
     assert len(rows) == n
@@ -126,7 +135,7 @@ def test_local_cluster_four_points_then_rerun_runs_none(tmp_path: Path, spawn) -
 def test_external_scheduler_and_workers(tmp_path: Path, spawn) -> None:
     address, client = _cluster(spawn, workers=2)
     try:
-        pids = {w["pid"] for w in client.scheduler_info()["workers"].values()}
+        pids = set(client.run(os.getpid).values())
         out = tmp_path / "out"
         study = _study(tmp_path, STUDY_4.format(sim=2.0))
         proc = _sweep(spawn, str(study), "--out", str(out), "--scheduler", address)
@@ -136,7 +145,7 @@ def test_external_scheduler_and_workers(tmp_path: Path, spawn) -> None:
         # Every point ran in one of the separately started worker processes.
         assert {int(r["worker"].rsplit(":", 1)[1]) for r in rows} <= pids
     finally:
-        client.close()
+        _shutdown(client)
 
 
 def test_point_that_raises_is_recorded_and_the_others_finish(tmp_path: Path, spawn) -> None:
@@ -193,7 +202,7 @@ def test_worker_killed_mid_point_loses_and_duplicates_nothing(tmp_path: Path, sp
             else:
                 time.sleep(0.05)
         assert victim is not None, "no point was seen running: " + proc.output()
-        pid = client.scheduler_info()["workers"][victim]["pid"]
+        pid = client.run(os.getpid, workers=[victim])[victim]
         os.kill(pid, signal.SIGKILL)
         assert proc.wait(timeout=SWEEP_TIMEOUT) == 0, proc.output()
         rows = _check_complete(out, 4)
@@ -202,7 +211,7 @@ def test_worker_killed_mid_point_loses_and_duplicates_nothing(tmp_path: Path, sp
         assert int(row["worker"].rsplit(":", 1)[1]) != pid  # it ran again, elsewhere
         assert all(int(r["worker"].rsplit(":", 1)[1]) != pid for r in rows)
     finally:
-        client.close()
+        _shutdown(client)
 
 
 BAD_STUDIES = {
@@ -304,3 +313,23 @@ def test_random_design_is_seeded_latin_hypercube(tmp_path: Path) -> None:
     )
     # The key is the effective configuration's: the same point from another study has the same key.
     assert len({p.key("inprocess", 2.0) for p in a.points}) == 5
+
+
+def test_graph_mode_point_on_its_own_domain(tmp_path: Path, spawn) -> None:
+    """--mode graph: the point runs as the ROS graph (bringup) on a domain of the pool, here this test
+    session's own; the wall-time limit stops it early, the partial summary says why; --bags keeps the bag."""
+    domain = os.environ["BORE_TEST_DOMAIN_ID"]
+    out = tmp_path / "out"
+    study = _study(tmp_path, "cycles: 1\ngrid:\n  gait.anchoring_force: [250]\n")
+    proc = _sweep(
+        spawn, str(study), "--out", str(out), "--mode", "graph", "--workers", "1", "--bags",
+        "--point-timeout", "8", "--domain-ids", f"{domain}-{domain}",
+    )  # fmt: skip
+    assert proc.wait(timeout=SWEEP_TIMEOUT) == 0, proc.output()
+    (row,) = _rows(out)
+    assert row["status"] == "ok", row
+    assert "exit code 4" in row["stopped_reason"] and "wall-time limit" in row["stopped_reason"], row
+    summary = json.loads((out / row["run_dir"] / "summary.json").read_text())
+    assert summary["run"]["mode"] == "graph" and summary["run"]["domain_id"] == int(domain)
+    assert summary["run"]["mission"]["anchoring_force_n"] == 250.0
+    assert (out / row["run_dir"] / "bag" / "metadata.yaml").exists()

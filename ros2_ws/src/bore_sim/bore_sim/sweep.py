@@ -256,7 +256,11 @@ def _run_graph(spec: dict[str, Any]) -> dict[str, Any]:
         summary = json.loads(summary_file.read_text())
         from bore_sim.mission.processes import describe_exit
 
-        why = f"bringup {describe_exit(code)}" + (f": {log_tail[-1]}" if log_tail and code else "")
+        # bringup says why it stopped in its last "bringup: ..." line (the folder line comes after).
+        said = [line for line in log_tail if line.startswith("bringup: ")]
+        why = f"bringup {describe_exit(code)}" + (
+            f" ({said[-1][len('bringup: ') :]})" if said and code else ""
+        )
         summary["stopped_reason"] = "" if summary.get("reached_done") and code == 0 else why
         summary["run"] = {**summary.get("run", {}), "mode": "graph", "domain_id": domain, "exit_code": code}
         if spec.get("bags") and (run / "bag").exists():
