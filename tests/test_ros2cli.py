@@ -202,3 +202,68 @@ def test_bore_sim_module_sim_help(ros_env) -> None:
     out = ros2("run", "bore_sim", "module_sim", "--help", env=ros_env)
     assert out.returncode == 0, out.stderr
     assert "usage" in out.stdout.lower()
+
+
+GRAPH_NODES = {
+    # node name: (ros2 run arguments, a parameter and its value as `ros2 param get` prints it)
+    "simulator": (
+        ("bore_sim", "simulator", "-p", "autostart:=false"),
+        "clock_mode",
+        "String value is: lockstep",
+    ),
+    "gait_state_machine": (("bore_control", "gait_state_machine"), "autostart", "Boolean value is: False"),
+    "fam_controller": (
+        ("bore_control", "anchor_controller", "-p", "module:=fam"),
+        "module",
+        "String value is: fam",
+    ),
+    "bam_controller": (
+        ("bore_control", "anchor_controller", "-p", "module:=bam"),
+        "frozen_state_ticks",
+        "Integer value is: 25",
+    ),
+    "dpm_controller": (
+        ("bore_control", "propulsion_controller", "-p", "module:=dpm"),
+        "module",
+        "String value is: dpm",
+    ),
+    "bpm_controller": (
+        ("bore_control", "propulsion_controller", "-p", "module:=bpm"),
+        "activation_timeout",
+        "Double value is: 0.25",
+    ),
+    "ehm_controller": (("bore_control", "drill_controller"), "lockstep", "Boolean value is: True"),
+}
+
+
+def test_param_list_and_get_on_every_node_of_the_graph(spawn, ros_env) -> None:
+    """`ros2 param list` and `ros2 param get` answer for every node of the graph (parameter services on)."""
+    for name, (run_args, _param, _printed) in GRAPH_NODES.items():
+        pkg, exe, *params = run_args
+        spawn(ROS2, "run", pkg, exe, "--ros-args", "-r", f"__node:={name}", *params, name=name)
+    expected = {f"/{n}" for n in GRAPH_NODES}
+
+    def listed() -> dict[str, list[str]]:
+        out = ros2("param", "list", "--spin-time", "2", env=ros_env)
+        nodes: dict[str, list[str]] = {}
+        current = None
+        for line in out.stdout.splitlines():
+            if not line.startswith(" ") and line.endswith(":"):
+                current = line[:-1]
+                nodes[current] = []
+            elif current is not None and line.strip():
+                nodes[current].append(line.strip())
+        return nodes
+
+    nodes: dict[str, list[str]] = {}
+    assert poll(lambda: expected <= set(nodes.update(listed()) or nodes), timeout=60), nodes
+    for name, (_run, param, printed) in GRAPH_NODES.items():
+        assert param in nodes[f"/{name}"], (name, nodes[f"/{name}"])
+        assert "use_sim_time" in nodes[f"/{name}"]
+        out = ros2("param", "get", f"/{name}", param, env=ros_env)
+        assert out.returncode == 0, (name, out.stderr)
+        assert out.stdout.strip() == printed, (name, out.stdout)
+    out = ros2("param", "get", "/simulator", "no_such_parameter", env=ros_env)
+    assert out.returncode == 1 and "Parameter not set" in out.stderr
+    dump = yaml.safe_load(ros2("param", "dump", "/fam_controller", env=ros_env).stdout)
+    assert dump["/fam_controller"]["ros__parameters"]["module"] == "fam"

@@ -32,7 +32,11 @@ def ros():
         rclpy.try_shutdown()
 
 
-def _record_joint_states(ticks: int, timeout: float = 120.0) -> list[tuple]:
+def _record_joint_states(spawn, ticks: int, timeout: float = 120.0) -> list[tuple]:
+    """/joint_states of a simulator process answered by the responder, from tick 0: the simulator
+    waits for /sim/start, called once this recorder has discovered its /joint_states publisher."""
+    from std_srvs.srv import Trigger
+
     node = rclpy.create_node("joint_recorder")
     stream: list[tuple] = []
     node.create_subscription(
@@ -50,37 +54,43 @@ def _record_joint_states(ticks: int, timeout: float = 120.0) -> list[tuple]:
         ),
         STATE_QOS,
     )
+    start = node.create_client(Trigger, "/sim/start")
     executor = SingleThreadedExecutor()
     executor.add_node(node)
+    sim = spawn(
+        sys.executable,
+        "-m",
+        "bore_sim.simulator_node",
+        "--ros-args",
+        "-p",
+        "max_sim_time:=1.0",
+        "-p",
+        "command_timeout:=5.0",
+        "-p",
+        "autostart:=false",
+        name="simulator",
+    )
+    responder = spawn(sys.executable, "-m", "bore_sim.sim_bench", "responder", name="responder")
     deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and not (
+        node.count_publishers("/joint_states") > 0 and start.service_is_ready()
+    ):
+        executor.spin_once(timeout_sec=0.1)
+    future = start.call_async(Trigger.Request())
     while len(stream) < ticks and time.monotonic() < deadline:
         executor.spin_once(timeout_sec=0.1)
+    assert future.done() and future.result().success
     executor.shutdown()
     node.destroy_node()
+    assert sim.wait(timeout=60) == 0, sim.output()
+    responder.stop()
     return stream
 
 
 def test_lockstep_determinism_across_processes(spawn, ros) -> None:
-    runs = []
-    for _ in range(2):
-        sim = spawn(
-            sys.executable,
-            "-m",
-            "bore_sim.simulator_node",
-            "--ros-args",
-            "-p",
-            "max_sim_time:=1.0",
-            "-p",
-            "command_timeout:=5.0",
-            name="simulator",
-        )
-        responder = spawn(sys.executable, "-m", "bore_sim.sim_bench", "responder", name="responder")
-        stream = _record_joint_states(round(load_gains().control_rate) + 1)  # max_sim_time 1 s
-        assert sim.wait(timeout=60) == 0, sim.output()
-        responder.stop()
-        runs.append(stream)
+    runs = [_record_joint_states(spawn, round(load_gains().control_rate) + 1) for _ in range(2)]  # 1 s
     a, b = runs
-    # The recorder may join after tick 0 in one run: compare the common tail (same stamps).
+    # Both recorders were matched before tick 0; compare what both got (same stamps).
     common = sorted({s[:2] for s in a} & {s[:2] for s in b})
     assert len(common) >= round(load_gains().control_rate) // 2
     da = {s[:2]: s for s in a}

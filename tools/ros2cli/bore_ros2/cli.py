@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from . import ament, convert
+from . import param as param_verbs
 
 # There is no ros2 daemon here: every call discovers the graph itself. Lists spin this long (s) ...
 DEFAULT_SPIN_TIME = 1.0
@@ -745,8 +746,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("package_name", nargs="?", help="The package name")
     p.set_defaults(func=cmd_pkg_executables)
 
+    param, paverbs = param_verbs.add_parser(commands, add_strategy_args)
+
     for sub, verbs in (
         (topic, tverbs),
+        (param, paverbs),
         (node, nverbs),
         (service, sverbs),
         (interface, iverbs),

@@ -211,7 +211,7 @@ def run(node_factory: Callable[[], Node], name: str, args: list[str] | None = No
             rclpy.logging.get_logger(name).error(f"bad parameter: {exc}")
             print(f"[{name}] bad parameter: {exc}", file=sys.stderr, flush=True)
             return 2
-        executor = _executor()
+        executor = make_executor()
         executor.add_node(node)
         try:
             executor.spin()
@@ -225,26 +225,18 @@ def run(node_factory: Callable[[], Node], name: str, args: list[str] | None = No
         rclpy.try_shutdown()
 
 
-def _executor() -> Any:
-    """rclpy's SingleThreadedExecutor; ``BORE_EXECUTOR=events`` selects the experimental EventsExecutor.
-
-    The EventsExecutor of rclpy 7.1 did not dispatch subscription callbacks in the node tests here,
-    so it is opt-in only.
-    """
+def make_executor() -> Any:
+    """The project's :class:`~bore_control.wait_set_executor.WaitSetExecutor`;
+    ``BORE_EXECUTOR=single`` selects rclpy's SingleThreadedExecutor (for comparison)."""
     import os
 
-    if os.environ.get("BORE_EXECUTOR", "single") != "events":
+    if os.environ.get("BORE_EXECUTOR", "waitset") == "single":
         from rclpy.executors import SingleThreadedExecutor
 
         return SingleThreadedExecutor()
-    try:
-        from rclpy.experimental import EventsExecutor
+    from bore_control.wait_set_executor import WaitSetExecutor
 
-        return EventsExecutor()
-    except ImportError:  # pragma: no cover - older rclpy
-        from rclpy.executors import SingleThreadedExecutor
-
-        return SingleThreadedExecutor()
+    return WaitSetExecutor()
 
 
 def node_name_for(args: list[str] | None, suffix: str, default: str, valid: tuple[str, ...]) -> str:
@@ -308,8 +300,6 @@ class LockstepController(Node):
     KIND = "controller"
 
     def __init__(self, node_name: str, **kwargs: Any) -> None:
-        # No parameter services (nothing here sets parameters at run time; -p overrides still apply).
-        kwargs.setdefault("start_parameter_services", False)
         super().__init__(node_name, **kwargs)
         lean_node(self)
         from bore_msgs.msg import Activation, VelocityCommand

@@ -51,7 +51,6 @@ class GaitStateMachineNode(Node):
     """The gait state machine node (see the module docstring)."""
 
     def __init__(self, node_name: str = "gait_state_machine", **kwargs: Any) -> None:
-        kwargs.setdefault("start_parameter_services", False)  # -p overrides still apply
         super().__init__(node_name, **kwargs)
         lean_node(self)
         robot = load_robot_params()

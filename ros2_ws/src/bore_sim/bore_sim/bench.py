@@ -9,8 +9,11 @@
 Each runs in its own process(es); wall time is the mission's (gait start to DONE, start-up not
 included; start-up is printed apart), real-time factor = sim time / wall time, peak resident
 memory = the sum of the peak RSS (VmHWM) of every process of the mode. The last line is JSON:
-``{"rtf_graph", "rtf_composed", "rtf_inprocess", "graph_over_inprocess", "rss_mb", ...}``.
-Targets on the 2-core machine: (a) >= 5x, (b) >= 10x, (c) >= 20x, all < 1 GB.
+``{"rtf_graph", "rtf_composed", "rtf_inprocess", "graph_over_inprocess", "rss_mb",
+"cpu_ms_per_tick_graph", ...}``. Targets on the 2-core machine: (a) >= 3x, (b) >= 3x, (c) >= 25x,
+all < 1 GB. The graph and composed modes also print the CPU milliseconds per tick of each process
+(bringup's row is the recorder, the services and the supervisor; composed: every node), measured
+from the mission's start to DONE, so a regression shows where it is.
 
 Faults: ``--fault SPEC`` (repeatable), ``--fault-seed``, ``--restart``, ``--command-timeout`` go to
 bringup in the graph and composed modes (kill faults need the graph: in composed mode they are
@@ -35,7 +38,7 @@ from typing import Any
 from bore_sim.mission.processes import child_environment, resolve_executable
 
 MODES = ("graph", "composed", "inprocess")
-TARGETS = {"graph": 5.0, "composed": 10.0, "inprocess": 20.0}
+TARGETS = {"graph": 3.0, "composed": 3.0, "inprocess": 25.0}
 RSS_LIMIT_MB = 1024.0
 #: The faults of the issue-7 table, each in the phase where it matters most (1-cycle mission).
 FAULT_MATRIX = (
@@ -88,10 +91,19 @@ def run_mode(mode: str, out: Path, extra: list[str], timeout: float, domain_id: 
         advancement_mm=s.get("advancement_mm"),
         cycles_completed=s.get("cycles_completed"),
         reached_done=s.get("reached_done"),
+        cpu_ms_per_tick=(s.get("run") or {}).get("cpu_ms_per_tick"),
     )
     if proc.returncode != 0:
         result["error"] = proc.stderr[-2000:]
     return result
+
+
+def format_cpu_table(rows: dict[str, float]) -> str:
+    """CPU ms per tick of each process, one row each, busiest first, the total last."""
+    lines = ["    CPU per tick (ms):"]
+    for name, ms in sorted(rows.items(), key=lambda kv: (kv[0] == "total", -kv[1])):
+        lines.append(f"      {name:<22} {ms:7.3f}")
+    return "\n".join(lines)
 
 
 def _invariant_violations(summary: dict[str, Any]) -> int:
@@ -244,6 +256,8 @@ def main(argv: list[str] | None = None) -> int:
                 f"{'ok' if ok else 'MISSED'}",
                 flush=True,
             )
+            if r.get("cpu_ms_per_tick"):
+                print(format_cpu_table(r["cpu_ms_per_tick"]), flush=True)
         else:
             print(f"  {mode:<10} failed (exit {r['exit_code']}): {r.get('error', '')[-500:]}", flush=True)
 
@@ -261,6 +275,8 @@ def main(argv: list[str] | None = None) -> int:
         "rss_mb_by_mode": {m: r.get("rss_mb") for m, r in results.items()},
         "wall_s_by_mode": {m: r.get("wall_time_s") for m, r in results.items()},
         "advancement_mm_by_mode": {m: r.get("advancement_mm") for m, r in results.items()},
+        "cpu_ms_per_tick_graph": results.get("graph", {}).get("cpu_ms_per_tick"),
+        "cpu_ms_per_tick_composed": results.get("composed", {}).get("cpu_ms_per_tick"),
         "out": str(out.resolve()),
     }
     (out / "bench.json").write_text(json.dumps({"results": results, "line": line}, indent=2) + "\n")

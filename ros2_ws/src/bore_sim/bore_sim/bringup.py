@@ -325,7 +325,7 @@ class Bringup:
         self.quiet = quiet
         self.max_wall_time = max_wall_time
         self.connect_timeout = connect_timeout
-        self.executor_kind = "single"
+        self.executor_kind = os.environ.get("BORE_EXECUTOR", "waitset")
         self.profile_path: Path | None = None
         self.plots = plots
         self.stream = stream if stream is not None else sys.stdout
@@ -435,9 +435,13 @@ class Bringup:
     def _make_executor(self) -> Any:
         # rclpy's EventsExecutor (experimental in Jazzy) was tried: service clients never saw the
         # gait's services become ready, and shutdown() blocked while spin() ran in another thread.
-        from rclpy.executors import SingleThreadedExecutor
+        if os.environ.get("BORE_EXECUTOR", "waitset") == "single":
+            from rclpy.executors import SingleThreadedExecutor
 
-        return SingleThreadedExecutor(context=self.context)
+            return SingleThreadedExecutor(context=self.context)
+        from bore_control.wait_set_executor import WaitSetExecutor
+
+        return WaitSetExecutor(context=self.context)
 
     def _spin(self) -> None:
         prof = None
@@ -598,6 +602,7 @@ class Bringup:
                 x0 = positions.bam
             if status is not None and status.state == STATE_DONE:
                 self.t_mission_end = time.monotonic()
+                self.cpu_at_end = self._cpu_snapshot()
                 self._await_tick(status.tick + 1)
                 self._progress(status, positions, x0, force=True)
                 self._end_progress_line()
@@ -808,6 +813,7 @@ class Bringup:
             if res is None or not res.success:
                 raise RuntimeError(f"/sim/start failed: {res.message if res is not None else 'no answer'}")
             self.t_mission_start = time.monotonic()
+            self.cpu_at_start = self._cpu_snapshot()
             self.say(
                 f"graph connected after {self.t_mission_start - self.t_start:.1f} s; running the mission "
                 f"({self.cfg.clock_mode})"
@@ -840,6 +846,26 @@ class Bringup:
         interrupted = code >= 128
         self.finish(code, died, exit_codes, write_plots=self.plots and not interrupted)
         return code
+
+    def _cpu_snapshot(self) -> dict[str, float]:
+        """CPU seconds so far of this process (recorder, services, supervisor; in composed mode every
+        node) and of each live node process, for the CPU-per-tick table of the mission."""
+        from bore_sim.mission.processes import process_tree
+
+        snap = {"bringup": cpu_seconds()}
+        if self.supervisor is not None:
+            for child in self.supervisor.alive():
+                snap[child.name] = sum(cpu_seconds(pid) for pid in process_tree(child.pid))
+        return snap
+
+    def cpu_ms_per_tick(self, ticks: int) -> dict[str, float] | None:
+        """CPU milliseconds per lockstep tick of every process, over the mission (start to DONE)."""
+        start, end = getattr(self, "cpu_at_start", None), getattr(self, "cpu_at_end", None)
+        if not start or not end or ticks <= 0:
+            return None
+        rows = {n: round(1000.0 * (end[n] - start[n]) / ticks, 3) for n in end if n in start}
+        rows["total"] = round(sum(rows.values()), 3)
+        return rows
 
     def shutdown(self) -> dict[str, int | None]:
         """Stop every node (processes: groups; composed: destroy) and close the bag."""
@@ -922,6 +948,7 @@ class Bringup:
                 "bringup": round(getattr(self, "own_cpu_s", cpu_seconds()), 2),
                 **(self.supervisor.cpu_seconds() if self.supervisor is not None else {}),
             },
+            "cpu_ms_per_tick": self.cpu_ms_per_tick(int(round(sim_t / dt))),
             "died": None
             if died is None
             else {"node": died.name, "exit_code": died.code, "stderr": died.stderr},

@@ -81,11 +81,12 @@ def make_responder(**kwargs: Any) -> Any:
 
 def run_responder() -> int:
     import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from bore_control._node_common import make_executor
+    from rclpy.executors import ExternalShutdownException
 
     rclpy.init()
     node = make_responder()
-    executor = SingleThreadedExecutor()
+    executor = make_executor()
     executor.add_node(node)
     print("responder ready", flush=True)
     try:
@@ -100,12 +101,11 @@ def run_responder() -> int:
 def lockstep_rate(seconds: float, composed: bool) -> tuple[float, int]:
     """Real-time factor of the lockstep loop over ``seconds`` of sim time, and the timeouts seen."""
     import rclpy
-    from bore_control._node_common import STATE_QOS
+    from bore_control._node_common import STATE_QOS, make_executor
     from bore_msgs.msg import SimStatus
-    from rclpy.executors import SingleThreadedExecutor
 
     rclpy.init()
-    executor = SingleThreadedExecutor()
+    executor = make_executor()
     child = None
     sim = None
     try:

@@ -24,11 +24,9 @@ are clamped (:func:`bore_sim.world.check_command`), counted in /sim/status and w
 (throttled); a rejected command counts as that module's answer with its hold command, so a bad
 controller does not stall lockstep, and nothing non-finite reaches the physics.
 
-Hot path: messages are built once and refilled in place; no per-tick logging. Lean entity set:
-no parameter services (``ros2 param`` is not used here; ``--ros-args -p`` overrides still work;
-pass ``start_parameter_services=True`` to get them), so the executor's wait set is the five
-command subscriptions, /sim/reset and the one-shot timeout timer. ``main`` spins one
-SingleThreadedExecutor, built once, until ``max_sim_time`` (a future), with no polling.
+Hot path: messages are built once and refilled in place; no per-tick logging. ``main`` spins the
+project's WaitSetExecutor (one wait set over the command subscriptions, the services, the parameter
+services and the timeout timers, callbacks called directly) until ``max_sim_time`` (a future).
 """
 
 from __future__ import annotations
@@ -45,6 +43,7 @@ from bore_control._node_common import (
     ConfigurationError,
     declare,
     lean_node,
+    make_executor,
     no_pub_events,
     no_sub_events,
     steady_clock,
@@ -58,7 +57,7 @@ from bore_msgs.msg import (
     SimStatus,
     VelocityCommand,
 )
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
@@ -80,7 +79,6 @@ class SimulatorNode(Node):
     """The simulator; ``**kwargs`` go to ``Node`` (e.g. ``parameter_overrides`` in-process)."""
 
     def __init__(self, **kwargs: Any) -> None:
-        kwargs.setdefault("start_parameter_services", False)
         super().__init__("simulator", **kwargs)
         lean_node(self)
         gains = load_gains()
@@ -541,7 +539,7 @@ def main(args: list[str] | None = None) -> int:
             rclpy.logging.get_logger("simulator").error(f"bad parameter: {exc}")
             print(f"[simulator] bad parameter: {exc}", file=sys.stderr, flush=True)
             return 2
-        executor = SingleThreadedExecutor()
+        executor = make_executor()
         executor.add_node(node)
         try:
             executor.spin_until_future_complete(node.done)
