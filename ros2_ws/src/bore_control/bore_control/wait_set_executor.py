@@ -43,6 +43,7 @@ class WaitSetExecutor(_Executor):
         self._clients: list[Any] = []
         self._guards: list[Any] = []
         self._waitables: list[Any] = []
+        self._dirty = True  # an entity or node was added or removed: rebuild before the next wait
 
     # ------------------------------------------------------------------ entities
     def _entities(self) -> tuple[list, list, list, list, list, list]:
@@ -61,8 +62,24 @@ class WaitSetExecutor(_Executor):
             waitables.extend(node.waitables)
         return subs, timers, services, clients, guards, waitables
 
+    def wake(self) -> None:
+        # rclpy nodes call this on every entity they create or destroy.
+        self._dirty = True
+        super().wake()
+
+    def add_node(self, node: Any) -> bool:
+        self._dirty = True
+        return super().add_node(node)
+
+    def remove_node(self, node: Any) -> None:
+        self._dirty = True
+        super().remove_node(node)
+
     def _refresh(self) -> None:
         """Rebuild the wait set when an entity was added or removed (ids of all entities as key)."""
+        if not self._dirty and self._wait_set is not None:
+            return
+        self._dirty = False
         groups = self._entities()
         key = tuple(id(e) for group in groups for e in group) + (len(self.get_nodes()),)
         if key == self._key and self._wait_set is not None:
