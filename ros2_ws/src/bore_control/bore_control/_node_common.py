@@ -252,23 +252,6 @@ def node_name_for(args: list[str] | None, suffix: str, default: str, valid: tupl
     return default
 
 
-def select_activation(prev: Any, newest: Any, tick: int, lockstep: bool = True) -> Any:
-    """The activation a controller uses at state ``tick``: the latest of ``prev``/``newest`` (the two
-    most recent activations, ``prev.tick < newest.tick``) with tick <= ``tick - 1``, or None (HOLD).
-
-    In lockstep the newest activation can be of tick k (the gait stepped on state k before this
-    controller processed its own state k) but never newer, so the two slots are enough. Outside
-    lockstep (the simulator's real-time mode) the newest is used.
-    """
-    if not lockstep:
-        return newest
-    if newest is not None and newest.tick < tick:
-        return newest
-    if prev is not None and prev.tick < tick:
-        return prev
-    return None
-
-
 class LockstepController(Node):
     """Base of the module controllers: the lockstep protocol of DESIGN.md, command publishing.
 
@@ -276,9 +259,9 @@ class LockstepController(Node):
     of tick <= k-1 (HOLD if there is none, so always HOLD at k = 0): it keeps the activation before
     the newest, because the gait's activation of tick k may arrive before the controller's own state
     k (the gait and the controllers run in parallel) and must not be used before tick k+1 (see
-    :func:`select_activation`). If no activation of tick >= k-1 has arrived, the state waits
-    (event-driven: the activation's arrival processes it) for at most ``activation_wait`` wall
-    seconds, after which the last known activation (or HOLD) is used and the wait counted; after
+    :class:`bore_control.module_controller.ActivationInbox`). If no activation of tick >= k-1 has
+    arrived, the state waits (event-driven: the activation's arrival processes it) for at most
+    ``activation_wait`` wall seconds, after which the last known activation (or HOLD) is used and the wait counted; after
     such a timeout the controller does not wait again until an activation arrives, so a missing
     gait costs one wait, not one per tick. With ``lockstep`` false (the simulator's real-time
     mode) it never waits. States holding NaN or inf are dropped, counted, warned about
@@ -359,28 +342,21 @@ class LockstepController(Node):
         self.configure()  # subclass: parameters and control law
         self._setup_faults(fault_text, seed)
 
+        from bore_control.module_controller import ActivationInbox, FrozenStateWatch
+
         self.dropped_states = 0
         self.dropped_activations = 0
-        self.activation_timeouts = 0
         self.commands_sent = 0
-        self.safe_hold_ticks = 0  # ticks answered with the SAFE_HOLD activation (gait lost)
         self.state_timeouts = 0
-        self._activation: Any = None  # newest activation (highest tick)
-        self._activation_prev: Any = None  # the one before it (lower tick)
-        self._activation_tick = -1  # newest tick that arrived (stored, or lost by an injected drop)
+        safe = self._safe_activation(Activation)
+        self.inbox = ActivationInbox(safe, lockstep=self.lockstep, activation_timeout=self.activation_timeout)
+        self.frozen_watch = FrozenStateWatch(self.frozen_limit)
         self._last_state_tick = -1
         self._last_state_wall = -math.inf
-        self._gait_lost = False
-        self._safe = self._safe_activation(Activation)
-        self._was_lost = False
-        self._last_signature: Any = None
-        self._same_ticks = 0
-        self._frozen = False
-        self.frozen_detections = 0
         self._pending: Any = None
         self._cmd = VelocityCommand()
         self._cmd.module = module
-        self._cmd.joint_names = list(self.joint_names())
+        self._cmd.joint_names = list(self.controller.joint_names)
         self._pub = self.create_publisher(
             VelocityCommand, f"/{module}/command", STATE_QOS, event_callbacks=no_pub_events()
         )
@@ -470,28 +446,29 @@ class LockstepController(Node):
     # ---------------------------------------------------------------- subclass interface
 
     def configure(self) -> None:
+        """Declare the module's own parameters and set ``self.controller`` (a ModuleController)."""
         raise NotImplementedError
 
-    def joint_names(self) -> tuple[str, ...]:
-        raise NotImplementedError
+    @property
+    def activation_timeouts(self) -> int:
+        return self.inbox.activation_timeouts
 
-    def state_finite(self, msg: Any) -> bool:
-        raise NotImplementedError
+    @property
+    def safe_hold_ticks(self) -> int:
+        """Ticks answered with the SAFE_HOLD activation (gait lost)."""
+        return self.inbox.safe_hold_ticks
 
-    def state_signature(self, msg: Any) -> tuple[float, ...] | None:
-        """The measured values a live sensor never repeats bit for bit while the module moves
-        (None: no frozen-state check for this module)."""
-        return None
+    @property
+    def frozen_detections(self) -> int:
+        return self.frozen_watch.detections
 
     def compute(self, msg: Any, activation: Any) -> None:
-        """Fill ``self._cmd.joint_velocity`` and ``motor_velocity`` (activation None = HOLD)."""
-        raise NotImplementedError
+        """Fill the command from the control law (activation None = HOLD)."""
+        self._cmd.joint_velocity, self._cmd.motor_velocity = self.controller.update(msg, activation)
 
     def hold(self) -> None:
         """Fill the command with the module's hold command (zero velocity)."""
-        n = len(self._cmd.joint_names)
-        self._cmd.joint_velocity = [0.0] * n
-        self._cmd.motor_velocity = [0.0] * n
+        self._cmd.joint_velocity, self._cmd.motor_velocity = self.controller.hold()
 
     # ---------------------------------------------------------------- callbacks
 
@@ -504,32 +481,29 @@ class LockstepController(Node):
                 throttle_duration_sec=WARN_THROTTLE,
             )
             return
+        inbox = self.inbox
         tick = msg.tick
-        if tick < self._activation_tick:
+        if tick < inbox.newest_tick:
             return
+        st = msg.header.stamp
+        stamp = st.sec + st.nanosec * 1e-9
         link = self._act_link
-        if link.enabled and tick > self._activation_tick:
-            st = msg.header.stamp
-            if link.drop(tick, st.sec + st.nanosec * 1e-9):
-                # Lost on the way: the tick counts as arrived (no lockstep wait), its content is gone.
-                self._activation_tick = tick
+        if link.enabled and tick > inbox.newest_tick:
+            if link.drop(tick, stamp):
+                inbox.arrived_lost(tick)  # lost on the way: no lockstep wait, its content is gone
                 self._release_pending(tick)
                 return
             if self._act_delay is not None:
                 self._act_delay.push(tick, msg)
-        if tick > self._activation_tick:
-            self._activation_prev = self._activation
-        # same tick: a republish (e.g. /gait/pause's SAFE_HOLD) replaces the newest, prev stays
-        self._activation = msg
-        self._activation_tick = tick
-        if self._gait_lost:
+        was_lost = inbox.gait_lost
+        inbox.receive(tick, stamp, msg)
+        if was_lost:
             self.get_logger().info(f"activation of tick {tick} arrived: gait back")
-        self._gait_lost = False
         self._release_pending(tick)
 
     def _release_pending(self, tick: int) -> None:
         pending = self._pending
-        if pending is not None and tick + 1 >= pending.tick:
+        if pending is not None and self.inbox.releases(tick, pending.tick):
             self._wait_timer.cancel()
             self._pending = None
             self._answer(pending)
@@ -539,7 +513,7 @@ class LockstepController(Node):
             self._wait_timer.cancel()
             pending, self._pending = self._pending, None
             self._answer(pending)
-        if not self.state_finite(msg):
+        if not self.controller.state_finite(msg):
             self.dropped_states += 1
             self.get_logger().warn(
                 f"dropped /{self.module}/state of tick {msg.tick} holding NaN or inf; sent hold "
@@ -551,8 +525,7 @@ class LockstepController(Node):
             return
         tick = msg.tick
         if tick < self._last_state_tick:  # ticks went back (/sim/reset): forget the old activations
-            self._activation = self._activation_prev = None
-            self._activation_tick = -1
+            self.inbox.reset()
             if self._act_delay is not None:
                 self._act_delay.clear()
         self._last_state_tick = tick
@@ -560,7 +533,7 @@ class LockstepController(Node):
         if self._freeze.enabled:
             st = msg.header.stamp
             msg = self._freeze.apply(msg, st.sec + st.nanosec * 1e-9)
-        if self.lockstep and tick > 0 and self._activation_tick + 1 < tick and not self._gait_lost:
+        if self.inbox.must_wait(tick):
             self._pending = msg
             self._wait_timer.reset()
             return
@@ -571,11 +544,10 @@ class LockstepController(Node):
         pending, self._pending = self._pending, None
         if pending is None:
             return
-        self.activation_timeouts += 1
-        self._gait_lost = True
+        self.inbox.wait_timed_out()
         self.get_logger().warn(
             f"no activation of tick >= {pending.tick - 1} within {self.activation_wait:g} s (wall): gait "
-            f"lost, acting on SAFE_HOLD ({self.activation_timeouts} timeouts so far)",
+            f"lost, acting on SAFE_HOLD ({self.inbox.activation_timeouts} timeouts so far)",
             throttle_duration_sec=WARN_THROTTLE,
         )
         self._answer(pending)
@@ -583,70 +555,47 @@ class LockstepController(Node):
     def _select(self, msg: Any) -> Any:
         """The activation to act on at ``msg``'s tick (None: HOLD; the SAFE_HOLD one: gait lost)."""
         tick = msg.tick
+        st = msg.header.stamp
+        now = st.sec + st.nanosec * 1e-9
+        chosen: Any = False
         if self._act_delay is not None:
-            st = msg.header.stamp
-            late = self._act_link.delay_ticks(st.sec + st.nanosec * 1e-9)
-            act = (
-                self._act_delay.newest_at_most(tick - 1 - late)
-                if self.lockstep
-                else self._act_delay.newest_at_most(tick - late)
-            )
-        else:
-            act = select_activation(self._activation_prev, self._activation, tick, self.lockstep)
-        lost = self._gait_lost
-        if not lost and tick > 0:
-            # sim-time watchdog: the activation in use (or none at all) is too old for this state
-            st = msg.header.stamp
-            now = st.sec + st.nanosec * 1e-9
-            if act is not None:  # None is HOLD already (no activation of an earlier tick yet)
+            late = self._act_link.delay_ticks(now)
+            act = self._act_delay.newest_at_most(tick - 1 - late if self.lockstep else tick - late)
+            if act is None:
+                chosen = None
+            else:
                 at = act.header.stamp
-                lost = now - (at.sec + at.nanosec * 1e-9) > self.activation_timeout
-        if lost:
-            if not self._was_lost:
-                self.get_logger().warn(
-                    f"tick {tick}: gait lost (activation older than {self.activation_timeout:g} s of "
-                    f"sim time or a timed-out wait): acting on SAFE_HOLD until it is back"
-                )
-            self._was_lost = True
-            self.safe_hold_ticks += 1
-            return self._safe
-        self._was_lost = False
-        return act
+                chosen = (act.tick, at.sec + at.nanosec * 1e-9, act)
+        activation, event = self.inbox.select(tick, now, chosen)
+        if event == "lost":
+            self.get_logger().warn(
+                f"tick {tick}: gait lost (activation older than {self.activation_timeout:g} s of "
+                f"sim time or a timed-out wait): acting on SAFE_HOLD until it is back"
+            )
+        return activation
 
     def _answer(self, msg: Any) -> None:
-        if self.frozen_limit and self._state_frozen(msg):
+        if self._state_frozen(msg):
             self.hold()
         else:
             self.compute(msg, self._select(msg))
         self._publish(msg)
 
     def _state_frozen(self, msg: Any) -> bool:
-        """Stuck-sensor watchdog: the state repeated bit for bit for ``frozen_state_ticks`` ticks
-        while the last command moved the module. Then hold until the state changes again: acting on
-        a frozen force reading, an anchor would squeeze on up to its actuator's limit."""
-        signature = self.state_signature(msg)
-        if signature is None:
-            return False
-        same = signature == self._last_signature
-        self._last_signature = signature
-        if self._frozen:
-            if same:
-                return True
-            self._frozen = False
-            self._same_ticks = 0
-            self.get_logger().info(f"tick {msg.tick}: /{self.module}/state changes again: control resumed")
+        """Stuck-sensor watchdog (:class:`bore_control.module_controller.FrozenStateWatch`)."""
+        watch = self.frozen_watch
+        if not watch.limit:
             return False
         moving = any(abs(v) > 1e-9 for v in self._cmd.motor_velocity)
-        self._same_ticks = self._same_ticks + 1 if same and moving else 0
-        if self._same_ticks < self.frozen_limit:
-            return False
-        self._frozen = True
-        self.frozen_detections += 1
-        self.get_logger().warn(
-            f"tick {msg.tick}: /{self.module}/state unchanged for {self._same_ticks} ticks while commanding "
-            f"motion: sensor frozen, holding until it changes ({self.frozen_detections} so far)"
-        )
-        return True
+        frozen, event = watch.check(self.controller.state_signature(msg), moving)
+        if event == "resumed":
+            self.get_logger().info(f"tick {msg.tick}: /{self.module}/state changes again: control resumed")
+        elif event == "frozen":
+            self.get_logger().warn(
+                f"tick {msg.tick}: /{self.module}/state unchanged for {watch.repeated_ticks} ticks while "
+                f"commanding motion: sensor frozen, holding until it changes ({watch.detections} so far)"
+            )
+        return frozen
 
     def _publish(self, msg: Any) -> None:
         cmd = self._cmd

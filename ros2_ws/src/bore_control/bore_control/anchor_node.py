@@ -10,16 +10,13 @@ docs/DESIGN.md). Parameters: ``module``, the anchor gains (``kp``, ``ki``, ``kd`
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 from bore_msgs.msg import AnchorState
 
 from bore_control._node_common import LockstepController, declare, declare_section, node_name_for, run
 from bore_control.config import GaitParams, with_overrides
-from bore_control.control_laws import AnchorControl
-
-ANCHOR_MODULES = ("fam", "bam")
+from bore_control.module_controller import ANCHOR_MODULES, AnchorController
 
 
 class AnchorControllerNode(LockstepController):
@@ -42,34 +39,8 @@ class AnchorControllerNode(LockstepController):
             self, "anchoring_force", gains.gait.anchoring_force, "pad normal force target (N)", meta=meta
         )
         self.gains = gains
-        self.law = AnchorControl(self.robot, gains, self.module, anchoring_force=force)
-        self._attr = self.module  # Activation field of this module
-        self._pos = [0.0, 0.0]
-        self._force = [0.0, 0.0]
-
-    def joint_names(self) -> tuple[str, ...]:
-        return (f"{self.module}_pad_right_joint", f"{self.module}_pad_left_joint")
-
-    def state_finite(self, msg: AnchorState) -> bool:
-        p0, p1 = msg.pad_position
-        f0, f1 = msg.normal_force
-        return math.isfinite(p0 + p1 + f0 + f1)
-
-    def state_signature(self, msg: AnchorState) -> tuple[float, ...]:
-        p0, p1 = msg.pad_position
-        f0, f1 = msg.normal_force
-        return (p0, p1, f0, f1)
-
-    def compute(self, msg: AnchorState, activation: Any) -> None:
-        act = 0 if activation is None else getattr(activation, self._attr)
-        pos = self._pos
-        force = self._force
-        pos[0], pos[1] = float(msg.pad_position[0]), float(msg.pad_position[1])
-        force[0], force[1] = float(msg.normal_force[0]), float(msg.normal_force[1])
-        law = self.law
-        law.update(act, pos, force, self.dt)
-        self._cmd.joint_velocity = law.joint_velocity
-        self._cmd.motor_velocity = law.motor_velocity
+        self.controller = AnchorController(self.robot, gains, self.module, self.dt, anchoring_force=force)
+        self.law = self.controller.law
 
 
 def main(args: list[str] | None = None) -> int:

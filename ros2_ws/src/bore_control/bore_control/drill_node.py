@@ -12,14 +12,13 @@ gains.yaml.
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 from bore_msgs.msg import DrillState
 
 from bore_control._node_common import LockstepController, declare_section, run
 from bore_control.config import with_overrides
-from bore_control.control_laws import DrillControl
+from bore_control.module_controller import DrillController
 
 
 class DrillControllerNode(LockstepController):
@@ -36,19 +35,8 @@ class DrillControllerNode(LockstepController):
         changes = declare_section(self, self.gains.drill)
         if changes:
             self.gains = with_overrides(self.gains, **{f"drill__{k}": v for k, v in changes.items()})
-        self.law = DrillControl(self.robot, self.gains)
-
-    def joint_names(self) -> tuple[str, ...]:
-        return ("drill_joint",)
-
-    def state_finite(self, msg: DrillState) -> bool:
-        return math.isfinite(msg.speed)
-
-    def compute(self, msg: DrillState, activation: Any) -> None:
-        law = self.law
-        law.update(activation is not None and activation.drill_on, msg.speed, self.dt)
-        self._cmd.joint_velocity = [law.joint_velocity]
-        self._cmd.motor_velocity = [law.motor_velocity]
+        self.controller = DrillController(self.robot, self.gains, self.dt)
+        self.law = self.controller.law
 
 
 def main(args: list[str] | None = None) -> int:

@@ -10,16 +10,13 @@ Parameters: ``module``, the propulsion gains (``kp``, ``ki``, ``kd``, ``derivati
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
-from bore_msgs.msg import Activation, PropulsionState
+from bore_msgs.msg import PropulsionState
 
 from bore_control._node_common import LockstepController, declare, declare_section, node_name_for, run
 from bore_control.config import GaitParams, with_overrides
-from bore_control.control_laws import PropulsionControl
-
-PROPULSION_MODULES = ("dpm", "bpm")
+from bore_control.module_controller import PROPULSION_MODULES, PropulsionController
 
 
 class PropulsionControllerNode(LockstepController):
@@ -49,33 +46,8 @@ class PropulsionControllerNode(LockstepController):
         if threshold != self.gains.gait.pm_safety_threshold:
             changes["gait__pm_safety_threshold"] = float(threshold)
         self.gains = with_overrides(self.gains, **changes) if changes else self.gains
-        self.law = PropulsionControl(self.robot, self.gains, self.module)
-        self._attr = self.module
-        self._limit_feed = self.module == "dpm"
-        self._drilling = Activation.STATE_DRILLING
-
-    def joint_names(self) -> tuple[str, ...]:
-        return (f"{self.module}_joint",)
-
-    def state_finite(self, msg: PropulsionState) -> bool:
-        return math.isfinite(msg.position)
-
-    def state_signature(self, msg: PropulsionState) -> tuple[float, ...]:
-        return (msg.position, msg.velocity, msg.actuator_force)
-
-    def compute(self, msg: PropulsionState, activation: Any) -> None:
-        law = self.law
-        if activation is None:
-            law.update(0, False, msg.position, self.dt)
-        else:
-            limit = (
-                activation.feed_rate if (self._limit_feed and activation.state == self._drilling) else None
-            )
-            law.update(
-                getattr(activation, self._attr), activation.propulsion_enabled, msg.position, self.dt, limit
-            )
-        self._cmd.joint_velocity = [law.joint_velocity]
-        self._cmd.motor_velocity = [law.motor_velocity]
+        self.controller = PropulsionController(self.robot, self.gains, self.module, self.dt)
+        self.law = self.controller.law
 
 
 def main(args: list[str] | None = None) -> int:
