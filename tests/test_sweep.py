@@ -57,8 +57,8 @@ def _sweep(spawn, *args: str, name: str = "sweep"):
     return proc
 
 
-def _cluster(spawn, workers: int = 2) -> tuple[str, object]:
-    """A ``dask scheduler`` and ``workers`` ``dask worker`` processes (each with its nanny) on loopback."""
+def _cluster(spawn, workers: int = 2, nanny: bool = True) -> tuple[str, object]:
+    """A ``dask scheduler`` and ``workers`` ``dask worker`` processes on loopback."""
     from distributed import Client
 
     port = _free_port()
@@ -67,7 +67,7 @@ def _cluster(spawn, workers: int = 2) -> tuple[str, object]:
     for i in range(workers):
         spawn(
             "dask", "worker", address, "--host", "127.0.0.1", "--nthreads", "1", "--nworkers", "1",
-            "--no-dashboard", "--name", f"w{i}", name=f"worker{i}",
+            "--no-dashboard", "--name", f"w{i}", "--nanny" if nanny else "--no-nanny", name=f"worker{i}",
         )  # fmt: skip
     client = Client(address, timeout=60)
     client.wait_for_workers(workers, timeout=120)
@@ -133,7 +133,7 @@ def test_local_cluster_four_points_then_rerun_runs_none(tmp_path: Path, spawn) -
 
 
 def test_external_scheduler_and_workers(tmp_path: Path, spawn) -> None:
-    address, client = _cluster(spawn, workers=2)
+    address, client = _cluster(spawn, workers=2, nanny=False)
     try:
         pids = set(client.run(os.getpid).values())
         out = tmp_path / "out"
@@ -168,6 +168,26 @@ def test_point_that_raises_is_recorded_and_the_others_finish(tmp_path: Path, spa
     assert again.wait(timeout=SWEEP_TIMEOUT) == 0 and "0 to run" in again.output(), again.output()
 
 
+def test_ctrl_c_keeps_finished_points_and_a_rerun_completes(tmp_path: Path, spawn) -> None:
+    out = tmp_path / "out"
+    study = _study(tmp_path, STUDY_4.format(sim=3.0))
+    proc = _sweep(spawn, str(study), "--out", str(out), "--workers", "1")
+    deadline = time.monotonic() + SWEEP_TIMEOUT
+    while not ((out / "sweep.log").exists() and _log(out)) and time.monotonic() < deadline:
+        assert proc.proc.poll() is None, proc.output()
+        time.sleep(0.05)
+    proc.signal(signal.SIGINT)  # the terminal's Ctrl-C: the whole process group
+    assert proc.wait(timeout=60) == 130, proc.output()
+    assert "interrupted, finished points kept" in proc.output()
+    kept = _rows(out)
+    assert 1 <= len(kept) < 4 and all(r["status"] == "ok" for r in kept)
+    assert sorted(r["key"] for r in kept) == sorted(e["key"] for e in _log(out))
+    again = _sweep(spawn, str(study), "--out", str(out), "--workers", "2", name="rerun")
+    assert again.wait(timeout=SWEEP_TIMEOUT) == 0, again.output()
+    assert f"{len(kept)} finished already, {4 - len(kept)} to run" in again.output()
+    _check_complete(out, 4)
+
+
 def test_point_timeout_is_recorded() -> None:
     """The worker function stops a point that runs past its wall-time limit and says so."""
     import dataclasses
@@ -189,7 +209,7 @@ def test_worker_killed_mid_point_loses_and_duplicates_nothing(tmp_path: Path, sp
     address, client = _cluster(spawn, workers=2)
     try:
         out = tmp_path / "out"
-        study = _study(tmp_path, STUDY_4.format(sim=6.0))
+        study = _study(tmp_path, STUDY_4.format(sim=4.0))
         proc = _sweep(spawn, str(study), "--out", str(out), "--scheduler", address)
         # Wait until a point is executing on a worker (not only assigned), then kill that process.
         victim, running, deadline = None, None, time.monotonic() + SWEEP_TIMEOUT

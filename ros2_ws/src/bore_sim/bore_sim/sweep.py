@@ -375,9 +375,9 @@ def _row(index: int, key: str, values: dict[str, Any], folder: Path, out: Path) 
         return row
     if (folder / "error.json").exists():
         e = json.loads((folder / "error.json").read_text())
-        row.update(
-            status="error", error=e.get("error", ""), wall_time_s=e.get("wall_time_s"), worker=e.get("worker")
-        )
+        # One line in the table (numba's messages span many); error.json keeps the whole message.
+        error = " ".join(str(e.get("error", "")).split())[:500]
+        row.update(status="error", error=error, wall_time_s=e.get("wall_time_s"), worker=e.get("worker"))
         row["stopped_reason"] = "error"
         return row
     return None
@@ -639,7 +639,8 @@ def _run_points(
             record_result(out, key, result)
             bar.update(1)
             if result.get("status") != "ok":
-                bar.write(f"sweep: point {key} {dict(point_values(todo, key))}: {result.get('error')}")
+                first = str(result.get("error", "")).strip().splitlines()[:1]
+                bar.write(f"sweep: point {key} {point_values(todo, key)}: {first[0] if first else '?'}")
         return False
     except KeyboardInterrupt:
         return True
