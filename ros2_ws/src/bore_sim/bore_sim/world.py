@@ -54,9 +54,17 @@ from pathlib import Path
 import numpy as np
 import pybullet as pb
 from bore_control.config import Gains, RobotParams, load_gains
+from numba import njit
 
-from bore_sim.dynamics.contact import ImpactMemoryBank, PadContact, StickSlipFrictionBank
-from bore_sim.dynamics.drilling import DrillingModel
+from bore_sim.dynamics.contact import PadContact
+from bore_sim.dynamics.contact_kernels import (
+    _max,
+    _min,
+    friction_point,
+    impact_point,
+    normal_force_point,
+)
+from bore_sim.dynamics.drilling import DrillingModel, cutting_moment_point, feed_rate_for_force_point
 from bore_sim.urdf import JOINT_NAMES, RobotLayout, generate_urdf
 
 MODULES: tuple[str, ...] = ("ehm", "dpm", "fam", "bpm", "bam")
@@ -91,9 +99,300 @@ PAD_LINKS: tuple[str, ...] = (
 )
 
 
-_C1 = np.array([1, 2, 0])  # cross product w x r = w[:, _C1] r[:, _C2] - w[:, _C2] r[:, _C1]
-_C2 = np.array([2, 0, 1])
-_TANGENT = np.array([-1.0, 1.0])  # t = e_x x n = (-n_z, n_y) from n[::-1]
+# Columns of the substep kernel's arrays (plain float arrays: one argument each, no per-field
+# dispatch). Link-state rows: position, xyzw quaternion, linear and angular velocity (world).
+_ROW_WIDTH = 13
+# Per contact point, constant: link-frame offset (x, y), the radial distance from the point to the
+# touching surface, that minus the bore radius, Pereira stiffness K for the point's length, the
+# pad's nominal outward (y, z) direction (pads only).
+_G_OX, _G_OY, _G_EXTRA, _G_EXTRA_IN, _G_STIFFNESS, _G_N0Y, _G_N0Z = range(7)
+# Per contact point, state: impact memory (in contact, impact velocity), touching at the last
+# substep, normal force, friction (axial, circumferential), its world z part, slipping, bristle
+# anchor (2), has an anchor.
+(_S_IMPACT_IN, _S_IMPACT_V, _S_TOUCH, _S_FN, _S_FT0, _S_FT1, _S_FZ, _S_SLIP, _S_ANCHOR,
+ _S_ANCHOR1, _S_HAS_ANCHOR) = range(11)  # fmt: skip
+_S_WIDTH = 11
+# Constant parameters.
+(_P_EXPONENT, _P_DAMPING_FACTOR, _P_IMPACT_FLOOR, _P_DAMPING_LIMIT, _P_FRICTION_K, _P_FRICTION_C,
+ _P_FRICTION_MU, _P_FRICTION_V_SCALE, _P_BORE_RADIUS, _P_DT, _P_FACE_STIFFNESS, _P_BIT_HALF,
+ _P_DISTURBANCE, _P_FORCE_PER_FEED, _P_DIAMETER_MM2, _P_KC) = range(16)  # fmt: skip
+# World scalars: face position, feed force, cut rate, cutting moment, lateral offset, any point
+# touched at the last substep, a body touched during this tick.
+_W_FACE, _W_FEED, _W_CUT, _W_MOMENT, _W_LATERAL, _W_ANY, _W_BODY = range(7)
+
+
+@njit(cache=True)
+def _substep_kinematics(
+    a: np.ndarray,
+    link: np.ndarray,
+    geo: np.ndarray,
+    ws: np.ndarray,
+    n_pad: int,
+    last: bool,
+    kin: np.ndarray,
+    depth: np.ndarray,
+    arc_y: np.ndarray,
+    arc_x: np.ndarray,
+) -> bool:
+    """Every contact point on its link from the link states ``a``: position p, velocity
+    v + w x (p - c), radial distance r (``kin`` columns px py pz vx vy vz r), penetration
+    ``depth`` and the pads' arc-tangent arguments. Returns whether the wall contacts are due
+    (a point touches now or did at the last substep)."""
+    n = link.shape[0]
+    rows = a.shape[0]
+    rot = np.empty((rows, 6))  # rotation columns R00 R10 R20 R01 R11 R21 of every link
+    for j in range(rows):
+        x, y, z, w = a[j, 3], a[j, 4], a[j, 5], a[j, 6]
+        rot[j, 0] = ((y * y) * -2.0 + (z * z) * -2.0) + 1.0
+        rot[j, 1] = ((x * y) * 2.0 + (z * w) * 2.0) + 0.0
+        rot[j, 2] = ((x * z) * 2.0 + (y * w) * -2.0) + 0.0
+        rot[j, 3] = ((x * y) * 2.0 + (z * w) * -2.0) + 0.0
+        rot[j, 4] = ((x * x) * -2.0 + (z * z) * -2.0) + 1.0
+        rot[j, 5] = ((y * z) * 2.0 + (x * w) * 2.0) + 0.0
+    any_hit = False
+    lateral = -np.inf
+    for i in range(n):
+        g = link[i]
+        ox, oy = geo[i, _G_OX], geo[i, _G_OY]
+        rox = rot[g, 0] * ox + rot[g, 3] * oy
+        roy = rot[g, 1] * ox + rot[g, 4] * oy
+        roz = rot[g, 2] * ox + rot[g, 5] * oy
+        wx, wy, wz = a[g, 10], a[g, 11], a[g, 12]
+        py = a[g, 1] + roy
+        pz = a[g, 2] + roz
+        kin[i, 0] = a[g, 0] + rox
+        kin[i, 1] = py
+        kin[i, 2] = pz
+        kin[i, 3] = a[g, 7] + (wy * roz - wz * roy)
+        kin[i, 4] = a[g, 8] + (wz * rox - wx * roz)
+        kin[i, 5] = a[g, 9] + (wx * roy - wy * rox)
+        r = math.hypot(py, pz)
+        kin[i, 6] = r
+        d = r + geo[i, _G_EXTRA_IN]
+        depth[i] = d
+        if d > 0.0:
+            any_hit = True
+        if i >= n_pad:
+            lateral = _max(lateral, r)
+        else:
+            n0y, n0z = geo[i, _G_N0Y], geo[i, _G_N0Z]
+            arc_y[i] = n0y * pz - n0z * py
+            arc_x[i] = n0y * py + n0z * pz
+    if last:
+        ws[_W_LATERAL] = lateral
+    return any_hit or ws[_W_ANY] != 0.0
+
+
+@njit(cache=True)
+def _substep_forces(
+    a: np.ndarray,
+    kin: np.ndarray,
+    depth: np.ndarray,
+    powered: np.ndarray,
+    arc_angle: np.ndarray,
+    contacts: bool,
+    link: np.ndarray,
+    geo: np.ndarray,
+    prm: np.ndarray,
+    ps: np.ndarray,
+    ws: np.ndarray,
+    n_pad: int,
+    n_body: int,
+    drill_row: int,
+    speed: float,
+    point_link: np.ndarray,
+    out_force: np.ndarray,
+    out_point: np.ndarray,
+    out_link: np.ndarray,
+) -> tuple[int, int, int]:
+    """Soil face and (if ``contacts``) wall contacts of one substep (see the module doc).
+
+    ``kin``, ``depth`` from :func:`_substep_kinematics`; ``powered`` = max(depth, 0)^n and
+    ``arc_angle`` = the pads' arc tangents, by numpy (as the former implementation, bit for bit).
+    Updates the contact states ``ps`` and world scalars ``ws`` in place. Writes the forces to
+    apply (world frame): row 0 the face force at the bit tip, row 1 the cutting torque, rows 2..
+    the wall forces at their points on ``out_link`` (PyBullet link indices from ``point_link``).
+    Returns (face force?, torque?, wall count). The arithmetic is the former numpy pass's,
+    operation by operation.
+    """
+    n = link.shape[0]
+    dt = prm[_P_DT]
+    # ---- soil face and drilling (on the bit, every substep)
+    dx_, dy_, dz_, dw_ = a[drill_row, 3], a[drill_row, 4], a[drill_row, 5], a[drill_row, 6]
+    ax0 = 1.0 - 2.0 * (dy_ * dy_ + dz_ * dz_)
+    ax1 = 2.0 * (dx_ * dy_ + dz_ * dw_)
+    ax2 = 2.0 * (dx_ * dz_ - dy_ * dw_)
+    h = prm[_P_BIT_HALF]
+    tip0 = a[drill_row, 0] + h * ax0
+    tip1 = a[drill_row, 1] + h * ax1
+    tip2 = a[drill_row, 2] + h * ax2
+    indent = tip0 - ws[_W_FACE]
+    force = prm[_P_FACE_STIFFNESS] * indent if indent > 0.0 else 0.0
+    cut = feed_rate_for_force_point(prm[_P_FORCE_PER_FEED], force, speed) if force > 0.0 else 0.0
+    moment = cutting_moment_point(prm[_P_DIAMETER_MM2], prm[_P_KC], cut, speed) if cut > 0.0 else 0.0
+    ws[_W_FEED] = force
+    ws[_W_CUT] = cut
+    ws[_W_MOMENT] = moment
+    ws[_W_FACE] += cut * dt
+    face = 0
+    torque = 0
+    if force > 0.0:
+        fx, fy, fz = -force * ax0, -force * ax1, -force * ax2
+        ratio = prm[_P_DISTURBANCE]
+        if ratio > 0.0:
+            # Lateral load rotating with the bit: along the bit's own y axis (which turns with it).
+            lat = ratio * force
+            ux = 2.0 * (dx_ * dy_ - dz_ * dw_)
+            uy = 1.0 - 2.0 * (dx_ * dx_ + dz_ * dz_)
+            uz = 2.0 * (dy_ * dz_ + dx_ * dw_)
+            fx, fy, fz = fx + lat * ux, fy + lat * uy, fz + lat * uz
+        out_force[0, 0], out_force[0, 1], out_force[0, 2] = fx, fy, fz
+        out_point[0, 0], out_point[0, 1], out_point[0, 2] = tip0, tip1, tip2
+        face = 1
+        if moment > 0.0:
+            m = -moment if speed > 0.0 else moment
+            out_force[1, 0], out_force[1, 1], out_force[1, 2] = m * ax0, m * ax1, m * ax2
+            torque = 1
+    # ---- wall contacts: points touching now or at the last substep (the untouched ones come out
+    # with zero force and unchanged state)
+    if not contacts:
+        return face, torque, 0
+    any_hit = False
+    limit_c = prm[_P_DAMPING_LIMIT]
+    nrm = np.empty((n, 3))  # n_y, n_z, wall force x (pads: friction), filled below
+    any_pad = False
+    for i in range(n):
+        r = kin[i, 6]
+        rr = _max(r, 1e-12)
+        ny = kin[i, 1] / rr
+        nz = kin[i, 2] / rr
+        rate = kin[i, 4] * ny + kin[i, 5] * nz
+        touching, impact = impact_point(ps[i, _S_IMPACT_IN] != 0.0, ps[i, _S_IMPACT_V], depth[i], rate)
+        any_hit |= touching
+        ps[i, _S_IMPACT_IN] = 1.0 if touching else 0.0
+        ps[i, _S_IMPACT_V] = impact
+        elastic, damping = normal_force_point(
+            geo[i, _G_STIFFNESS],
+            powered[i],
+            prm[_P_DAMPING_FACTOR],
+            prm[_P_IMPACT_FLOOR],
+            rate,
+            impact,
+        )
+        damping = damping - elastic
+        limit = limit_c * abs(rate)
+        ps[i, _S_FN] = _max(elastic + _min(_max(damping, -limit), limit), 0.0)
+        nrm[i, 0] = ny
+        nrm[i, 1] = nz
+        nrm[i, 2] = 0.0
+        if i < n_pad and (touching or ps[i, _S_TOUCH] != 0.0):
+            any_pad = True
+    if any_pad:
+        # Pads: friction on the wall, tangent t = e_x x n, arc from the pad's nominal direction.
+        bore = prm[_P_BORE_RADIUS]
+        scale = prm[_P_FRICTION_V_SCALE]
+        for i in range(n_pad):
+            touching = depth[i] > 0.0
+            before = ps[i, _S_TOUCH] != 0.0
+            if touching and not before:
+                # A point that touches again starts a fresh bristle at its new position: the
+                # anchor left where it last lost contact would otherwise kick the pad back.
+                ps[i, _S_HAS_ANCHOR] = 0.0
+            arc = bore * arc_angle[i]
+            t0 = nrm[i, 1] * -1.0
+            t1 = nrm[i, 0] * 1.0
+            v_t0 = kin[i, 3] * scale
+            v_t1 = (kin[i, 4] * t0 + kin[i, 5] * t1) * scale
+            f0, f1, slip, has = friction_point(
+                prm[_P_FRICTION_K],
+                prm[_P_FRICTION_C],
+                prm[_P_FRICTION_MU],
+                kin[i, 0],
+                arc * (1.0 if touching else 0.0),
+                v_t0,
+                v_t1,
+                ps[i, _S_FN],
+                ps[i, _S_ANCHOR : _S_ANCHOR + 2],
+                ps[i, _S_HAS_ANCHOR] != 0.0,
+                touching or before,
+            )
+            ps[i, _S_HAS_ANCHOR] = 1.0 if has else 0.0
+            nrm[i, 2] = f0
+            ps[i, _S_FT0] = f0
+            ps[i, _S_FT1] = f1
+            ps[i, _S_FZ] = f1 * t1
+            ps[i, _S_SLIP] = 1.0 if (slip and touching) else 0.0
+    m = 2
+    for i in range(n):
+        touching = depth[i] > 0.0
+        ps[i, _S_TOUCH] = 1.0 if touching else 0.0
+        if not touching:
+            continue
+        if n_pad <= i < n_pad + n_body:
+            ws[_W_BODY] = 1.0
+        fn = ps[i, _S_FN]
+        ny, nz = nrm[i, 0], nrm[i, 1]
+        fy = ny * -fn
+        fz = nz * -fn
+        if i < n_pad:
+            f1 = ps[i, _S_FT1]
+            fy += f1 * (nrm[i, 1] * -1.0)
+            fz += f1 * (nrm[i, 0] * 1.0)
+        out_force[m, 0] = nrm[i, 2]
+        out_force[m, 1] = fy
+        out_force[m, 2] = fz
+        e = geo[i, _G_EXTRA]
+        out_point[m, 0] = kin[i, 0]
+        out_point[m, 1] = kin[i, 1] + e * ny  # on the surface that touches the wall
+        out_point[m, 2] = kin[i, 2] + e * nz
+        out_link[m] = point_link[i]
+        m += 1
+    ws[_W_ANY] = 1.0 if any_hit else 0.0
+    return face, torque, m - 2
+
+
+@njit(cache=True)
+def _servo_plan(
+    target: np.ndarray,
+    velocity: np.ndarray,
+    positions: np.ndarray,
+    lead: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    dt: float,
+    targets_out: np.ndarray,
+    velocities_out: np.ndarray,
+) -> None:
+    """Servo targets and velocities of every substep of a tick (they do not depend on the physics).
+
+    Integrated per substep, kept within the limits and a tick's travel of the joint; a joint
+    that reaches a limit stops. ``target``/``velocity`` are updated in place to the tick's end.
+    """
+    nj = target.shape[0]
+    moving = False
+    for j in range(nj):
+        v = velocity[j]
+        if (target[j] <= lo[j] and v < 0.0) or (target[j] >= hi[j] and v > 0.0):
+            velocity[j] = 0.0
+        if velocity[j] != 0.0:
+            moving = True
+        # np.clip(target, positions - lead, positions + lead)
+        target[j] = _min(_max(target[j], positions[j] - lead[j]), positions[j] + lead[j])
+    for k in range(targets_out.shape[0]):
+        if moving or k == 0:  # a held servo's target stays put after the first clip
+            for j in range(nj):
+                target[j] = _min(_max(target[j] + velocity[j] * dt, lo[j]), hi[j])
+            if moving:
+                moving = False
+                for j in range(nj):
+                    v = velocity[j]
+                    if (target[j] >= hi[j] and v > 0.0) or (target[j] <= lo[j] and v < 0.0):
+                        velocity[j] = 0.0
+                    if velocity[j] != 0.0:
+                        moving = True
+        for j in range(nj):
+            targets_out[k, j] = target[j]
+            velocities_out[k, j] = velocity[j]
 
 
 class SimulationDiverged(RuntimeError):
@@ -463,6 +762,35 @@ class BoreWorld:
         self._bit_half = lay.half_lengths["drill_link"]
         self._geometry_map = self._make_geometry_map()
         self._ones = np.ones((len(self._fetch_links) + 1, 1))
+        # The substep kernel's constant arrays (see the column names at the top of the module).
+        geo = np.zeros((len(contacts), 7))
+        geo[:, _G_OX] = self._pts.offset[:, 0]
+        geo[:, _G_OY] = self._pts.offset[:, 1]
+        geo[:, _G_EXTRA] = self._pts.extra
+        geo[:, _G_EXTRA_IN] = self._p_extra_in
+        geo[:, _G_STIFFNESS] = self.contact.point_stiffness(self._p_len)
+        geo[: self.n_pad_points, _G_N0Y] = self._p_n0y
+        geo[: self.n_pad_points, _G_N0Z] = self._p_n0z
+        self._geo = geo
+        half = self._half_pad
+        prm = np.zeros(16)
+        prm[_P_EXPONENT] = self.contact.exponent
+        prm[_P_DAMPING_FACTOR] = self.contact.damping_factor
+        prm[_P_IMPACT_FLOOR] = self.contact.impact_velocity_floor
+        prm[_P_DAMPING_LIMIT] = self.contact_damping_limit
+        prm[_P_FRICTION_K] = half.friction_stiffness
+        prm[_P_FRICTION_C] = half.friction_damping
+        prm[_P_FRICTION_MU] = half.friction_coefficient
+        prm[_P_FRICTION_V_SCALE] = self._friction_velocity_scale
+        prm[_P_BORE_RADIUS] = lay.bore_radius
+        prm[_P_DT] = self.dt
+        prm[_P_FACE_STIFFNESS] = self.face_stiffness
+        prm[_P_BIT_HALF] = self._bit_half
+        prm[_P_DISTURBANCE] = self.disturbance_ratio
+        prm[_P_FORCE_PER_FEED] = self.drilling.force_per_feed
+        prm[_P_DIAMETER_MM2] = self.drilling.diameter_mm_squared
+        prm[_P_KC] = self.drilling.specific_cutting_force
+        self._prm = prm
 
     def _make_geometry_map(self) -> np.ndarray:
         """Linear map from per-link features [1, y, z, q (x) q] to the (y, z) of every contact point.
@@ -521,6 +849,7 @@ class BoreWorld:
         self._fetch_indices = [self._link_index[n] for n in self._fetch_links]
         self._joint_index = [names[n] for n in JOINT_NAMES]
         self._drill_link = self._link_index["drill_link"]
+        self._module_link_indices = [self._link_index[MODULE_LINKS[m]] for m in ("ehm", "dpm", "fam", "bpm")]
         self._pt_link = [-1 if row == 0 else self._link_index[self._fetch_links[row - 1]] for row in self._li]
         for i in [-1, *range(pb.getNumJoints(b, physicsClientId=c))]:
             pb.changeDynamics(
@@ -538,6 +867,9 @@ class BoreWorld:
         # Motors: disable the default velocity motors, then our servos.
         t = self.robot.transmission
         self._servo_names = [n for n in JOINT_NAMES if n != "drill_joint"]
+        self._servo_rows = [JOINT_NAMES.index(n) for n in self._servo_names]
+        self._servo_kp = [0.2] * len(self._servo_names)
+        self._servo_kd = [1.0] * len(self._servo_names)
         self._servo_index = [self._joint_index[JOINT_NAMES.index(n)] for n in self._servo_names]
         self._servo_force = [
             t.anchor_max_force if "pad" in n else t.propulsion_max_force for n in self._servo_names
@@ -559,34 +891,59 @@ class BoreWorld:
         self._servo_velocity = np.zeros(len(self._servo_names))
         self._servo_sent: tuple[list[float], list[float]] | None = None
         self._apply_servos(force=True)
-        # Contact memories.
+        # Contact memories and world scalars of the substep kernel.
         n = len(self._pts.kind)
-        self._impact = ImpactMemoryBank(n)
-        self._friction = StickSlipFrictionBank(self._half_pad, self.n_pad_points, dims=2)
-        self._in_contact = np.zeros(n, dtype=bool)
-        self._any_contact = False
-        self._fn = np.zeros(n)
-        self._ft = np.zeros((n, 2))  # (axial, circumferential) friction per point
-        self._fz = np.zeros(n)  # world z component of the friction force
-        self._slip = np.zeros(n, dtype=bool)
-        # Face and bookkeeping.
+        self._ps = np.zeros((n, _S_WIDTH))
+        self._ws = np.zeros(7)
+        self._out_force = np.zeros((n + 2, 3))
+        self._out_point = np.zeros((n + 2, 3))
+        self._out_link = np.zeros(n + 2, dtype=np.int64)
+        self._kin = np.zeros((n, 7))
+        self._depth = np.zeros(n)
+        self._arc_args = (np.zeros(self.n_pad_points), np.zeros(self.n_pad_points))  # atan2(y, x)
+        self._exponent = self.contact.exponent
+        self._point_link = np.array(self._pt_link, dtype=np.int64)
+        self._plan_targets = np.zeros((self.substeps, len(self._servo_names)))
+        self._plan_velocities = np.zeros((self.substeps, len(self._servo_names)))
         self.tick = 0
         self._body_contact_ticks = 0
         self._body_contact_now = False
-        self._lateral_offset = 0.0
-        self._feed_force = 0.0
-        self._cut_rate = 0.0
-        self._cutting_moment = 0.0
         tip = pb.getLinkState(
             b, self._link_index["drill_link"], computeForwardKinematics=1, physicsClientId=c
         )
         self.face_position = tip[0][0] + self.layout.half_lengths["drill_link"] + self.face_gap
+        self._joints = None
         self._loads = {}
         self.initial_face_position = self.face_position
 
     @property
     def time(self) -> float:
         return self.tick * self.tick_dt
+
+    @property
+    def face_position(self) -> float:
+        """Axial position (m) of the soil face."""
+        return float(self._ws[_W_FACE])
+
+    @face_position.setter
+    def face_position(self, value: float) -> None:
+        self._ws[_W_FACE] = value
+
+    @property
+    def _fn(self) -> np.ndarray:  # normal force per contact point
+        return self._ps[:, _S_FN]
+
+    @property
+    def _ft(self) -> np.ndarray:  # (axial, circumferential) friction per contact point
+        return self._ps[:, _S_FT0 : _S_FT1 + 1]
+
+    @property
+    def _fz(self) -> np.ndarray:  # world z component of the friction force
+        return self._ps[:, _S_FZ]
+
+    @property
+    def _slip(self) -> np.ndarray:
+        return self._ps[:, _S_SLIP] != 0.0
 
     @property
     def body_wall_contact_ticks(self) -> int:
@@ -608,7 +965,10 @@ class BoreWorld:
 
     def _apply_servos(self, force: bool = False) -> None:
         """Send the servo targets to PyBullet, unless they equal the last ones sent (a no-op)."""
-        sent = (self._servo_target.tolist(), self._servo_velocity.tolist())
+        self._send_servos(self._servo_target.tolist(), self._servo_velocity.tolist(), force)
+
+    def _send_servos(self, targets: list[float], velocities: list[float], force: bool = False) -> None:
+        sent = (targets, velocities)
         if sent == self._servo_sent and not force:
             return
         self._servo_sent = sent
@@ -616,13 +976,39 @@ class BoreWorld:
             self._body,
             self._servo_index,
             pb.POSITION_CONTROL,
-            targetPositions=sent[0],
-            targetVelocities=sent[1],
+            targetPositions=targets,
+            targetVelocities=velocities,
             forces=self._servo_force,
-            positionGains=[0.2] * len(self._servo_index),
-            velocityGains=[1.0] * len(self._servo_index),
+            positionGains=self._servo_kp,
+            velocityGains=self._servo_kd,
             physicsClientId=self._client,
         )
+
+    def _read_state(self) -> None:
+        """Link states (forward kinematics recomputed) and drill speed for a substep's contacts.
+
+        Read at the substep, after any test load: the forward kinematics updates PyBullet's
+        cached link transforms, which the loads and the module states read as stepped.
+        """
+        c = self._client
+        b = self._body
+        base_pos, base_orn = pb.getBasePositionAndOrientation(b, physicsClientId=c)
+        base_v, base_w = pb.getBaseVelocity(b, physicsClientId=c)
+        states = pb.getLinkStates(b, self._fetch_indices, 1, 1, physicsClientId=c)
+        self._speed = pb.getJointState(b, self._drill_index, physicsClientId=c)[1]
+        # One flat list, then one array: much cheaper than numpy parsing nested sequences.
+        flat = list(base_pos + base_orn + base_v + base_w)
+        for s in states:
+            flat += s[0]
+            flat += s[1]
+            flat += s[6]
+            flat += s[7]
+        self._a = np.array(flat).reshape(-1, _ROW_WIDTH)
+
+    def _joint_tuples(self) -> tuple:
+        if self._joints is None:
+            self._joints = pb.getJointStates(self._body, self._joint_index, physicsClientId=self._client)
+        return self._joints
 
     def step(self, joint_velocity_commands: Mapping[str, Sequence[float]] | None = None) -> None:
         """Advance one control tick with the modules' joint velocities (missing module: hold).
@@ -631,7 +1017,7 @@ class BoreWorld:
         order. Values are clamped to the joint speed limits; non-finite values are treated as hold
         (the node rejects them before they get here).
         """
-        cmd = {name: 0.0 for name in JOINT_NAMES}
+        cmd = dict.fromkeys(JOINT_NAMES, 0.0)
         for module, values in (joint_velocity_commands or {}).items():
             for name, v in zip(MODULE_JOINTS[module], values, strict=False):
                 v = float(v)
@@ -640,16 +1026,26 @@ class BoreWorld:
                     cmd[name] = min(lim, max(-lim, v))
         c = self._client
         b = self._body
-        # Servo targets: integrate per substep, kept within limits and a tick's travel of the joint.
-        positions = np.array([s[0] for s in pb.getJointStates(b, self._servo_index, physicsClientId=c)])
+        # Servo targets of every substep: integrated, kept within limits and a tick's travel.
+        joints = self._joint_tuples()
+        positions = np.array([joints[i][0] for i in self._servo_rows])
         vel = np.array([cmd[n] for n in self._servo_names])
-        at_lo = (self._servo_target <= self._servo_lo) & (vel < 0)
-        at_hi = (self._servo_target >= self._servo_hi) & (vel > 0)
-        vel[at_lo | at_hi] = 0.0
-        self._servo_velocity = vel
-        self._servo_target = np.clip(
-            self._servo_target, positions - self._servo_lead, positions + self._servo_lead
+        target = self._servo_target.copy()
+        _servo_plan(
+            target,
+            vel,
+            positions,
+            self._servo_lead,
+            self._servo_lo,
+            self._servo_hi,
+            self.dt,
+            self._plan_targets,
+            self._plan_velocities,
         )
+        self._servo_target = target
+        self._servo_velocity = vel
+        targets = self._plan_targets.tolist()
+        velocities = self._plan_velocities.tolist()
         pb.setJointMotorControl2(
             b,
             self._drill_index,
@@ -658,24 +1054,17 @@ class BoreWorld:
             force=self._drill_torque,
             physicsClientId=c,
         )
-        self._body_contact_now = False
-        lo, hi = self._servo_lo, self._servo_hi
-        dt = self.dt
-        moving = bool(vel.any())
+        self._ws[_W_BODY] = 0.0
         last = self.substeps - 1
+        send = self._send_servos
+        forces_of = self._apply_contact_forces
+        step = pb.stepSimulation
         for k in range(self.substeps):
-            if moving or k == 0:  # a held servo's target stays put after the first clip
-                target = np.minimum(np.maximum(self._servo_target + vel * dt, lo), hi)
-                if moving:
-                    stopped = ((target >= hi) & (vel > 0)) | ((target <= lo) & (vel < 0))
-                    if stopped.any():
-                        vel = np.where(stopped, 0.0, vel)
-                        self._servo_velocity = vel
-                        moving = bool(vel.any())
-                self._servo_target = target
-                self._apply_servos()
-            self._apply_contact_forces(k == last)
-            pb.stepSimulation(physicsClientId=c)
+            send(targets[k], velocities[k])
+            forces_of(k == last)
+            step(physicsClientId=c)
+        self._joints = None  # joint states: read on demand, once per tick
+        self._body_contact_now = bool(self._ws[_W_BODY])
         if self._body_contact_now:
             self._body_contact_ticks += 1
         self.tick += 1
@@ -691,7 +1080,7 @@ class BoreWorld:
             self._loads[index] = tuple(float(f) for f in force)
 
     def _apply_contact_forces(self, last: bool = True) -> None:
-        """Explicit forces of this substep: test loads, soil face, wall contacts (one numpy pass).
+        """Explicit forces of this substep: test loads, soil face, wall contacts (one kernel call).
 
         ``last``: the tick's last substep, where the message-level lateral offset is taken.
         """
@@ -705,140 +1094,71 @@ class BoreWorld:
             else:
                 at = pb.getLinkState(b, index, physicsClientId=c)[0]
             apply(b, index, load, at, frame, physicsClientId=c)
-        base_pos, base_orn = pb.getBasePositionAndOrientation(b, physicsClientId=c)
-        base_v, base_w = pb.getBaseVelocity(b, physicsClientId=c)
-        states = pb.getLinkStates(b, self._fetch_indices, 1, 1, physicsClientId=c)
-        rows = [base_pos + base_orn + base_v + base_w] + [s[0] + s[1] + s[6] + s[7] for s in states]
-        a = np.array(rows)
-        q = a[:, 3:7]
-        rot = (q[:, :, None] * q[:, None, :]).reshape(-1, 16) @ self._rot_map
-        rot += self._rot_const
-        # Every contact point on its link's axis: position p, velocity v + w x (p - c).
-        g = self._pts.link
-        ap = a[g]
-        rp = rot[g]
-        ro = rp[:, :3] * self._p_ox + rp[:, 3:] * self._p_oy
-        p = ap[:, :3] + ro
-        w = ap[:, 10:13]
-        v = ap[:, 7:10] + (w[:, _C1] * ro[:, _C2] - w[:, _C2] * ro[:, _C1])
-        yz = p[:, 1:]
-        r = np.hypot(yz[:, 0], yz[:, 1])
-        depth = r + self._p_extra_in
-        if last:
-            self._lateral_offset = float(r[self.n_pad_points :].max())
-        dt = self.dt
-        # ---- soil face and drilling (on the bit, every substep)
-        d = rows[self._drill_row]
-        dx_, dy_, dz_, dw_ = d[3], d[4], d[5], d[6]
-        axis = (
-            1.0 - 2.0 * (dy_ * dy_ + dz_ * dz_),
-            2.0 * (dx_ * dy_ + dz_ * dw_),
-            2.0 * (dx_ * dz_ - dy_ * dw_),
+        self._read_state()
+        a = self._a
+        kin, depth = self._kin, self._depth
+        contacts = _substep_kinematics(
+            a, self._pts.link, self._geo, self._ws, self.n_pad_points, last, kin, depth, *self._arc_args
         )
-        h = self._bit_half
-        tip = (d[0] + h * axis[0], d[1] + h * axis[1], d[2] + h * axis[2])
-        speed = pb.getJointState(b, self._drill_index, physicsClientId=c)[1]
-        indent = tip[0] - self.face_position
-        force = self.face_stiffness * indent if indent > 0.0 else 0.0
-        cut = self.drilling.feed_rate_for_force(force, speed) if force > 0.0 else 0.0
-        moment = self.drilling.cutting_moment(cut, speed) if cut > 0.0 else 0.0
-        self._feed_force = force
-        self._cut_rate = cut
-        self._cutting_moment = moment
-        self.face_position += cut * dt
-        drill_link = self._drill_link
-        if force > 0.0:
-            fx, fy, fz = -force * axis[0], -force * axis[1], -force * axis[2]
-            if self.disturbance_ratio > 0.0:
-                # Lateral load rotating with the bit: along the bit's own y axis (which turns with it).
-                lat = self.disturbance_ratio * force
-                ux = 2.0 * (dx_ * dy_ - dz_ * dw_)
-                uy = 1.0 - 2.0 * (dx_ * dx_ + dz_ * dz_)
-                uz = 2.0 * (dy_ * dz_ + dx_ * dw_)
-                fx, fy, fz = fx + lat * ux, fy + lat * uy, fz + lat * uz
-            apply(b, drill_link, (fx, fy, fz), tip, frame, physicsClientId=c)
-            if moment > 0.0:
-                m = -moment if speed > 0.0 else moment
-                pb.applyExternalTorque(
-                    b, drill_link, (m * axis[0], m * axis[1], m * axis[2]), frame, physicsClientId=c
-                )
-        # ---- wall contacts: points touching now or until the last substep (all points at once;
-        # the untouched ones come out with zero force and unchanged state)
-        touching = depth > 0.0
-        hit = touching.nonzero()[0].tolist()
-        if not hit and not self._any_contact:
+        if contacts:
+            powered = np.maximum(depth, 0.0) ** self._exponent
+            arc = np.arctan2(*self._arc_args)
+        else:
+            powered = arc = depth
+        face, torque, m = _substep_forces(
+            a,
+            kin,
+            depth,
+            powered,
+            arc,
+            contacts,
+            self._pts.link,
+            self._geo,
+            self._prm,
+            self._ps,
+            self._ws,
+            self.n_pad_points,
+            self.n_body_points,
+            self._drill_row,
+            self._speed,
+            self._point_link,
+            self._out_force,
+            self._out_point,
+            self._out_link,
+        )
+        if not (face or m):
             return
-        n = yz / np.maximum(r, 1e-12)[:, None]  # outward unit normal (y, z)
-        rate = v[:, 1] * n[:, 0] + v[:, 2] * n[:, 1]
-        impact = self._impact.update(depth, rate)
-        model = self.contact
-        elastic, damping = model.normal_force_parts(depth, rate, impact, self._p_len)
-        damping -= elastic
-        limit = self.contact_damping_limit * np.abs(rate)
-        fn = np.maximum(elastic + np.minimum(np.maximum(damping, -limit), limit), 0.0)
-        f = np.empty((len(depth), 3))
-        f[:, 0] = 0.0
-        np.multiply(n, -fn[:, None], out=f[:, 1:])
-        k = self.n_pad_points
-        active_p = touching[:k] | self._in_contact[:k]
-        # A point that touches again starts a fresh bristle at its new position: the anchor left
-        # where it last lost contact would otherwise kick the pad back toward that spot.
-        self._friction.has_anchor[touching[:k] & ~self._in_contact[:k]] = False
-        if np.count_nonzero(active_p):
-            # Pads: friction on the wall, tangent t = e_x x n, arc from the pad's nominal direction.
-            qy_, qz_ = yz[:k, 0], yz[:k, 1]
-            n0y, n0z = self._p_n0y, self._p_n0z
-            arc = self.layout.bore_radius * np.arctan2(n0y * qz_ - n0z * qy_, n0y * qy_ + n0z * qz_)
-            t = n[:k, ::-1] * _TANGENT
-            vp = v[:k]
-            x_t = np.empty((k, 2))
-            x_t[:, 0] = p[:k, 0]
-            x_t[:, 1] = arc * touching[:k]
-            v_t = np.empty((k, 2))
-            v_t[:, 0] = vp[:, 0]
-            v_t[:, 1] = vp[:, 1] * t[:, 0] + vp[:, 2] * t[:, 1]
-            v_t *= self._friction_velocity_scale
-            ft, slip = self._friction.update(x_t, v_t, fn[:k], dt, active_p)
-            f[:k, 0] = ft[:, 0]
-            ftz = ft[:, 1:] * t
-            f[:k, 1:] += ftz
-            self._ft[:k] = ft
-            self._fz[:k] = ftz[:, 1]
-            self._slip[:k] = slip & touching[:k]
-        self._in_contact = touching
-        self._any_contact = bool(hit)
-        self._fn = fn
-        if not hit:
-            return
-        if not self._body_contact_now and np.count_nonzero(touching[k : k + self.n_body_points]):
-            self._body_contact_now = True
-        at = p
-        at[:, 1:] += self._p_e * n  # on the surface that touches the wall
-        forces = f.tolist()
-        points = at.tolist()
-        links = self._pt_link
-        for i in hit:
-            apply(b, links[i], forces[i], points[i], frame, physicsClientId=c)
+        forces = self._out_force[: m + 2].tolist()
+        points = self._out_point[: m + 2].tolist()
+        if face:
+            drill_link = self._drill_link
+            apply(b, drill_link, forces[0], points[0], frame, physicsClientId=c)
+            if torque:
+                pb.applyExternalTorque(b, drill_link, forces[1], frame, physicsClientId=c)
+        if m:
+            links = self._out_link[2 : m + 2].tolist()
+            for i in range(m):
+                apply(b, links[i], forces[i + 2], points[i + 2], frame, physicsClientId=c)
 
     # ------------------------------------------------------------------ state
 
     def joint_states(self) -> JointStateData:
-        states = pb.getJointStates(self._body, self._joint_index, physicsClientId=self._client)
+        states = self._joint_tuples()
         return JointStateData(
             JOINT_NAMES, [s[0] for s in states], [s[1] for s in states], [s[3] for s in states]
         )
 
     def module_states(self) -> WorldState:
         """All module states after the last tick, as plain dataclasses mirroring bore_msgs."""
-        c = self._client
-        b = self._body
         joints = self.joint_states()
         jp = dict(zip(JOINT_NAMES, joints.position, strict=False))
         jv = dict(zip(JOINT_NAMES, joints.velocity, strict=False))
         je = dict(zip(JOINT_NAMES, joints.effort, strict=False))
+        c = self._client
+        b = self._body
+        # The links as stepped (no forward kinematics: the cached transforms the step left).
         base = pb.getBasePositionAndOrientation(b, physicsClientId=c)[0]
-        idx = [self._link_index[MODULE_LINKS[m]] for m in ("ehm", "dpm", "fam", "bpm")]
-        links = pb.getLinkStates(b, idx, physicsClientId=c)
+        links = pb.getLinkStates(b, self._module_link_indices, physicsClientId=c)
         x = {
             "ehm": links[0][0][0],
             "dpm": links[1][0][0],
@@ -869,17 +1189,13 @@ class BoreWorld:
             j = f"{module}_joint"
             return PropulsionStateData(module, jp[j], jv[j], je[j], x[module])
 
+        ws = self._ws.tolist()
+        face = ws[_W_FACE]
         ehm = DrillStateData(
-            jv["drill_joint"],
-            self._cutting_moment,
-            je["drill_joint"],
-            self._feed_force,
-            self.face_position,
-            self._cut_rate,
-            x["ehm"],
+            jv["drill_joint"], ws[_W_MOMENT], je["drill_joint"], ws[_W_FEED], face, ws[_W_CUT], x["ehm"]
         )
         positions = ModulePositionsData(
-            x["ehm"], x["dpm"], x["fam"], x["bpm"], x["bam"], self.face_position, self._lateral_offset
+            x["ehm"], x["dpm"], x["fam"], x["bpm"], x["bam"], face, ws[_W_LATERAL]
         )
         return WorldState(
             self.tick,

@@ -2,7 +2,8 @@
 stick/slip Coulomb friction law of bristle (elasto-plastic) type.
 
 One implementation for the whole project: the dynamics models, the module simulations and the
-PyBullet simulator all use these classes unchanged. Pure numpy, SI units (SPEC section 3).
+PyBullet simulator all use these classes unchanged (the point laws are compiled once, in
+``contact_kernels``, and shared with the simulator's substep kernel). SI units (SPEC section 3).
 
 Normal force (paper Eq. "contact model", SPEC section 3)::
 
@@ -27,6 +28,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from bore_control.config import RobotParams
+
+from .contact_kernels import friction_bank, impact_bank, normal_force_bank, normal_force_point
 
 
 def _check(name: str, value: float, ok: bool, valid: str) -> None:
@@ -92,6 +95,17 @@ class PadContact:
         """delta = max(0, q - dR) for an outward pad travel q (m)."""
         return max(0.0, pad_travel - self.clearance)
 
+    @property
+    def damping_factor(self) -> float:
+        """3 (1 - c_e^2) / 4: the damping term is this times delta_dot / delta_dot_impact."""
+        return 0.75 * (1.0 - self.restitution**2)
+
+    def point_stiffness(self, length) -> np.ndarray:
+        """K = a L E* / dR for every length in ``length`` (m, one per point)."""
+        stiffness = self.coefficient_a * np.asarray(length, dtype=float) * self.youngs_modulus
+        stiffness /= self.clearance
+        return stiffness
+
     def elastic_force(self, penetration: float, length=None) -> float:
         """The undamped part K delta^n (N), 0 without penetration.
 
@@ -108,18 +122,30 @@ class PadContact:
     def normal_force_parts(self, penetration, penetration_rate, impact_velocity, length=None):
         """(elastic part, normal force) of :meth:`normal_force`, elementwise on numpy arrays.
 
-        ``length``: as in :meth:`elastic_force`. The same law as the scalar methods, one pass.
+        ``length``: as in :meth:`elastic_force`. The same compiled law as the scalar methods.
         """
-        if length is None:
-            stiffness = self.stiffness
-        else:
-            stiffness = self.coefficient_a * np.asarray(length, dtype=float) * self.youngs_modulus
-            stiffness /= self.clearance
-        elastic = stiffness * np.maximum(penetration, 0.0) ** self.exponent  # 0 where delta <= 0
-        impact = np.maximum(np.abs(impact_velocity), self.impact_velocity_floor)
-        damping = 0.75 * (1.0 - self.restitution**2) * np.asarray(penetration_rate, dtype=float) / impact
-        force = elastic * (1.0 + damping)
-        return elastic, np.maximum(force, 0.0, out=force if isinstance(force, np.ndarray) else None)
+        powered = np.maximum(penetration, 0.0) ** self.exponent  # 0 where delta <= 0
+        shape = np.broadcast_shapes(
+            powered.shape, np.shape(penetration_rate), np.shape(impact_velocity), np.shape(length)
+        )
+        powered = np.ascontiguousarray(np.broadcast_to(powered, shape)).ravel()
+        rate = np.ascontiguousarray(np.broadcast_to(np.asarray(penetration_rate, float), shape)).ravel()
+        impact = np.ascontiguousarray(np.broadcast_to(np.asarray(impact_velocity, float), shape)).ravel()
+        stiffness = self.point_stiffness(self.length if length is None else length)
+        stiffness = np.ascontiguousarray(np.broadcast_to(stiffness, shape)).ravel()
+        elastic = np.empty(powered.shape)
+        force = np.empty(powered.shape)
+        normal_force_bank(
+            stiffness,
+            powered,
+            self.damping_factor,
+            self.impact_velocity_floor,
+            rate,
+            impact,
+            elastic,
+            force,
+        )
+        return elastic.reshape(shape), force.reshape(shape)
 
     def normal_force(
         self, penetration: float, penetration_rate: float, impact_velocity: float, length=None
@@ -132,9 +158,15 @@ class PadContact:
             return self.normal_force_parts(penetration, penetration_rate, impact_velocity, length)[1]
         if penetration <= 0.0:
             return 0.0
-        impact = max(abs(impact_velocity), self.impact_velocity_floor)
-        damping = 0.75 * (1.0 - self.restitution**2) * penetration_rate / impact
-        return max(0.0, self.elastic_force(penetration) * (1.0 + damping))
+        force = normal_force_point(
+            self.stiffness,
+            float(penetration) ** self.exponent,
+            self.damping_factor,
+            self.impact_velocity_floor,
+            float(penetration_rate),
+            float(impact_velocity),
+        )[1]
+        return max(0.0, force)  # Python's max: 0.0, not -0.0, as before
 
     def normal_stiffness(self, penetration: float) -> float:
         """dF_el/d delta (N/m), used by integrators to choose a stable step."""
@@ -211,7 +243,7 @@ class StickSlipFriction:
 
 
 class ImpactMemoryBank:
-    """:class:`ImpactMemory` for ``n`` contact points at once (same semantics per point, numpy)."""
+    """:class:`ImpactMemory` for ``n`` contact points at once (same semantics per point, compiled)."""
 
     def __init__(self, n: int) -> None:
         self.in_contact = np.zeros(n, dtype=bool)
@@ -223,33 +255,33 @@ class ImpactMemoryBank:
 
     def update(self, penetration: np.ndarray, penetration_rate: np.ndarray) -> np.ndarray:
         """Impact velocities of all ``n`` points, as :meth:`ImpactMemory.update` of each."""
-        touching = penetration > 0.0
-        first = touching > self.in_contact  # touching now, not before
-        impact = self.impact_velocity * touching
-        if np.count_nonzero(first):
-            np.copyto(impact, np.abs(penetration_rate), where=first)
-        self.in_contact = touching
-        self.impact_velocity = impact
-        return impact
+        impact_bank(
+            self.in_contact,
+            self.impact_velocity,
+            np.ascontiguousarray(penetration, dtype=float),
+            np.ascontiguousarray(penetration_rate, dtype=float),
+        )
+        return self.impact_velocity.copy()
 
 
 class StickSlipFrictionBank:
     """:class:`StickSlipFriction` for ``n`` contact points of one contact model at once.
 
     Same law and semantics per point (bristle spring to an anchor, stick within mu F_n, slip drags
-    the anchor; unloaded, the anchor follows the point and the force is zero), on (n, dims)
-    arrays. Points outside ``active`` are not updated at all (as if ``update`` were not called
-    for them): they keep their anchors and get zero force.
+    the anchor; unloaded, the anchor follows the point and the force is zero), on (n, 2) arrays
+    (the wall's tangent plane). Points outside ``active`` are not updated at all (as if ``update``
+    were not called for them): they keep their anchors and get zero force.
     """
 
     def __init__(self, contact: PadContact, n: int, dims: int = 2) -> None:
-        if dims not in (1, 2, 3):
-            raise ValueError(f"dims = {dims!r}: out of range, valid range 1..3")
+        if dims != 2:
+            raise ValueError(f"dims = {dims!r}: out of range, valid range 2 (the wall's tangent plane)")
         self.contact = contact
         self.n = n
         self.dims = dims
         self.anchor = np.zeros((n, dims))
         self.has_anchor = np.zeros(n, dtype=bool)
+        self._all = np.ones(n, dtype=bool)
 
     def reset(self, tangential_position=None) -> None:
         """Put the anchors at ``tangential_position`` ((n, dims); None: no anchors yet)."""
@@ -269,36 +301,20 @@ class StickSlipFrictionBank:
         active: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Friction forces ((n, dims)) on the points and whether each slips (False where inactive)."""
-        x = tangential_position
-        fn = normal_force
-        loaded = fn > 0.0
-        engaged = loaded & self.has_anchor
-        if active is not None:
-            engaged &= active
-        k = self.contact.friction_stiffness
-        trial = x - self.anchor
-        trial *= -k
-        trial -= self.contact.friction_damping * tangential_velocity
-        limit = self.contact.friction_coefficient * fn
-        if self.dims == 2:
-            magnitude = np.hypot(trial[:, 0], trial[:, 1])
-        else:
-            magnitude = np.sqrt((trial * trial).sum(axis=1))
-        slipping = magnitude > limit
-        slipping &= engaged
-        n_engaged = np.count_nonzero(engaged)
-        if n_engaged == self.n and not np.count_nonzero(slipping):
-            return trial, slipping  # all stick: anchors stay
-        scale = np.ones(self.n)
-        np.divide(limit, magnitude, out=scale, where=slipping)
-        scale *= engaged
-        force = trial * scale[:, None]
-        # Engaged: the anchor stays (stick) or is dragged (slip); unloaded: it follows the point.
-        np.copyto(self.anchor, x + force / k, where=slipping[:, None])
-        follow = ~engaged if active is None else active & ~engaged
-        np.copyto(self.anchor, x, where=follow[:, None])
-        if active is None:
-            self.has_anchor[:] = True
-            return force, slipping | ~loaded
-        self.has_anchor |= active
-        return force, slipping | (active & ~loaded)
+        force = np.empty((self.n, 2))
+        slipping = np.empty(self.n, dtype=bool)
+        c = self.contact
+        friction_bank(
+            c.friction_stiffness,
+            c.friction_damping,
+            c.friction_coefficient,
+            np.ascontiguousarray(tangential_position, dtype=float),
+            np.ascontiguousarray(tangential_velocity, dtype=float),
+            np.ascontiguousarray(normal_force, dtype=float),
+            self.anchor,
+            self.has_anchor,
+            self._all if active is None else np.ascontiguousarray(active, dtype=bool),
+            force,
+            slipping,
+        )
+        return force, slipping

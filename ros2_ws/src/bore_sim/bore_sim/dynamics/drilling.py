@@ -17,6 +17,7 @@ import math
 from dataclasses import dataclass
 
 from bore_control.config import RobotParams
+from numba import njit
 
 from .contact import _check
 
@@ -48,11 +49,18 @@ class DrillingModel:
         k_c = drilling.feed_force / (0.25 * diameter_mm * feed_per_rev * math.sin(drilling.entering_angle))
         return cls(params.geometry.drill_diameter, drilling.entering_angle, k_c)
 
+    @property
+    def force_per_feed(self) -> float:
+        """F_f per f_n (N per mm/rev): 0.25 D sin(kappa_r) k_c with D in mm."""
+        return 0.25 * self.diameter * 1e3 * math.sin(self.entering_angle) * self.specific_cutting_force
+
+    @property
+    def diameter_mm_squared(self) -> float:
+        return (self.diameter * 1e3) ** 2
+
     def feed_per_revolution(self, feed_rate: float, speed: float) -> float:
         """f_n in mm/rev for a feed rate (m/s) and spindle speed (rad/s); 0 when not cutting."""
-        if abs(speed) < MIN_CUTTING_SPEED or feed_rate <= 0.0:
-            return 0.0
-        return _feed_per_revolution(feed_rate, abs(speed))
+        return feed_per_revolution_point(float(feed_rate), float(speed))
 
     def feed_force(self, feed_rate: float, speed: float) -> float:
         """F_f (N) the face exerts against the feed; 0 unless the bit turns and advances."""
@@ -61,19 +69,43 @@ class DrillingModel:
 
     def cutting_moment(self, feed_rate: float, speed: float) -> float:
         """M_exc (N m, magnitude) resisting the bit's rotation; 0 unless it turns and advances."""
-        f_n = self.feed_per_revolution(feed_rate, speed)
-        return f_n * (self.diameter * 1e3) ** 2 * self.specific_cutting_force / 8000.0
+        return cutting_moment_point(
+            self.diameter_mm_squared, self.specific_cutting_force, float(feed_rate), float(speed)
+        )
 
     def feed_rate_for_force(self, feed_force: float, speed: float) -> float:
         """The feed rate (m/s) at which the face pushes back with ``feed_force``; 0 when not turning."""
-        if abs(speed) < MIN_CUTTING_SPEED or feed_force <= 0.0:
-            return 0.0
-        f_n = feed_force / (
-            0.25 * self.diameter * 1e3 * math.sin(self.entering_angle) * self.specific_cutting_force
-        )
-        return f_n * 1e-3 * abs(speed) / (2.0 * math.pi)
+        return feed_rate_for_force_point(self.force_per_feed, float(feed_force), float(speed))
 
 
+# The laws as compiled point functions (numba, no fastmath): the methods above and BoreWorld's
+# substep kernel call these, so the Sandvik formulas exist once.
+
+
+@njit(cache=True)
 def _feed_per_revolution(feed_rate: float, speed: float) -> float:
     revolutions_per_second = speed / (2.0 * math.pi)
     return feed_rate * 1e3 / revolutions_per_second
+
+
+@njit(cache=True)
+def feed_per_revolution_point(feed_rate: float, speed: float) -> float:
+    """f_n (mm/rev) at a feed rate (m/s) and speed (rad/s); 0 unless the bit turns and advances."""
+    if abs(speed) < MIN_CUTTING_SPEED or feed_rate <= 0.0:
+        return 0.0
+    return _feed_per_revolution(feed_rate, abs(speed))
+
+
+@njit(cache=True)
+def cutting_moment_point(diameter_mm_squared: float, k_c: float, feed_rate: float, speed: float) -> float:
+    """M_exc (N m) = f_n D^2 k_c / 8000 (D in mm, k_c in N/mm^2)."""
+    return feed_per_revolution_point(feed_rate, speed) * diameter_mm_squared * k_c / 8000.0
+
+
+@njit(cache=True)
+def feed_rate_for_force_point(force_per_feed: float, feed_force: float, speed: float) -> float:
+    """The feed rate (m/s) at which the face pushes back with ``feed_force``; 0 when not turning."""
+    if abs(speed) < MIN_CUTTING_SPEED or feed_force <= 0.0:
+        return 0.0
+    f_n = feed_force / force_per_feed
+    return f_n * 1e-3 * abs(speed) / (2.0 * math.pi)
