@@ -331,15 +331,21 @@ def _act(tick: int, **fields: Any) -> Activation:
 
 
 def test_select_activation_rule() -> None:
-    from bore_control._node_common import select_activation
+    """The lockstep selection rule of the controllers' core: the latest activation of tick <= k-1."""
+    from bore_control.module_controller import ActivationInbox
 
-    a0, a1 = _act(0), _act(1)
-    assert select_activation(None, None, 0) is None
-    assert select_activation(None, a0, 0) is None  # k = 0: HOLD even with activation 0 known
-    assert select_activation(None, a0, 1) is a0
-    assert select_activation(a0, a1, 1) is a0  # activation 1 came before state 1: tick 0 is used
-    assert select_activation(a0, a1, 2) is a1
-    assert select_activation(a0, a1, 1, lockstep=False) is a1  # real-time mode: the newest
+    def inbox(*ticks: int, lockstep: bool = True) -> ActivationInbox:
+        box = ActivationInbox("SAFE", lockstep=lockstep)
+        for t in ticks:
+            box.receive(t, 0.01 * t, f"a{t}")
+        return box
+
+    assert inbox().select(0, 0.0) == (None, None)
+    assert inbox(0).select(0, 0.0)[0] is None  # k = 0: HOLD even with activation 0 known
+    assert inbox(0).select(1, 0.01)[0] == "a0"
+    assert inbox(0, 1).select(1, 0.01)[0] == "a0"  # activation 1 came before state 1: tick 0 is used
+    assert inbox(0, 1).select(2, 0.02)[0] == "a1"
+    assert inbox(0, 1, lockstep=False).select(1, 0.01)[0] == "a1"  # real-time mode: the newest
 
 
 def test_activation_of_tick_k_before_state_k_uses_k_minus_1() -> None:

@@ -22,6 +22,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from bore_control.config import ParameterError
+from bore_control.module_controller import ACTIVATION_TIMEOUT, FROZEN_STATE_TICKS
 
 #: /<module>/state, /<module>/command, /joint_states: reliable, keep last 100 (DESIGN.md). The writer's
 #: history is what a slow reader can still get: with 10, a recorder starved for a few ticks on a loaded
@@ -261,9 +262,9 @@ class LockstepController(Node):
     k (the gait and the controllers run in parallel) and must not be used before tick k+1 (see
     :class:`bore_control.module_controller.ActivationInbox`). If no activation of tick >= k-1 has
     arrived, the state waits (event-driven: the activation's arrival processes it) for at most
-    ``activation_wait`` wall seconds, after which the last known activation (or HOLD) is used and the wait counted; after
-    such a timeout the controller does not wait again until an activation arrives, so a missing
-    gait costs one wait, not one per tick. With ``lockstep`` false (the simulator's real-time
+    ``activation_wait`` wall seconds, after which the last known activation (or HOLD) is used and
+    the wait counted; after such a timeout the controller does not wait again until an activation
+    arrives, so a missing gait costs one wait, not one per tick. With ``lockstep`` false (the simulator's real-time
     mode) it never waits. States holding NaN or inf are dropped, counted, warned about
     (throttled), and answered with the module's hold command so lockstep does not stall.
 
@@ -316,7 +317,7 @@ class LockstepController(Node):
         self.activation_timeout = declare(
             self,
             "activation_timeout",
-            0.25,
+            ACTIVATION_TIMEOUT,
             "sim s: an activation older than this (against the state's stamp) means the gait is lost",
             meta=seconds_range(),
         )
@@ -330,7 +331,7 @@ class LockstepController(Node):
         self.frozen_limit = declare(
             self,
             "frozen_state_ticks",
-            25,
+            FROZEN_STATE_TICKS,
             "ticks of a bit-identical state while commanding motion before the state counts as frozen "
             "(a stuck sensor: hold until it changes; 0: off)",
             meta={"lo": 0, "hi": 1000000},

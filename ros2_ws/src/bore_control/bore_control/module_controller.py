@@ -28,6 +28,10 @@ ANCHOR_MODULES = ("fam", "bam")
 PROPULSION_MODULES = ("dpm", "bpm")
 DRILL_MODULES = ("ehm",)
 _DRILLING = int(GaitState.DRILLING)
+#: Defaults of the controllers' lockstep watchdogs (node parameters ``activation_timeout``, sim s,
+#: and ``frozen_state_ticks``).
+ACTIVATION_TIMEOUT = 0.25
+FROZEN_STATE_TICKS = 25
 
 
 @dataclass
@@ -186,7 +190,9 @@ class ActivationInbox:
     being answered. Outside lockstep (the simulator's real-time mode) the newest is used, never waited for.
     """
 
-    def __init__(self, safe: Any, *, lockstep: bool = True, activation_timeout: float = 0.25) -> None:
+    def __init__(
+        self, safe: Any, *, lockstep: bool = True, activation_timeout: float = ACTIVATION_TIMEOUT
+    ) -> None:
         if not (math.isfinite(activation_timeout) and activation_timeout > 0.0):
             raise ValueError(
                 f"activation_timeout = {activation_timeout!r}: out of range, valid range (0, inf) s"

@@ -31,23 +31,6 @@ if TYPE_CHECKING:
     from bore_control.config import Gains, RobotParams
 
 STATE_DONE = 7
-STATE_DRILLING = 2
-
-
-@dataclass
-class ActivationSnapshot:
-    """The fields of bore_msgs/Activation the controllers read (a copy of one gait step)."""
-
-    tick: int
-    state: int
-    cycle: int
-    dpm: int
-    fam: int
-    bpm: int
-    bam: int
-    drill_on: bool
-    propulsion_enabled: bool
-    feed_rate: float
 
 
 def stamp_seconds(time_s: float) -> float:
@@ -89,8 +72,8 @@ def build(
     ``load_gains()``), e.g. a sweep point's; the named overrides apply on top of them.
     """
     from bore_control.config import load_gains, load_robot_params, with_overrides
-    from bore_control.control_laws import AnchorControl, DrillControl, PropulsionControl
-    from bore_control.gait import GaitStateMachine
+    from bore_control.gait import MODULES, GaitStateMachine
+    from bore_control.module_controller import make_module_controller
 
     from bore_sim.world import BoreWorld
 
@@ -121,14 +104,8 @@ def build(
     world = BoreWorld(robot, **kwargs)
     gait = GaitStateMachine(robot, gains)
     force = gains.gait.anchoring_force
-    laws = {
-        "ehm": DrillControl(robot, gains),
-        "dpm": PropulsionControl(robot, gains, "dpm"),
-        "fam": AnchorControl(robot, gains, "fam", anchoring_force=force),
-        "bpm": PropulsionControl(robot, gains, "bpm"),
-        "bam": AnchorControl(robot, gains, "bam", anchoring_force=force),
-    }
-    return world, gait, (robot, gains), laws, rate
+    controllers = {m: make_module_controller(m, robot, gains, 1.0 / rate, force) for m in MODULES}
+    return world, gait, (robot, gains), controllers, rate
 
 
 def run_mission(
@@ -140,11 +117,18 @@ def run_mission(
     **overrides: Any,
 ) -> InProcessResult:
     """Run the mission to DONE (or ``max_sim_time``); ``robot``/``gains`` as in :func:`build`."""
-    from bore_control.gait import GaitInputs
+    from bore_control.gait import MODULES, GaitInputs
+    from bore_control.module_controller import (
+        FROZEN_STATE_TICKS,
+        ActivationInbox,
+        ActivationView,
+        FrozenStateWatch,
+        safe_hold_activation,
+    )
 
     from bore_sim.world import MODULE_JOINTS, check_command, joint_speed_limits
 
-    world, gait, (robot, gains), laws, rate = build(robot=robot, gains=gains, **overrides)
+    world, gait, (robot, gains), controllers, rate = build(robot=robot, gains=gains, **overrides)
     dt = 1.0 / rate
     limits = joint_speed_limits(robot)
     builder = RecordBuilder(dt)
@@ -152,15 +136,19 @@ def run_mission(
     ok, message = gait.start()
     if not ok:
         raise RuntimeError(f"gait did not start: {message}")
-    prev: ActivationSnapshot | None = None
+    # Each controller node's lockstep core: its inbox of activations and its stuck-sensor watch.
+    inboxes = {m: ActivationInbox(safe_hold_activation()) for m in MODULES}
+    watches = {m: FrozenStateWatch(FROZEN_STATE_TICKS) for m in MODULES}
+    motor = {m: [0.0] * len(c.joint_names) for m, c in controllers.items()}
+    last: Any = None  # the activation of the previous tick
     max_ticks = int(round(max_sim_time * rate))
     t0 = time.perf_counter()
     k = 0
     reached = False
-    ehm_law, dpm_law, fam_law, bpm_law, bam_law = (laws[m] for m in ("ehm", "dpm", "fam", "bpm", "bam"))
     while k <= max_ticks:
         st = world.module_states()
         now = stamp_seconds(st.time)
+        states = {"ehm": st.ehm, "dpm": st.dpm, "fam": st.fam, "bpm": st.bpm, "bam": st.bam}
         # --- gait (gait_node._on_*: inputs, then one step when all five states of tick k are in)
         inputs.drill_speed = st.ehm.speed
         inputs.dpm_position = st.dpm.position
@@ -176,7 +164,7 @@ def run_mission(
         for i in range(5):
             inputs.stamps[i] = now
         out = gait.step(inputs, now)
-        act = ActivationSnapshot(
+        act = ActivationView(
             k,
             int(out.state),
             int(out.cycle),
@@ -188,32 +176,17 @@ def run_mission(
             bool(out.propulsion_enabled),
             float(out.feed_rate),
         )
-        # --- controllers (the nodes' compute), with the activation of tick k-1
-        a = prev
-        ehm_law.update(a is not None and a.drill_on, st.ehm.speed, dt)
-        cmd_ehm = [ehm_law.joint_velocity]
-        pm_cmd = {}
-        for m, law, s in (("dpm", dpm_law, st.dpm), ("bpm", bpm_law, st.bpm)):
-            if a is None:
-                law.update(0, False, s.position, dt)
+        # --- controllers (LockstepController._answer): the activation of tick k-1, HOLD at k = 0
+        raw: dict[str, list[float]] = {}
+        for m in MODULES:
+            c, state = controllers[m], states[m]
+            moving = any(abs(v) > 1e-9 for v in motor[m])
+            if watches[m].check(c.state_signature(state), moving)[0]:
+                raw[m], motor[m] = c.hold()
             else:
-                limit = a.feed_rate if (m == "dpm" and a.state == STATE_DRILLING) else None
-                law.update(getattr(a, m), a.propulsion_enabled, s.position, dt, limit)
-            pm_cmd[m] = [law.joint_velocity]
-        am_cmd = {}
-        for m, law, s in (("fam", fam_law, st.fam), ("bam", bam_law, st.bam)):
-            act_m = 0 if a is None else getattr(a, m)
-            pos = [float(s.pad_position[0]), float(s.pad_position[1])]
-            force = [float(s.normal_force[0]), float(s.normal_force[1])]
-            law.update(act_m, pos, force, dt)
-            am_cmd[m] = list(law.joint_velocity)
-        raw = {
-            "ehm": cmd_ehm,
-            "dpm": pm_cmd["dpm"],
-            "fam": am_cmd["fam"],
-            "bpm": pm_cmd["bpm"],
-            "bam": am_cmd["bam"],
-        }
+                raw[m], motor[m] = c.update(state, inboxes[m].select(k, now)[0])
+        for inbox in inboxes.values():
+            inbox.receive(k, now, act)
         # --- the simulator's command check
         commands: dict[str, tuple[float, ...]] = {}
         for m, values in raw.items():
@@ -243,11 +216,11 @@ def run_mission(
                 builder.add_command(m, k, raw[m])
             builder.add_drill(k, st.ehm.speed, st.ehm.feed_force, st.ehm.cutting_torque, st.ehm.face_position)
             builder.add_status(k, st.body_wall_contact_ticks, 0)
-        if prev is not None and prev.state == STATE_DONE:
+        if last is not None and last.state == STATE_DONE:
             reached = True  # tick k is the first with DONE in force: the summary's window ends here
             break
         world.step(commands)
-        prev = act
+        last = act
         k += 1
     wall = time.perf_counter() - t0
     world.close()
