@@ -137,3 +137,135 @@ def test_module_controllers_equal_the_laws_they_wrap() -> None:
     assert anchor.hold() == ([0.0, 0.0], [0.0, 0.0])
     with pytest.raises(ValueError, match="module = 'xyz'"):
         make_module_controller("xyz", ROBOT, GAINS, DT)
+
+
+class GaitRecorder:
+    """The two callbacks of TickSynchroniser: applied rows (stamps updated) and steps."""
+
+    def __init__(self) -> None:
+        self.stamps = [float("-inf")] * 5
+        self.applied: list[list] = []
+        self.steps: list[tuple[int, float, object]] = []
+
+    def apply(self, row: list) -> None:
+        self.applied.append(list(row))
+        for i, state in enumerate(row):
+            if state is not None:
+                self.stamps[i] = state[1]  # the test's states are (name, stamp)
+
+    def step(self, tick: int, now: float, state: object) -> None:
+        self.steps.append((tick, now, state))
+
+
+def synchroniser(stale_limit: float = 0.5):
+    from bore_control.tick_sync import TickSynchroniser
+
+    rec = GaitRecorder()
+    return TickSynchroniser(rec.stamps, rec.apply, rec.step, stale_limit=stale_limit), rec
+
+
+def send(sync, index: int, tick: int) -> None:
+    t = 0.01 * tick
+    sync.arrive(index, tick, t, (f"m{index}k{tick}", t))
+
+
+def test_gait_steps_once_per_complete_tick_even_when_a_newer_state_overtakes() -> None:
+    sync, rec = synchroniser()
+    assert not sync.started
+    for i in range(5):
+        send(sync, i, 0)
+    assert [s[0] for s in rec.steps] == [0] and sync.last_tick == 0
+    for i in range(4):
+        send(sync, i, 1)
+    send(sync, 0, 2)  # tick 2 of module 0 overtakes module 4's tick 1
+    assert [s[0] for s in rec.steps] == [0]
+    send(sync, 4, 1)
+    assert [s[0] for s in rec.steps] == [0, 1]
+    assert rec.applied[-1][0] == ("m0k1", 0.01)  # step 1 saw module 0's tick-1 state, not tick 2
+    for i in range(1, 5):
+        send(sync, i, 2)
+    assert [s[0] for s in rec.steps] == [0, 1, 2] and rec.steps[-1][1] == pytest.approx(0.02)
+
+
+def test_a_lagging_module_does_not_hold_the_gait_beyond_the_stale_limit() -> None:
+    sync, rec = synchroniser(stale_limit=0.05)
+    for i in range(5):
+        send(sync, i, 0)
+    for k in range(1, 12):  # module 4 is silent from tick 1 on
+        for i in range(4):
+            send(sync, i, k)
+    # steps wait while module 4's newest (tick 0) is within 0.05 s, then go on without it
+    stepped = [s[0] for s in rec.steps]
+    assert stepped[0] == 0 and stepped[-1] == 11 and 6 in stepped and 5 not in stepped
+    assert rec.stamps[4] == 0.0  # its values (and stamp) stay those of tick 0: the core goes stale
+    # its late state of an already-stepped tick is still applied: newer than what the inputs hold
+    send(sync, 4, 3)
+    assert rec.stamps[4] == pytest.approx(0.03) and [s[0] for s in rec.steps][-1] == 11
+    send(sync, 4, 2)  # older than what it holds: not applied
+    assert rec.stamps[4] == pytest.approx(0.03)
+
+
+def test_a_tick_lost_by_one_module_is_decided_by_its_newer_state() -> None:
+    sync, rec = synchroniser()
+    for i in range(5):
+        send(sync, i, 0)
+    for i in range(4):
+        send(sync, i, 1)
+    send(sync, 4, 2)  # module 4's tick 1 never comes
+    assert [s[0] for s in rec.steps] == [0, 1]
+    for i in range(4):
+        send(sync, i, 2)
+    assert [s[0] for s in rec.steps] == [0, 1, 2]
+
+
+def barrier():
+    from bore_sim.lockstep_barrier import LockstepBarrier
+
+    modules = ("ehm", "dpm", "fam", "bpm", "bam")
+    return LockstepBarrier(modules, {m: (0.0,) for m in modules}), modules
+
+
+def test_barrier_completes_when_every_module_answered_its_tick() -> None:
+    from bore_sim.lockstep_barrier import COMPLETE, FULL, WAITING
+
+    b, modules = barrier()
+    assert b.accepts("ehm", 4, 5) == (False, False)  # stale
+    assert b.accepts("ehm", 6, 5) == (False, False)  # early
+    for i, m in enumerate(modules):
+        assert b.accepts(m, 5, 5) == (True, False)
+        outcome, back = b.answer(m, (float(i),))
+        assert outcome == (COMPLETE if i == 4 else WAITING) and not back
+    assert b.accepts("ehm", 5, 5) == (False, False)  # duplicate
+    assert b.take() == {m: (float(i),) for i, m in enumerate(modules)}
+    assert b.answers == {} and b.wait_kind() == FULL
+
+
+def test_a_module_that_misses_the_wait_is_lost_until_it_answers_in_time() -> None:
+    from bore_sim.lockstep_barrier import COMPLETE, FULL, LOST_ONLY
+
+    b, modules = barrier()
+    for m in modules[:-1]:
+        b.answer(m, (1.0,))
+    missing, newly = b.time_out()
+    assert missing == ["bam"] == newly and b.lost == {"bam"}
+    assert b.take()["bam"] == (0.0,)  # its hold command
+    # next tick: only the lost module is missing -> the short wait
+    outcome = [b.answer(m, (1.0,))[0] for m in modules[:-1]][-1]
+    assert outcome == LOST_ONLY
+    missing, newly = b.time_out()
+    assert missing == ["bam"] and newly == []  # already lost: no second warning
+    b.take()
+    # it shows it is alive one tick behind: waited for in full again
+    assert b.accepts("bam", 6, 7) == (False, True) and b.lost == set()
+    for m in modules:
+        outcome, _ = b.answer(m, None)  # lost on the way: the hold command
+    assert outcome == COMPLETE and b.take()["fam"] == (0.0,)
+    b.answer("ehm", (1.0,))
+    b.time_out()
+    assert b.lost == set(modules[1:])
+    b.take()
+    assert b.wait_kind() == FULL  # the drill's controller still answers: wait for it in full
+    b.time_out()
+    assert b.lost == set(modules) and b.wait_kind() == LOST_ONLY  # nobody to wait for in full
+    b.reset()
+    assert b.lost == set() and b.answers == {}

@@ -264,18 +264,19 @@ class LockstepController(Node):
     arrived, the state waits (event-driven: the activation's arrival processes it) for at most
     ``activation_wait`` wall seconds, after which the last known activation (or HOLD) is used and
     the wait counted; after such a timeout the controller does not wait again until an activation
-    arrives, so a missing gait costs one wait, not one per tick. With ``lockstep`` false (the simulator's real-time
-    mode) it never waits. States holding NaN or inf are dropped, counted, warned about
-    (throttled), and answered with the module's hold command so lockstep does not stall.
+    arrives, so a missing gait costs one wait, not one per tick. With ``lockstep`` false (the
+    simulator's real-time mode) it never waits. States holding NaN or inf are dropped, counted,
+    warned about (throttled), and answered with the module's hold command so lockstep does not
+    stall.
 
     Watchdogs (docs/DESIGN.md, "Faults"): the gait counts as lost after a lockstep wait timed out
     (wall time, ``activation_wait``) or when the activation in use is older than
     ``activation_timeout`` seconds of sim time against the state being answered; while it is lost
-    the controller acts on the SAFE_HOLD activation (anchors engage and keep their force, PMs
-    stop, the drill stops), not on the last activation it had. Without any state for
-    ``state_timeout`` wall seconds (the simulator is gone) it sends its hold command once.
-    Fault injection (:mod:`bore_control.faults`, parameter ``faults``): drop and delay of
-    /gait/activation, NaN in its own command, a frozen /<module>/state.
+    the controller acts on the SAFE_HOLD activation (anchors engage and keep their force, PMs stop,
+    the drill stops), not on the last activation it had. Without any state for ``state_timeout``
+    wall seconds (the simulator is gone) it sends its hold command once. Fault injection
+    (:mod:`bore_control.faults`, parameter ``faults``): drop and delay of /gait/activation, NaN in
+    its own command, a frozen /<module>/state.
     """
 
     #: subclasses set these

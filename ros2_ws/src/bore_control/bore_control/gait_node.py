@@ -43,6 +43,7 @@ from bore_control._node_common import (
 )
 from bore_control.config import load_gains, load_robot_params, with_overrides
 from bore_control.gait import MODULES, RUNNING_STATES, GaitInputs, GaitState, GaitStateMachine
+from bore_control.tick_sync import TickSynchroniser
 
 _EHM, _DPM, _FAM, _BPM, _BAM = range(5)
 
@@ -92,13 +93,12 @@ class GaitStateMachineNode(Node):
             except ValueError as exc:
                 raise ConfigurationError(f"parameter resume_cycle = {resume_cycle}: {exc}") from None
         self.inputs = GaitInputs()
-        self.ticks = [-1, -1, -1, -1, -1]  # newest tick seen per module
-        self._stage: dict[int, list[Any]] = {}  # tick -> the five states of that tick (None: not yet)
         self._apply = (self._apply_ehm, self._apply_dpm, self._apply_fam, self._apply_bpm, self._apply_bam)
-        self.last_tick = -1  # tick of the last step
+        self.sync = TickSynchroniser(
+            self.inputs.stamps, self._apply_row, self._step, stale_limit=gains.gait.stale_timeout
+        )
         self.dropped_inputs = 0
         self._next_status = 0.0
-        self._stale_limit = gains.gait.stale_timeout
 
         self._act = Activation()
         self._status = GaitStatus()
@@ -201,7 +201,7 @@ class GaitStateMachineNode(Node):
         """Wall-time watchdog: a running gait that got module states and then none for
         ``input_wall_timeout`` (the simulator is gone or stalled) enters SAFE_HOLD; the sim-time
         check of the core cannot fire without states."""
-        if self.ticks == [-1, -1, -1, -1, -1]:
+        if not self.sync.started:
             return  # no state yet: the simulator has not started (bringup starts the gait first)
         silent = time.monotonic() - self._last_input_wall
         if silent < self.input_wall_timeout or not self.core.running:
@@ -212,60 +212,16 @@ class GaitStateMachineNode(Node):
         self._publish_activation(self.last_tick, self._stamp)
         self._publish_status()
 
-    def _arrived(self, index: int, msg: Any) -> None:
-        """Stage the state under its tick; step on tick k once all five states of tick k are in.
+    @property
+    def last_tick(self) -> int:
+        """Tick of the last step (-1: none yet)."""
+        return self.sync.last_tick
 
-        The gait runs off the critical path (the controllers use activation k-1 at tick k), so the
-        simulator may already publish tick k+1 while the gait still waits for a state of tick k:
-        a state of a newer tick is staged, not applied, so step k sees exactly the states of tick k.
-        """
-        tick = msg.tick
+    def _arrived(self, index: int, msg: Any) -> None:
+        """Stage the state under its tick (:class:`bore_control.tick_sync.TickSynchroniser`)."""
         self._last_input_wall = time.monotonic()
-        if tick <= self.last_tick:
-            # Old or duplicate. But a module that lagged made the gait step without it (below); its
-            # state of a tick already stepped is still its newest news: apply it if it is newer than
-            # what the inputs hold, or the module stays stale for good (each later state would again
-            # arrive just after the step it missed).
-            st = msg.header.stamp
-            t = st.sec + st.nanosec * 1e-9
-            if t > self.inputs.stamps[index]:
-                self._apply_row([msg if i == index else None for i in range(5)])
-            return
-        row = self._stage.get(tick)
-        if row is None:
-            row = self._stage[tick] = [None, None, None, None, None]
-        row[index] = msg
-        self.ticks[index] = max(self.ticks[index], tick)
-        stamp = msg.header.stamp
-        now = stamp.sec + stamp.nanosec * 1e-9
-        stepped = False
-        ticks = self.ticks
-        while self._stage:
-            # tick k is decided once every module delivered its state of tick k or a newer one (a state
-            # lost in a burst beyond the queue depth never comes: the module keeps its last values)
-            oldest = min(self._stage)
-            nxt = self._stage[oldest]
-            if None in nxt and not all(nxt[i] is not None or ticks[i] > oldest for i in range(5)):
-                break
-            self._consume(oldest)
-            stepped = True
-        if stepped or not self._stage:
-            return
-        if min(self.ticks) < 0:
-            return
-        # some module lags: how old is its newest state (as applied so far plus what is staged)?
-        lag_stamps = list(self.inputs.stamps)
-        for k in sorted(self._stage):
-            for i, m in enumerate(self._stage[k]):
-                if m is not None:
-                    st = m.header.stamp
-                    lag_stamps[i] = st.sec + st.nanosec * 1e-9
-        if min(lag_stamps) < now - self._stale_limit:
-            # step on what there is: the core sees the stale module and enters SAFE_HOLD
-            for k in sorted(self._stage):
-                if k < tick:
-                    self._apply_row(self._stage.pop(k))
-            self._consume(tick, now, stamp)
+        st = msg.header.stamp
+        self.sync.arrive(index, msg.tick, st.sec + st.nanosec * 1e-9, msg)
 
     def _apply_row(self, row: list[Any]) -> None:
         apply = self._apply
@@ -279,22 +235,10 @@ class GaitStateMachineNode(Node):
             else:
                 self._drop(i, m)
 
-    def _consume(self, tick: int, now: float | None = None, stamp: Any = None) -> None:
-        row = self._stage.pop(tick, None)
-        if row is not None:
-            self._apply_row(row)
-            if stamp is None:
-                stamp = next(m for m in row if m is not None).header.stamp
-        for k in [k for k in self._stage if k <= tick]:
-            del self._stage[k]
-        if now is None:
-            now = stamp.sec + stamp.nanosec * 1e-9
-        self._step(tick, now, stamp)
-
     # ---------------------------------------------------------------- step and publish
 
-    def _step(self, tick: int, now: float, stamp: Any) -> None:
-        self.last_tick = tick
+    def _step(self, tick: int, now: float, state: Any) -> None:
+        stamp = state.header.stamp
         self._stamp = stamp
         out = self.core.step(self.inputs, now)
         self._publish_activation(tick, stamp)

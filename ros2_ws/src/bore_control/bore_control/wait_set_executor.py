@@ -16,6 +16,7 @@ It is a drop-in for ``SingleThreadedExecutor``: ``add_node``, ``spin``, ``spin_o
 from __future__ import annotations
 
 import inspect
+import threading
 from contextlib import ExitStack
 from typing import Any
 
@@ -44,6 +45,8 @@ class WaitSetExecutor(_Executor):
         self._guards: list[Any] = []
         self._waitables: list[Any] = []
         self._dirty = True  # an entity or node was added or removed: rebuild before the next wait
+        self._spin_lock = threading.Lock()
+        self._spinning = False  # a thread is inside _spin_once (it owns the wait set then)
 
     # ------------------------------------------------------------------ entities
     def _entities(self) -> tuple[list, list, list, list, list, list]:
@@ -147,7 +150,11 @@ class WaitSetExecutor(_Executor):
 
     def shutdown(self, timeout_sec: float | None = None) -> bool:
         done = super().shutdown(timeout_sec)
-        self._release()
+        # The entities stay in use while a spinning thread may be inside wait(): that thread releases
+        # them when it returns (releasing them under a running rcl_wait would free what it reads).
+        with self._spin_lock:
+            if not self._spinning:
+                self._release()
         return done
 
     # ------------------------------------------------------------------ spinning
@@ -188,8 +195,20 @@ class WaitSetExecutor(_Executor):
         return result
 
     def _spin_once(self, timeout_sec: float | None) -> None:
-        if self._is_shutdown:
-            return
+        with self._spin_lock:
+            if self._is_shutdown:
+                self._release()
+                return
+            self._spinning = True
+        try:
+            self._wait_and_dispatch(timeout_sec)
+        finally:
+            with self._spin_lock:
+                self._spinning = False
+                if self._is_shutdown:
+                    self._release()
+
+    def _wait_and_dispatch(self, timeout_sec: float | None) -> None:
         if not self._context.ok():
             raise ExternalShutdownException()
         if self._run_tasks():

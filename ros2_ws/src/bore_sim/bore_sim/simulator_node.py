@@ -65,6 +65,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
+from bore_sim.lockstep_barrier import COMPLETE, LOST_ONLY, LockstepBarrier
 from bore_sim.world import MODULE_JOINTS, MODULES, BoreWorld, check_command, joint_speed_limits
 
 CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
@@ -210,14 +211,14 @@ class SimulatorNode(Node):
         self.rejected = 0
         self.clamped = 0
         self.timeouts = 0
-        self.lost: set[str] = set()  # modules that missed a lockstep wait and have not answered since
         self._last_warn: dict[str, float] = {}
         self._rtf = 0.0
         self._rtf_mark = (time.monotonic(), 0.0)
         self.finished = False
         self.done = Future()  # completed when max_sim_time is reached
-        # Commands.
-        self.answers: dict[str, tuple[float, ...]] = {}
+        # Commands: the lockstep barrier, and the latest command of each module in real time.
+        self.barrier = LockstepBarrier(MODULES, self.hold)
+        self.answers = self.barrier.answers  # real time fills it directly
         self.latest: dict[str, tuple[tuple[float, ...], float, int]] = {}  # velocities, wall s, tick
         for m in MODULES:
             self.create_subscription(
@@ -310,9 +311,8 @@ class SimulatorNode(Node):
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         self.world.reset()
-        self.answers.clear()
+        self.barrier.reset()
         self.latest.clear()
-        self.lost.clear()
         for line in self.delay_lines.values():
             line.clear()
         self.finished = False
@@ -373,22 +373,21 @@ class SimulatorNode(Node):
             if velocities is not None:
                 self.latest[module] = (velocities, time.monotonic(), msg.tick)
             return
-        if not self.started or self.finished or msg.tick != self.world.tick or module in self.answers:
-            if module in self.lost and msg.tick + 1 == self.world.tick:
-                # alive but one tick behind (restarted): wait for it in full from the next tick on
-                self.lost.discard(module)
-                self._warn("back", f"tick {self.world.tick}: /{module}/command answers again")
-            return  # stale, early or duplicate
-        velocities = self._received(module, msg)
-        self.answers[module] = velocities if velocities is not None else self.hold[module]
-        if module in self.lost:
-            self.lost.discard(module)
+        if not self.started or self.finished:
+            return
+        ok, back = self.barrier.accepts(module, msg.tick, self.world.tick)
+        if back:
             self._warn("back", f"tick {self.world.tick}: /{module}/command answers again")
-        if len(self.answers) == len(MODULES):
+        if not ok:
+            return  # stale, early or duplicate
+        outcome, back = self.barrier.answer(module, self._received(module, msg))
+        if back:
+            self._warn("back", f"tick {self.world.tick}: /{module}/command answers again")
+        if outcome == COMPLETE:
             self._timeout.cancel()
             self._lost_timer.cancel()
             self._advance([])
-        elif self.lost and all(m in self.answers or m in self.lost for m in MODULES):
+        elif outcome == LOST_ONLY:
             # only lost modules are missing: give them the short wait
             self._timeout.cancel()
             if self._lost_timer.is_canceled():
@@ -399,13 +398,9 @@ class SimulatorNode(Node):
         self._lost_timer.cancel()
         if self.finished:
             return
-        missing = [m for m in MODULES if m not in self.answers]
-        for m in missing:
-            self.answers[m] = self.hold[m]
+        missing, newly_lost = self.barrier.time_out()
         self.timeouts += 1
-        newly_lost = [m for m in missing if m not in self.lost]
         if newly_lost:
-            self.lost.update(newly_lost)
             self.get_logger().warning(
                 f"tick {self.world.tick}: no command from {newly_lost} within {self.command_timeout:g} s "
                 f"(wall): hold command applied; waiting at most {self.lost_wait:g} s for them from now on"
@@ -430,8 +425,8 @@ class SimulatorNode(Node):
         self._advance(stale if self.world.tick > 0 else [])
 
     def _advance(self, timed_out: list[str]) -> None:
-        self.world.step(self.answers)
-        self.answers = {}
+        self.world.step(self.barrier.take())
+        self.answers = self.barrier.answers
         if self.max_sim_time > 0.0 and self.world.time >= self.max_sim_time - 1e-12:
             self.finished = True
         self._publish(timed_out)
@@ -514,7 +509,7 @@ class SimulatorNode(Node):
         st.clamped_commands = self.clamped
         st.command_timeouts = self.timeouts
         st.timed_out_modules = timed_out
-        st.lost_modules = sorted(self.lost)
+        st.lost_modules = sorted(self.barrier.lost)
         st.dropped_commands = self.dropped_commands()
         st.real_time_factor = self._rtf
         # States first (they trigger the controllers), then the rest.
@@ -524,7 +519,7 @@ class SimulatorNode(Node):
         self.pub_positions.publish(pos)
         self.pub_status.publish(st)
         if self.clock_mode == "lockstep" and not self.finished:
-            if self.lost and len(self.lost) == len(MODULES):
+            if self.barrier.wait_kind() == LOST_ONLY:
                 self._lost_timer.reset()  # nobody to wait for in full
             else:
                 self._timeout.reset()
