@@ -152,6 +152,23 @@ else
     say "built in $((SECONDS - t0)) s"
 fi
 
+# ---------------------------------------------------------------- 5b. numba kernels into their cache
+# The simulator's and the module simulations' kernels compile on first use (seconds each); compiling
+# them here, once per build, keeps that out of the first mission and of processes started together.
+KERNELS_HASH="$(pkg_hash bore_sim) $(cat "$STAMPS/pip" 2>/dev/null)"
+if ! stamp_ok numba-kernels "$KERNELS_HASH"; then
+    t0=$SECONDS
+    (
+        build_env
+        set +u
+        # shellcheck disable=SC1091
+        . "$WS/install/setup.bash"
+        "$VPY" -m bore_sim.warm_kernels >/dev/null
+    ) || { echo "setup: compiling the numba kernels failed (python -m bore_sim.warm_kernels)" >&2; exit 1; }
+    stamp_set numba-kernels "$KERNELS_HASH"
+    say "numba kernels compiled in $((SECONDS - t0)) s"
+fi
+
 # ---------------------------------------------------------------- 6. the ros2 command line
 ROS2_SHIM="$VENV/bin/ros2"
 if (build_env; "$VPY" -c 'import ros2cli' >/dev/null 2>&1); then

@@ -33,7 +33,16 @@ STATE_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
-#: /gait/activation and /gait/status: reliable, transient local, keep last 1.
+#: /gait/activation: reliable, transient local, keep last 100. A late joiner gets the current activation
+#: (and the ones before it, up to its reader's depth); the writer's history is what a slow reader (the
+#: recorder) can still get: with keep-last-1 a recorder starved for a moment lost activations.
+ACTIVATION_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=100,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+#: /gait/status: reliable, transient local, keep last 1 (a late joiner gets the current status only).
 LATCHED_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=1,

@@ -28,6 +28,7 @@ from rclpy.node import Node
 from std_srvs.srv import Trigger
 
 from bore_control._node_common import (
+    ACTIVATION_QOS,
     LATCHED_QOS,
     STATE_QOS,
     WARN_THROTTLE,
@@ -105,7 +106,7 @@ class GaitStateMachineNode(Node):
         self._status.cycles_target = self.core.cycles
         pe = no_pub_events
         self._act_pub = self.create_publisher(
-            Activation, "/gait/activation", LATCHED_QOS, event_callbacks=pe()
+            Activation, "/gait/activation", ACTIVATION_QOS, event_callbacks=pe()
         )
         self._status_pub = self.create_publisher(
             GaitStatus, "/gait/status", LATCHED_QOS, event_callbacks=pe()

@@ -48,6 +48,9 @@ RELIABLE_10 = QoSProfile(
 LATCHED_1 = QoSProfile(
     depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
 )
+LATCHED_100 = QoSProfile(
+    depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
 CLOCK_QOS = QoSProfile(
     depth=1, reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE
 )
@@ -69,7 +72,7 @@ KNOWN_TOPICS: dict[str, tuple[str, QoSProfile]] = {
     "/fam/command": ("bore_msgs/msg/VelocityCommand", RELIABLE_10),
     "/bpm/command": ("bore_msgs/msg/VelocityCommand", RELIABLE_10),
     "/bam/command": ("bore_msgs/msg/VelocityCommand", RELIABLE_10),
-    "/gait/activation": ("bore_msgs/msg/Activation", LATCHED_1),
+    "/gait/activation": ("bore_msgs/msg/Activation", LATCHED_100),
     "/gait/status": ("bore_msgs/msg/GaitStatus", LATCHED_1),
 }
 RECORD_DEPTH = 1000

@@ -1,0 +1,40 @@
+"""Compile the numba kernels into their on-disk cache: ``python -m bore_sim.warm_kernels``.
+
+The kernels (``@njit(cache=True)``) compile on their first call, about 4 s for the world's and
+longer for the module simulations', and then load from the cache next to their source in a few
+tens of ms. ``scripts/setup.sh`` runs this once per build, so the first simulator, mission or
+test of a fresh clone does not pay the compile, and processes started side by side do not all
+compile at once.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+
+def main() -> int:
+    t0 = time.perf_counter()
+    from bore_control.config import load_gains, load_robot_params
+
+    from bore_sim.module_sim import simulate_am, simulate_ehm, simulate_pm
+    from bore_sim.world import BoreWorld
+
+    robot, gains = load_robot_params(), load_gains()
+    world = BoreWorld(robot, gains=gains)
+    # drilling against the face, pads moving off and back onto the wall: every kernel path is typed
+    for k in range(30):
+        pad = -0.01 if 10 <= k < 20 else 0.01
+        world.step({"ehm": [robot.drilling.drilling_speed], "dpm": [1e-3], "fam": [pad, pad]})
+        world.module_states()
+    world.close()
+    # the paper's module simulations as they are (a few seconds once compiled): each one's summary
+    # needs every phase of its schedule
+    for simulate in (simulate_am, simulate_pm, simulate_ehm):
+        simulate(robot, gains)
+    print(f"warm_kernels: numba kernels compiled or loaded in {time.perf_counter() - t0:.1f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
