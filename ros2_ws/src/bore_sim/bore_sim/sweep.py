@@ -52,7 +52,7 @@ import yaml
 
 from bore_sim.mission.study import Point, Study, StudyError, load_study, plot_columns, valid_sections
 
-EXIT_OK, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 2, 130
+EXIT_OK, EXIT_ERROR, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 POINTS_SUBDIR = "points"
 RESULT_FILES = ("summary.json", "error.json")
 DEFAULT_DOMAINS = (80, 101)  # graph mode: ROS domain ids valid everywhere, above the usual ones
@@ -109,6 +109,10 @@ def write_point_inputs(folder: Path, point: Point, key: str, study: Study, mode:
 
 
 # --------------------------------------------------------------------------- the worker side
+
+
+class SweepError(RuntimeError):
+    """The sweep cannot go on (e.g. no scheduler); finished points are kept."""
 
 
 class PointTimeout(Exception):
@@ -593,7 +597,10 @@ def _run_points(
     bar = None
     try:
         if scheduler:
-            client = Client(scheduler, timeout=30)
+            try:
+                client = Client(scheduler, timeout=30)
+            except (OSError, TimeoutError) as exc:
+                raise SweepError(f"cannot reach the Dask scheduler {scheduler}: {exc}") from None
             where = f"cluster {scheduler}"
         else:
             n = workers or len(os.sched_getaffinity(0))
@@ -756,6 +763,14 @@ def main(argv: list[str] | None = None) -> int:
     if problems or study is None:
         print("sweep: refusing to start, bad input:\n  " + "\n  ".join(problems), file=sys.stderr)
         return EXIT_BAD_INPUT
+    try:
+        return _run_cli(args, study)
+    except SweepError as exc:
+        print(f"sweep: {exc}", file=sys.stderr)
+        return EXIT_ERROR
+
+
+def _run_cli(args: argparse.Namespace, study: Study) -> int:
     return run_sweep(
         study,
         args.out,
