@@ -16,8 +16,57 @@ from __future__ import annotations
 
 import numpy as np
 from bore_control.config import ModelParams
+from numba import njit
 
 from .model import ModuleModel
+
+
+@njit(cache=True)
+def _servo_update(
+    reference: np.ndarray,
+    q: np.ndarray,
+    qdot: np.ndarray,
+    command: np.ndarray,
+    shift: np.ndarray,
+    dt: float,
+    stiffness: np.ndarray,
+    damping: np.ndarray,
+    limit: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+) -> tuple:
+    """One servo update elementwise (see :meth:`VelocityServo.update`); ``reference`` in place.
+
+    Returns (force, stiffness, effort, saturated); the operations are the former numpy ones.
+    """
+    n = q.shape[0]
+    force = np.empty(n)
+    k_out = np.empty(n)
+    effort = np.empty(n)
+    saturated = np.empty(n, dtype=np.bool_)
+    for i in range(n):
+        r = reference[i] + dt * command[i]
+        r = r if (r >= lower[i] or r != r) else lower[i]  # np.maximum, then np.minimum
+        r = r if (r <= upper[i] or r != r) else upper[i]
+        rate_error = command[i] - qdot[i]
+        explicit = stiffness[i] * (r + shift[i] - q[i]) + damping[i] * rate_error
+        predicted = explicit - dt * stiffness[i] * command[i]
+        sat = abs(predicted) > limit[i]
+        saturated[i] = sat
+        if sat:
+            e = predicted if (predicted >= -limit[i] or predicted != predicted) else -limit[i]
+            e = e if (e <= limit[i] or e != e) else limit[i]
+            force[i] = e
+            k_out[i] = 0.0
+            effort[i] = e
+            # Pull the reference back so that the predicted force is at the limit (no wind-up).
+            r = q[i] - shift[i] + dt * command[i] + (e - damping[i] * rate_error) / stiffness[i]
+        else:
+            force[i] = explicit
+            k_out[i] = stiffness[i]
+            effort[i] = predicted
+        reference[i] = r
+    return force, k_out, effort, saturated
 
 
 class VelocityServo:
@@ -37,11 +86,12 @@ class VelocityServo:
         self.reference = np.zeros(model.nj)
         self.effort = np.zeros(model.nj)
         self.saturated = np.zeros(model.nj, dtype=bool)
-        self._lower = model.lower
-        self._upper = model.upper
+        self._lower = np.ascontiguousarray(model.lower, dtype=float)
+        self._upper = np.ascontiguousarray(model.upper, dtype=float)
+        self._no_offset = np.zeros(model.nj)
 
     def reset(self, q: np.ndarray) -> None:
-        self.reference = np.asarray(q, float).copy()
+        self.reference = np.array(q, dtype=float)
         self.effort[:] = 0.0
 
     def update(
@@ -65,31 +115,24 @@ class VelocityServo:
         drill's 60 rpm against a 40 N m limit: a spuriously saturated, limit-cycling servo). For a
         servo at rest the two agree (the PM's displacement noise saturates it the same way).
         """
-        command = np.asarray(qdot_command, float)
-        qdot = np.asarray(qdot, float)
-        shift = 0.0 if offset is None else np.asarray(offset, float)
-        self.reference = np.minimum(np.maximum(self.reference + dt * command, self._lower), self._upper)
-        rate_error = command - qdot
-        explicit = self.stiffness * (self.reference + shift - q) + self.damping * rate_error
-        predicted = explicit - dt * self.stiffness * command
-        limit = self.max_effort
-        self.saturated = np.abs(predicted) > limit
-        if not self.saturated.any():
-            self.effort = predicted
-            return explicit, self.stiffness, self.damping
-        # A limited force no longer grows with the position error (stiffness out of the implicit
-        # step, else it would act as a drag k dt qdot), but its damping stays in: without it a
-        # saturated servo bangs between its limits from one step to the next.
-        sat = self.saturated
-        effort = np.where(sat, np.clip(predicted, -limit, limit), explicit)
-        stiffness = np.where(sat, 0.0, self.stiffness)
-        # Pull the reference back so that the predicted force is at the limit (no wind-up).
-        shift_sat = shift[sat] if np.ndim(shift) else shift
-        self.reference[sat] = (
-            q[sat]
-            - shift_sat
-            + dt * command[sat]
-            + (effort[sat] - self.damping[sat] * rate_error[sat]) / self.stiffness[sat]
+        command = np.ascontiguousarray(qdot_command, dtype=float)
+        shift = self._no_offset if offset is None else np.ascontiguousarray(offset, dtype=float)
+        force, stiffness, self.effort, self.saturated = _servo_update(
+            self.reference,
+            np.ascontiguousarray(q, dtype=float),
+            np.ascontiguousarray(qdot, dtype=float),
+            command,
+            np.broadcast_to(shift, command.shape).copy() if shift.shape != command.shape else shift,
+            dt,
+            self.stiffness,
+            self.damping,
+            self.max_effort,
+            self._lower,
+            self._upper,
         )
-        self.effort = np.where(sat, effort, predicted)
-        return effort, stiffness, self.damping
+        if not self.saturated.any():
+            # A limited force no longer grows with the position error (stiffness out of the
+            # implicit step, else it would act as a drag k dt qdot), but its damping stays in:
+            # without it a saturated servo bangs between its limits from one step to the next.
+            stiffness = self.stiffness
+        return force, stiffness, self.damping

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 from bore_control.config import ModelParams
+from numba import njit
 
 from .model import ModuleModel, Terms
 
@@ -20,6 +21,38 @@ def _rotation_vector(rotation: np.ndarray) -> np.ndarray:
     return 0.5 * np.array(
         [rotation[2, 1] - rotation[1, 2], rotation[0, 2] - rotation[2, 0], rotation[1, 0] - rotation[0, 1]]
     )
+
+
+@njit(cache=True)
+def _on_base(
+    jac_body: np.ndarray,
+    nu: np.ndarray,
+    position: np.ndarray,
+    rotation: np.ndarray,
+    anchor_points: np.ndarray,
+    offsets0: np.ndarray,
+    base_rotation0: np.ndarray,
+    gains: np.ndarray,
+    wrenches_world: np.ndarray,
+) -> np.ndarray:
+    """:meth:`ConnectionSupport._evaluate_on_base` in one call (the same array operations)."""
+    nf = offsets0.shape[0]
+    twists = (jac_body @ nu).reshape(nf, 2, 3)
+    offsets = (position - anchor_points) @ rotation + offsets0
+    forces = -gains[0] * offsets - gains[1] * twists[:, 1]
+    err = rotation @ base_rotation0.T
+    error = np.empty(3)
+    error[0] = 0.5 * (err[2, 1] - err[1, 2])
+    error[1] = 0.5 * (err[0, 2] - err[2, 0])
+    error[2] = 0.5 * (err[1, 0] - err[0, 1])
+    moments = -gains[2] * (error @ rotation) - gains[3] * twists[:, 0]
+    wrenches = np.empty((nf, 6))
+    wrenches[:, :3] = moments
+    wrenches[:, 3:] = forces
+    tau = jac_body.T @ wrenches.reshape(-1)
+    wrenches_world[:, :3] = moments @ rotation.T
+    wrenches_world[:, 3:] = forces @ rotation.T
+    return tau
 
 
 class ConnectionSupport:
@@ -70,7 +103,10 @@ class ConnectionSupport:
             rot_ref, pos_ref = self.model.frame_placement(name, q)
             self.anchors.append((rotation @ rot_ref, position + rotation @ pos_ref))
         self._anchor_points = np.array([a[1] for a in self.anchors])
-        self._base_rotation0 = np.asarray(rotation, float).copy()
+        self._base_rotation0 = np.array(rotation, dtype=float)
+        self._gains = np.array(
+            [self.stiffness, self.damping, self.rotational_stiffness, self.rotational_damping], dtype=float
+        )
 
     def evaluate(
         self, position: np.ndarray, rotation: np.ndarray, terms: Terms
@@ -114,15 +150,15 @@ class ConnectionSupport:
         Each frame is held at its initial pose, so its orientation error R_f R_f0^T = R R_0^T is
         the base's, one rotation vector for all frames.
         """
-        nf = len(self.frame_names)
-        twists = (self._jac_body @ terms.nu).reshape(nf, 2, 3)  # [w; v] of each frame, body axes
-        # Spring: world offset of each frame from its anchor, in body axes (rows: d @ R = R^T d).
-        offsets = (position - self._anchor_points) @ rotation + self._offsets
-        forces = -self.stiffness * offsets - self.damping * twists[:, 1]
-        error = _rotation_vector(rotation @ self._base_rotation0.T)
-        moments = -self.rotational_stiffness * (error @ rotation) - self.rotational_damping * twists[:, 0]
-        wrenches = np.concatenate((moments, forces), axis=1)  # (nf, 6), body axes
-        tau = self._jac_body.T @ wrenches.reshape(-1)
-        self.wrenches_world[:, :3] = moments @ rotation.T
-        self.wrenches_world[:, 3:] = forces @ rotation.T
+        tau = _on_base(
+            self._jac_body,
+            np.ascontiguousarray(terms.nu, dtype=float),
+            np.ascontiguousarray(position, dtype=float),
+            np.ascontiguousarray(rotation, dtype=float),
+            self._anchor_points,
+            self._offsets,
+            self._base_rotation0,
+            self._gains,
+            self.wrenches_world,
+        )
         return tau, self._stiffness, self._damping

@@ -25,6 +25,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from .spatial import crf, crf_bar, crm, motion_transform, quat_derivative, quat_to_rotation, skew
 
@@ -75,11 +76,38 @@ _EYE3.flags.writeable = False
 _ZERO3.flags.writeable = False
 
 
-def _cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise cross products of two (n, 3) arrays (np.cross without its overhead)."""
-    a0, a1, a2 = a[:, 0], a[:, 1], a[:, 2]
-    b0, b1, b2 = b[:, 0], b[:, 1], b[:, 2]
-    return np.stack((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0), axis=1)
+@njit(cache=True)
+def _bias_parts(vel: np.ndarray, momentum: np.ndarray, qdot: np.ndarray, subspaces: np.ndarray) -> tuple:
+    """Per body (flattened, 6 nb each): Jdot nu = v x (S qdot) and v x* (I v), from the body
+    twists ``vel`` and momenta ``momentum`` (6 nb), 3-vector cross products written out (the
+    same elementwise products and sums as the former batched numpy form)."""
+    nb = qdot.shape[0]
+    acc = np.empty(6 * nb)
+    force = np.empty(6 * nb)
+    for b in range(nb):
+        o = 6 * b
+        w0, w1, w2 = vel[o], vel[o + 1], vel[o + 2]
+        l0, l1, l2 = vel[o + 3], vel[o + 4], vel[o + 5]
+        qd = qdot[b]
+        s0, s1, s2 = subspaces[b, 0] * qd, subspaces[b, 1] * qd, subspaces[b, 2] * qd
+        t0, t1, t2 = subspaces[b, 3] * qd, subspaces[b, 4] * qd, subspaces[b, 5] * qd
+        n0, n1, n2 = momentum[o], momentum[o + 1], momentum[o + 2]
+        f0, f1, f2 = momentum[o + 3], momentum[o + 4], momentum[o + 5]
+        # motion v x m = [w x m_w; w x m_v + lin x m_w]
+        acc[o] = w1 * s2 - w2 * s1
+        acc[o + 1] = w2 * s0 - w0 * s2
+        acc[o + 2] = w0 * s1 - w1 * s0
+        acc[o + 3] = (w1 * t2 - w2 * t1) + (l1 * s2 - l2 * s1)
+        acc[o + 4] = (w2 * t0 - w0 * t2) + (l2 * s0 - l0 * s2)
+        acc[o + 5] = (w0 * t1 - w1 * t0) + (l0 * s1 - l1 * s0)
+        # force v x* f = [w x n + lin x f; w x f]
+        force[o] = (w1 * n2 - w2 * n1) + (l1 * f2 - l2 * f1)
+        force[o + 1] = (w2 * n0 - w0 * n2) + (l2 * f0 - l0 * f2)
+        force[o + 2] = (w0 * n1 - w1 * n0) + (l0 * f1 - l1 * f0)
+        force[o + 3] = w1 * f2 - w2 * f1
+        force[o + 4] = w2 * f0 - w0 * f2
+        force[o + 5] = w0 * f1 - w1 * f0
+    return acc, force
 
 
 def _axis_rotation(axis: np.ndarray, angle: float) -> np.ndarray:
@@ -264,29 +292,10 @@ class ModuleModel:
         mass = jac.T @ inertia_jac
         bias = None
         if with_bias:
-            momentum = (inertia_jac @ nu).reshape(nb, 2, 3)
             qdot = self._qdot_ext.copy()
             qdot[1:] = nu[6:]
-            joint_motion = (self._subspaces * qdot[:, None]).reshape(nb, 2, 3)
-            v = vel.reshape(nb, 2, 3)
-            w, lin = v[:, 0], v[:, 1]
-            # Six batches of 3-vector cross products at once:
-            # motion v x m = [w x m_w; w x m_v + lin x m_w], force v x* f = [w x n + lin x f; w x f].
-            left = np.concatenate((w, w, lin, w, lin, w))
-            right = np.concatenate(
-                (
-                    joint_motion[:, 0],
-                    joint_motion[:, 1],
-                    joint_motion[:, 0],
-                    momentum[:, 0],
-                    momentum[:, 1],
-                    momentum[:, 1],
-                )
-            )
-            cross = _cross_rows(left, right).reshape(6, nb, 3)
-            acc = np.concatenate((cross[0], cross[1] + cross[2]), axis=1)  # (nb, 6): Jdot nu per body
-            force = np.concatenate((cross[3] + cross[4], cross[5]), axis=1)  # (nb, 6): v x* I v
-            bias = jac.T @ (self._inertia_blocks @ acc.reshape(-1) + force.reshape(-1))
+            acc, force = _bias_parts(vel, inertia_jac @ nu, qdot, self._subspaces)
+            bias = jac.T @ (self._inertia_blocks @ acc + force)
         jacobians = [jac[6 * b : 6 * b + 6] for b in range(nb)]
         velocities = [vel[6 * b : 6 * b + 6] for b in range(nb)]
         return Terms(q, nu, rotations, translations, jacobians, velocities, mass, bias)

@@ -17,9 +17,139 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from .contact import ImpactMemoryBank, PadContact, StickSlipFrictionBank
+from .contact_kernels import friction_point, impact_point, normal_force_point
 from .model import ModuleModel, Terms
+
+# Columns of the per-contact law parameters passed to the kernel.
+_K, _EXPONENT, _DAMPING_FACTOR, _FLOOR, _CLEARANCE = range(5)
+
+
+@njit(cache=True)
+def _evaluate_contacts(
+    position: np.ndarray,
+    rotation: np.ndarray,
+    pos_ref: np.ndarray,
+    proj: np.ndarray,
+    jac_body: np.ndarray,
+    nu: np.ndarray,
+    disturbance: np.ndarray,
+    wall_radius: float,
+    module_radius: float,
+    law: np.ndarray,
+    friction: np.ndarray,
+    impact_in: np.ndarray,
+    impact_v: np.ndarray,
+    anchor: np.ndarray,
+    has_anchor: np.ndarray,
+    rows: np.ndarray,
+    coeff_force: np.ndarray,
+    coeff_k: np.ndarray,
+    coeff_c: np.ndarray,
+    normal_out: np.ndarray,
+    penetration_out: np.ndarray,
+    slipping_out: np.ndarray,
+    force_world_out: np.ndarray,
+) -> None:
+    """Per contact: wall normal, Jacobian rows (n, axis, circumference), penetration, the laws of
+    ``contact_kernels`` and their linearisation (see :meth:`TunnelWallContacts.evaluate`)."""
+    n = pos_ref.shape[0]
+    nv = nu.shape[0]
+    pts = np.empty((n, 3))  # px, ny, nz
+    tangential = np.empty((n, 2))
+    tangential_rate = np.empty((n, 2))
+    rate = np.empty(n)
+    for i in range(n):
+        pw = np.empty(3)
+        for r in range(3):
+            pw[r] = rotation[r, 0] * pos_ref[i, 0] + rotation[r, 1] * pos_ref[i, 1]
+            pw[r] += rotation[r, 2] * pos_ref[i, 2]
+            pw[r] += position[r]
+        px, py, pz = pw[0], pw[1], pw[2]
+        radial = math.hypot(py, pz)
+        ny, nz = py / radial, pz / radial
+        # Rows: the wall normal n, the tunnel axis and the circumferential direction c (world
+        # axes); projected onto them, the contact point's linear Jacobian (frame coordinates,
+        # rotated to the world) gives the penetration rate and the tangential velocities.
+        basis = np.zeros((3, 3))
+        basis[0, 1], basis[0, 2] = ny, nz
+        basis[1, 0] = 1.0
+        basis[2, 1], basis[2, 2] = -nz, ny
+        br = basis @ rotation
+        pr = br @ proj[i]
+        jac = pr @ jac_body[i]
+        for r in range(3):
+            for c in range(nv):
+                rows[3 * i + r, c] = jac[r, c]
+        v = jac @ nu
+        travel = radial - module_radius + disturbance[i]
+        penetration_out[i] = max(0.0, travel - law[i, _CLEARANCE])
+        rate[i] = v[0]
+        tangential[i, 0] = px
+        tangential[i, 1] = wall_radius * math.atan2(pz, py)
+        tangential_rate[i, 0] = v[1]
+        tangential_rate[i, 1] = v[2]
+        pts[i, 0], pts[i, 1], pts[i, 2] = px, ny, nz
+    for i in range(n):
+        impact_in[i], impact_v[i] = impact_point(impact_in[i], impact_v[i], penetration_out[i], rate[i])
+        delta = penetration_out[i]
+        f_n = 0.0
+        if delta > 0.0:
+            f_n = normal_force_point(
+                law[i, _K],
+                delta ** law[i, _EXPONENT],
+                law[i, _DAMPING_FACTOR],
+                law[i, _FLOOR],
+                rate[i],
+                impact_v[i],
+            )[1]
+            f_n = max(0.0, f_n)
+        normal_out[i] = f_n
+    for i in range(n):
+        f0, f1, slip, has = friction_point(
+            friction[0],
+            friction[1],
+            friction[2],
+            tangential[i, 0],
+            tangential[i, 1],
+            tangential_rate[i, 0],
+            tangential_rate[i, 1],
+            normal_out[i],
+            anchor[i],
+            has_anchor[i],
+            True,
+        )
+        has_anchor[i] = has
+        slipping_out[i] = slip
+        f_n, delta, r_i, impact = normal_out[i], penetration_out[i], rate[i], impact_v[i]
+        coeff_force[3 * i] = -f_n
+        coeff_force[3 * i + 1] = f0
+        coeff_force[3 * i + 2] = f1
+        k_n = c_n = k_t = c_t = 0.0
+        if f_n > 0.0:
+            # Linearisation of the normal force in delta and its rate (implicit step).
+            exponent, stiffness = law[i, _EXPONENT], law[i, _K]
+            impact_floor = max(impact, law[i, _FLOOR])
+            damping_factor = law[i, _DAMPING_FACTOR]
+            normal_stiffness = exponent * stiffness * delta ** (exponent - 1.0) if delta > 0.0 else 0.0
+            elastic = stiffness * delta**exponent if delta > 0.0 else 0.0
+            k_n = max(normal_stiffness * (1.0 + damping_factor * r_i / impact_floor), 0.0)
+            c_n = elastic * damping_factor / impact_floor
+            if not slip:
+                k_t = friction[0]
+                c_t = friction[1]
+        coeff_k[3 * i] = k_n
+        coeff_k[3 * i + 1] = k_t
+        coeff_k[3 * i + 2] = k_t
+        coeff_c[3 * i] = c_n
+        coeff_c[3 * i + 1] = c_t
+        coeff_c[3 * i + 2] = c_t
+        ny, nz = pts[i, 1], pts[i, 2]
+        force_world_out[i, 0] = f0
+        force_world_out[i, 1] = -f_n * ny - f1 * nz
+        force_world_out[i, 2] = -f_n * nz + f1 * ny
 
 
 @dataclass
@@ -73,6 +203,21 @@ class TunnelWallContacts:
                 model.frame_placement(name, np.zeros(model.nj))[0] @ lin if fixed else None
             )
         self._rows = np.zeros((3 * n, model.nv))
+        self._pos_ref = np.zeros((n, 3))
+        self._proj = np.zeros((n, 3, 6))
+        for i, const in enumerate(self._proj_const):
+            if const is not None:
+                self._proj[i] = const
+        self._jac_body = np.zeros((n, 6, model.nv))
+        self._no_disturbance = np.zeros(n)
+        self._law = np.array(
+            [
+                (c.stiffness, c.exponent, c.damping_factor, c.impact_velocity_floor, c.clearance)
+                for c in self.contacts
+            ]
+        )
+        c0 = contacts[0]
+        self._friction_law = np.array([c0.friction_stiffness, c0.friction_damping, c0.friction_coefficient])
         self._coeff_force = np.zeros(3 * n)
         self._coeff_k = np.zeros(3 * n)
         self._coeff_c = np.zeros(3 * n)
@@ -97,71 +242,42 @@ class TunnelWallContacts:
         model = self.model
         report = self.report
         q = terms.q
-        nu = terms.nu
+        pos_ref = self._pos_ref
+        proj = self._proj
+        jac_body = self._jac_body
+        for i, name in enumerate(self.frame_names):
+            rot_ref, pos_ref[i] = model.frame_placement(name, q)
+            if self._proj_const[i] is None:
+                proj[i] = rot_ref @ self._frame_lin[i]
+            jac_body[i] = terms.jacobians[self._bodies[i]]
         rows = self._rows
-        coeff_force = self._coeff_force
-        coeff_k = self._coeff_k
-        coeff_c = self._coeff_c
-        pos_w = position.tolist()
-        tangential = self._tangential
-        tangential_rate = self._tangential_rate
-        penetration = self._penetration
-        penetration_rate = self._penetration_rate
-        normals = []
-        for i, contact in enumerate(self.contacts):
-            name = self.frame_names[i]
-            rot_ref, pos_ref = model.frame_placement(name, q)
-            px, py, pz = (rotation @ pos_ref).tolist()
-            px += pos_w[0]
-            py += pos_w[1]
-            pz += pos_w[2]
-            radial = math.hypot(py, pz)
-            ny, nz = py / radial, pz / radial
-            normals.append((ny, nz))
-            # Rows: the wall normal n, the tunnel axis and the circumferential direction c (world
-            # axes); projected onto them, the contact point's linear Jacobian (frame coordinates,
-            # rotated to the world) gives the penetration rate and the tangential velocities.
-            basis = np.array(((0.0, ny, nz), (1.0, 0.0, 0.0), (0.0, -nz, ny)))
-            proj_const = self._proj_const[i]
-            if proj_const is None:
-                proj_const = rot_ref @ self._frame_lin[i]
-            proj = (basis @ rotation) @ proj_const
-            jac = proj @ terms.jacobians[self._bodies[i]]
-            rows[3 * i : 3 * i + 3] = jac
-            rate, v_axial, v_circ = (jac @ nu).tolist()
-            travel = radial - self.module_radius + (0.0 if disturbance is None else float(disturbance[i]))
-            penetration[i] = contact.penetration(travel)
-            penetration_rate[i] = rate
-            tangential[i] = (px, self.wall_radius * math.atan2(pz, py))
-            tangential_rate[i] = (v_axial, v_circ)
-        impacts = self.impacts.update(penetration, penetration_rate).tolist()
-        deltas = penetration.tolist()
-        rates = penetration_rate.tolist()
-        f_ns = self._normal
-        for i, contact in enumerate(self.contacts):
-            f_ns[i] = contact.normal_force(deltas[i], rates[i], impacts[i])
-        frictions, slipping = self.friction.update(tangential, tangential_rate, f_ns, dt)
-        report.normal_force[:] = f_ns
-        report.penetration[:] = penetration
-        report.slipping[:] = slipping
-        for i, contact in enumerate(self.contacts):
-            f_n, delta, rate, impact = float(f_ns[i]), deltas[i], rates[i], impacts[i]
-            f_axial, f_circ = frictions[i].tolist()
-            coeff_force[3 * i : 3 * i + 3] = (-f_n, f_axial, f_circ)
-            k_n = c_n = k_t = c_t = 0.0
-            if f_n > 0.0:
-                # Linearisation of PadContact.normal_force in delta and its rate (implicit step).
-                impact_floor = max(impact, contact.impact_velocity_floor)
-                damping_factor = 0.75 * (1.0 - contact.restitution**2)
-                k_n = max(contact.normal_stiffness(delta) * (1.0 + damping_factor * rate / impact_floor), 0.0)
-                c_n = contact.elastic_force(delta) * damping_factor / impact_floor
-                if not slipping[i]:
-                    k_t = contact.friction_stiffness
-                    c_t = contact.friction_damping
-            coeff_k[3 * i : 3 * i + 3] = (k_n, k_t, k_t)
-            coeff_c[3 * i : 3 * i + 3] = (c_n, c_t, c_t)
-            ny, nz = normals[i]
-            report.force_world[i] = (f_axial, -f_n * ny - f_circ * nz, -f_n * nz + f_circ * ny)
+        _evaluate_contacts(
+            np.ascontiguousarray(position, dtype=float),
+            np.ascontiguousarray(rotation, dtype=float),
+            pos_ref,
+            proj,
+            jac_body,
+            np.ascontiguousarray(terms.nu, dtype=float),
+            self._no_disturbance if disturbance is None else np.ascontiguousarray(disturbance, dtype=float),
+            self.wall_radius,
+            self.module_radius,
+            self._law,
+            self._friction_law,
+            self.impacts.in_contact,
+            self.impacts.impact_velocity,
+            self.friction.anchor,
+            self.friction.has_anchor,
+            rows,
+            self._coeff_force,
+            self._coeff_k,
+            self._coeff_c,
+            report.normal_force,
+            report.penetration,
+            report.slipping,
+            report.force_world,
+        )
+        self._normal[:] = report.normal_force
+        coeff_force, coeff_k, coeff_c = self._coeff_force, self._coeff_k, self._coeff_c
         # Forces, stiffness and damping of all contacts at once: J^T f, J^T diag(k) J, J^T diag(c) J.
         rows_t = rows.T
         tau = rows_t @ coeff_force
