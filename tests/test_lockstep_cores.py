@@ -269,3 +269,26 @@ def test_a_module_that_misses_the_wait_is_lost_until_it_answers_in_time() -> Non
     assert b.lost == set(modules) and b.wait_kind() == LOST_ONLY  # nobody to wait for in full
     b.reset()
     assert b.lost == set() and b.answers == {}
+
+
+def test_frozen_drill_state_is_detected_and_held() -> None:
+    """The drill's stuck-sensor watch (issue 16): the same reading 25 ticks in a row while the bit is
+    commanded to turn holds the drill until the reading changes."""
+    from bore_control.module_controller import FROZEN_STATE_TICKS
+
+    drill = make_module_controller("ehm", ROBOT, GAINS, DT)
+    watch = FrozenStateWatch(FROZEN_STATE_TICKS)
+    frozen_state = SimpleNamespace(speed=3.0, motor_torque=0.4, cutting_torque=0.1, feed_force=20.0)
+    on = view(0, drill_on=True)
+    _, motor = drill.update(frozen_state, on)
+    held_at = None
+    for k in range(1, 3 * FROZEN_STATE_TICKS):
+        frozen, _event = watch.check(drill.state_signature(frozen_state), any(abs(v) > 1e-9 for v in motor))
+        if frozen:
+            held_at = held_at or k
+            _, motor = drill.hold()
+        else:
+            _, motor = drill.update(frozen_state, on)
+    assert held_at == FROZEN_STATE_TICKS + 1 and motor == [0.0]
+    live = SimpleNamespace(speed=3.1, motor_torque=0.41, cutting_torque=0.1, feed_force=20.5)
+    assert watch.check(drill.state_signature(live), False) == (False, "resumed")

@@ -162,6 +162,11 @@ class DrillController(ModuleController):
     def state_finite(self, state: Any) -> bool:
         return math.isfinite(state.speed)
 
+    def state_signature(self, state: Any) -> tuple[float, ...]:
+        # The motor torque and the face load move with every physics step of a turning bit, even
+        # when its speed settles on the target exactly.
+        return (state.speed, state.motor_torque, state.cutting_torque, state.feed_force)
+
 
 def make_module_controller(
     module: str, robot: RobotParams, gains: Gains, dt: float, anchoring_force: float | None = None
