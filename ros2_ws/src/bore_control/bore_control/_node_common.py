@@ -223,6 +223,7 @@ def run(node_factory: Callable[[], Node], name: str, args: list[str] | None = No
             return 2
         executor = make_executor()
         executor.add_node(node)
+        freeze_startup_objects()
         try:
             executor.spin()
         except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
@@ -233,6 +234,18 @@ def run(node_factory: Callable[[], Node], name: str, args: list[str] | None = No
         return 0
     finally:
         rclpy.try_shutdown()
+
+
+def freeze_startup_objects() -> None:
+    """Move every object alive after start-up out of the garbage collector's reach.
+
+    Modules, the node and its messages live for the whole run; without this every full collection
+    walks them again (about 20 ms with numba and PyBullet loaded, every few hundred ticks).
+    """
+    import gc
+
+    gc.collect()
+    gc.freeze()
 
 
 def make_executor() -> Any:

@@ -31,6 +31,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import datetime
+import gc
 import inspect
 import json
 import math
@@ -812,6 +813,8 @@ class Bringup:
             res = self._call(self.sim_start_client, 10.0)
             if res is None or not res.success:
                 raise RuntimeError(f"/sim/start failed: {res.message if res is not None else 'no answer'}")
+            gc.collect()
+            gc.freeze()  # the recorder's and the supervisor's start-up objects: out of every full collection
             self.t_mission_start = time.monotonic()
             self.cpu_at_start = self._cpu_snapshot()
             self.say(

@@ -42,6 +42,7 @@ from bore_control._node_common import (
     WARN_THROTTLE,
     ConfigurationError,
     declare,
+    freeze_startup_objects,
     lean_node,
     make_executor,
     no_pub_events,
@@ -536,6 +537,7 @@ def main(args: list[str] | None = None) -> int:
             return 2
         executor = make_executor()
         executor.add_node(node)
+        freeze_startup_objects()
         try:
             executor.spin_until_future_complete(node.done)
             if node.finished:
