@@ -18,6 +18,7 @@ figures with ``--plots``), for the benchmark.
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import sys
 import time
@@ -142,86 +143,94 @@ def run_mission(
     motor = {m: [0.0] * len(c.joint_names) for m, c in controllers.items()}
     last: Any = None  # the activation of the previous tick
     max_ticks = int(round(max_sim_time * rate))
+    # The set-up's objects stay out of every full collection during the loop (as in the nodes);
+    # unfrozen at the end, so repeated missions in one process (a sweep worker) leak nothing.
+    gc.collect()
+    gc.freeze()
     t0 = time.perf_counter()
     k = 0
     reached = False
-    while k <= max_ticks:
-        st = world.module_states()
-        now = stamp_seconds(st.time)
-        states = {"ehm": st.ehm, "dpm": st.dpm, "fam": st.fam, "bpm": st.bpm, "bam": st.bam}
-        # --- gait (gait_node._on_*: inputs, then one step when all five states of tick k are in)
-        inputs.drill_speed = st.ehm.speed
-        inputs.dpm_position = st.dpm.position
-        inputs.bpm_position = st.bpm.position
-        inputs.fam_force[0], inputs.fam_force[1] = (
-            float(st.fam.normal_force[0]),
-            float(st.fam.normal_force[1]),
-        )
-        inputs.bam_force[0], inputs.bam_force[1] = (
-            float(st.bam.normal_force[0]),
-            float(st.bam.normal_force[1]),
-        )
-        for i in range(5):
-            inputs.stamps[i] = now
-        out = gait.step(inputs, now)
-        act = ActivationView(
-            k,
-            int(out.state),
-            int(out.cycle),
-            int(out.dpm),
-            int(out.fam),
-            int(out.bpm),
-            int(out.bam),
-            bool(out.drill_on),
-            bool(out.propulsion_enabled),
-            float(out.feed_rate),
-        )
-        # --- controllers (LockstepController._answer): the activation of tick k-1, HOLD at k = 0
-        raw: dict[str, list[float]] = {}
-        for m in MODULES:
-            c, state = controllers[m], states[m]
-            moving = any(abs(v) > 1e-9 for v in motor[m])
-            if watches[m].check(c.state_signature(state), moving)[0]:
-                raw[m], motor[m] = c.hold()
-            else:
-                raw[m], motor[m] = c.update(state, inboxes[m].select(k, now)[0])
-        for inbox in inboxes.values():
-            inbox.receive(k, now, act)
-        # --- the simulator's command check
-        commands: dict[str, tuple[float, ...]] = {}
-        for m, values in raw.items():
-            check = check_command(m, MODULE_JOINTS[m], values, limits)
-            if check.velocities is not None:
-                commands[m] = check.velocities
-        if record:
-            p = st.positions
-            builder.add_positions(k, p.ehm, p.dpm, p.fam, p.bpm, p.bam, p.face, p.lateral_offset)
-            builder.add_activation(k, act.state, act.cycle, act.dpm, act.fam, act.bpm, act.bam)
-            for m in ("fam", "bam"):
-                s = getattr(st, m)
-                builder.add_anchor(
-                    m,
-                    k,
-                    s.pad_position,
-                    s.pad_velocity,
-                    s.normal_force,
-                    s.axial_friction,
-                    s.slipping,
-                    s.axial_position,
-                )
-                builder.add_command(m, k, raw[m])
-            for m in ("dpm", "bpm"):
-                s = getattr(st, m)
-                builder.add_propulsion(m, k, s.position, s.velocity, s.axial_position)
-                builder.add_command(m, k, raw[m])
-            builder.add_drill(k, st.ehm.speed, st.ehm.feed_force, st.ehm.cutting_torque, st.ehm.face_position)
-            builder.add_status(k, st.body_wall_contact_ticks, 0)
-        if last is not None and last.state == STATE_DONE:
-            reached = True  # tick k is the first with DONE in force: the summary's window ends here
-            break
-        world.step(commands)
-        last = act
-        k += 1
+    try:
+        while k <= max_ticks:
+            st = world.module_states()
+            now = stamp_seconds(st.time)
+            states = {"ehm": st.ehm, "dpm": st.dpm, "fam": st.fam, "bpm": st.bpm, "bam": st.bam}
+            # --- gait (gait_node._on_*: inputs, then one step when all five states of tick k are in)
+            inputs.drill_speed = st.ehm.speed
+            inputs.dpm_position = st.dpm.position
+            inputs.bpm_position = st.bpm.position
+            inputs.fam_force[0], inputs.fam_force[1] = (
+                float(st.fam.normal_force[0]),
+                float(st.fam.normal_force[1]),
+            )
+            inputs.bam_force[0], inputs.bam_force[1] = (
+                float(st.bam.normal_force[0]),
+                float(st.bam.normal_force[1]),
+            )
+            for i in range(5):
+                inputs.stamps[i] = now
+            out = gait.step(inputs, now)
+            act = ActivationView(
+                k,
+                int(out.state),
+                int(out.cycle),
+                int(out.dpm),
+                int(out.fam),
+                int(out.bpm),
+                int(out.bam),
+                bool(out.drill_on),
+                bool(out.propulsion_enabled),
+                float(out.feed_rate),
+            )
+            # --- controllers (LockstepController._answer): the activation of tick k-1, HOLD at k = 0
+            raw: dict[str, list[float]] = {}
+            for m in MODULES:
+                c, state = controllers[m], states[m]
+                moving = any(abs(v) > 1e-9 for v in motor[m])
+                if watches[m].check(c.state_signature(state), moving)[0]:
+                    raw[m], motor[m] = c.hold()
+                else:
+                    raw[m], motor[m] = c.update(state, inboxes[m].select(k, now)[0])
+            for inbox in inboxes.values():
+                inbox.receive(k, now, act)
+            # --- the simulator's command check
+            commands: dict[str, tuple[float, ...]] = {}
+            for m, values in raw.items():
+                check = check_command(m, MODULE_JOINTS[m], values, limits)
+                if check.velocities is not None:
+                    commands[m] = check.velocities
+            if record:
+                p = st.positions
+                builder.add_positions(k, p.ehm, p.dpm, p.fam, p.bpm, p.bam, p.face, p.lateral_offset)
+                builder.add_activation(k, act.state, act.cycle, act.dpm, act.fam, act.bpm, act.bam)
+                for m in ("fam", "bam"):
+                    s = getattr(st, m)
+                    builder.add_anchor(
+                        m,
+                        k,
+                        s.pad_position,
+                        s.pad_velocity,
+                        s.normal_force,
+                        s.axial_friction,
+                        s.slipping,
+                        s.axial_position,
+                    )
+                    builder.add_command(m, k, raw[m])
+                for m in ("dpm", "bpm"):
+                    s = getattr(st, m)
+                    builder.add_propulsion(m, k, s.position, s.velocity, s.axial_position)
+                    builder.add_command(m, k, raw[m])
+                e = st.ehm
+                builder.add_drill(k, e.speed, e.feed_force, e.cutting_torque, e.face_position)
+                builder.add_status(k, st.body_wall_contact_ticks, 0)
+            if last is not None and last.state == STATE_DONE:
+                reached = True  # tick k is the first with DONE in force: the summary's window ends here
+                break
+            world.step(commands)
+            last = act
+            k += 1
+    finally:
+        gc.unfreeze()
     wall = time.perf_counter() - t0
     world.close()
     return InProcessResult(builder.build(), wall, k + 1, reached)
