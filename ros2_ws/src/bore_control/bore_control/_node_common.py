@@ -24,21 +24,21 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from bore_control.config import ParameterError
 from bore_control.module_controller import ACTIVATION_TIMEOUT, FROZEN_STATE_TICKS
 
-#: /<module>/state, /<module>/command, /joint_states: reliable, keep last 100 (DESIGN.md). The writer's
-#: history is what a slow reader can still get: with 10, a recorder starved for a few ticks on a loaded
-#: machine lost 4 ticks of every topic; 100 covers a 1 s stall at 100 Hz.
+#: /<module>/state, /<module>/command, /joint_states: reliable, keep last 1000 (DESIGN.md). The writer's
+#: history is what a slow reader can still get: with 100, a recorder starved under a load of 8 on 2
+#: cores lost 43 ticks of /sim/module_positions; 1000 covers a stall of several wall seconds.
 STATE_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
-    depth=100,
+    depth=1000,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
-#: /gait/activation: reliable, transient local, keep last 100. A late joiner gets the current activation
+#: /gait/activation: reliable, transient local, keep last 1000. A late joiner gets the current activation
 #: (and the ones before it, up to its reader's depth); the writer's history is what a slow reader (the
 #: recorder) can still get: with keep-last-1 a recorder starved for a moment lost activations.
 ACTIVATION_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
-    depth=100,
+    depth=1000,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )

@@ -115,8 +115,10 @@ class SweepError(RuntimeError):
     """The sweep cannot go on (e.g. no scheduler); finished points are kept."""
 
 
-class PointTimeout(Exception):
-    """Raised into a point's thread when it runs past ``--point-timeout``."""
+class PointTimeout(BaseException):
+    """Raised into a point's thread when it runs past ``--point-timeout``. A BaseException, like
+    KeyboardInterrupt: library code that catches Exception (numba's cache loader does, while a
+    world is built) must not swallow it."""
 
 
 def _with_deadline(fn: Any, timeout: float | None) -> Any:
@@ -132,15 +134,22 @@ def _with_deadline(fn: Any, timeout: float | None) -> Any:
     lock = threading.Lock()
     done = [False]
 
+    timers: list[threading.Timer] = []
+
     def fire() -> None:
         with lock:
-            if not done[0]:
-                ctypes.pythonapi.PyThreadState_SetAsyncExc(
-                    ctypes.c_ulong(target), ctypes.py_object(PointTimeout)
-                )
+            if done[0]:
+                return
+            ctypes.pythonapi.PyThreadState_SetAsyncExc(ctypes.c_ulong(target), ctypes.py_object(PointTimeout))
+            # again in a second, should something on the way have caught it
+            again = threading.Timer(1.0, fire)
+            again.daemon = True
+            timers.append(again)
+            again.start()
 
     timer = threading.Timer(timeout, fire)
     timer.daemon = True
+    timers.append(timer)
     timer.start()
     try:
         result = fn()
@@ -148,9 +157,10 @@ def _with_deadline(fn: Any, timeout: float | None) -> Any:
             done[0] = True
         return result
     finally:
-        timer.cancel()
         with lock:
             done[0] = True
+            for t in timers:
+                t.cancel()
 
 
 def _stopped_reason(summary: dict[str, Any], why: str) -> str:

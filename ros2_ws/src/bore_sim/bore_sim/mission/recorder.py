@@ -42,37 +42,36 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 
 from bore_sim.mission.bagio import make_typestore
 
-RELIABLE_10 = QoSProfile(
-    depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE
+RELIABLE_LOCKSTEP = QoSProfile(
+    depth=1000, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE
 )
 LATCHED_1 = QoSProfile(
     depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
 )
-LATCHED_100 = QoSProfile(
-    depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+LATCHED_LOCKSTEP = QoSProfile(
+    depth=1000, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
 )
 CLOCK_QOS = QoSProfile(
     depth=1, reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE
 )
 
-# The topics of docs/DESIGN.md, with the QoS the table gives. Subscriber depth is larger than the
-# publishers' 10: the recorder must not drop a message while its callback queue catches up.
+# The topics of docs/DESIGN.md, with the QoS the table gives (the subscriptions take RECORD_DEPTH).
 KNOWN_TOPICS: dict[str, tuple[str, QoSProfile]] = {
     "/clock": ("rosgraph_msgs/msg/Clock", CLOCK_QOS),
-    "/joint_states": ("sensor_msgs/msg/JointState", RELIABLE_10),
-    "/ehm/state": ("bore_msgs/msg/DrillState", RELIABLE_10),
-    "/dpm/state": ("bore_msgs/msg/PropulsionState", RELIABLE_10),
-    "/bpm/state": ("bore_msgs/msg/PropulsionState", RELIABLE_10),
-    "/fam/state": ("bore_msgs/msg/AnchorState", RELIABLE_10),
-    "/bam/state": ("bore_msgs/msg/AnchorState", RELIABLE_10),
-    "/sim/module_positions": ("bore_msgs/msg/ModulePositions", RELIABLE_10),
-    "/sim/status": ("bore_msgs/msg/SimStatus", RELIABLE_10),
-    "/ehm/command": ("bore_msgs/msg/VelocityCommand", RELIABLE_10),
-    "/dpm/command": ("bore_msgs/msg/VelocityCommand", RELIABLE_10),
-    "/fam/command": ("bore_msgs/msg/VelocityCommand", RELIABLE_10),
-    "/bpm/command": ("bore_msgs/msg/VelocityCommand", RELIABLE_10),
-    "/bam/command": ("bore_msgs/msg/VelocityCommand", RELIABLE_10),
-    "/gait/activation": ("bore_msgs/msg/Activation", LATCHED_100),
+    "/joint_states": ("sensor_msgs/msg/JointState", RELIABLE_LOCKSTEP),
+    "/ehm/state": ("bore_msgs/msg/DrillState", RELIABLE_LOCKSTEP),
+    "/dpm/state": ("bore_msgs/msg/PropulsionState", RELIABLE_LOCKSTEP),
+    "/bpm/state": ("bore_msgs/msg/PropulsionState", RELIABLE_LOCKSTEP),
+    "/fam/state": ("bore_msgs/msg/AnchorState", RELIABLE_LOCKSTEP),
+    "/bam/state": ("bore_msgs/msg/AnchorState", RELIABLE_LOCKSTEP),
+    "/sim/module_positions": ("bore_msgs/msg/ModulePositions", RELIABLE_LOCKSTEP),
+    "/sim/status": ("bore_msgs/msg/SimStatus", RELIABLE_LOCKSTEP),
+    "/ehm/command": ("bore_msgs/msg/VelocityCommand", RELIABLE_LOCKSTEP),
+    "/dpm/command": ("bore_msgs/msg/VelocityCommand", RELIABLE_LOCKSTEP),
+    "/fam/command": ("bore_msgs/msg/VelocityCommand", RELIABLE_LOCKSTEP),
+    "/bpm/command": ("bore_msgs/msg/VelocityCommand", RELIABLE_LOCKSTEP),
+    "/bam/command": ("bore_msgs/msg/VelocityCommand", RELIABLE_LOCKSTEP),
+    "/gait/activation": ("bore_msgs/msg/Activation", LATCHED_LOCKSTEP),
     "/gait/status": ("bore_msgs/msg/GaitStatus", LATCHED_1),
 }
 RECORD_DEPTH = 1000
