@@ -128,9 +128,15 @@ pkg_hash() {
     (cd "$WS/src/$1" && find . -type f ! -path '*/__pycache__/*' ! -name '*.pyc' -print0 | LC_ALL=C sort -z |
         xargs -0 sha256sum) | sha256sum | cut -d' ' -f1
 }
+# Interface packages the workspace builds only because no PyPI wheel has them: with /opt/ros/jazzy
+# the real ones are there, and building ours would shadow them.
+OVERLAY_ONLY=(tf2_msgs simulation_interfaces)
 changed=()
 for pkgxml in "$WS"/src/*/package.xml; do
     pkg=$(basename "$(dirname "$pkgxml")")
+    if [[ $MODE == opt-ros && " ${OVERLAY_ONLY[*]} " == *" $pkg "* && -d "$ROS_DIR/share/$pkg" ]]; then
+        continue
+    fi
     h=$(pkg_hash "$pkg")
     if ! stamp_ok "colcon-$pkg" "$h" || [[ ! -d "$WS/install/$pkg" ]]; then
         changed+=("$pkg")

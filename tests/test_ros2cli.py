@@ -267,3 +267,19 @@ def test_param_list_and_get_on_every_node_of_the_graph(spawn, ros_env) -> None:
     assert out.returncode == 1 and "Parameter not set" in out.stderr
     dump = yaml.safe_load(ros2("param", "dump", "/fam_controller", env=ros_env).stdout)
     assert dump["/fam_controller"]["ros__parameters"]["module"] == "fam"
+
+
+def test_echo_joint_states_of_a_simulator_started_alone(spawn, ros_env) -> None:
+    """A lockstep simulator with no controllers shows tick 0 (the robot as it stands) at once."""
+    sim = spawn(ROS2, "run", "bore_sim", "simulator", name="simulator")
+    assert sim.wait_for_output("simulator ready", timeout=60), sim.output()
+    out = ros2("topic", "echo", "/joint_states", "--once", env=ros_env, timeout=60)
+    assert out.returncode == 0, out.stderr
+    msg = yaml_docs(out.stdout)[0]
+    assert msg["header"]["stamp"] == {"sec": 0, "nanosec": 0}
+    assert len(msg["name"]) == len(msg["position"]) == 7
+    assert "fam_pad_right_joint" in msg["name"]
+    description = ros2(
+        "topic", "echo", "/robot_description", "--once", "--field", "data", "--full-length", env=ros_env
+    )
+    assert description.returncode == 0 and "bore_propagator" in description.stdout

@@ -146,3 +146,100 @@ def test_timeout_and_bad_commands_in_process(ros) -> None:
     sim.world.close()
     sim.destroy_node()
     node.destroy_node()
+
+
+def test_simulation_interfaces_step_pause_play_reset(ros) -> None:
+    """StepSimulation of N ticks advances /clock by exactly N x dt; a paused simulator stays put and
+    still answers; play, reset and the features (simulation_interfaces, in-process graph)."""
+    from bore_control._node_common import make_executor
+    from bore_sim.sim_bench import make_responder
+    from bore_sim.simulator_node import CLOCK_QOS, SimulatorNode
+    from rosgraph_msgs.msg import Clock
+    from simulation_interfaces.msg import Result, SimulationState, SimulatorFeatures
+    from simulation_interfaces.srv import (
+        GetSimulationState,
+        GetSimulatorFeatures,
+        ResetSimulation,
+        SetSimulationState,
+        StepSimulation,
+    )
+
+    sim = SimulatorNode(
+        parameter_overrides=[Parameter("autostart", value=False), Parameter("command_timeout", value=5.0)]
+    )
+    responder = make_responder()
+    node = rclpy.create_node("sim_client")
+    clocks: list[int] = []
+    node.create_subscription(
+        Clock, "/clock", lambda m: clocks.append(m.clock.sec * 10**9 + m.clock.nanosec), CLOCK_QOS
+    )
+    clients = {
+        name: node.create_client(srv, f"/sim/{name}")
+        for name, srv in (
+            ("step_simulation", StepSimulation),
+            ("get_simulation_state", GetSimulationState),
+            ("set_simulation_state", SetSimulationState),
+            ("reset_simulation", ResetSimulation),
+            ("get_simulator_features", GetSimulatorFeatures),
+        )
+    }
+    executor = make_executor()
+    for n in (sim, responder, node):
+        executor.add_node(n)
+    dt_ns = round(1e9 / load_gains().control_rate)
+
+    def spin_until(check, timeout: float = 30.0) -> bool:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if check():
+                return True
+            executor.spin_once(timeout_sec=0.02)
+        return check()
+
+    def call(name: str, request):
+        future = clients[name].call_async(request)
+        assert spin_until(future.done), name
+        return future.result()
+
+    def spin_for(seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.02)
+
+    try:
+        assert spin_until(lambda: all(c.service_is_ready() for c in clients.values()))
+        state = call("get_simulation_state", GetSimulationState.Request())
+        assert state.state.state == SimulationState.STATE_STOPPED
+        features = call("get_simulator_features", GetSimulatorFeatures.Request()).features.features
+        for f in ("STEP_SIMULATION_SINGLE", "STEP_SIMULATION_MULTIPLE", "SIMULATION_STATE_PAUSE"):
+            assert getattr(SimulatorFeatures, f) in features
+        # Stopped -> paused: tick 0 is published once the responder is there, and nothing moves.
+        paused = SetSimulationState.Request(state=SimulationState(state=SimulationState.STATE_PAUSED))
+        assert call("set_simulation_state", paused).result.result == Result.OK
+        assert spin_until(lambda: sim.started and 0 in clocks)
+        spin_for(0.5)
+        assert sim.world.tick == 0 and max(clocks) == 0
+        got = call("get_simulation_state", GetSimulationState.Request()).state.state
+        assert got == SimulationState.STATE_PAUSED
+        for n in (7, 1, 12):
+            before = sim.world.tick
+            assert call("step_simulation", StepSimulation.Request(steps=n)).result.result == Result.OK
+            assert sim.world.tick == before + n
+            target = (before + n) * dt_ns
+            assert spin_until(lambda t=target: max(clocks) == t, timeout=5.0), (clocks[-3:], target)
+            spin_for(0.3)  # paused again: stays put
+            assert sim.world.tick == before + n and max(clocks) == (before + n) * dt_ns
+        assert sim.timeouts == 0
+        # Playing: it runs; a step then fails (the simulation must be paused).
+        playing = SetSimulationState.Request(state=SimulationState(state=SimulationState.STATE_PLAYING))
+        assert call("set_simulation_state", playing).result.result == Result.OK
+        assert spin_until(lambda: sim.world.tick >= 40)
+        step = call("step_simulation", StepSimulation.Request(steps=3))
+        assert step.result.result == Result.OPERATION_FAILED
+        assert call("reset_simulation", ResetSimulation.Request()).result.result == Result.OK
+        assert sim.world.tick <= 1  # reset to tick 0, then playing on
+    finally:
+        executor.shutdown()
+        sim.world.close()
+        for n in (sim, responder, node):
+            n.destroy_node()

@@ -173,7 +173,9 @@ class WaitSetExecutor(_Executor):
         for task, _entity, _node in tasks:
             if not task.executing() and not task.done():
                 task()
-                ran = True
+                # Only a task that finished counts: one still awaiting a future must not keep the
+                # executor from waiting (it would spin hot and never dispatch what completes it).
+                ran = ran or task.done()
                 if task.exception() is not None:
                     raise task.exception()
         if ran:
@@ -181,11 +183,19 @@ class WaitSetExecutor(_Executor):
                 self._tasks = [t for t in self._tasks if not t[0].done()]
         return ran
 
-    def _call(self, callback: Any, *args: Any) -> Any:
+    def _call(self, callback: Any, *args: Any, reply: Any = None) -> Any:
         result = callback(*args)
         if inspect.iscoroutine(result):
-            # An async callback: run it as rclpy would, as a task of this executor.
-            task = Task(lambda: result, executor=self)
+            # An async callback: run it as rclpy would, as a task of this executor (resumed at each
+            # wake-up until done); ``reply`` gets its return value (a service's deferred response).
+            coro = result
+            if reply is not None:
+
+                async def replying() -> None:
+                    reply(await result)
+
+                coro = replying()
+            task = Task(coro, executor=self)
             with self._tasks_lock:
                 self._tasks.append((task, None, None))
             task()
@@ -280,7 +290,12 @@ class WaitSetExecutor(_Executor):
                 request, header = srv.handle.service_take_request(srv.srv_type.Request)
                 if header is None:
                     continue
-                response = self._call(srv.callback, request, srv.srv_type.Response())
+                response = self._call(
+                    srv.callback,
+                    request,
+                    srv.srv_type.Response(),
+                    reply=lambda r, srv=srv, header=header: srv.send_response(r, header),
+                )
                 if response is not None:
                     srv.send_response(response, header)
         clients = ws.get_ready_entities("client")

@@ -2,6 +2,9 @@
 
 Publishes /clock, /joint_states, /<module>/state (five modules), /sim/module_positions,
 /sim/status; subscribes /<module>/command (bore_msgs/VelocityCommand); service /sim/reset.
+Robot model: /robot_description (the URDF it loaded), /tf_static (fixed joints) and /sim/markers
+(tunnel wall and soil face, redrawn as the face recedes) latched; /tf (base pose and moving joints,
+:mod:`bore_sim.robot_tf`) every ``control_rate / tf_rate``-th tick.
 
 Lockstep (default, DESIGN.md): publish tick k, wait for the five commands of tick k, step. The
 wait is event-driven: each command callback checks completion; a one-shot wall-clock timer
@@ -38,6 +41,7 @@ from typing import Any
 
 import rclpy
 from bore_control._node_common import (
+    LATCHED_QOS,
     STATE_QOS,
     WARN_THROTTLE,
     ConfigurationError,
@@ -57,15 +61,28 @@ from bore_msgs.msg import (
     SimStatus,
     VelocityCommand,
 )
+from geometry_msgs.msg import TransformStamped
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
+from simulation_interfaces.msg import Result, SimulationState, SimulatorFeatures
+from simulation_interfaces.srv import (
+    GetSimulationState,
+    GetSimulatorFeatures,
+    ResetSimulation,
+    SetSimulationState,
+    StepSimulation,
+)
+from std_msgs.msg import String
 from std_srvs.srv import Trigger
+from tf2_msgs.msg import TFMessage
+from visualization_msgs.msg import Marker, MarkerArray
 
 from bore_sim.lockstep_barrier import COMPLETE, LOST_ONLY, LockstepBarrier
+from bore_sim.robot_tf import TUNNEL_FRAME, RobotTf
 from bore_sim.world import MODULE_JOINTS, MODULES, BoreWorld, check_command, joint_speed_limits
 
 CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
@@ -128,6 +145,13 @@ class SimulatorNode(Node):
         )
         face_gap = declare(self, "face_gap", 0.0, "initial gap between bit and soil face, m", _rng(0.0, 10.0))
         disturbance = declare(self, "disturbance", True, "rotating lateral drilling disturbance on/off")
+        tf_rate = declare(
+            self,
+            "tf_rate",
+            50.0,
+            "/tf rate, Hz of sim time (decimated from the control rate; 0: no /tf)",
+            _rng(0.0, 10000.0),
+        )
         self.wait_for_graph = declare(
             self, "wait_for_controllers", True, "lockstep: publish tick 0 once all command publishers exist"
         )
@@ -159,6 +183,7 @@ class SimulatorNode(Node):
             disturbance=disturbance,
         )
         self.limits = joint_speed_limits(robot)
+        self._setup_model_topics(tf_rate, control_rate)
         self.hold = {m: (0.0,) * len(MODULE_JOINTS[m]) for m in MODULES}
         self._setup_faults(fault_text, fault_seed, 1.0 / control_rate)
         # Publishers and prebuilt messages.
@@ -230,6 +255,17 @@ class SimulatorNode(Node):
             )
         self.create_service(Trigger, "/sim/reset", self._on_reset)
         self.create_service(Trigger, "/sim/start", self._on_start_request)
+        # The standard simulation_interfaces services (Gazebo, Isaac Sim and O3DE offer the same).
+        self.paused = False
+        self.stopped = False  # reset to tick 0 by SetSimulationState(STOPPED)
+        self._steps_left = 0  # ticks a paused simulator may still advance (StepSimulation)
+        self._held: list[str] | None = None  # a paused lockstep tick whose commands are all in
+        self._step_waiters: list[tuple[int, Future]] = []
+        self.create_service(StepSimulation, "/sim/step_simulation", self._on_step_simulation)
+        self.create_service(GetSimulationState, "/sim/get_simulation_state", self._on_get_state)
+        self.create_service(SetSimulationState, "/sim/set_simulation_state", self._on_set_state)
+        self.create_service(ResetSimulation, "/sim/reset_simulation", self._on_reset_simulation)
+        self.create_service(GetSimulatorFeatures, "/sim/get_simulator_features", self._on_get_features)
         self._clock = steady_clock()
         self._control_rate = control_rate
         self.started = False
@@ -247,6 +283,86 @@ class SimulatorNode(Node):
             f"simulator ready: {self.clock_mode}, physics {physics_rate:g} Hz, control {control_rate:g} Hz, "
             f"{self.world.substeps} substeps per tick, command_timeout {self.command_timeout:g} s"
         )
+
+    def _setup_model_topics(self, tf_rate: float, control_rate: float) -> None:
+        """/robot_description, /tf_static and the /sim/markers (latched), /tf on every k-th tick."""
+        self.robot_tf = RobotTf(self.world.urdf)
+        self.tf_every = max(1, round(control_rate / tf_rate)) if tf_rate > 0.0 else 0
+        pub_description = self.create_publisher(
+            String, "/robot_description", LATCHED_QOS, event_callbacks=no_pub_events()
+        )
+        pub_description.publish(String(data=self.world.urdf))
+        self.pub_tf_static = self.create_publisher(
+            TFMessage, "/tf_static", LATCHED_QOS, event_callbacks=no_pub_events()
+        )
+        self.pub_tf = self.create_publisher(TFMessage, "/tf", STATE_QOS, event_callbacks=no_pub_events())
+        self.pub_markers = self.create_publisher(
+            MarkerArray, "/sim/markers", LATCHED_QOS, event_callbacks=no_pub_events()
+        )
+        # /tf: one prebuilt message, refilled in place (the hot path); joint indices resolved once.
+        names = list(self.world.joint_states().name)
+        self._tf_joint_rows = [names.index(n) for n in self.robot_tf.joint_names]
+        self.msg_tf = TFMessage()
+        for parent, child in self.robot_tf.frames():
+            t = TransformStamped()
+            t.header.frame_id, t.child_frame_id = parent, child
+            self.msg_tf.transforms.append(t)
+        self._marker_face = math.nan
+        self.tf_seconds = 0.0  # wall time spent on /tf and /sim/markers (the cost stated in the README)
+        self.tf_published = 0
+
+    def _publish_static_tf(self, sec: int, nsec: int) -> None:
+        msg = TFMessage()
+        for parent, child, xyz, rot in self.robot_tf.static():
+            t = TransformStamped()
+            t.header.stamp.sec, t.header.stamp.nanosec = sec, nsec
+            t.header.frame_id, t.child_frame_id = parent, child
+            tr, q = t.transform.translation, t.transform.rotation
+            tr.x, tr.y, tr.z = xyz
+            q.x, q.y, q.z, q.w = rot
+            msg.transforms.append(t)
+        self.pub_tf_static.publish(msg)
+
+    def _publish_tf(self, sec: int, nsec: int, position: list[float]) -> None:
+        t0 = time.perf_counter()
+        base_position, base_orientation = self.world.base_pose()
+        q = [position[i] for i in self._tf_joint_rows]
+        for t, (xyz, rot) in zip(
+            self.msg_tf.transforms, self.robot_tf.moving(q, base_position, base_orientation), strict=True
+        ):
+            t.header.stamp.sec, t.header.stamp.nanosec = sec, nsec
+            tr, r = t.transform.translation, t.transform.rotation
+            tr.x, tr.y, tr.z = xyz
+            r.x, r.y, r.z, r.w = rot
+        self.pub_tf.publish(self.msg_tf)
+        face = self.world.face_position
+        if not abs(face - self._marker_face) < 0.5e-3:  # the face receded (or first time): redraw
+            self._publish_markers(sec, nsec, face)
+        self.tf_seconds += time.perf_counter() - t0
+        self.tf_published += 1
+
+    def _publish_markers(self, sec: int, nsec: int, face: float) -> None:
+        """The bored tunnel (translucent cylinder from behind the robot to the face) and the soil face."""
+        self._marker_face = face
+        lay = self.world.layout
+        back = -2.0 * lay.half_lengths["bam_link"] - 0.5  # half a metre of tunnel behind the robot
+        msgs = []
+        for mid, ns, x0, x1, radius, rgba in (
+            (0, "tunnel_wall", back, face, lay.bore_radius, (0.55, 0.45, 0.35, 0.25)),
+            (1, "soil_face", face, face + 0.02, lay.bore_radius + 0.05, (0.45, 0.32, 0.20, 0.9)),
+        ):
+            m = Marker()
+            m.header.frame_id = TUNNEL_FRAME
+            m.header.stamp.sec, m.header.stamp.nanosec = sec, nsec
+            m.ns, m.id, m.type, m.action = ns, mid, Marker.CYLINDER, Marker.ADD
+            # a marker cylinder runs along its z: turn it onto the tunnel's x axis
+            m.pose.position.x = 0.5 * (x0 + x1)
+            m.pose.orientation.y = m.pose.orientation.w = math.sqrt(0.5)
+            m.scale.x = m.scale.y = 2.0 * radius
+            m.scale.z = x1 - x0
+            m.color.r, m.color.g, m.color.b, m.color.a = rgba
+            msgs.append(m)
+        self.pub_markers.publish(MarkerArray(markers=msgs))
 
     def _setup_faults(self, text: str, seed: int, dt: float) -> None:
         from bore_control.faults import COMMAND_TOPICS, DelayLine, LinkFaults, max_delay_ticks, parse_faults
@@ -274,6 +390,10 @@ class SimulatorNode(Node):
             self._startup_t0 = time.monotonic()
             if self.wait_for_graph:
                 self._startup = self.create_timer(0.05, self._check_graph, clock=self._clock)
+                # Until the graph is complete, tick 0 as it stands (nobody is waited for), so a
+                # simulator started alone shows the robot; all of tick 0 is published at the start.
+                self._preview_mark = time.monotonic()
+                self._publish([], arm=False)
             else:
                 self._start()
         else:
@@ -295,8 +415,12 @@ class SimulatorNode(Node):
     def _check_graph(self) -> None:
         missing = [m for m in MODULES if self.count_publishers(f"/{m}/command") == 0]
         missing += [m for m in MODULES if self.pub_state[m].get_subscription_count() == 0]
-        waited = time.monotonic() - self._startup_t0
+        now = time.monotonic()
+        waited = now - self._startup_t0
         if missing and not (self.startup_timeout > 0.0 and waited >= self.startup_timeout):
+            if now - self._preview_mark >= 0.5:  # late subscribers (ros2 topic echo) see it too
+                self._preview_mark = now
+                self._publish([], arm=False)
             return
         self._startup.cancel()
         self.destroy_timer(self._startup)
@@ -310,6 +434,17 @@ class SimulatorNode(Node):
         self._publish([])
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        self._reset()
+        response.success = True
+        response.message = "simulation reset to tick 0"
+        return response
+
+    def _reset(self) -> None:
+        self._held = None
+        self._steps_left = 0
+        for _target, waiter in self._step_waiters:
+            waiter.set_result(False)
+        self._step_waiters.clear()
         self.world.reset()
         self.barrier.reset()
         self.latest.clear()
@@ -318,10 +453,120 @@ class SimulatorNode(Node):
         self.finished = False
         if self.done.done():
             self.done = Future()
+        self._marker_face = math.nan
         if self.started:
             self._publish([])
-        response.success = True
-        response.message = "simulation reset to tick 0"
+
+    # ------------------------------------------------------------------ simulation_interfaces
+
+    def sim_state(self) -> int:
+        if not self._start_requested or self.stopped:
+            return SimulationState.STATE_STOPPED
+        return SimulationState.STATE_PAUSED if self.paused else SimulationState.STATE_PLAYING
+
+    def _on_get_state(
+        self, request: GetSimulationState.Request, response: GetSimulationState.Response
+    ) -> GetSimulationState.Response:
+        response.state.state = self.sim_state()
+        response.result.result = Result.OK
+        return response
+
+    def _on_set_state(
+        self, request: SetSimulationState.Request, response: SetSimulationState.Response
+    ) -> SetSimulationState.Response:
+        target, now = request.state.state, self.sim_state()
+        r = response.result
+        r.result = Result.OK
+        if target == now:
+            r.result = SetSimulationState.Response.ALREADY_IN_TARGET_STATE
+        elif target == SimulationState.STATE_PLAYING:
+            self.stopped = False
+            self._resume(pause=False)
+        elif target == SimulationState.STATE_PAUSED:
+            self.stopped = False
+            self._resume(pause=True)
+        elif target == SimulationState.STATE_STOPPED:
+            # stopped = paused at tick 0 (the initial state, published again)
+            self.paused = True
+            self.stopped = True
+            self._reset()
+        elif target == SimulationState.STATE_QUITTING:
+            self.finished = True
+            if not self.done.done():
+                self.done.set_result(self.world.tick)
+        else:
+            r.result = Result.FEATURE_UNSUPPORTED
+            r.error_message = f"unknown state {target}"
+        return response
+
+    def _resume(self, pause: bool) -> None:
+        """Play or pause; a stopped simulator starts (in lockstep once the graph is complete)."""
+        self.paused = pause
+        if not self._start_requested:
+            self._begin()
+        elif not pause and self._held is not None:
+            held, self._held = self._held, None
+            self._advance(held)
+
+    async def _on_step_simulation(
+        self, request: StepSimulation.Request, response: StepSimulation.Response
+    ) -> StepSimulation.Response:
+        # Answered when the N-th tick is done: the callback awaits a future the ticks complete,
+        # while the executor goes on dispatching the controllers' commands that make those ticks.
+        r = response.result
+        if self.sim_state() == SimulationState.STATE_PLAYING:
+            r.result = Result.OPERATION_FAILED
+            r.error_message = "the simulation is playing: pause it first (SetSimulationState)"
+            return response
+        if self.finished:
+            r.result = Result.OPERATION_FAILED
+            r.error_message = "max_sim_time reached"
+            return response
+        n = int(request.steps)
+        if n == 0:
+            r.result = Result.OK
+            return response
+        if not self._start_requested:  # stopped: start paused, then step
+            self.paused = True
+            self._begin()
+        self.stopped = False
+        self._steps_left += n
+        waiter = Future()
+        self._step_waiters.append((self.world.tick + self._steps_left, waiter))
+        if self._held is not None:
+            held, self._held = self._held, None
+            self._advance(held)
+        ok = await waiter
+        r.result = Result.OK if ok else Result.OPERATION_FAILED
+        r.error_message = "" if ok else "reset or stopped before the steps were done"
+        return response
+
+    def _on_reset_simulation(
+        self, request: ResetSimulation.Request, response: ResetSimulation.Response
+    ) -> ResetSimulation.Response:
+        # Every scope resets the whole world (time and state); nothing is ever spawned.
+        self._reset()
+        response.result.result = Result.OK
+        return response
+
+    def _on_get_features(
+        self, request: GetSimulatorFeatures.Request, response: GetSimulatorFeatures.Response
+    ) -> GetSimulatorFeatures.Response:
+        f = SimulatorFeatures
+        response.features.features = [
+            f.SIMULATION_RESET,
+            f.SIMULATION_RESET_TIME,
+            f.SIMULATION_RESET_STATE,
+            f.SIMULATION_STATE_GETTING,
+            f.SIMULATION_STATE_SETTING,
+            f.SIMULATION_STATE_PAUSE,
+            f.STEP_SIMULATION_SINGLE,
+            f.STEP_SIMULATION_MULTIPLE,
+        ]
+        response.features.custom_info = (
+            f"bore_sim PyBullet simulator, {self.clock_mode}; a step is one control tick "
+            f"({1.0 / self._control_rate:g} s); services under /sim"
+        )
         return response
 
     # ------------------------------------------------------------------ commands
@@ -408,7 +653,7 @@ class SimulatorNode(Node):
         self._advance(missing)
 
     def _on_realtime_tick(self) -> None:
-        if self.finished:
+        if self.finished or (self.paused and self._steps_left == 0):
             return
         now = time.monotonic()
         stale = []
@@ -425,17 +670,29 @@ class SimulatorNode(Node):
         self._advance(stale if self.world.tick > 0 else [])
 
     def _advance(self, timed_out: list[str]) -> None:
+        if self.paused:
+            if self._steps_left == 0:
+                self._held = timed_out  # the tick's commands are in: step it when played or stepped
+                return
+            self._steps_left -= 1
         self.world.step(self.barrier.take())
         self.answers = self.barrier.answers
         if self.max_sim_time > 0.0 and self.world.time >= self.max_sim_time - 1e-12:
             self.finished = True
         self._publish(timed_out)
+        if self._step_waiters:
+            tick = self.world.tick
+            for target, waiter in [w for w in self._step_waiters if w[0] <= tick or self.finished]:
+                self._step_waiters.remove((target, waiter))
+                waiter.set_result(target <= tick)
         if self.finished and not self.done.done():
             self.done.set_result(self.world.tick)
 
     # ------------------------------------------------------------------ publishing
 
-    def _publish(self, timed_out: list[str]) -> None:
+    def _publish(self, timed_out: list[str], arm: bool = True) -> None:
+        """The state of the current tick; ``arm`` False: a preview of tick 0 before the start, without
+        the module states (they trigger the controllers and the gait, which answer a tick once)."""
         w = self.world
         s = w.module_states()
         sec = int(s.time)
@@ -513,12 +770,17 @@ class SimulatorNode(Node):
         st.dropped_commands = self.dropped_commands()
         st.real_time_factor = self._rtf
         # States first (they trigger the controllers), then the rest.
-        for m in MODULES:
-            self.pub_state[m].publish(self.msg_state[m])
+        if arm:
+            for m in MODULES:
+                self.pub_state[m].publish(self.msg_state[m])
         self.pub_joints.publish(js)
         self.pub_positions.publish(pos)
         self.pub_status.publish(st)
-        if self.clock_mode == "lockstep" and not self.finished:
+        if tick == 0:
+            self._publish_static_tf(sec, nsec)
+        if self.tf_every and tick % self.tf_every == 0:
+            self._publish_tf(sec, nsec, s.joints.position)
+        if arm and self.clock_mode == "lockstep" and not self.finished:
             if self.barrier.wait_kind() == LOST_ONLY:
                 self._lost_timer.reset()  # nobody to wait for in full
             else:

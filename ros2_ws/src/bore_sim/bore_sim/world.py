@@ -644,7 +644,8 @@ class BoreWorld:
         self._loads: dict[int, tuple[float, float, float]] = {}
         self._tmp = tempfile.TemporaryDirectory(prefix="bore_world_")
         self._urdf = Path(self._tmp.name) / "bore_propagator.urdf"
-        self._urdf.write_text(generate_urdf(robot))
+        self.urdf = generate_urdf(robot)  # the model PyBullet loads (/robot_description)
+        self._urdf.write_text(self.urdf)
         self._client = pb.connect(pb.DIRECT)
         self._build_points()
         self.reset()
@@ -1141,6 +1142,10 @@ class BoreWorld:
                 apply(b, links[i], forces[i + 2], points[i + 2], frame, physicsClientId=c)
 
     # ------------------------------------------------------------------ state
+
+    def base_pose(self) -> tuple[tuple[float, float, float], tuple[float, float, float, float]]:
+        """Position and orientation (x, y, z, w) of the free-floating base link in the tunnel frame."""
+        return pb.getBasePositionAndOrientation(self._body, physicsClientId=self._client)
 
     def joint_states(self) -> JointStateData:
         states = self._joint_tuples()

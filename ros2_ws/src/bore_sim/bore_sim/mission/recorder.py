@@ -74,6 +74,11 @@ KNOWN_TOPICS: dict[str, tuple[str, QoSProfile]] = {
     "/bam/command": ("bore_msgs/msg/VelocityCommand", RELIABLE_10),
     "/gait/activation": ("bore_msgs/msg/Activation", LATCHED_100),
     "/gait/status": ("bore_msgs/msg/GaitStatus", LATCHED_1),
+    # The robot model, so a bag opened in Foxglove shows the robot in its tunnel.
+    "/robot_description": ("std_msgs/msg/String", LATCHED_1),
+    "/tf_static": ("tf2_msgs/msg/TFMessage", LATCHED_1),
+    "/tf": ("tf2_msgs/msg/TFMessage", RELIABLE_10),
+    "/sim/markers": ("visualization_msgs/msg/MarkerArray", LATCHED_1),
 }
 RECORD_DEPTH = 1000
 

@@ -1,0 +1,7 @@
+# State of the simulation, set by SetSimulationState and returned by GetSimulationState.
+uint8 STATE_STOPPED = 0
+uint8 STATE_PLAYING = 1
+uint8 STATE_PAUSED = 2
+uint8 STATE_QUITTING = 3
+
+uint8 state
