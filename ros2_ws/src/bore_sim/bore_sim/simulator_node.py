@@ -277,8 +277,9 @@ class SimulatorNode(Node):
             self._lost_timer = self.create_timer(
                 self.lost_wait, self._on_timeout, clock=self._clock, autostart=False
             )
+        self._preview = False  # re-publishing tick 0 while waiting for the graph
         if self.autostart:
-            self._begin()
+            self._begin(preview=True)
         self.get_logger().info(
             f"simulator ready: {self.clock_mode}, physics {physics_rate:g} Hz, control {control_rate:g} Hz, "
             f"{self.world.substeps} substeps per tick, command_timeout {self.command_timeout:g} s"
@@ -383,8 +384,12 @@ class SimulatorNode(Node):
 
     # ------------------------------------------------------------------ start-up and reset
 
-    def _begin(self) -> None:
-        """Start stepping: in lockstep once the graph is complete (or at once), else on the wall clock."""
+    def _begin(self, preview: bool = False) -> None:
+        """Start stepping: in lockstep once the graph is complete (or at once), else on the wall clock.
+
+        ``preview`` (a simulator started on its own, not by /sim/start): publish tick 0 while waiting.
+        After /sim/start (bringup) nothing is published before the start, so a recorder connected
+        before it gets every tick once from tick 0."""
         self._start_requested = True
         if self.clock_mode == "lockstep":
             self._startup_t0 = time.monotonic()
@@ -392,8 +397,10 @@ class SimulatorNode(Node):
                 self._startup = self.create_timer(0.05, self._check_graph, clock=self._clock)
                 # Until the graph is complete, tick 0 as it stands (nobody is waited for), so a
                 # simulator started alone shows the robot; all of tick 0 is published at the start.
+                self._preview = preview
                 self._preview_mark = time.monotonic()
-                self._publish([], arm=False)
+                if preview:
+                    self._publish([], arm=False)
             else:
                 self._start()
         else:
@@ -418,7 +425,7 @@ class SimulatorNode(Node):
         now = time.monotonic()
         waited = now - self._startup_t0
         if missing and not (self.startup_timeout > 0.0 and waited >= self.startup_timeout):
-            if now - self._preview_mark >= 0.5:  # late subscribers (ros2 topic echo) see it too
+            if self._preview and now - self._preview_mark >= 0.5:  # late subscribers (topic echo) too
                 self._preview_mark = now
                 self._publish([], arm=False)
             return
