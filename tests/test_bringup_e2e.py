@@ -103,6 +103,16 @@ def test_default_mission_reaches_done(default_run: tuple) -> None:
     assert "Mission summary" in proc.stdout and str(out.resolve()) in proc.stdout
     for png in ("module_positions.png", "anchors.png", "propulsion.png"):
         assert (out / png).stat().st_size > 10_000
+    # The mission video (GIF where imageio-ffmpeg is not installed), one frame per 2.5 s of sim time.
+    videos = [p for p in (out / "mission.mp4", out / "mission.gif") if p.exists()]
+    assert videos and videos[0].stat().st_size > 10_000, sorted(p.name for p in out.iterdir())
+    if videos[0].suffix == ".gif":
+        from PIL import Image
+
+        with Image.open(videos[0]) as gif:
+            frames = gif.n_frames
+        ticks = s["mission_end_tick"] + 1
+        assert abs(frames - (ticks * 0.01 / 2.5 + 1)) <= 2, (frames, ticks)
 
 
 def test_default_mission_bag(default_run: tuple) -> None:
@@ -338,3 +348,18 @@ def test_bag_link_poses_agree_with_joint_states_by_forward_kinematics(short_bag_
     # The pads really moved during the cycle (the check is not of a frozen robot).
     pads = [js.position[list(js.name).index("fam_pad_right_joint")] for js in joints.values()]
     assert max(pads) - min(pads) > 1e-3
+
+
+def test_mission_video_frames_match_the_mission(short_run: tuple, tmp_path: Path) -> None:
+    from bore_sim.mission.video import frame_ticks, render_video
+    from PIL import Image
+
+    out, _proc, _s = short_run
+    rec = read_record(out / "bag", dt=0.01)
+    path, frames = render_video(rec, tmp_path, fps=10.0, speed=100.0, force_gif=True)
+    ticks = frame_ticks(rec, 10.0, 100.0)
+    assert frames == len(ticks) and ticks[0] == 0 and ticks[-1] == rec.n - 1
+    with Image.open(path) as gif:
+        assert gif.n_frames == frames
+        # 10 sim s per frame at 10 frames per s: the video lasts the mission / 100
+        assert abs(frames * 0.1 - rec.n * rec.dt / 100.0) <= 0.2

@@ -317,6 +317,7 @@ class Bringup:
         max_wall_time: float | None = None,
         connect_timeout: float = 60.0,
         plots: bool = True,
+        video: bool = True,
         stream: Any = None,
     ) -> None:
         self.cfg = cfg
@@ -328,6 +329,7 @@ class Bringup:
         self.executor_kind = os.environ.get("BORE_EXECUTOR", "waitset")
         self.profile_path: Path | None = None
         self.plots = plots
+        self.video = video
         self.stream = stream if stream is not None else sys.stdout
         self.specs = node_specs(cfg)
         self.stop_signal: int | None = None
@@ -969,6 +971,14 @@ class Bringup:
                 )
             except Exception as exc:  # noqa: BLE001
                 self.error(f"could not plot: {type(exc).__name__}: {exc}")
+        if write_plots and self.video and rec.n:
+            try:
+                from bore_sim.mission.video import render_video
+
+                end = min(rec.n, (summary["mission_end_tick"] or rec.n) + 1 - int(rec.tick[0]))
+                render_video(rec.slice(end), self.out)
+            except Exception as exc:  # noqa: BLE001
+                self.error(f"could not render the video: {type(exc).__name__}: {exc}")
         if not self.quiet:
             print(format_table(summary), file=self.stream, flush=True)
         print(f"output: {self.out.resolve()}", file=self.stream, flush=True)
@@ -1033,7 +1043,10 @@ def parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--max-wall-time", type=float, help="give up after this many wall seconds (exit 4)")
     p.add_argument("--connect-timeout", type=float, default=60.0, help="wall seconds to wait for the graph")
-    p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG figures (and the video)")
+    p.add_argument(
+        "--no-video", action="store_true", help="skip <out>/mission.mp4 (mission.gif without imageio-ffmpeg)"
+    )
     p.add_argument(
         "--profile",
         type=Path,
@@ -1186,6 +1199,7 @@ def main(argv: list[str] | None = None) -> int:
         max_wall_time=args.max_wall_time,
         connect_timeout=args.connect_timeout,
         plots=not args.no_plots,
+        video=not args.no_video,
     )
     b.profile_path = args.profile
     b.install_signal_handlers()

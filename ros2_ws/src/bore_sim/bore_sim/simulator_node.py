@@ -257,6 +257,7 @@ class SimulatorNode(Node):
         self.create_service(Trigger, "/sim/start", self._on_start_request)
         # The standard simulation_interfaces services (Gazebo, Isaac Sim and O3DE offer the same).
         self.paused = False
+        self.quitting = False
         self.stopped = False  # reset to tick 0 by SetSimulationState(STOPPED)
         self._steps_left = 0  # ticks a paused simulator may still advance (StepSimulation)
         self._held: list[str] | None = None  # a paused lockstep tick whose commands are all in
@@ -498,6 +499,7 @@ class SimulatorNode(Node):
             self.stopped = True
             self._reset()
         elif target == SimulationState.STATE_QUITTING:
+            self.quitting = True
             self.finished = True
             if not self.done.done():
                 self.done.set_result(self.world.tick)
@@ -807,7 +809,9 @@ def main(args: list[str] | None = None) -> int:
         executor.add_node(node)
         try:
             executor.spin_until_future_complete(node.done)
-            if node.finished:
+            if node.quitting:
+                node.get_logger().info(f"quitting (SetSimulationState) at tick {node.world.tick}")
+            elif node.finished:
                 node.get_logger().info(
                     f"max_sim_time {node.max_sim_time:g} s reached at tick {node.world.tick}"
                 )
