@@ -57,7 +57,7 @@ def render_video(
         m: ax.text(pos[m][0], 0.0, m.upper(), ha="center", va="center", fontsize=8) for m in MODULE_ORDER
     }
     pads = {m: ax.barh([0.7, -0.7], 0.04, left=pos[m][0] - 0.02, height=0.15, color="0.2") for m in ANCHORS}
-    title = ax.set_title("", fontsize=10, loc="left")
+    title = ax.set_title("t = 0.0 s   gait", fontsize=10, loc="left")  # room for it in tight_layout
     forces = {m: record.anchors[m].normal_force.sum(axis=1) for m in ANCHORS}
     fmax = max(1.0, max(float(f.max()) for f in forces.values()))
     for m, f in forces.items():
