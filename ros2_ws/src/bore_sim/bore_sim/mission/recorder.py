@@ -76,7 +76,7 @@ KNOWN_TOPICS: dict[str, tuple[str, QoSProfile]] = {
     # The robot model, so a bag opened in Foxglove shows the robot in its tunnel.
     "/robot_description": ("std_msgs/msg/String", LATCHED_1),
     "/tf_static": ("tf2_msgs/msg/TFMessage", LATCHED_1),
-    "/tf": ("tf2_msgs/msg/TFMessage", RELIABLE_10),
+    "/tf": ("tf2_msgs/msg/TFMessage", RELIABLE_LOCKSTEP),
     "/sim/markers": ("visualization_msgs/msg/MarkerArray", LATCHED_1),
 }
 RECORD_DEPTH = 1000
