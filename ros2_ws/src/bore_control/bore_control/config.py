@@ -244,6 +244,14 @@ class GaitParams:
     cycles: int = field(metadata=_range(1, 1000))
     mission_feed_rate: float = positive(0.1)
     stale_timeout: float = positive(60.0)
+    engage_hysteresis: float = nonneg(1e3)
+    clear_hysteresis: float = nonneg(1e3)
+    engaging_time_limit: float = positive(1e5)
+    drilling_time_limit: float = positive(1e5)
+    elongating_bpm_time_limit: float = positive(1e5)
+    locking_fam_time_limit: float = positive(1e5)
+    contracting_bpm_time_limit: float = positive(1e5)
+    locking_bam_time_limit: float = positive(1e5)
 
 
 @dataclass(frozen=True)
@@ -343,16 +351,93 @@ def _cross_checks_robot(p: RobotParams, problems: list[str]) -> None:
 
 
 def _cross_checks_gains(g: Gains, problems: list[str]) -> None:
-    if g.gait.force_tolerance >= g.gait.anchoring_force:
+    """Combinations of gait entries with which a mission can never complete."""
+    gait = g.gait
+    if gait.force_tolerance >= gait.anchoring_force:
         problems.append(
-            f"gait.force_tolerance = {g.gait.force_tolerance!r}: must be below gait.anchoring_force = "
-            f"{g.gait.anchoring_force!r}"
+            f"gait.force_tolerance = {gait.force_tolerance!r}: must be below gait.anchoring_force = "
+            f"{gait.anchoring_force!r}"
         )
-    if g.gait.release_force >= g.gait.anchoring_force - g.gait.force_tolerance:
+    if gait.release_force >= gait.anchoring_force - gait.force_tolerance:
         problems.append(
-            f"gait.release_force = {g.gait.release_force!r}: must be below the anchored threshold "
-            f"{g.gait.anchoring_force - g.gait.force_tolerance:g}"
+            f"gait.release_force = {gait.release_force!r}: must be below the anchored threshold "
+            f"{gait.anchoring_force - gait.force_tolerance:g}"
         )
+    engage = gait.holding_force + gait.engage_hysteresis
+    if gait.anchoring_force < engage:
+        # The pads are servoed to the anchoring force: below this the interlock never lets an anchor go.
+        problems.append(
+            f"gait.anchoring_force = {gait.anchoring_force!r}: must be at least gait.holding_force + "
+            f"gait.engage_hysteresis = {gait.holding_force:g} + {gait.engage_hysteresis:g} = {engage:g} N "
+            f"(an anchor servoed to less never counts as engaged, so the other is never released)"
+        )
+    if gait.clear_hysteresis >= gait.release_force:
+        problems.append(
+            f"gait.clear_hysteresis = {gait.clear_hysteresis!r}: must be below gait.release_force = "
+            f"{gait.release_force!r} (a released anchor would never count as clear)"
+        )
+    if gait.release_force >= gait.holding_force:
+        problems.append(
+            f"gait.release_force = {gait.release_force!r}: must be below gait.holding_force = "
+            f"{gait.holding_force!r} (an anchor cannot be clear and engaged at once)"
+        )
+    for name in ("engaging", "locking_fam", "locking_bam"):
+        limit = getattr(gait, f"{name}_time_limit")
+        if limit <= gait.anchor_dwell:
+            problems.append(
+                f"gait.{name}_time_limit = {limit!r}: must exceed gait.anchor_dwell = {gait.anchor_dwell!r} "
+                f"(the state ends only after the anchor has been anchored that long)"
+            )
+
+
+def mission_problems(robot: RobotParams, gains: Gains) -> list[str]:
+    """What makes a mission with these (each valid) parameters impossible: a state's time limit
+    below the least time the state needs at the configured speeds (strokes over the top speed)."""
+    g = gains.gait
+    problems: list[str] = []
+    dpm_travel = (robot.dpm.stroke_max - robot.dpm.stroke_min) - 2.0 * g.pm_safety_threshold
+    bpm_travel = (robot.bpm.stroke_max - robot.bpm.stroke_min) - 2.0 * g.pm_safety_threshold
+    for name, travel in (("dpm", dpm_travel), ("bpm", bpm_travel)):
+        if travel <= 2.0 * g.position_tolerance:
+            problems.append(
+                f"gait.pm_safety_threshold = {g.pm_safety_threshold!r}: leaves {travel * 1e3:g} mm of the "
+                f"{name} stroke, no more than 2 gait.position_tolerance"
+            )
+    if problems:
+        return problems
+    pm_speed = robot.transmission.propulsion_motor_max_speed * robot.transmission.propulsion_ratio
+    drilling = (dpm_travel - g.position_tolerance) / g.mission_feed_rate
+    needs = {
+        # The DPM feeds at most at the mission feed rate while drilling.
+        "drilling": (
+            drilling,
+            f"the DPM's {dpm_travel * 1e3:g} mm at gait.mission_feed_rate = {g.mission_feed_rate:g} m/s",
+        ),
+        # The PMs run at most at the motor's top speed.
+        "elongating_bpm": (
+            (max(dpm_travel, bpm_travel) - g.position_tolerance) / pm_speed,
+            f"the BPM's {bpm_travel * 1e3:g} mm at the top propulsion speed {pm_speed * 1e3:g} mm/s",
+        ),
+        "contracting_bpm": (
+            (bpm_travel - g.position_tolerance) / pm_speed,
+            f"the BPM's {bpm_travel * 1e3:g} mm at the top propulsion speed {pm_speed * 1e3:g} mm/s",
+        ),
+    }
+    for name, (need, why) in needs.items():
+        limit = getattr(g, f"{name}_time_limit")
+        if limit < need:
+            problems.append(
+                f"gait.{name}_time_limit = {limit!r}: shorter than the {need:.4g} s the state needs at "
+                f"least ({why})"
+            )
+    return problems
+
+
+def check_mission(robot: RobotParams, gains: Gains, source: str = "") -> None:
+    """Raise :class:`ParameterError` with :func:`mission_problems`, if any."""
+    problems = mission_problems(robot, gains)
+    if problems:
+        raise ParameterError(problems, source)
 
 
 class _Yaml12FloatLoader(yaml.SafeLoader):

@@ -24,13 +24,21 @@ BPM is at its minimal elongation; LOCKING_BAM -> DRILLING (one cycle more) or DO
 both pads of the anchor at or above ``anchoring_force - force_tolerance`` continuously for
 ``anchor_dwell`` seconds of sim time.
 
+Time limits: every running state has one (``<state>_time_limit`` in gains.yaml, sim seconds). A
+state whose exit condition stays false that long enters SAFE_HOLD with a reason that names the
+state, the condition and the values it saw (:func:`is_time_limit_stop` recognises it); resume
+re-enters the state with a fresh limit.
+
 Interlocks, applied to every step's output:
 
 * never release the last engaged anchor: an anchor is released (-1) only while the other one is
-  *engaged* (both its pads at or above ``holding_force``); otherwise the anchor about to be
-  released is commanded to engage (1) instead, and propulsion is disabled;
-* ``propulsion_enabled`` is false until the anchor being released is *clear* (both pads below
-  ``release_force``), so no PM pushes or pulls a module whose pads still grip;
+  *engaged*; otherwise the anchor about to be released is commanded to engage (1) instead, and
+  propulsion is disabled. Engaged, with hysteresis: an anchor becomes engaged when both its pads
+  reach ``holding_force + engage_hysteresis`` and stays engaged while both stay at or above
+  ``holding_force`` (so it never counts as engaged below the summary's "held");
+* ``propulsion_enabled`` is false until the anchor being released is *clear*, so no PM pushes or
+  pulls a module whose pads still grip. Clear, with hysteresis: both pads below ``release_force -
+  clear_hysteresis`` to become clear, it stays clear while both stay below ``release_force``;
 * ``feed_rate`` = ``mission_feed_rate * clip(drill_speed / drilling_speed, 0, 1)`` in DRILLING, else 0.
 
 Pure Python, no rclpy. :meth:`GaitStateMachine.step` mutates and returns one :class:`GaitOutput`
@@ -39,11 +47,22 @@ Pure Python, no rclpy. :meth:`GaitStateMachine.step` mutates and returns one :cl
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from enum import IntEnum
 
-from bore_control.config import Gains, GaitParams, RobotParams
+from bore_control.config import Gains, GaitParams, RobotParams, check_mission
+
+#: Marks the reason of a SAFE_HOLD the gait entered on a state's time limit (see is_time_limit_stop).
+TIME_LIMIT_TAG = "time limit"
+
+
+def is_time_limit_stop(state: int, reason: str) -> bool:
+    """True if ``state``/``reason`` (e.g. of a GaitStatus) is a SAFE_HOLD the gait entered because a
+    state's time limit ran out: the mission cannot go on by itself (unlike a pause requested for a
+    node restart)."""
+    return state == GaitState.SAFE_HOLD and f" {TIME_LIMIT_TAG} " in reason
 
 
 class GaitState(IntEnum):
@@ -126,6 +145,8 @@ class GaitStateMachine:
 
     def __init__(self, robot: RobotParams, gains: Gains, gait: GaitParams | None = None) -> None:
         g = gait if gait is not None else gains.gait
+        # A configuration that can never complete is refused here too (every caller builds the core).
+        check_mission(robot, gains if gait is None else dataclasses.replace(gains, gait=g), "gait")
         self.params = g
         self.anchored_force = g.anchoring_force - g.force_tolerance
         self.holding_force = g.holding_force
@@ -140,6 +161,21 @@ class GaitStateMachine:
         self.bpm_max = robot.bpm.stroke_max - g.pm_safety_threshold
         self.bpm_min = robot.bpm.stroke_min + g.pm_safety_threshold
         self.tol = g.position_tolerance
+        self.engage_force = g.holding_force + g.engage_hysteresis
+        self.clear_force = g.release_force - g.clear_hysteresis
+        self.time_limits: dict[GaitState, float] = {
+            GaitState.ENGAGING: g.engaging_time_limit,
+            GaitState.DRILLING: g.drilling_time_limit,
+            GaitState.ELONGATING_BPM: g.elongating_bpm_time_limit,
+            GaitState.LOCKING_FAM: g.locking_fam_time_limit,
+            GaitState.CONTRACTING_BPM: g.contracting_bpm_time_limit,
+            GaitState.LOCKING_BAM: g.locking_bam_time_limit,
+        }
+        # Hysteresis memory of the engaged/clear tests, per anchor, updated on every step.
+        self.engaged = {"fam": False, "bam": False}
+        self.clear = {"fam": False, "bam": False}
+        #: the reason of the last time-limit SAFE_HOLD ("" if none since the last start/resume)
+        self.stop_reason = ""
         self.state = GaitState.IDLE
         self.cycle = 0
         self.resume_state = GaitState.IDLE
@@ -155,17 +191,26 @@ class GaitStateMachine:
 
     # ------------------------------------------------------------------ queries
 
-    def anchor_engaged(self, forces: list[float]) -> bool:
-        """Engaged (may carry the robot): both pads at or above ``holding_force``."""
-        return forces[0] >= self.holding_force and forces[1] >= self.holding_force
+    def anchor_engaged(self, forces: list[float], was_engaged: bool = False) -> bool:
+        """Engaged (may carry the robot): both pads at or above ``holding_force + engage_hysteresis``,
+        or at or above ``holding_force`` if ``was_engaged``."""
+        limit = self.holding_force if was_engaged else self.engage_force
+        return forces[0] >= limit and forces[1] >= limit
 
     def anchor_anchored(self, forces: list[float]) -> bool:
         """Anchored (a lock state may end after the dwell): both pads >= anchoring force - tolerance."""
         return forces[0] >= self.anchored_force and forces[1] >= self.anchored_force
 
-    def anchor_clear(self, forces: list[float]) -> bool:
-        """Clear of the wall: both pads below ``release_force``."""
-        return forces[0] < self.release_force and forces[1] < self.release_force
+    def anchor_clear(self, forces: list[float], was_clear: bool = False) -> bool:
+        """Clear of the wall: both pads below ``release_force - clear_hysteresis``, or below
+        ``release_force`` if ``was_clear``."""
+        limit = self.release_force if was_clear else self.clear_force
+        return forces[0] < limit and forces[1] < limit
+
+    def _latch(self, inputs: GaitInputs) -> None:
+        for name, forces in (("fam", inputs.fam_force), ("bam", inputs.bam_force)):
+            self.engaged[name] = self.anchor_engaged(forces, self.engaged[name])
+            self.clear[name] = self.anchor_clear(forces, self.clear[name])
 
     @property
     def running(self) -> bool:
@@ -187,6 +232,7 @@ class GaitStateMachine:
         """Start a mission (from IDLE or DONE): ENGAGING, cycle count reset."""
         if self.state in (GaitState.IDLE, GaitState.DONE):
             self.cycle = 0
+            self.stop_reason = ""
             self._enter(GaitState.ENGAGING, "start requested")
             return True, "started: ENGAGING"
         if self.state == GaitState.SAFE_HOLD:
@@ -218,6 +264,7 @@ class GaitStateMachine:
             return False, f"not in SAFE_HOLD ({self.state.name})"
         if self.stale_module:
             return False, f"inputs stale: /{self.stale_module}/state ({self.stale_detail})"
+        self.stop_reason = ""
         self._enter(self.resume_state, "resume requested")
         return True, f"resumed: {self.state.name}"
 
@@ -246,9 +293,13 @@ class GaitStateMachine:
         if self.entered_at is None:
             self.entered_at = now
         self.stale_module = self._stale(inputs, now)
+        self._latch(inputs)
         state = self.state
         if self.stale_module and state in RUNNING_STATES:
             self.pause(f"stale input: /{self.stale_module}/state")
+        elif state in RUNNING_STATES and now - self.entered_at > self.time_limits[state] + 1e-9:
+            self.stop_reason = self._time_limit_reason(state, inputs)
+            self.pause(self.stop_reason)
         elif state == GaitState.ENGAGING:
             if self._dwell(
                 self.anchor_anchored(inputs.fam_force) and self.anchor_anchored(inputs.bam_force), now
@@ -281,6 +332,49 @@ class GaitStateMachine:
         self.refresh_output(inputs)
         return self.output
 
+    def _time_limit_reason(self, state: GaitState, inputs: GaitInputs) -> str:
+        """What stayed false in ``state`` for its whole time limit, with the values seen last."""
+        limit = f"within the {TIME_LIMIT_TAG} of {self.time_limits[state]:g} s"
+        fam, bam = inputs.fam_force, inputs.bam_force
+        anchored = f">= {self.anchored_force:g} N for {self.dwell:g} s"
+        mm = 1e3
+        if state == GaitState.ENGAGING:
+            what = (
+                f"FAM and BAM pads not all {anchored} {limit} "
+                f"(FAM {fam[0]:.1f}/{fam[1]:.1f} N, BAM {bam[0]:.1f}/{bam[1]:.1f} N)"
+            )
+        elif state == GaitState.DRILLING:
+            what = (
+                f"DPM not at its drilling stroke {self.dpm_max * mm:g} mm {limit} "
+                f"(at {inputs.dpm_position * mm:.2f} mm, drill {inputs.drill_speed:.2f} rad/s)"
+            )
+        elif state == GaitState.LOCKING_FAM:
+            what = f"FAM pads not both {anchored} {limit} (held {fam[0]:.1f}/{fam[1]:.1f} N)"
+        elif state == GaitState.LOCKING_BAM:
+            what = f"BAM pads not both {anchored} {limit} (held {bam[0]:.1f}/{bam[1]:.1f} N)"
+        else:
+            if state == GaitState.ELONGATING_BPM:
+                what = (
+                    f"BPM not at {self.bpm_max * mm:g} mm and DPM not at {self.dpm_min * mm:g} mm {limit} "
+                    f"(BPM {inputs.bpm_position * mm:.2f} mm, DPM {inputs.dpm_position * mm:.2f} mm)"
+                )
+                released, held, rf, hf = "FAM", "BAM", fam, bam
+            else:
+                what = f"BPM not at {self.bpm_min * mm:g} mm {limit} (BPM {inputs.bpm_position * mm:.2f} mm)"
+                released, held, rf, hf = "BAM", "FAM", bam, fam
+            # Why the PMs did not move, if the interlock held them.
+            if not self.engaged[held.lower()]:
+                what += (
+                    f"; propulsion held by the interlock: {held} not engaged "
+                    f"({hf[0]:.1f}/{hf[1]:.1f} N, needs >= {self.engage_force:g} N)"
+                )
+            elif not self.clear[released.lower()]:
+                what += (
+                    f"; propulsion held by the interlock: {released} not clear "
+                    f"({rf[0]:.1f}/{rf[1]:.1f} N, needs < {self.clear_force:g} N)"
+                )
+        return f"{state.name}: {what}"
+
     def refresh_output(self, inputs: GaitInputs | None = None) -> GaitOutput:
         """Recompute the output for the current state (after a request, without stepping)."""
         out = self.output
@@ -294,10 +388,8 @@ class GaitStateMachine:
             bam = max(bam, 0)
             propulsion = False
         elif fam < 0 or bam < 0:
-            releasing, other = (
-                (inputs.fam_force, inputs.bam_force) if fam < 0 else (inputs.bam_force, inputs.fam_force)
-            )
-            if not self.anchor_engaged(other) or (fam < 0 and bam < 0):
+            other_engaged = self.engaged["bam"] if fam < 0 else self.engaged["fam"]
+            if not other_engaged or (fam < 0 and bam < 0):
                 # Never release the last engaged anchor: engage the one that was to be released.
                 interlocked = True
                 propulsion = False
@@ -306,7 +398,7 @@ class GaitStateMachine:
                 if bam < 0:
                     bam = 1
             else:
-                propulsion = self.anchor_clear(releasing)
+                propulsion = self.clear["fam"] if fam < 0 else self.clear["bam"]
                 interlocked = not propulsion
         out.state = state
         out.cycle = self.cycle

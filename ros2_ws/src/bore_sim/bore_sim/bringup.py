@@ -54,6 +54,8 @@ EXIT_OK, EXIT_ERROR, EXIT_BAD_PARAMETERS, EXIT_NODE_DIED, EXIT_WALL_TIME, EXIT_N
     4,
     5,
 )
+# The gait stopped the mission in SAFE_HOLD (a state's time limit); a tick came with no held anchor.
+EXIT_STOPPED, EXIT_ANCHORAGE = 6, 7
 MODULES = ("ehm", "dpm", "fam", "bpm", "bam")
 CONTROLLER_OF = {
     "ehm": ("drill_controller", "bore_control.drill_node"),
@@ -149,7 +151,30 @@ class MissionConfig:
                 f"--anchoring-force {self.anchoring_force:g}: below the holding force "
                 f"{gains.gait.holding_force:g} N of gains.yaml, the anchors could never count as held"
             )
+        if not problems:
+            problems += self._combination_problems(robot, gains)
         return problems
+
+    def _combination_problems(self, robot: Any, gains: Any) -> list[str]:
+        """The files' cross checks with the options applied (each option alone is in range)."""
+        from bore_control.config import ParameterError, mission_problems, with_overrides
+
+        changes = {
+            f"gait__{key}": value
+            for key, value in (
+                ("cycles", self.cycles),
+                ("anchoring_force", self.anchoring_force),
+                ("mission_feed_rate", self.feed_rate),
+            )
+            if value is not None
+        }
+        if self.control_rate is not None:
+            changes["control_rate"] = float(self.control_rate)
+        try:
+            gains = with_overrides(gains, **changes) if changes else gains
+        except ParameterError as exc:
+            return [f"with the options applied: {p}" for p in exc.problems]
+        return [f"with the options applied: {p}" for p in mission_problems(robot, gains)]
 
     def restart_policy(self) -> str:
         if self.restart is not None:
@@ -349,6 +374,7 @@ class Bringup:
         self.restart_policy = cfg.restart_policy()
         self.pending_kills = [f for f in cfg.fault_list() if f.kind == "kill"]
         self.events: list[dict[str, Any]] = []
+        self.stopped_reason = ""  # the gait's reason when it stopped the mission (EXIT_STOPPED)
         self.restarts: dict[str, int] = {}
         self._killed: set[int] = set()  # pids bringup killed on purpose
 
@@ -587,6 +613,8 @@ class Bringup:
 
     # ------------------------------------------------------------------ the mission
     def _mission(self) -> int:
+        from bore_control.gait import is_time_limit_stop
+
         from bore_sim.mission.record import STATE_DONE
 
         t_end = None if self.max_wall_time is None else self.t_start + self.max_wall_time
@@ -607,6 +635,17 @@ class Bringup:
                 self._progress(status, positions, x0, force=True)
                 self._end_progress_line()
                 return EXIT_OK
+            # A pause bringup asked for (node restart) or a restarted gait resumes; a time-limit
+            # SAFE_HOLD is the gait giving up: nothing more will happen, stop and report why.
+            if status is not None and is_time_limit_stop(status.state, status.reason):
+                self.t_mission_end = time.monotonic()
+                self.cpu_at_end = self._cpu_snapshot()
+                self._await_tick(status.tick + 1)
+                self._progress(status, positions, x0, force=True)
+                self._end_progress_line()
+                self.stopped_reason = status.reason
+                self.error(f"mission stopped in SAFE_HOLD: {status.reason}")
+                return EXIT_STOPPED
             if self.supervisor is not None and time.monotonic() >= next_sample:
                 self.supervisor.sample_memory()  # peak RSS and CPU of every node, every 2 s
                 next_sample = time.monotonic() + 2.0
@@ -844,8 +883,7 @@ class Bringup:
         finally:
             exit_codes = self.shutdown()
         interrupted = code >= 128
-        self.finish(code, died, exit_codes, write_plots=self.plots and not interrupted)
-        return code
+        return self.finish(code, died, exit_codes, write_plots=self.plots and not interrupted)
 
     def _cpu_snapshot(self) -> dict[str, float]:
         """CPU seconds so far of this process (recorder, services, supervisor; in composed mode every
@@ -904,24 +942,36 @@ class Bringup:
 
     def finish(
         self, code: int, died: NodeDied | None, exit_codes: dict[str, int | None], write_plots: bool = True
-    ) -> None:
-        """summary.json (from the bag), the table, the figures."""
+    ) -> int:
+        """summary.json (from the bag), the table, the figures; returns the exit code: ``code``, or
+        EXIT_ANCHORAGE if a mission that ended (DONE or stopped) had a tick with no held anchor."""
         bag = self.out / "bag"
         if not (bag / "metadata.yaml").exists():
-            return
+            return code
         from bore_sim.mission.bagio import read_record, topic_counts
-        from bore_sim.mission.summary import compute_summary, format_table
+        from bore_sim.mission.summary import anchorage_broken, compute_summary, format_table
 
         resolved = self.cfg.resolved()
         dt = 1.0 / resolved["control_rate_hz"]
         try:
             rec = read_record(bag, dt)
             summary = compute_summary(
-                rec, holding_force=resolved["holding_force_n"], cycles_target=resolved["cycles"]
+                rec,
+                holding_force=resolved["holding_force_n"],
+                cycles_target=resolved["cycles"],
+                stopped_reason=self.stopped_reason
+                if code == EXIT_STOPPED
+                else ("" if code == EXIT_OK else f"bringup exit code {code}"),
             )
         except Exception as exc:  # noqa: BLE001 - a summary of a broken run must not hide the cause
             self.error(f"could not summarise the bag: {type(exc).__name__}: {exc}")
-            return
+            return code
+        if code in (EXIT_OK, EXIT_STOPPED) and anchorage_broken(summary):
+            self.error(
+                f"anchorage invariant broken: {summary.get('ticks_without_held_anchor')} ticks without a "
+                f"held anchor (exit {EXIT_ANCHORAGE})"
+            )
+            code = EXIT_ANCHORAGE
         now = time.monotonic()
         t0 = self.t_mission_start or now
         t1 = self.t_mission_end or now
@@ -972,6 +1022,7 @@ class Bringup:
         if not self.quiet:
             print(format_table(summary), file=self.stream, flush=True)
         print(f"output: {self.out.resolve()}", file=self.stream, flush=True)
+        return code
 
 
     def _fault_summary(self, bag: Path, rec: Any, summary: dict[str, Any]) -> dict[str, Any]:

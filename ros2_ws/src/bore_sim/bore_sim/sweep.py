@@ -171,8 +171,12 @@ def _run_inprocess(spec: dict[str, Any]) -> dict[str, Any]:
         res.record, holding_force=gains.gait.holding_force, cycles_target=gains.gait.cycles
     )
     last = STATE_NAMES.get(int(res.record.state[-1]), "?") if res.record.n else "?"
+    # The gait's own reason when it stopped the mission (a state's time limit), else max_sim_time.
     summary["stopped_reason"] = _stopped_reason(
-        summary, f"max_sim_time {spec['max_sim_time']:g} s reached in state {last}"
+        summary,
+        res.stopped_reason
+        if res.stopped
+        else f"max_sim_time {spec['max_sim_time']:g} s reached in state {last}",
     )
     summary["mission_wall_time_s"] = round(res.wall_time_s, 3)
     summary["run"] = {"mode": "inprocess", "ticks": res.ticks}
@@ -265,7 +269,12 @@ def _run_graph(spec: dict[str, Any]) -> dict[str, Any]:
         why = f"bringup {describe_exit(code)}" + (
             f" ({said[-1][len('bringup: ') :]})" if said and code else ""
         )
-        summary["stopped_reason"] = "" if summary.get("reached_done") and code == 0 else why
+        if summary.get("reached_done") and code in (0, 7):
+            summary["stopped_reason"] = ""  # DONE (7: with a tick without a held anchor, in the summary)
+        elif code == 6 and summary.get("stopped_reason"):
+            summary["stopped_reason"] = f"bringup stopped in SAFE_HOLD: {summary['stopped_reason']}"
+        else:
+            summary["stopped_reason"] = why
         summary["run"] = {**summary.get("run", {}), "mode": "graph", "domain_id": domain, "exit_code": code}
         if spec.get("bags") and (run / "bag").exists():
             # Into the point folder (a file system the client shares): moved whole, then renamed.

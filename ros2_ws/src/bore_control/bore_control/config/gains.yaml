@@ -54,3 +54,16 @@ gait:
   cycles: 3                   # paper's scenario
   mission_feed_rate: 2.0e-4   # m/s: 0.2 mm/s fits 3 cycles of 18 mm in about 300 s (paper's 0.05 mm/s cannot)
   stale_timeout: 0.5          # s (sim time): inputs older than this put the gait in SAFE_HOLD
+  # Hysteresis of the interlock's tests (both stricter than the plain threshold, never looser):
+  engage_hysteresis: 5.0      # N: an anchor becomes engaged at holding_force + this and stays engaged while >= holding_force
+  clear_hysteresis: 1.0       # N: a released anchor becomes clear below release_force - this and stays clear while < release_force
+  # Time limits (s of sim time) of the running states: a state whose exit condition stays false this
+  # long puts the gait in SAFE_HOLD with a reason naming the condition, and bringup and the in-process
+  # mission stop (exit 6). Default mission per state and cycle: ENGAGING 0.2 s, DRILLING ~91 s (18 mm at
+  # 0.2 mm/s), ELONGATING_BPM ~2 s, LOCKING_* ~1 s, CONTRACTING_BPM ~2 s.
+  engaging_time_limit: 30.0
+  drilling_time_limit: 600.0  # >= 18 mm / feed: a feed below 3e-5 m/s is refused (paper's 5e-5 needs 360 s)
+  elongating_bpm_time_limit: 60.0
+  locking_fam_time_limit: 30.0
+  contracting_bpm_time_limit: 60.0
+  locking_bam_time_limit: 30.0

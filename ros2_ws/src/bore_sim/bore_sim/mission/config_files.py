@@ -86,6 +86,12 @@ def prepare_config(
             except config.ParameterError as exc:
                 problems.extend(f"{soil_path}: {p} (applied to {robot_path})" for p in exc.problems)
 
+    if robot_params is not None and gains_params is not None and not problems:
+        # Each file is good alone; what the two together make impossible (time limits at the speeds).
+        problems.extend(
+            f"{gains_path}: {p} (with {robot_path})"
+            for p in config.mission_problems(robot_params, gains_params)
+        )
     if problems or robot_params is None or gains_params is None:
         return {}, problems
 

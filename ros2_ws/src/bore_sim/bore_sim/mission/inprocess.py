@@ -46,12 +46,31 @@ def stamp_seconds(time_s: float) -> float:
     return sec + nsec * 1e-9
 
 
+EXIT_DONE, EXIT_NOT_DONE, EXIT_BAD_PARAMETERS, EXIT_STOPPED, EXIT_ANCHORAGE = 0, 1, 2, 6, 7
+
+
 @dataclass
 class InProcessResult:
     record: MissionRecord
     wall_time_s: float
     ticks: int
     reached_done: bool
+    #: why the mission ended short of DONE ("" when DONE): a time-limit SAFE_HOLD or max_sim_time
+    stopped_reason: str = ""
+    #: true when the gait stopped the mission (a state's time limit ran out: SAFE_HOLD)
+    stopped: bool = False
+
+
+def exit_code(reached_done: bool, stopped: bool, summary: dict[str, Any]) -> int:
+    """The in-process mission's exit code: 7 if any tick had no held anchor (first: it is the worst),
+    else 0 DONE, 6 stopped in SAFE_HOLD by the gait, 1 not done (max_sim_time)."""
+    from bore_sim.mission.summary import anchorage_broken
+
+    if anchorage_broken(summary):
+        return EXIT_ANCHORAGE
+    if reached_done:
+        return EXIT_DONE
+    return EXIT_STOPPED if stopped else EXIT_NOT_DONE
 
 
 def build(
@@ -117,7 +136,7 @@ def run_mission(
     **overrides: Any,
 ) -> InProcessResult:
     """Run the mission to DONE (or ``max_sim_time``); ``robot``/``gains`` as in :func:`build`."""
-    from bore_control.gait import MODULES, GaitInputs
+    from bore_control.gait import MODULES, GaitInputs, GaitState, is_time_limit_stop
     from bore_control.module_controller import (
         FROZEN_STATE_TICKS,
         ActivationInbox,
@@ -145,6 +164,8 @@ def run_mission(
     t0 = time.perf_counter()
     k = 0
     reached = False
+    stopped = False
+    reason = ""
     while k <= max_ticks:
         st = world.module_states()
         now = stamp_seconds(st.time)
@@ -219,12 +240,18 @@ def run_mission(
         if last is not None and last.state == STATE_DONE:
             reached = True  # tick k is the first with DONE in force: the summary's window ends here
             break
+        if is_time_limit_stop(act.state, gait.reason):
+            # The gait gave up (a state's time limit): nothing more will happen, as bringup stops too.
+            stopped, reason = True, gait.stop_reason
+            break
         world.step(commands)
         last = act
         k += 1
     wall = time.perf_counter() - t0
     world.close()
-    return InProcessResult(builder.build(), wall, k + 1, reached)
+    if not reached and not stopped:
+        reason = f"max_sim_time {max_sim_time:g} s reached in state {GaitState(gait.state).name}"
+    return InProcessResult(builder.build(), wall, k + 1, reached, reason, stopped)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -241,18 +268,27 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--plots", action="store_true")
     p.add_argument("--quiet", action="store_true")
     args = p.parse_args(argv)
-    from bore_control.config import load_gains
+    from bore_control.config import ParameterError, load_gains
 
-    res = run_mission(
-        cycles=args.cycles,
-        anchoring_force=args.anchoring_force,
-        youngs_modulus=args.youngs_modulus,
-        friction=args.friction,
-        feed_rate=args.feed_rate,
-    )
+    try:
+        res = run_mission(
+            cycles=args.cycles,
+            anchoring_force=args.anchoring_force,
+            youngs_modulus=args.youngs_modulus,
+            friction=args.friction,
+            feed_rate=args.feed_rate,
+        )
+    except ParameterError as exc:
+        print(f"inprocess: refusing to start, bad configuration: {exc}", file=sys.stderr)
+        return EXIT_BAD_PARAMETERS
     gains = load_gains()
     cycles = args.cycles if args.cycles is not None else gains.gait.cycles
-    summary = compute_summary(res.record, holding_force=gains.gait.holding_force, cycles_target=cycles)
+    summary = compute_summary(
+        res.record,
+        holding_force=gains.gait.holding_force,
+        cycles_target=cycles,
+        stopped_reason=res.stopped_reason,
+    )
     summary["wall_time_s"] = round(res.wall_time_s, 3)
     summary["mission_wall_time_s"] = round(res.wall_time_s, 3)
     sim = summary["sim_time_s"] or 0.0
@@ -268,7 +304,7 @@ def main(argv: list[str] | None = None) -> int:
     if not args.quiet:
         print(format_table(summary))
     print(f"output: {args.out.resolve()}")
-    return 0 if res.reached_done else 1
+    return exit_code(res.reached_done, res.stopped, summary)
 
 
 if __name__ == "__main__":

@@ -327,6 +327,11 @@ def load_study(
             files[p.file] = _set(files[p.file], p.path, v)
         values = {p.key: v for p, v in zip(params, row, strict=True)}
         point_problems = _validate("robot", files["robot"]) + _validate("gains", files["gains"])
+        if not point_problems:
+            # What the two files together make impossible (a time limit at the point's speeds).
+            point_problems = config.mission_problems(
+                config.robot_params_from_dict(files["robot"]), config.gains_from_dict(files["gains"])
+            )
         if point_problems:
             shown = ", ".join(f"{k}={v}" for k, v in values.items())
             problems.extend(f"{path}: point {i} ({shown}): {q}" for q in point_problems)

@@ -64,14 +64,26 @@ def _r(x: float, nd: int = 4) -> float | None:
     return None if not math.isfinite(x) else round(x, nd)
 
 
+def anchorage_broken(summary: dict[str, Any]) -> bool:
+    """True if, once an anchor held, some tick came with no anchor held (the anchorage invariant)."""
+    return summary.get("anchor_held_from_s") is not None and not summary.get("anchor_held_every_tick")
+
+
 def compute_summary(
-    rec: MissionRecord, *, holding_force: float, cycles_target: int | None = None
+    rec: MissionRecord,
+    *,
+    holding_force: float,
+    cycles_target: int | None = None,
+    stopped_reason: str | None = None,
 ) -> dict[str, Any]:
-    """Summary of a mission; wall-clock figures are added by the caller."""
+    """Summary of a mission; wall-clock figures are added by the caller. ``stopped_reason``: why the
+    run ended short of DONE, as the runner knows it (recorded as given; "" when DONE)."""
     start, stop, done = _mission_window(rec)
     dt = rec.dt
     out: dict[str, Any] = {}
     out["reached_done"] = done
+    if stopped_reason is not None:
+        out["stopped_reason"] = "" if done else stopped_reason
     if cycles_target is not None:
         out["cycles_target"] = int(cycles_target)
     win = slice(start, stop)
@@ -171,6 +183,7 @@ def compute_summary(
         out["anchor_held_from_s"] = None
         out["ticks_without_held_anchor"] = int(n_win)
     out["both_anchors_held_ticks"] = int(np.count_nonzero(held_by["fam"] & held_by["bam"]))
+    out["anchorage_invariant_broken"] = anchorage_broken(out)
 
     # --- faults the simulator counted
     bwc = rec.body_wall_contact_ticks[win]
@@ -212,9 +225,17 @@ def format_table(summary: dict[str, Any]) -> str:
     def row(key: str, value: Any) -> None:
         lines.append(f"  {key:<34} {value}")
 
+    if anchorage_broken(summary):
+        # First, before anything else: the one result that makes the run unacceptable.
+        lines.append(
+            f"ANCHORAGE INVARIANT BROKEN: {summary.get('ticks_without_held_anchor')} ticks without a held "
+            f"anchor (both pads >= {summary.get('holding_force_n'):g} N)"
+        )
     lines.append("Mission summary")
     lines.append("  " + "-" * 70)
     row("reached DONE", summary.get("reached_done"))
+    if summary.get("stopped_reason"):
+        row("stopped", summary["stopped_reason"])
     target = summary.get("cycles_target")
     row(
         "cycles completed",
