@@ -193,7 +193,7 @@ def test_elongating_waits_for_fam_clear_then_both_pms() -> None:
     out = d.step()
     assert out.state == GaitState.ELONGATING_BPM
     assert not out.propulsion_enabled and out.fam == -1  # releasing, PMs wait
-    d.inp.fam_force[:] = [G.release_force - G.clear_hysteresis - 0.1, 0.0]  # clear: below the band
+    d.inp.fam_force[:] = [G.release_force - 0.1, 0.0]
     assert d.step().propulsion_enabled
     d.inp.bpm_position = BPM_MAX
     d.inp.dpm_position = DPM_MIN + 2 * G.position_tolerance

@@ -4,7 +4,13 @@ engaged/clear tests, configurations refused before anything starts. Pure core, t
 from __future__ import annotations
 
 import pytest
-from bore_control.config import ParameterError, load_gains, load_robot_params, mission_problems, with_overrides
+from bore_control.config import (
+    ParameterError,
+    load_gains,
+    load_robot_params,
+    mission_problems,
+    with_overrides,
+)
 from bore_control.gait import GaitState, GaitStateMachine, is_time_limit_stop
 
 from tests.test_gait import BPM_MIN, DPM_MAX, DT, F_ANCHOR, Driver
@@ -41,12 +47,17 @@ def _hold_until_stop(d: Driver, state: GaitState) -> float:
         (GaitState.ENGAGING, ["ENGAGING: FAM and BAM pads not all >= 237.5 N", "FAM 150.0/150.0 N"]),
         (GaitState.DRILLING, ["DRILLING: DPM not at its drilling stroke 19 mm", "(at 10.00 mm"]),
         (GaitState.ELONGATING_BPM, ["ELONGATING_BPM: BPM not at 19 mm and DPM not at 1 mm", "FAM not clear"]),
-        (GaitState.LOCKING_FAM, ["LOCKING_FAM: FAM pads not both >= 237.5 N for 0.2 s", "(held 150.2/149.8 N)"]),
+        (
+            GaitState.LOCKING_FAM,
+            ["LOCKING_FAM: FAM pads not both >= 237.5 N for 0.2 s", "(held 150.2/149.8 N)"],
+        ),
         (GaitState.CONTRACTING_BPM, ["CONTRACTING_BPM: BPM not at 1 mm", "FAM not engaged"]),
         (GaitState.LOCKING_BAM, ["LOCKING_BAM: BAM pads not both >= 237.5 N", "(held 150.0/150.0 N)"]),
     ],
 )
-def test_every_state_times_out_into_safe_hold_naming_the_condition(state: GaitState, fragments: list[str]) -> None:
+def test_every_state_times_out_into_safe_hold_naming_the_condition(
+    state: GaitState, fragments: list[str]
+) -> None:
     d = Driver()
     if state == GaitState.ENGAGING:
         d.inp.fam_force[:] = [150.0, 150.0]
@@ -138,14 +149,15 @@ def test_engaged_needs_the_hysteresis_to_become_and_the_holding_force_to_stay() 
 
 
 def test_clear_needs_the_hysteresis_to_become_and_the_release_force_to_stay() -> None:
-    d = Driver()
+    # Off by default (the retracted pads leave the wall; 1 N moved the default mission by a tick).
+    d = Driver(with_overrides(GAINS, gait__clear_hysteresis=1.0))
     d.to(GaitState.ELONGATING_BPM)
-    assert G.clear_hysteresis > 0
-    inside = G.release_force - G.clear_hysteresis + 0.2
+    hysteresis = d.sm.params.clear_hysteresis
+    inside = G.release_force - hysteresis + 0.2
     d.inp.fam_force[:] = [inside, 0.0]  # below release_force, not below release - hysteresis
     out = d.step()
     assert out.fam == -1 and not out.propulsion_enabled
-    d.inp.fam_force[:] = [G.release_force - G.clear_hysteresis - 0.1, 0.0]
+    d.inp.fam_force[:] = [G.release_force - hysteresis - 0.1, 0.0]
     out = d.step()
     assert out.propulsion_enabled
     d.inp.fam_force[:] = [inside, 0.0]  # brushing the wall inside the band: stays clear
@@ -173,7 +185,10 @@ def test_clear_needs_the_hysteresis_to_become_and_the_release_force_to_stay() ->
             {"gait__release_force": 210.0, "gait__anchoring_force": 400.0},
             "gait.release_force = 210.0: must be below gait.holding_force = 200.0",
         ),
-        ({"gait__locking_fam_time_limit": 0.2}, "gait.locking_fam_time_limit = 0.2: must exceed gait.anchor_dwell"),
+        (
+            {"gait__locking_fam_time_limit": 0.2},
+            "gait.locking_fam_time_limit = 0.2: must exceed gait.anchor_dwell",
+        ),
         ({"gait__engaging_time_limit": 0.1}, "gait.engaging_time_limit = 0.1: must exceed gait.anchor_dwell"),
     ],
 )
@@ -213,3 +228,11 @@ def test_default_configuration_has_no_problem() -> None:
         assert mission_problems(ROBOT, with_overrides(GAINS, gait__mission_feed_rate=feed)) == []
     for force in (210.0, 400.0):
         with_overrides(GAINS, gait__anchoring_force=force)
+
+
+def test_anchoring_force_above_the_lead_screw_limit_is_refused() -> None:
+    gains = with_overrides(GAINS, gait__anchoring_force=900.0)
+    problems = mission_problems(ROBOT, gains)
+    assert any(
+        "gait.anchoring_force = 900.0: above transmission.anchor_max_force = 800.0" in p for p in problems
+    )

@@ -403,6 +403,11 @@ def mission_problems(robot: RobotParams, gains: Gains) -> list[str]:
                 f"gait.pm_safety_threshold = {g.pm_safety_threshold!r}: leaves {travel * 1e3:g} mm of the "
                 f"{name} stroke, no more than 2 gait.position_tolerance"
             )
+    if g.anchoring_force > robot.transmission.anchor_max_force:
+        problems.append(
+            f"gait.anchoring_force = {g.anchoring_force!r}: above transmission.anchor_max_force = "
+            f"{robot.transmission.anchor_max_force!r} N, the pads can never press that hard"
+        )
     if problems:
         return problems
     pm_speed = robot.transmission.propulsion_motor_max_speed * robot.transmission.propulsion_ratio

@@ -56,7 +56,9 @@ gait:
   stale_timeout: 0.5          # s (sim time): inputs older than this put the gait in SAFE_HOLD
   # Hysteresis of the interlock's tests (both stricter than the plain threshold, never looser):
   engage_hysteresis: 5.0      # N: an anchor becomes engaged at holding_force + this and stays engaged while >= holding_force
-  clear_hysteresis: 1.0       # N: a released anchor becomes clear below release_force - this and stays clear while < release_force
+  clear_hysteresis: 0.0       # N: a released anchor becomes clear below release_force - this and stays clear while < release_force
+                              # (0: 1 N made the default mission one tick longer in ELONGATING_BPM, same advancement; the retracted
+                              # pads leave the wall, they do not chatter)
   # Time limits (s of sim time) of the running states: a state whose exit condition stays false this
   # long puts the gait in SAFE_HOLD with a reason naming the condition, and bringup and the in-process
   # mission stop (exit 6). Default mission per state and cycle: ENGAGING 0.2 s, DRILLING ~91 s (18 mm at

@@ -1,0 +1,94 @@
+"""Issue 12: every mission ends. A mission the soil cannot complete stops in SAFE_HOLD (exit 6,
+``stopped_reason``), a run with a tick without a held anchor exits 7 and says so first, a
+configuration that can never work is refused (exit 2). Very short in-process missions only."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import yaml
+from bore_control.config import GAINS_ENV, GAINS_FILE, _read_yaml, load_gains, with_overrides
+from bore_sim.mission.inprocess import (
+    EXIT_ANCHORAGE,
+    EXIT_DONE,
+    EXIT_NOT_DONE,
+    EXIT_STOPPED,
+    exit_code,
+    run_mission,
+)
+from bore_sim.mission.summary import compute_summary, format_table
+
+from tests.test_summary import synthetic
+
+INPROCESS = [sys.executable, "-m", "bore_sim.mission.inprocess"]
+# The pads start pressed at the file's 250 N; 400 N + 0.2 s of dwell cannot come within 0.25 s.
+SHORT = {"engaging_time_limit": 0.25}
+
+
+def test_mission_that_cannot_complete_stops_with_its_reason() -> None:
+    gains = with_overrides(load_gains(), gait__engaging_time_limit=SHORT["engaging_time_limit"])
+    res = run_mission(max_sim_time=5.0, gains=gains, anchoring_force=400.0)
+    assert res.stopped and not res.reached_done
+    assert res.stopped_reason.startswith("ENGAGING: FAM and BAM pads not all >= 387.5 N for 0.2 s"), (
+        res.stopped_reason
+    )
+    assert "within the time limit of 0.25 s" in res.stopped_reason
+    assert res.ticks < 40  # within the state's limit, not max_sim_time
+    s = compute_summary(res.record, holding_force=200.0, cycles_target=3, stopped_reason=res.stopped_reason)
+    assert s["stopped_reason"] == res.stopped_reason and s["anchor_held_every_tick"]
+    assert exit_code(res.reached_done, res.stopped, s) == EXIT_STOPPED
+    assert "stopped" in format_table(s) and res.stopped_reason in format_table(s)
+
+
+def test_inprocess_command_exits_6_with_stopped_reason(tmp_path: Path) -> None:
+    gains = _read_yaml(GAINS_FILE)
+    gains["gait"].update(SHORT)
+    (tmp_path / "gains.yaml").write_text(yaml.safe_dump(gains))
+    env = {**__import__("os").environ, GAINS_ENV: str(tmp_path / "gains.yaml")}
+    out = tmp_path / "run"
+    proc = subprocess.run(
+        [*INPROCESS, "--out", str(out), "--anchoring-force", "400"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == EXIT_STOPPED, proc.stdout + proc.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["stopped_reason"].startswith("ENGAGING: "), summary["stopped_reason"]
+    assert not summary["reached_done"]
+
+
+def test_inprocess_command_refuses_a_configuration_that_cannot_work(tmp_path: Path) -> None:
+    proc = subprocess.run(
+        [*INPROCESS, "--out", str(tmp_path / "run"), "--anchoring-force", "150"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert (
+        "refusing to start" in proc.stderr and "gait.anchoring_force = 150.0: must be at least" in proc.stderr
+    )
+    assert not (tmp_path / "run" / "summary.json").exists()
+
+
+def test_a_tick_without_held_anchor_exits_7_and_the_table_says_so_first() -> None:
+    # The BAM weak at the first tick of ELONGATING_BPM, while the FAM is released (test_summary).
+    rec = synthetic(cycles=1, weak_tick=5 + 10 + 20 + 3).build()
+    s = compute_summary(rec, holding_force=200.0, cycles_target=1, stopped_reason="")
+    assert s["reached_done"] and not s["anchor_held_every_tick"] and s["anchorage_invariant_broken"]
+    assert exit_code(True, False, s) == EXIT_ANCHORAGE
+    assert exit_code(False, True, s) == EXIT_ANCHORAGE  # worse than a stop
+    first = format_table(s).splitlines()[0]
+    assert first.startswith("ANCHORAGE INVARIANT BROKEN: ") and "ticks without a held anchor" in first
+    good = compute_summary(
+        synthetic(cycles=1).build(), holding_force=200.0, cycles_target=1, stopped_reason=""
+    )
+    assert not good["anchorage_invariant_broken"] and good["stopped_reason"] == ""
+    assert exit_code(True, False, good) == EXIT_DONE
+    assert exit_code(False, False, good) == EXIT_NOT_DONE
+    assert format_table(good).splitlines()[0] == "Mission summary"
