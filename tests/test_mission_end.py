@@ -92,3 +92,36 @@ def test_a_tick_without_held_anchor_exits_7_and_the_table_says_so_first() -> Non
     assert exit_code(True, False, good) == EXIT_DONE
     assert exit_code(False, False, good) == EXIT_NOT_DONE
     assert format_table(good).splitlines()[0] == "Mission summary"
+
+
+def test_bringup_stops_in_safe_hold_with_exit_6(spawn, ros_env, tmp_path: Path) -> None:
+    # The whole graph, a mission the gait gives up on at once: bringup stops (does not wait for the
+    # wall-time guard) and records the gait's reason.
+    gains = _read_yaml(GAINS_FILE)
+    gains["gait"].update(SHORT)
+    gains_file = tmp_path / "gains.yaml"
+    gains_file.write_text(yaml.safe_dump(gains))
+    out = tmp_path / "run"
+    proc = spawn(
+        sys.executable,
+        "-m",
+        "bore_sim.bringup",
+        "--out",
+        str(out),
+        "--quiet",
+        "--no-plots",
+        "--max-wall-time",
+        "150",
+        "--gains-config",
+        str(gains_file),
+        "--anchoring-force",
+        "400",
+        name="bringup",
+    )
+    code = proc.wait(timeout=240)
+    text = proc.output()
+    assert code == 6, f"exit {code}:\n{text}"
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["stopped_reason"].startswith("ENGAGING: FAM and BAM pads not all >= 387.5 N"), summary
+    assert summary["run"]["exit_code"] == 6 and not summary["reached_done"]
+    assert "mission stopped in SAFE_HOLD: ENGAGING: " in text, text

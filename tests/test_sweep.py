@@ -312,7 +312,7 @@ def test_random_design_is_seeded_latin_hypercube(tmp_path: Path) -> None:
     from bore_sim.mission.study import load_study
 
     text = (
-        "random:\n  gait.anchoring_force: [200, 300]\n  robot.soil.friction_coefficient: [0.2, 0.6]\n"
+        "random:\n  gait.anchoring_force: [210, 310]\n  robot.soil.friction_coefficient: [0.2, 0.6]\n"
         "points: 5\nseed: 3\n"
     )
     a = load_study(_study(tmp_path, text))
@@ -321,7 +321,7 @@ def test_random_design_is_seeded_latin_hypercube(tmp_path: Path) -> None:
     assert len(a.points) == 5 and a.keys == ["gait.anchoring_force", "robot.soil.friction_coefficient"]
     # Latin hypercube: each of the 5 equal strata of each range holds exactly one point.
     for key, (lo, hi) in (
-        ("gait.anchoring_force", (200, 300)),
+        ("gait.anchoring_force", (210, 310)),
         ("robot.soil.friction_coefficient", (0.2, 0.6)),
     ):
         strata = sorted(int((p.values[key] - lo) / (hi - lo) * 5) for p in a.points)
