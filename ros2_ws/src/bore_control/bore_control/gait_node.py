@@ -7,8 +7,10 @@ some module's state lags the newest by more than ``stale_timeout`` (sim time), i
 has and the core enters SAFE_HOLD. ``/gait/status`` is published on every transition and at
 ``status_rate`` Hz of sim time. Services (std_srvs/Trigger): ``/gait/start``, ``/gait/pause``
 (SAFE_HOLD, published at once), ``/gait/resume``. Parameters: the gait section of gains.yaml
-(``cycles``, ``anchoring_force``, ``mission_feed_rate``, ...), ``autostart`` (false),
-``status_rate`` (10 Hz). States holding NaN or inf are dropped, counted
+(``cycles``, ``anchoring_force``, ``mission_feed_rate``, the hysteresis and the ``<state>_time_limit``
+of every running state, ...: declared from the dataclass, so a new gains.yaml entry is a parameter
+too; a time-limit SAFE_HOLD is published at once with its reason in ``GaitStatus.reason``),
+``autostart`` (false), ``status_rate`` (10 Hz). States holding NaN or inf are dropped, counted
 (``GaitStatus.dropped_inputs``) and warned about (throttled).
 
 Watchdogs and restart (docs/DESIGN.md, "Faults"): with no module state at all for
