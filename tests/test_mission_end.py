@@ -125,3 +125,27 @@ def test_bringup_stops_in_safe_hold_with_exit_6(spawn, ros_env, tmp_path: Path) 
     assert summary["stopped_reason"].startswith("ENGAGING: FAM and BAM pads not all >= 387.5 N"), summary
     assert summary["run"]["exit_code"] == 6 and not summary["reached_done"]
     assert "mission stopped in SAFE_HOLD: ENGAGING: " in text, text
+
+
+def test_sweep_point_records_the_gaits_stop_reason(monkeypatch) -> None:
+    import dataclasses
+
+    from bore_control.config import load_robot_params
+    from bore_sim.mission import inprocess
+    from bore_sim.mission.inprocess import InProcessResult
+    from bore_sim.sweep import _run_inprocess
+
+    reason = "LOCKING_FAM: FAM pads not both >= 237.5 N for 0.2 s within the time limit of 30 s (held 1/2 N)"
+    cut = synthetic(cycles=1).build()
+    cut = cut.slice(cut.n // 2)  # a mission that never got to DONE
+
+    def stopped(**_kw):
+        return InProcessResult(cut, 0.1, cut.n, False, reason, True)
+
+    monkeypatch.setattr(inprocess, "run_mission", stopped)
+    spec = {
+        "robot": dataclasses.asdict(load_robot_params()),
+        "gains": dataclasses.asdict(load_gains()),
+        "max_sim_time": 5.0,
+    }
+    assert _run_inprocess(spec)["stopped_reason"] == reason
