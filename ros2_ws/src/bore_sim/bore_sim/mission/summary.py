@@ -77,13 +77,14 @@ def compute_summary(
     stopped_reason: str | None = None,
 ) -> dict[str, Any]:
     """Summary of a mission; wall-clock figures are added by the caller. ``stopped_reason``: why the
-    run ended short of DONE, as the runner knows it (recorded as given; "" when DONE)."""
+    run ended short of DONE, as the runner knows it ("" when DONE)."""
     start, stop, done = _mission_window(rec)
     dt = rec.dt
     out: dict[str, Any] = {}
     out["reached_done"] = done
-    if stopped_reason is not None:
-        out["stopped_reason"] = "" if done else stopped_reason
+    # Always present, so summaries of every runner compare key for key ("" when DONE).
+    unknown = "did not reach DONE"
+    out["stopped_reason"] = "" if done else (unknown if stopped_reason is None else stopped_reason)
     if cycles_target is not None:
         out["cycles_target"] = int(cycles_target)
     win = slice(start, stop)
