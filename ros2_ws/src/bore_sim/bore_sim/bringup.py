@@ -345,8 +345,11 @@ class Bringup:
         plots: bool = True,
         video: bool = True,
         stream: Any = None,
+        foxglove_port: int | None = None,
     ) -> None:
         self.cfg = cfg
+        self.foxglove_port = foxglove_port
+        self.liveview: Any = None
         self.out = Path(out_dir)
         self.composed = composed
         self.quiet = quiet
@@ -425,6 +428,14 @@ class Bringup:
         self.recorder.keep_latest("/gait/status")
         self.recorder.keep_latest("/sim/module_positions")
         self.recorder.keep_latest("/sim/status")
+        if self.foxglove_port is not None:
+            from bore_sim.mission.liveview import LiveView
+
+            # Before the take loop starts: the latched robot model and /tf_static reach the view too.
+            self.liveview = LiveView(self.foxglove_port)
+            for topic in self.liveview.topics:
+                self.recorder.tap(topic, self.liveview.log)
+            self.say(f"Foxglove live view: ws://127.0.0.1:{self.liveview.port}")
         self.recorder.start_take_loop()
         self._next_discover = 0.0
         from rclpy.node import Node
@@ -925,6 +936,11 @@ class Bringup:
         if self.recorder is not None:
             self.recorder.stop_take_loop()
             self.recorder.close()
+        if self.liveview is not None:
+            try:
+                self.liveview.stop()  # after the take loop: nothing logs to the channels any more
+            except Exception as exc:  # noqa: BLE001 - the mission's results matter more
+                self.error(f"stopping the Foxglove server: {exc}")
         if self._spin_thread is not None and self.context is not None:
             try:
                 self.context.try_shutdown()
@@ -1095,6 +1111,15 @@ def parser() -> argparse.ArgumentParser:
         action="store_true",
         help="all nodes in this process, one executor, still over ROS topics",
     )
+    p.add_argument(
+        "--foxglove",
+        type=int,
+        nargs="?",
+        const=8765,
+        metavar="PORT",
+        help="serve the running graph to Foxglove over WebSocket on 127.0.0.1:PORT (default 8765;"
+        " 0: any free port)",
+    )
     p.add_argument("--max-wall-time", type=float, help="give up after this many wall seconds (exit 4)")
     p.add_argument("--connect-timeout", type=float, default=60.0, help="wall seconds to wait for the graph")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG figures (and the video)")
@@ -1254,6 +1279,7 @@ def main(argv: list[str] | None = None) -> int:
         connect_timeout=args.connect_timeout,
         plots=not args.no_plots,
         video=not args.no_video,
+        foxglove_port=args.foxglove,
     )
     b.profile_path = args.profile
     b.install_signal_handlers()

@@ -154,6 +154,7 @@ class BagRecorder(Node):
         self.skipped_types: set[str] = set()
         self._clock_cls = msg_class("rosgraph_msgs/msg/Clock")
         self._latest: dict[str, bytes | None] = {}
+        self._taps: dict[str, Callable[[str, bytes, int], None]] = {}
         for topic, (type_name, qos) in (known_topics if known_topics is not None else KNOWN_TOPICS).items():
             self._subscribe(topic, type_name, qos, qos)
         self._timer = self.create_timer(discover_period, self.discover) if discover_period > 0 else None
@@ -166,6 +167,11 @@ class BagRecorder(Node):
     def keep_latest(self, topic: str) -> None:
         """Keep the raw bytes of the newest message on ``topic`` (deserialized only on :meth:`latest`)."""
         self._latest.setdefault(topic, None)
+
+    def tap(self, topic: str, fn: Callable[[str, bytes, int], None]) -> None:
+        """Call ``fn(topic, cdr_bytes, stamp_ns)`` with every raw message recorded on ``topic`` (the live
+        view forwards these bytes as they are; nothing is deserialized for it)."""
+        self._taps[topic] = fn
 
     def latest(self, topic: str, cls: Any) -> Any:
         """The newest message recorded on a topic passed to :meth:`keep_latest` (None before the first)."""
@@ -243,6 +249,9 @@ class BagRecorder(Node):
                 fn(msg)
         if topic in self._latest:
             self._latest[topic] = data
+        tap = self._taps.get(topic)
+        if tap is not None:
+            tap(topic, data, self.stamp_ns)
         with self._lock:
             if self._writer is None:
                 return
