@@ -79,7 +79,8 @@ def test_echo_with_type_and_field(config_check, ros_env) -> None:
     )
     assert out.returncode == 0, out.stderr
     assert out.stdout.startswith("robot_file: ")
-    assert out.stdout.rstrip().endswith("...\n---")  # strings are truncated to 128 characters by default
+    # A selected string field is printed raw and whole (ros2cli truncates only inside YAML messages).
+    assert out.stdout.endswith("control_rate: 100.0\n\n---\n") and len(out.stdout) > 200
 
 
 def test_topic_list_node_list_and_info(config_check, ros_env) -> None:
@@ -116,6 +117,39 @@ def test_echo_nested_message_yaml(helper, ros_env) -> None:
     assert "slipping:\n- false\n- true\n" in text
     doc = yaml_docs(text)[0]
     assert doc["normal_force"] == [250.0, 249.5] and doc["axial_position"] == 0.5
+    # The topic is being published: no "not published yet" warning (it was printed when the type was
+    # found before the publisher had been discovered).
+    assert "does not appear to be published yet" not in out.stdout + out.stderr
+
+
+@pytest.mark.parametrize(
+    ("field", "printed"),
+    [
+        # ros2cli prints a non-message field with str(): a fixed-size array is a numpy array.
+        ("normal_force", "[250.  249.5]"),
+        ("pad_position", "[0.016  0.0165]"),
+        ("slipping", "[False, True]"),  # bool[2]: rclpy holds a list, not numpy
+        ("module", "fam"),
+        ("header.stamp.sec", "3"),
+    ],
+)
+def test_echo_field_prints_like_ros2cli(helper, ros_env, field: str, printed: str) -> None:
+    out = ros2("topic", "echo", "/cli_test/anchor", "--once", "--field", field, env=ros_env)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout == f"{printed}\n---\n", out.stdout
+    assert "does not appear to be published yet" not in out.stdout + out.stderr
+
+
+def test_echo_field_with_csv_is_raw_too(helper, ros_env) -> None:
+    out = ros2("topic", "echo", "/cli_test/anchor", "--once", "--csv", "--field", "normal_force", env=ros_env)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout == "[250.  249.5]\n---\n", out.stdout
+
+
+def test_echo_field_of_a_nested_message_is_yaml(helper, ros_env) -> None:
+    out = ros2("topic", "echo", "/cli_test/anchor", "--once", "--field", "header.stamp", env=ros_env)
+    assert out.returncode == 0, out.stderr
+    assert yaml_docs(out.stdout)[0] == {"sec": 3, "nanosec": 500}
 
 
 def test_topic_hz(spawn, helper) -> None:
@@ -275,6 +309,7 @@ def test_echo_joint_states_of_a_simulator_started_alone(spawn, ros_env) -> None:
     assert sim.wait_for_output("simulator ready", timeout=60), sim.output()
     out = ros2("topic", "echo", "/joint_states", "--once", env=ros_env, timeout=60)
     assert out.returncode == 0, out.stderr
+    assert "does not appear to be published yet" not in out.stdout + out.stderr
     msg = yaml_docs(out.stdout)[0]
     assert msg["header"]["stamp"] == {"sec": 0, "nanosec": 0}
     assert len(msg["name"]) == len(msg["position"]) == 7

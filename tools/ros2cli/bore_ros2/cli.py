@@ -196,7 +196,12 @@ def _resolve_type(g: Graph, topic: str, type_name: str | None, spin_time: float)
             return convert.get_interface(type_name)
         except convert.InvalidType:
             return "The passed message type is invalid"
-    found = g.spin_for(spin_time, until=lambda: bool(g.topic_types(topic)))
+    # Wait for a publisher, not just the topic name: discovery can show the topic through one of its
+    # subscriptions first, and echo then found no publisher to take the QoS from (and warned that the
+    # topic "does not appear to be published yet" while it was). A topic with subscriptions only still
+    # resolves, after the wait.
+    g.spin_for(spin_time, until=lambda: g.node.count_publishers(topic) > 0)
+    found = bool(g.topic_types(topic))
     if not found:
         print(f"WARNING: topic [{topic}] does not appear to be published yet", flush=True)
         return "Could not determine the type for the passed topic"
@@ -218,6 +223,10 @@ def cmd_topic_echo(args: argparse.Namespace) -> int | str:
             return cls
         if args.message_type is not None:
             g.spin_for(args.spin_time, until=lambda: g.node.count_publishers(topic) > 0)
+        if g.node.count_publishers(topic) > 0:
+            # count_publishers and the publishers' QoS infos come from separate graph queries: give the
+            # infos a moment to catch up rather than warn about a topic that is being published.
+            g.spin_for(1.0, until=lambda: bool(g.node.get_publishers_info_by_topic(topic)))
         publishers = g.node.get_publishers_info_by_topic(topic)
         if not publishers:
             print(f"WARNING: topic [{topic}] does not appear to be published yet", flush=True)
@@ -234,17 +243,12 @@ def cmd_topic_echo(args: argparse.Namespace) -> int | str:
                     except AttributeError as exc:
                         state["error"] = f"Invalid field '{args.field}': {exc}"
                         return
-            if args.csv:
-                text = (
-                    convert.message_to_csv(value, truncate_length=truncate)
-                    if not isinstance(value, (str, int, float, bool))
-                    else str(value)
-                )
-            elif args.field and not hasattr(value, "get_fields_and_field_types"):
-                text = (
-                    convert.value_to_text(value, truncate_length=truncate, flow_style=args.flow_style)
-                    + "\n---"
-                )
+            if args.field and not hasattr(value, "get_fields_and_field_types"):
+                # ros2cli prints a selected non-message value raw, with str(), before any --csv:
+                # fixed-size arrays as numpy prints them ("[249.84 250.15]"), strings untruncated.
+                text = convert.value_to_text(value) + "\n---"
+            elif args.csv:
+                text = convert.message_to_csv(value, truncate_length=truncate)
             else:
                 text = (
                     convert.message_to_yaml(

@@ -119,14 +119,13 @@ def message_to_yaml(
     )
 
 
-def value_to_text(value: Any, *, truncate_length: int | None = None, flow_style: bool = False) -> str:
-    """A field value selected with --field: YAML for messages and lists, the plain value otherwise."""
-    if _is_message(value):
-        return message_to_yaml(value, truncate_length=truncate_length, flow_style=flow_style).rstrip("\n")
-    converted = _convert(value, truncate_length, False, False)
-    if isinstance(converted, (list, dict)):
-        return to_yaml(converted, flow_style=flow_style).rstrip("\n")
-    return str(converted)
+def value_to_text(value: Any) -> str:
+    """A non-message field value selected with --field, printed as ros2cli's echo prints it.
+
+    ros2cli prints it raw, with ``str()``: a fixed-size numeric array (numpy) reads ``[249.84 250.15]``,
+    a sequence ``array('d', [1.0, 2.0])``, a bool array ``[False, True]``, a string whole (untruncated).
+    """
+    return str(value)
 
 
 def message_to_csv(msg: Any, *, truncate_length: int | None = None) -> str:
