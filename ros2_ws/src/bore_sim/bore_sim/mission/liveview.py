@@ -90,19 +90,22 @@ class LiveView:
         # From a short timer, not from the SDK's callback: the subscription is then in place and the
         # message reaches the new client (the others get a harmless repeat of a latched message).
         def send() -> None:
-            with self._lock:
-                latest = self._latest.get(topic)
-            if latest is not None:
-                self.channels[topic].log(latest[0], log_time=latest[1])
+            with self._lock:  # under the lock: stop() cannot close the channel in between
+                latest = self._latest.get(topic) if self.server is not None else None
+                if latest is not None:
+                    self._log[topic](latest[0], latest[1], None)
 
-        threading.Timer(0.05, send).start()
+        timer = threading.Timer(0.05, send)
+        timer.daemon = True
+        timer.start()
 
     def stop(self) -> None:
         """Stop the server (clients are disconnected) and close the channels. Idempotent."""
-        if self.server is None:
+        with self._lock:
+            server, self.server = self.server, None
+        if server is None:
             return
-        self.server.stop()
-        self.server = None
+        server.stop()
         for ch in self.channels.values():
             ch.close()
 
