@@ -5,13 +5,13 @@
 # (gait. -> gains.yaml, soil. -> robot.yaml).
 cycles: 1
 grid:
-  gait.anchoring_force: [200, 250, 300]
+  gait.anchoring_force: [210, 250, 300]
   soil.youngs_modulus_composite: [1.5e6, 2.188e6]
 plots: [advancement_mm, slip_ELONGATING_BPM_fam_mm, slip_CONTRACTING_BPM_bam_mm, peak_pad_force_fam_right_n]
 
 # A Latin-hypercube design instead of the grid (give one of them, not both):
 # random:
-#   gait.anchoring_force: [200, 300]
+#   gait.anchoring_force: [210, 300]
 #   soil.friction_coefficient: [0.3, 0.6]
 # points: 20
 # seed: 1
