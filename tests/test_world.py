@@ -27,6 +27,13 @@ PAD_SPEED = ROBOT.transmission.anchor_motor_max_speed * ROBOT.transmission.ancho
 PM_SPEED = ROBOT.transmission.propulsion_motor_max_speed * ROBOT.transmission.propulsion_ratio
 
 
+def make_world(robot=ROBOT, **kwargs) -> BoreWorld:
+    """A world whose pads start at the gait's anchoring force, unless a pad travel is given."""
+    if "initial_pad_travel" not in kwargs:
+        kwargs.setdefault("initial_pad_force", GAINS.gait.anchoring_force)
+    return BoreWorld(robot, **kwargs)
+
+
 def run(world: BoreWorld, seconds: float, commands: dict | None = None) -> None:
     for _ in range(round(seconds * world.control_rate)):
         world.step(commands)
@@ -40,7 +47,7 @@ def positions(world: BoreWorld) -> np.ndarray:
 def test_joint_limits_hold() -> None:
     # No gravity and a very soft wall, so every joint can be driven into both of its limits.
     free = with_overrides(ROBOT, gravity=0.0)
-    world = BoreWorld(free, youngs_modulus=1.0, face_gap=0.1, initial_pad_travel=0.010)
+    world = make_world(free, youngs_modulus=1.0, face_gap=0.1, initial_pad_travel=0.010)
     out = {"dpm": [PM_SPEED], "bpm": [PM_SPEED], "fam": [PAD_SPEED, PAD_SPEED], "bam": [PAD_SPEED, PAD_SPEED]}
     back = {k: [-v for v in vals] for k, vals in out.items()}
     for command, bound in ((out, "max"), (back, "min")):
@@ -64,7 +71,7 @@ def test_joint_limits_hold() -> None:
 
 
 def test_hangs_still_with_both_anchors_engaged() -> None:
-    world = BoreWorld(ROBOT)
+    world = make_world(ROBOT)
     run(world, 0.5)  # the bristles take the weight: elastic sag of a few micrometres
     start = positions(world)
     state = world.module_states()
@@ -79,7 +86,7 @@ def test_hangs_still_with_both_anchors_engaged() -> None:
 
 @pytest.mark.parametrize("travel", [0.0155, 0.016, 0.0165])
 def test_pressing_a_pad_gives_the_contact_model_force(travel: float) -> None:
-    world = BoreWorld(ROBOT, initial_pad_travel=travel)
+    world = make_world(ROBOT, initial_pad_travel=travel)
     run(world, 0.5)
     model = PadContact.from_params(ROBOT)
     state = world.module_states()
@@ -91,7 +98,9 @@ def test_pressing_a_pad_gives_the_contact_model_force(travel: float) -> None:
 
 
 def test_softer_soil_gives_smaller_force() -> None:
-    soft = BoreWorld(ROBOT, youngs_modulus=ROBOT.soil.youngs_modulus_composite_soft, initial_pad_travel=0.016)
+    soft = make_world(
+        ROBOT, youngs_modulus=ROBOT.soil.youngs_modulus_composite_soft, initial_pad_travel=0.016
+    )
     run(soft, 0.3)
     model = PadContact.from_params(ROBOT, ROBOT.soil.youngs_modulus_composite_soft)
     force = soft.module_states().fam.normal_force[0]
@@ -101,7 +110,7 @@ def test_softer_soil_gives_smaller_force() -> None:
 
 def _anchored_on_fam_only() -> BoreWorld:
     """FAM engaged at the anchoring force, BAM released; the face is out of reach."""
-    world = BoreWorld(ROBOT, face_gap=0.05)
+    world = make_world(ROBOT, face_gap=0.05)
     retract = 0.5 * (world.pad_travel_for_force(GAINS.gait.anchoring_force) - 0.010)
     run(world, retract / PAD_SPEED, {"bam": [-PAD_SPEED, -PAD_SPEED]})
     run(world, 1.0)
@@ -136,7 +145,7 @@ def test_slip_threshold(fraction: float, slides: bool) -> None:
 
 
 def test_drilling_feed_rate_and_force() -> None:
-    world = BoreWorld(ROBOT)
+    world = make_world(ROBOT)
     feed = GAINS.gait.mission_feed_rate
     speed = ROBOT.drilling.drilling_speed
     command = {"ehm": [speed], "dpm": [feed]}
@@ -155,12 +164,15 @@ def test_drilling_feed_rate_and_force() -> None:
 
 
 def test_face_is_a_wall_when_the_bit_does_not_turn() -> None:
-    world = BoreWorld(ROBOT)
+    world = make_world(ROBOT)
     face0 = world.face_position
     run(world, 3.0, {"dpm": [GAINS.gait.mission_feed_rate]})
     state = world.module_states()
     assert world.face_position == face0
-    assert state.ehm.feed_force > 0.0 and state.ehm.cutting_torque == 0.0
+    # A standing bit: the moment is only the regularised law's reaction to the motor's hold torque.
+    full = world.drilling.moment_per_force * state.ehm.feed_force
+    assert state.ehm.feed_force > 0.0 and state.ehm.feed_rate == 0.0
+    assert 0.0 <= state.ehm.cutting_torque < 1e-6 * full
     world.close()
 
 
@@ -194,7 +206,7 @@ def _script(k: int, control_rate: float) -> dict:
 
 
 def _scripted_run(physics_rate: float, damping_limit: float | None = None) -> tuple[list, np.ndarray]:
-    world = BoreWorld(ROBOT, physics_rate=physics_rate, contact_damping_limit=damping_limit)
+    world = make_world(ROBOT, physics_rate=physics_rate, contact_damping_limit=damping_limit)
     joints = []
     trace = []
     for k in range(round(20.0 * world.control_rate)):
@@ -210,7 +222,7 @@ def test_determinism_and_reset() -> None:
     a, _ = _scripted_run(1000.0)
     b, _ = _scripted_run(1000.0)
     assert a == b  # bit-identical joint state streams
-    world = BoreWorld(ROBOT)
+    world = make_world(ROBOT)
     first = []
     for k in range(200):
         world.step(_script(k, 100.0))
@@ -234,7 +246,7 @@ POSITION_TOLERANCE = 2e-5
 
 
 def test_halving_the_physics_step() -> None:
-    limit = BoreWorld(ROBOT).contact_damping_limit
+    limit = make_world(ROBOT).contact_damping_limit
     _, coarse = _scripted_run(1000.0, limit)
     _, fine = _scripted_run(2000.0, limit)
     difference = np.abs(coarse - fine).max()
@@ -278,49 +290,51 @@ def test_vectorised_contact_laws_match_the_scalar_ones() -> None:
 
 
 # Module positions (ehm, dpm, fam, bpm, bam, face) at ticks 29, 59, ..., 149 of _golden_run, from the
-# scalar per-point implementation this file's BoreWorld replaced (commit cd123e5), re-recorded once
-# when re-contacting pads got a fresh friction anchor (max change 4.8e-8 m). Any later change that
-# is meant to be a pure refactoring must reproduce these to float round-off.
+# scalar per-point implementation this file's BoreWorld replaced (commit cd123e5), re-recorded when
+# re-contacting pads got a fresh friction anchor (max change 4.8e-8 m) and when the cutting load
+# became the regularised, implicit law of the bit's speed over the soil with the disturbance only
+# while cutting (max change 7.5e-7 m). Any later change that is meant to be a pure refactoring must
+# reproduce these to float round-off.
 GOLDEN_POSITIONS = [
     [
-        0.48505033848651957,
-        0.3499903765185894,
-        0.24999037679754085,
-        0.09999037721596805,
-        -9.652484828400266e-06,
-        0.605003960637853,
+        0.48505033845479234,
+        0.3499903764869837,
+        0.2499903767659349,
+        0.09999037718436174,
+        -9.652516639916032e-06,
+        0.6050039604521321,
     ],
     [
-        0.4849577840830422,
-        0.3498785397660787,
-        0.24987909825239074,
-        0.0998799359818588,
-        -0.0001211827616647459,
-        0.6050069638942902,
+        0.48495743145167386,
+        0.3498781842508249,
+        0.2498787406625498,
+        0.09987957569840863,
+        -0.00012155946129090491,
+        0.6050069676093264,
     ],
     [
-        0.4849531184471884,
-        0.34997778168975024,
-        0.24999599995485422,
-        0.09982377686101807,
-        -0.00015851434803931642,
-        0.6050069638942902,
+        0.48495237160208887,
+        0.34997703406984404,
+        0.24999525176100423,
+        0.09982302780514896,
+        -0.00015926397779053418,
+        0.6050069676093264,
     ],
     [
-        0.4847989120622639,
-        0.34982448053440246,
-        0.249843420143394,
-        0.09957228915412572,
-        -0.00040876923017637076,
-        0.6050069638942902,
+        0.4847981611185973,
+        0.3498237288662712,
+        0.2498426679386223,
+        0.09957153596938517,
+        -0.0004095229516071966,
+        0.6050069676093264,
     ],
     [
-        0.4848741148509552,
-        0.3498997935271823,
-        0.249918814768832,
-        0.09964679500558833,
-        -0.00033418451361899614,
-        0.6050069638942902,
+        0.4848733882927344,
+        0.34989906767203255,
+        0.24991808943447563,
+        0.09964607051060223,
+        -0.0003349252586427904,
+        0.6050069676093264,
     ],
 ]
 
@@ -337,7 +351,7 @@ def test_trajectory_matches_the_reference_implementation() -> None:
             return {"bpm": [1e-3], "dpm": [-1e-3], "fam": [PAD_SPEED, PAD_SPEED]}
         return {"bam": [PAD_SPEED, PAD_SPEED]}
 
-    world = BoreWorld(ROBOT)
+    world = make_world(ROBOT)
     got, slipped = [], False
     for k in range(150):
         world.set_external_load("fam_link", (-150.0, 0.0, 0.0) if 100 <= k < 130 else None)

@@ -148,6 +148,7 @@ class Soil:
     friction_stiffness: float = positive(1e9)
     friction_damping: float = nonneg(1e7)
     radial_clearance: float = positive(0.1)
+    body_friction_coefficient: float = within(0.0, 2.0)
 
 
 @dataclass(frozen=True)
@@ -155,8 +156,17 @@ class Drilling:
     feed_force: float = positive(1e5)
     entering_angle: float = field(metadata=_range(0.0, math.pi / 2, lo_open=True))
     paper_feed_rate: float = positive(1.0)
+    reference_feed_rate: float = positive(1.0)
     drilling_speed: float = positive(1e3)
     lateral_disturbance_ratio: float = within(0.0, 1.0)
+    moment_regularisation_speed: float = positive(1e3)
+
+
+@dataclass(frozen=True)
+class WorldParams:
+    """Numerical bounds of the simulator's explicit contact forces."""
+
+    damping_stability_ratio: float = field(metadata=_range(0.0, 2.0, lo_open=True, hi_open=True))
 
 
 @dataclass(frozen=True)
@@ -187,6 +197,7 @@ class RobotParams:
     soil: Soil
     drilling: Drilling
     model: ModelParams
+    world: WorldParams
     gravity: float = nonneg(100.0)
 
     def anchor(self, module: str) -> Anchor:

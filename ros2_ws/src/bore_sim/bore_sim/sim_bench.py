@@ -22,11 +22,11 @@ from bore_sim.world import MODULE_JOINTS, MODULES
 
 
 def world_rate(ticks: int) -> float:
-    from bore_control.config import load_robot_params
+    from bore_control.config import load_gains, load_robot_params
 
     from bore_sim.world import BoreWorld
 
-    world = BoreWorld(load_robot_params())
+    world = BoreWorld(load_robot_params(), initial_pad_force=load_gains().gait.anchoring_force)
     world.step({})
     t0 = time.perf_counter()
     for _ in range(ticks):

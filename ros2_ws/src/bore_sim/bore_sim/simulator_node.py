@@ -177,12 +177,14 @@ class SimulatorNode(Node):
             robot,
             physics_rate=physics_rate,
             control_rate=control_rate,
-            gains=gains,
             youngs_modulus=youngs if youngs > 0.0 else None,
+            initial_pad_force=gains.gait.anchoring_force if travel < 0.0 else None,
             initial_pad_travel=travel if travel >= 0.0 else None,
             face_gap=face_gap,
             disturbance=disturbance,
         )
+        for line in self.world.damping_report:
+            self.get_logger().info(line)
         self.limits = joint_speed_limits(robot)
         self._setup_model_topics(tf_rate, control_rate)
         self.hold = {m: (0.0,) * len(MODULE_JOINTS[m]) for m in MODULES}

@@ -21,7 +21,7 @@ def main() -> int:
     from bore_sim.world import BoreWorld
 
     robot, gains = load_robot_params(), load_gains()
-    world = BoreWorld(robot, gains=gains)
+    world = BoreWorld(robot, initial_pad_force=gains.gait.anchoring_force)
     # drilling against the face, pads moving off and back onto the wall: every kernel path is typed
     for k in range(30):
         pad = -0.01 if 10 <= k < 20 else 0.01

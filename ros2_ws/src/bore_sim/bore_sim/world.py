@@ -2,7 +2,8 @@
 
 Pure core of the simulator (PyBullet DIRECT, numpy; no rclpy). Frames: tunnel frame = world,
 REP 103, x along the tunnel axis toward the face, z up, gravity -z, origin on the tunnel axis at
-the BAM base's start position. Every number comes from robot.yaml / gains.yaml.
+the BAM base's start position. Every number comes from robot.yaml; the caller gives the initial
+pad force (the gait's anchoring force), so the plant reads no controller parameter.
 
 What is modelled, per physics substep (all forces explicit, ``applyExternalForce``):
 
@@ -16,17 +17,23 @@ What is modelled, per physics substep (all forces explicit, ``applyExternalForce
 * **Bodies on the wall.** Both ends of every module body (160 mm) are checked; a body beyond the
   bore is pushed back by the same Pereira law (a cylinder in a cylindrical bore, the very case the
   model was made for) with the body half-length as contact length, normal only; every tick with
-  such a contact counts in ``body_wall_contact_ticks`` (a fault).
+  such a contact counts in ``body_wall_contact_ticks`` (a fault). Its friction is the pads' bristle
+  law with ``soil.body_friction_coefficient`` (hull on soil).
 * **The bit in its bore.** The 190 mm bit fills the bore it cut: its rim takes the radial offset of
   its axis as penetration (same law, length drill_length/2 at each bit face). This supports the
   head; it is not a fault.
 * **The soil face.** A flat rigid punch of the bit's diameter D on the soil: stiffness E* D
-  (Sneddon). The face recedes only while the bit turns, at ``DrillingModel.feed_rate_for_force``
-  of the face force at the current bit speed; a bit that does not turn meets a stiff wall. The
-  face force resists the feed; ``DrillingModel.cutting_moment`` at the actual cut rate resists the
-  rotation; the disturbance the paper describes (the rotating bit pushing a mass through
-  non-linear contact) is a lateral force at the bit face, ``drilling.lateral_disturbance_ratio``
-  times the face force, rotating with the bit angle (one per revolution).
+  (Sneddon). The face recedes only while the bit turns forward relative to the soil (its angular
+  velocity in the tunnel frame, not the drill joint's speed relative to the EHM), at the Sandvik
+  feed rate of the face force at that speed (:func:`~bore_sim.dynamics.drilling.cutting_load_point`);
+  a bit that stands or turns backwards meets a stiff wall and does not cut. The face force resists
+  the feed; the cutting moment, M_0 = F D / (2000 sin kappa_r) regularised below
+  ``drilling.moment_regularisation_speed`` and taken implicitly, resists the rotation (continuous
+  through zero speed, never driving the bit); the disturbance the paper describes (the rotating bit
+  pushing a mass through non-linear contact) is a lateral force at the bit face,
+  ``drilling.lateral_disturbance_ratio`` times the face force times the moment's engagement (0 on a
+  stopped bit), rotating with the bit angle (one per revolution). k_c is the soil's
+  (``drilling.reference_feed_rate``), not the gait's.
 
 Actuators: the six lead-screw joints are non-backdrivable, so they are position servos that
 integrate the commanded joint velocity (POSITION_CONTROL with target velocity, max force from
@@ -38,9 +45,11 @@ pad normal stiffness dF/dδ ~ n F/δ ~ 1.5e5 N/m per point near 250 N per pad; b
 per point; eight points on ~6 kg give omega ~ 600 rad/s, roll on the 0.095 m lever omega ~ 1000
 rad/s: omega dt ~ 1 < 2. What limits it is the Pereira damping term: with the impact velocity
 floored at 1 mm/s its damping coefficient F 0.56/v_imp reaches ~1e5 N s/m per point, and an
-explicit damper on mass m is unstable beyond c dt/m = 2. The damping part of each normal force is
-therefore limited to ``contact_damping_limit`` (default: 0.5 m_anchor / (4 dt), i.e. the four
-points of the lightest anchor give c dt/m = 0.5). Static forces are the model's exactly.
+explicit damper on mass m is unstable beyond c dt/m = 2. The damping part of each normal force,
+and the bristle damping, are therefore limited to ``contact_damping_limit`` (default:
+``world.damping_stability_ratio`` m_anchor / (4 dt), i.e. the four points of the lightest anchor
+give c dt/m = 0.5); ``BoreWorld.damping_report`` states the limits against the file's values.
+Static forces are the model's exactly.
 """
 
 from __future__ import annotations
@@ -53,7 +62,7 @@ from pathlib import Path
 
 import numpy as np
 import pybullet as pb
-from bore_control.config import Gains, RobotParams, load_gains
+from bore_control.config import RobotParams
 from numba import njit
 
 from bore_sim.dynamics.contact import PadContact
@@ -64,7 +73,7 @@ from bore_sim.dynamics.contact_kernels import (
     impact_point,
     normal_force_point,
 )
-from bore_sim.dynamics.drilling import DrillingModel, cutting_moment_point, feed_rate_for_force_point
+from bore_sim.dynamics.drilling import DrillingModel, cutting_load_point
 from bore_sim.urdf import JOINT_NAMES, RobotLayout, generate_urdf
 
 MODULES: tuple[str, ...] = ("ehm", "dpm", "fam", "bpm", "bam")
@@ -115,10 +124,13 @@ _S_WIDTH = 11
 # Constant parameters.
 (_P_EXPONENT, _P_DAMPING_FACTOR, _P_IMPACT_FLOOR, _P_DAMPING_LIMIT, _P_FRICTION_K, _P_FRICTION_C,
  _P_FRICTION_MU, _P_FRICTION_V_SCALE, _P_BORE_RADIUS, _P_DT, _P_FACE_STIFFNESS, _P_BIT_HALF,
- _P_DISTURBANCE, _P_FORCE_PER_FEED, _P_DIAMETER_MM2, _P_KC) = range(16)  # fmt: skip
+ _P_DISTURBANCE, _P_FORCE_PER_FEED, _P_MOMENT_PER_FORCE, _P_REGULARISATION_SPEED, _P_BIT_INERTIA,
+ _P_BODY_MU) = range(18)  # fmt: skip
+_P_WIDTH = 18
 # World scalars: face position, feed force, cut rate, cutting moment, lateral offset, any point
-# touched at the last substep, a body touched during this tick.
-_W_FACE, _W_FEED, _W_CUT, _W_MOMENT, _W_LATERAL, _W_ANY, _W_BODY = range(7)
+# touched at the last substep, a body touched during this tick, the bit's speed over the soil.
+_W_FACE, _W_FEED, _W_CUT, _W_MOMENT, _W_LATERAL, _W_ANY, _W_BODY, _W_BIT_SPEED = range(8)
+_W_WIDTH = 8
 
 
 @njit(cache=True)
@@ -128,6 +140,7 @@ def _substep_kinematics(
     geo: np.ndarray,
     ws: np.ndarray,
     n_pad: int,
+    n_body: int,
     last: bool,
     kin: np.ndarray,
     depth: np.ndarray,
@@ -136,7 +149,7 @@ def _substep_kinematics(
 ) -> bool:
     """Every contact point on its link from the link states ``a``: position p, velocity
     v + w x (p - c), radial distance r (``kin`` columns px py pz vx vy vz r), penetration
-    ``depth`` and the pads' arc-tangent arguments. Returns whether the wall contacts are due
+    ``depth`` and the arc-tangent arguments of the pads and bodies. Returns whether the wall contacts are due
     (a point touches now or did at the last substep)."""
     n = link.shape[0]
     rows = a.shape[0]
@@ -174,7 +187,7 @@ def _substep_kinematics(
             any_hit = True
         if i >= n_pad:
             lateral = _max(lateral, r)
-        else:
+        if i < n_pad + n_body:
             n0y, n0z = geo[i, _G_N0Y], geo[i, _G_N0Z]
             arc_y[i] = n0y * pz - n0z * py
             arc_x[i] = n0y * py + n0z * pz
@@ -199,7 +212,7 @@ def _substep_forces(
     n_pad: int,
     n_body: int,
     drill_row: int,
-    speed: float,
+    drive_torque: float,
     point_link: np.ndarray,
     out_force: np.ndarray,
     out_point: np.ndarray,
@@ -208,7 +221,8 @@ def _substep_forces(
     """Soil face and (if ``contacts``) wall contacts of one substep (see the module doc).
 
     ``kin``, ``depth`` from :func:`_substep_kinematics`; ``powered`` = max(depth, 0)^n and
-    ``arc_angle`` = the pads' arc tangents, by numpy (as the former implementation, bit for bit).
+    ``arc_angle`` = the pads' and bodies' arc tangents, by numpy (as the former implementation, bit
+    for bit). ``drive_torque``: the drill motor's torque of the last substep.
     Updates the contact states ``ps`` and world scalars ``ws`` in place. Writes the forces to
     apply (world frame): row 0 the face force at the bit tip, row 1 the cutting torque, rows 2..
     the wall forces at their points on ``out_link`` (PyBullet link indices from ``point_link``).
@@ -228,20 +242,30 @@ def _substep_forces(
     tip2 = a[drill_row, 2] + h * ax2
     indent = tip0 - ws[_W_FACE]
     force = prm[_P_FACE_STIFFNESS] * indent if indent > 0.0 else 0.0
-    cut = feed_rate_for_force_point(prm[_P_FORCE_PER_FEED], force, speed) if force > 0.0 else 0.0
-    moment = cutting_moment_point(prm[_P_DIAMETER_MM2], prm[_P_KC], cut, speed) if cut > 0.0 else 0.0
+    # The bit's spin relative to the soil (the tunnel frame): its angular velocity about its axis.
+    bit_speed = a[drill_row, 10] * ax0 + a[drill_row, 11] * ax1 + a[drill_row, 12] * ax2
+    cut, moment, engaged = cutting_load_point(
+        prm[_P_FORCE_PER_FEED],
+        prm[_P_MOMENT_PER_FORCE],
+        prm[_P_REGULARISATION_SPEED],
+        prm[_P_BIT_INERTIA],
+        dt,
+        force,
+        bit_speed,
+        drive_torque,
+    )
     ws[_W_FEED] = force
     ws[_W_CUT] = cut
     ws[_W_MOMENT] = moment
+    ws[_W_BIT_SPEED] = bit_speed
     ws[_W_FACE] += cut * dt
     face = 0
     torque = 0
     if force > 0.0:
         fx, fy, fz = -force * ax0, -force * ax1, -force * ax2
-        ratio = prm[_P_DISTURBANCE]
-        if ratio > 0.0:
-            # Lateral load rotating with the bit: along the bit's own y axis (which turns with it).
-            lat = ratio * force
+        lat = prm[_P_DISTURBANCE] * force * engaged
+        if lat > 0.0:
+            # Lateral load of the cutting bit, rotating with it: along the bit's own y axis.
             ux = 2.0 * (dx_ * dy_ - dz_ * dw_)
             uy = 1.0 - 2.0 * (dx_ * dx_ + dz_ * dz_)
             uz = 2.0 * (dy_ * dz_ + dx_ * dw_)
@@ -250,8 +274,7 @@ def _substep_forces(
         out_point[0, 0], out_point[0, 1], out_point[0, 2] = tip0, tip1, tip2
         face = 1
         if moment > 0.0:
-            m = -moment if speed > 0.0 else moment
-            out_force[1, 0], out_force[1, 1], out_force[1, 2] = m * ax0, m * ax1, m * ax2
+            out_force[1, 0], out_force[1, 1], out_force[1, 2] = -moment * ax0, -moment * ax1, -moment * ax2
             torque = 1
     # ---- wall contacts: points touching now or at the last substep (the untouched ones come out
     # with zero force and unchanged state)
@@ -260,7 +283,8 @@ def _substep_forces(
     any_hit = False
     limit_c = prm[_P_DAMPING_LIMIT]
     nrm = np.empty((n, 3))  # n_y, n_z, wall force x (pads: friction), filled below
-    any_pad = False
+    n_rub = n_pad + n_body  # points with wall friction: pads and bodies (the bit's rim has none)
+    any_rub = False
     for i in range(n):
         r = kin[i, 6]
         rr = _max(r, 1e-12)
@@ -285,13 +309,14 @@ def _substep_forces(
         nrm[i, 0] = ny
         nrm[i, 1] = nz
         nrm[i, 2] = 0.0
-        if i < n_pad and (touching or ps[i, _S_TOUCH] != 0.0):
-            any_pad = True
-    if any_pad:
-        # Pads: friction on the wall, tangent t = e_x x n, arc from the pad's nominal direction.
+        if i < n_rub and (touching or ps[i, _S_TOUCH] != 0.0):
+            any_rub = True
+    if any_rub:
+        # Pads and bodies: friction on the wall, tangent t = e_x x n, arc from the point's nominal
+        # direction (a body's points down: the angle wraps at the top, where a hull never rests).
         bore = prm[_P_BORE_RADIUS]
         scale = prm[_P_FRICTION_V_SCALE]
-        for i in range(n_pad):
+        for i in range(n_rub):
             touching = depth[i] > 0.0
             before = ps[i, _S_TOUCH] != 0.0
             if touching and not before:
@@ -306,7 +331,7 @@ def _substep_forces(
             f0, f1, slip, has = friction_point(
                 prm[_P_FRICTION_K],
                 prm[_P_FRICTION_C],
-                prm[_P_FRICTION_MU],
+                prm[_P_FRICTION_MU] if i < n_pad else prm[_P_BODY_MU],
                 kin[i, 0],
                 arc * (1.0 if touching else 0.0),
                 v_t0,
@@ -334,7 +359,7 @@ def _substep_forces(
         ny, nz = nrm[i, 0], nrm[i, 1]
         fy = ny * -fn
         fz = nz * -fn
-        if i < n_pad:
+        if i < n_rub:
             f1 = ps[i, _S_FT1]
             fy += f1 * (nrm[i, 1] * -1.0)
             fz += f1 * (nrm[i, 0] * 1.0)
@@ -536,22 +561,6 @@ def check_command(
 # --------------------------------------------------------------------------- the world
 
 
-def _quat_to_matrices(q: np.ndarray) -> np.ndarray:
-    """(n, 4) xyzw quaternions -> (n, 3, 3) rotation matrices."""
-    x, y, z, w = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-    r = np.empty((q.shape[0], 3, 3))
-    r[:, 0, 0] = 1 - 2 * (y * y + z * z)
-    r[:, 0, 1] = 2 * (x * y - z * w)
-    r[:, 0, 2] = 2 * (x * z + y * w)
-    r[:, 1, 0] = 2 * (x * y + z * w)
-    r[:, 1, 1] = 1 - 2 * (x * x + z * z)
-    r[:, 1, 2] = 2 * (y * z - x * w)
-    r[:, 2, 0] = 2 * (x * z - y * w)
-    r[:, 2, 1] = 2 * (y * z + x * w)
-    r[:, 2, 2] = 1 - 2 * (x * x + y * y)
-    return r
-
-
 @dataclass
 class _ContactPoints:
     """Static description of every analytic contact point (vectorised per substep)."""
@@ -560,7 +569,7 @@ class _ContactPoints:
     offset: np.ndarray  # (n, 3) point in the link frame
     extra: np.ndarray  # (n,) radial distance from the point to the contacting surface along n
     nominal: np.ndarray  # (n, 2) nominal outward (y, z) direction, for the circumferential arc
-    contact: list[PadContact] = field(default_factory=list)
+    length: np.ndarray  # (n,) contact length L of the point's Pereira law
     kind: list[str] = field(default_factory=list)  # "pad", "body", "bit"
 
 
@@ -573,9 +582,8 @@ class BoreWorld:
         *,
         physics_rate: float = 1000.0,
         control_rate: float = 100.0,
-        gains: Gains | None = None,
-        reference_feed_rate: float | None = None,
         youngs_modulus: float | None = None,
+        initial_pad_force: float | None = None,
         initial_pad_travel: float | None = None,
         initial_joint_positions: Mapping[str, float] | None = None,
         disturbance: bool = True,
@@ -593,7 +601,6 @@ class BoreWorld:
                 f"physics_rate / control_rate = {ratio!r}: must be an integer number of substeps"
             )
         self.robot = robot
-        self.gains = gains if gains is not None else load_gains()
         self.physics_rate = float(physics_rate)
         self.control_rate = float(control_rate)
         self.substeps = substeps
@@ -601,9 +608,7 @@ class BoreWorld:
         self.tick_dt = 1.0 / self.control_rate
         self.layout = RobotLayout.from_params(robot)
         self.contact = PadContact.from_params(robot, youngs_modulus)
-        self.drilling = DrillingModel.from_params(
-            robot, self.gains.gait.mission_feed_rate if reference_feed_rate is None else reference_feed_rate
-        )
+        self.drilling = DrillingModel.for_soil(robot)
         self.face_stiffness = (
             self.contact.youngs_modulus * robot.geometry.drill_diameter
         )  # Sneddon flat punch
@@ -611,16 +616,25 @@ class BoreWorld:
         m_anchor = min(
             robot.fam.body_mass + 2 * robot.fam.pad_mass, robot.bam.body_mass + 2 * robot.bam.pad_mass
         )
+        # The stability bound of an explicit damper, per contact point (see robot.yaml's world:).
+        self.damping_stability_bound = robot.world.damping_stability_ratio * m_anchor / (4.0 * self.dt)
         self.contact_damping_limit = (
-            0.5 * m_anchor / (4.0 * self.dt)
-            if contact_damping_limit is None
-            else float(contact_damping_limit)
+            self.damping_stability_bound if contact_damping_limit is None else float(contact_damping_limit)
         )
         c_t = 0.5 * self.contact.friction_damping  # per contact point (half a pad)
         self._friction_velocity_scale = min(1.0, self.contact_damping_limit / c_t) if c_t > 0 else 1.0
         self.speed_limits = joint_speed_limits(robot)
+        if (initial_pad_force is None) == (initial_pad_travel is None):
+            raise ValueError(
+                "BoreWorld: give exactly one of initial_pad_force (N per pad) or initial_pad_travel (m)"
+            )
         if initial_pad_travel is None:
-            initial_pad_travel = self.pad_travel_for_force(self.gains.gait.anchoring_force)
+            if not (math.isfinite(initial_pad_force) and initial_pad_force >= 0.0):
+                raise ValueError(
+                    f"initial_pad_force = {initial_pad_force!r}: out of range, valid range [0, inf) N"
+                )
+            initial_pad_travel = self.pad_travel_for_force(initial_pad_force)
+        self.damping_report = self._damping_report(float(initial_pad_force or 0.0))
         self._initial = {name: 0.0 for name in JOINT_NAMES}
         for name in JOINT_NAMES:
             if "pad" in name:
@@ -681,7 +695,7 @@ class BoreWorld:
         self._fetch_links = list(PAD_LINKS) + list(BODY_LINKS[1:]) + ["drill_link"]  # bam_link is the base
         rows = {name: i + 1 for i, name in enumerate(self._fetch_links)}
         rows["bam_link"] = 0
-        link, offset, extra, nominal, contacts, kinds = [], [], [], [], [], []
+        link, offset, extra, nominal, lengths, kinds = [], [], [], [], [], []
         half_pad = replace(
             self.contact,
             length=0.5 * self.contact.length,
@@ -696,85 +710,52 @@ class BoreWorld:
                 offset.append((dx, sign * 0.5 * lay.pad_thickness, 0.0))
                 extra.append(0.0)
                 nominal.append((sign, 0.0))
-                contacts.append(half_pad)
+                lengths.append(half_pad.length)
                 kinds.append("pad")
         self.n_pad_points = len(link)
         for name in BODY_LINKS:
             h = lay.half_lengths[name]
-            body = replace(self.contact, length=h)
             for dx in (-h, h):
                 link.append(rows[name])
                 offset.append((dx, 0.0, 0.0))
                 extra.append(lay.module_radius)
-                nominal.append((0.0, 0.0))
-                contacts.append(body)
+                nominal.append((0.0, -1.0))
+                lengths.append(h)
                 kinds.append("body")
         self.n_body_points = len(link) - self.n_pad_points
         h = lay.half_lengths["drill_link"]
-        bit = replace(self.contact, length=h)
         for dx in (-h, h):
             link.append(rows["drill_link"])
             offset.append((dx, 0.0, 0.0))
             extra.append(lay.bore_radius)
             nominal.append((0.0, 0.0))
-            contacts.append(bit)
+            lengths.append(h)
             kinds.append("bit")
         self._pts = _ContactPoints(
             np.array(link),
             np.array(offset, dtype=float),
             np.array(extra, dtype=float),
             np.array(nominal, dtype=float),
-            contacts,
+            np.array(lengths, dtype=float),
             kinds,
         )
-        self._rows = rows
         self._li = self._pts.link.tolist()
-        self._ox = self._pts.offset[:, 0].tolist()
-        self._oy = self._pts.offset[:, 1].tolist()
-        self._extra = self._pts.extra.tolist()
-        self._nominal = [tuple(v) for v in self._pts.nominal.tolist()]
-        # Per-point arrays of the vectorised pass; every point's model is self.contact with its own
-        # length (same clearance, E*, restitution, floor), so one vectorised call serves them all.
-        self._p_len = np.array([m.length for m in contacts])
-        self._half_pad = half_pad
-        self._p_ox = self._pts.offset[:, :1].copy()  # (n, 1)
-        self._p_oy = self._pts.offset[:, 1:2].copy()
-        self._p_e = self._pts.extra[:, None].copy()
-        self._p_extra_in = self._pts.extra - lay.bore_radius
-        n0 = self._pts.nominal[: self.n_pad_points]
-        self._p_n0y, self._p_n0z = n0[:, 0].copy(), n0[:, 1].copy()
-        # Rotation columns [R00 R10 R20 R01 R11 R21] = const + (q (x) q).ravel() @ map, per link.
-        rot = np.zeros((16, 6))
-        const = np.array([1.0, 0.0, 0.0, 0.0, 1.0, 0.0])
-        x, y, z, w = 0, 1, 2, 3
-        terms = (
-            {(y, y): -2.0, (z, z): -2.0},  # R00 = 1 - 2(yy + zz)
-            {(x, y): 2.0, (z, w): 2.0},  # R10 = 2(xy + zw)
-            {(x, z): 2.0, (y, w): -2.0},  # R20 = 2(xz - yw)
-            {(x, y): 2.0, (z, w): -2.0},  # R01 = 2(xy - zw)
-            {(x, x): -2.0, (z, z): -2.0},  # R11 = 1 - 2(xx + zz)
-            {(y, z): 2.0, (x, w): 2.0},  # R21 = 2(yz + xw)
-        )
-        for col, t in enumerate(terms):
-            for (i, j), coef in t.items():
-                rot[4 * i + j, col] = coef
-        self._rot_map, self._rot_const = rot, const
+        n_rub = self.n_pad_points + self.n_body_points
         self._drill_row = rows["drill_link"]
-        self._bit_half = lay.half_lengths["drill_link"]
-        self._geometry_map = self._make_geometry_map()
-        self._ones = np.ones((len(self._fetch_links) + 1, 1))
         # The substep kernel's constant arrays (see the column names at the top of the module).
-        geo = np.zeros((len(contacts), 7))
+        # Every point's model is self.contact with its own length (same clearance, E*,
+        # restitution, floor), so one kernel serves them all.
+        geo = np.zeros((len(kinds), 7))
         geo[:, _G_OX] = self._pts.offset[:, 0]
         geo[:, _G_OY] = self._pts.offset[:, 1]
         geo[:, _G_EXTRA] = self._pts.extra
-        geo[:, _G_EXTRA_IN] = self._p_extra_in
-        geo[:, _G_STIFFNESS] = self.contact.point_stiffness(self._p_len)
-        geo[: self.n_pad_points, _G_N0Y] = self._p_n0y
-        geo[: self.n_pad_points, _G_N0Z] = self._p_n0z
+        geo[:, _G_EXTRA_IN] = self._pts.extra - lay.bore_radius
+        geo[:, _G_STIFFNESS] = self.contact.point_stiffness(self._pts.length)
+        geo[:n_rub, _G_N0Y] = self._pts.nominal[:n_rub, 0]
+        geo[:n_rub, _G_N0Z] = self._pts.nominal[:n_rub, 1]
         self._geo = geo
-        half = self._half_pad
-        prm = np.zeros(16)
+        half = half_pad
+        prm = np.zeros(_P_WIDTH)
         prm[_P_EXPONENT] = self.contact.exponent
         prm[_P_DAMPING_FACTOR] = self.contact.damping_factor
         prm[_P_IMPACT_FLOOR] = self.contact.impact_velocity_floor
@@ -786,45 +767,32 @@ class BoreWorld:
         prm[_P_BORE_RADIUS] = lay.bore_radius
         prm[_P_DT] = self.dt
         prm[_P_FACE_STIFFNESS] = self.face_stiffness
-        prm[_P_BIT_HALF] = self._bit_half
+        prm[_P_BIT_HALF] = lay.half_lengths["drill_link"]
         prm[_P_DISTURBANCE] = self.disturbance_ratio
         prm[_P_FORCE_PER_FEED] = self.drilling.force_per_feed
-        prm[_P_DIAMETER_MM2] = self.drilling.diameter_mm_squared
-        prm[_P_KC] = self.drilling.specific_cutting_force
+        prm[_P_MOMENT_PER_FORCE] = self.drilling.moment_per_force
+        prm[_P_REGULARISATION_SPEED] = self.robot.drilling.moment_regularisation_speed
+        prm[_P_BIT_INERTIA] = self.robot.ehm.drill_mass * self.robot.ehm.drill_radius_of_gyration**2
+        prm[_P_BODY_MU] = self.robot.soil.body_friction_coefficient
         self._prm = prm
 
-    def _make_geometry_map(self) -> np.ndarray:
-        """Linear map from per-link features [1, y, z, q (x) q] to the (y, z) of every contact point.
-
-        A point at link-frame offset (ox, oy, 0) has y = c_y + ox R10 + oy R11 and z = c_z + ox R20 +
-        oy R21, and the rotation entries are quadratic forms of the quaternion (x, y, z, w).
-        """
-        nf = 19
-        n_rows = len(self._fetch_links) + 1
-        out = np.zeros((2 * len(self._li), n_rows * nf))
-
-        def qq(i: int, j: int) -> int:
-            return 3 + 4 * i + j
-
-        x, y, z, w = 0, 1, 2, 3
-        # R10 = 2(xy + zw), R11 = 1 - 2(xx + zz), R20 = 2(xz - yw), R21 = 2(yz + xw)
-        r10 = {qq(x, y): 2.0, qq(z, w): 2.0}
-        r11 = {0: 1.0, qq(x, x): -2.0, qq(z, z): -2.0}
-        r20 = {qq(x, z): 2.0, qq(y, w): -2.0}
-        r21 = {qq(y, z): 2.0, qq(x, w): 2.0}
-        for k, (row, ox, oy) in enumerate(zip(self._li, self._ox, self._oy, strict=False)):
-            base = row * nf
-            out[2 * k, base + 1] = 1.0
-            out[2 * k + 1, base + 2] = 1.0
-            for col, coef in r10.items():
-                out[2 * k, base + col] += ox * coef
-            for col, coef in r11.items():
-                out[2 * k, base + col] += oy * coef
-            for col, coef in r20.items():
-                out[2 * k + 1, base + col] += ox * coef
-            for col, coef in r21.items():
-                out[2 * k + 1, base + col] += oy * coef
-        return out
+    def _damping_report(self, pad_force: float) -> list[str]:
+        """What the stability bound does to the parameter file's damping (one line each)."""
+        limit = self.contact_damping_limit
+        per_point = 0.5 * pad_force  # two points per pad
+        model = per_point * self.contact.damping_factor / self.contact.impact_velocity_floor
+        lines = [
+            f"contact normal damping limited to {limit:.4g} N s/m per point (stability bound "
+            f"world.damping_stability_ratio m_anchor / (4 dt) = {self.damping_stability_bound:.4g}); the "
+            f"Pereira law gives up to {model:.4g} N s/m at {per_point:g} N per point"
+        ]
+        stated = self.contact.friction_damping
+        if self._friction_velocity_scale < 1.0:
+            lines.append(
+                f"soil.friction_damping = {stated:g} N s/m per pad limited to "
+                f"{stated * self._friction_velocity_scale:.4g} N s/m per pad by the same bound"
+            )
+        return lines
 
     def reset(self) -> None:
         """Back to the initial state (a fresh PyBullet world: bit-identical reruns)."""
@@ -895,13 +863,14 @@ class BoreWorld:
         # Contact memories and world scalars of the substep kernel.
         n = len(self._pts.kind)
         self._ps = np.zeros((n, _S_WIDTH))
-        self._ws = np.zeros(7)
+        self._ws = np.zeros(_W_WIDTH)
         self._out_force = np.zeros((n + 2, 3))
         self._out_point = np.zeros((n + 2, 3))
         self._out_link = np.zeros(n + 2, dtype=np.int64)
         self._kin = np.zeros((n, 7))
         self._depth = np.zeros(n)
-        self._arc_args = (np.zeros(self.n_pad_points), np.zeros(self.n_pad_points))  # atan2(y, x)
+        n_rub = self.n_pad_points + self.n_body_points
+        self._arc_args = (np.zeros(n_rub), np.zeros(n_rub))  # atan2(y, x)
         self._exponent = self.contact.exponent
         self._point_link = np.array(self._pt_link, dtype=np.int64)
         self._plan_targets = np.zeros((self.substeps, len(self._servo_names)))
@@ -915,7 +884,6 @@ class BoreWorld:
         self.face_position = tip[0][0] + self.layout.half_lengths["drill_link"] + self.face_gap
         self._joints = None
         self._loads = {}
-        self.initial_face_position = self.face_position
 
     @property
     def time(self) -> float:
@@ -945,6 +913,21 @@ class BoreWorld:
     @property
     def _slip(self) -> np.ndarray:
         return self._ps[:, _S_SLIP] != 0.0
+
+    @property
+    def bit_speed(self) -> float:
+        """The bit's spin relative to the soil at the last substep (rad/s, forward > 0)."""
+        return float(self._ws[_W_BIT_SPEED])
+
+    @property
+    def body_wall_normal_force(self) -> float:
+        """Sum of the module bodies' normal forces on the wall at the last substep (N)."""
+        return float(self._fn[self.n_pad_points : self.n_pad_points + self.n_body_points].sum())
+
+    @property
+    def body_wall_friction(self) -> np.ndarray:
+        """Sum of the module bodies' (axial, circumferential) wall friction at the last substep (N)."""
+        return self._ft[self.n_pad_points : self.n_pad_points + self.n_body_points].sum(axis=0)
 
     @property
     def body_wall_contact_ticks(self) -> int:
@@ -996,7 +979,7 @@ class BoreWorld:
         base_pos, base_orn = pb.getBasePositionAndOrientation(b, physicsClientId=c)
         base_v, base_w = pb.getBaseVelocity(b, physicsClientId=c)
         states = pb.getLinkStates(b, self._fetch_indices, 1, 1, physicsClientId=c)
-        self._speed = pb.getJointState(b, self._drill_index, physicsClientId=c)[1]
+        self._drive_torque = pb.getJointState(b, self._drill_index, physicsClientId=c)[3]
         # One flat list, then one array: much cheaper than numpy parsing nested sequences.
         flat = list(base_pos + base_orn + base_v + base_w)
         for s in states:
@@ -1099,7 +1082,16 @@ class BoreWorld:
         a = self._a
         kin, depth = self._kin, self._depth
         contacts = _substep_kinematics(
-            a, self._pts.link, self._geo, self._ws, self.n_pad_points, last, kin, depth, *self._arc_args
+            a,
+            self._pts.link,
+            self._geo,
+            self._ws,
+            self.n_pad_points,
+            self.n_body_points,
+            last,
+            kin,
+            depth,
+            *self._arc_args,
         )
         if contacts:
             powered = np.maximum(depth, 0.0) ** self._exponent
@@ -1121,7 +1113,7 @@ class BoreWorld:
             self.n_pad_points,
             self.n_body_points,
             self._drill_row,
-            self._speed,
+            self._drive_torque,
             self._point_link,
             self._out_force,
             self._out_point,

@@ -5,10 +5,17 @@
     f_n   = v_f / n                                  (mm/rev)
 
 with D in mm, f_n in mm/rev, k_c in N/mm^2, v_f the feed (penetration) rate and n the spindle
-speed. k_c is solved from F_f = feed_force at the reference feed rate and drilling speed, so
-the moment at the reference point is F_f D / (2000 sin kappa_r) = 14.25 N m for 150 N and
-190 mm, independent of the speed. The load acts only while the bit turns and advances.
-Public methods take SI units (feed rate m/s, speed rad/s) and convert inside.
+speed. k_c is a property of the soil: solved once from F_f = feed_force at the soil's reference
+feed rate (``drilling.reference_feed_rate``; the module simulation of the EHM uses the paper's
+``paper_feed_rate``) and the drilling speed. Eliminating f_n, the moment at a face force F is
+M_0 = F D / (2000 sin kappa_r) = 14.25 N m for 150 N and 190 mm, independent of the speed and of
+k_c. The load acts only while the bit turns forward (relative to the soil) and advances; a bit
+turning backwards does not cut. Public methods take SI units (feed rate m/s, speed rad/s).
+
+In the simulator (:func:`cutting_load_point`) the moment is M_0 times clip(w / w_reg, 0, 1) of the
+bit's speed w relative to the soil: like regularised Coulomb friction it is continuous through zero
+speed and its power -M w is never positive. It is evaluated implicitly (backward Euler of the bit's
+spin over the substep), so the stiff slope M_0 / w_reg of a stalled bit cannot overshoot zero speed.
 """
 
 from __future__ import annotations
@@ -40,7 +47,10 @@ class DrillingModel:
 
     @classmethod
     def from_params(cls, params: RobotParams, feed_rate: float | None = None) -> DrillingModel:
-        """k_c solved from F_f = drilling.feed_force at (feed_rate or paper_feed_rate, drilling_speed)."""
+        """k_c solved from F_f = drilling.feed_force at (feed_rate or paper_feed_rate, drilling_speed).
+
+        The paper's EHM simulation uses the paper's feed; the simulated soil is
+        :meth:`for_soil`'s."""
         drilling = params.drilling
         reference_feed = drilling.paper_feed_rate if feed_rate is None else float(feed_rate)
         _check("feed_rate", reference_feed, reference_feed > 0, "(0, inf) m/s")
@@ -48,6 +58,16 @@ class DrillingModel:
         feed_per_rev = _feed_per_revolution(reference_feed, drilling.drilling_speed)
         k_c = drilling.feed_force / (0.25 * diameter_mm * feed_per_rev * math.sin(drilling.entering_angle))
         return cls(params.geometry.drill_diameter, drilling.entering_angle, k_c)
+
+    @classmethod
+    def for_soil(cls, params: RobotParams) -> DrillingModel:
+        """The soil's model: k_c from F_f = drilling.feed_force at drilling.reference_feed_rate."""
+        return cls.from_params(params, params.drilling.reference_feed_rate)
+
+    @property
+    def moment_per_force(self) -> float:
+        """M_0 / F (m): D / (2000 sin kappa_r) with D in mm, the moment per newton of face force."""
+        return self.diameter * 1e3 / (2000.0 * math.sin(self.entering_angle))
 
     @property
     def force_per_feed(self) -> float:
@@ -109,3 +129,37 @@ def feed_rate_for_force_point(force_per_feed: float, feed_force: float, speed: f
         return 0.0
     f_n = feed_force / force_per_feed
     return f_n * 1e-3 * abs(speed) / (2.0 * math.pi)
+
+
+@njit(cache=True)
+def cutting_load_point(
+    force_per_feed: float,
+    moment_per_force: float,
+    regularisation_speed: float,
+    inertia: float,
+    dt: float,
+    face_force: float,
+    bit_speed: float,
+    drive_torque: float,
+) -> tuple[float, float, float]:
+    """(cut rate m/s, cutting moment N m >= 0 against forward rotation, engagement 0..1) of one substep.
+
+    ``bit_speed``: the bit's spin relative to the soil (rad/s, forward > 0); ``drive_torque``: the
+    torque that drives it during the substep (the drill motor's, N m); ``inertia``: the bit's about
+    its axis (kg m^2). The moment M = M_0 clip(w'/w_reg, 0, 1) is taken at the speed w' at the end of
+    the substep, I (w' - w) = dt (drive_torque - M) (backward Euler; the law is monotone in w', so
+    this has one solution). A stalled bit (drive below M_0) settles at w' = drive w_reg / M_0 instead
+    of chattering about zero. No cut and no moment in reverse.
+    """
+    if face_force <= 0.0:
+        return 0.0, 0.0, 0.0
+    full = moment_per_force * face_force
+    free = bit_speed + dt * drive_torque / inertia
+    if free - dt * full / inertia >= regularisation_speed:
+        moment = full
+    else:
+        slope = full / regularisation_speed
+        end_speed = free / (1.0 + slope * dt / inertia)
+        moment = slope * end_speed if end_speed > 0.0 else 0.0
+    cut = feed_rate_for_force_point(force_per_feed, face_force, bit_speed) if bit_speed > 0.0 else 0.0
+    return cut, moment, moment / full

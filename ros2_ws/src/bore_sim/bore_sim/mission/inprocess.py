@@ -114,9 +114,9 @@ def build(
     if friction is not None:
         robot = with_overrides(robot, soil__friction_coefficient=float(friction))
     rate = gains.control_rate
-    # The simulator node builds its world from the files' gains (its own parameters aside): the
-    # initial pad travel and the drilling model's reference feed do not follow the gait overrides.
-    kwargs: dict[str, Any] = {"control_rate": rate, "gains": file_gains}
+    # The simulator node starts its pads at the files' anchoring force (its own parameters aside):
+    # the initial pad travel does not follow the gait overrides.
+    kwargs: dict[str, Any] = {"control_rate": rate, "initial_pad_force": file_gains.gait.anchoring_force}
     if physics_rate is not None:
         kwargs["physics_rate"] = float(physics_rate)
     if youngs_modulus is not None:
