@@ -161,7 +161,7 @@ fi
 # ---------------------------------------------------------------- 5b. numba kernels into their cache
 # The simulator's and the module simulations' kernels compile on first use (seconds each); compiling
 # them here, once per build, keeps that out of the first mission and of processes started together.
-KERNELS_HASH="$(pkg_hash bore_sim) $(cat "$STAMPS/pip" 2>/dev/null)"
+KERNELS_HASH="$(pkg_hash bore_sim) $(pkg_hash bore_description) $(cat "$STAMPS/pip" 2>/dev/null)"
 if ! stamp_ok numba-kernels "$KERNELS_HASH"; then
     t0=$SECONDS
     (

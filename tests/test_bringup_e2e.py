@@ -253,7 +253,7 @@ def short_bag_model(short_run: tuple) -> dict[str, list[tuple[int, Any]]]:
 def test_bag_robot_description_is_the_installed_urdf(short_bag_model: dict) -> None:
     import xml.etree.ElementTree as ET
 
-    from bore_sim.urdf import installed_urdf_path
+    from bore_description.urdf import installed_urdf_path
 
     descriptions = short_bag_model["/robot_description"]
     assert len(descriptions) == 1
@@ -265,7 +265,7 @@ def test_bag_robot_description_is_the_installed_urdf(short_bag_model: dict) -> N
 def test_bag_tf_covers_every_urdf_link(short_bag_model: dict) -> None:
     import xml.etree.ElementTree as ET
 
-    from bore_sim.urdf import installed_urdf_path
+    from bore_description.urdf import installed_urdf_path
 
     links = {e.attrib["name"] for e in ET.fromstring(installed_urdf_path().read_text()).iter("link")}
     static = short_bag_model["/tf_static"]
@@ -300,7 +300,7 @@ def test_bag_link_poses_agree_with_joint_states_by_forward_kinematics(short_bag_
     /joint_states positions and the base pose (an independent kinematics of the same model)."""
     np = pytest.importorskip("numpy")
     pin = pytest.importorskip("pinocchio")
-    from bore_sim.urdf import installed_urdf_path
+    from bore_description.urdf import installed_urdf_path
 
     model = pin.buildModelFromXML(installed_urdf_path().read_text(), pin.JointModelFreeFlyer())
     data = model.createData()

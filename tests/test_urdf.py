@@ -6,7 +6,7 @@ import xml.etree.ElementTree as ET
 
 import pytest
 from bore_control.config import load_robot_params, with_overrides
-from bore_sim.urdf import JOINT_NAMES, generate_urdf, installed_urdf_path
+from bore_description.urdf import JOINT_NAMES, generate_urdf, installed_urdf_path
 
 pybullet = pytest.importorskip("pybullet")
 
@@ -16,8 +16,9 @@ def _tree(text: str) -> ET.Element:
 
 
 def test_installed_copy_matches_generator() -> None:
-    # The copy rviz and other tools load (share/bore_sim/urdf) is the generator's output.
-    assert installed_urdf_path().read_text() == generate_urdf(), "regenerate with: python -m bore_sim.urdf"
+    # The copy rviz and other tools load (share/bore_description/urdf) is the generator's output.
+    regenerate = "regenerate with: python -m bore_description.urdf"
+    assert installed_urdf_path().read_text() == generate_urdf(), regenerate
 
 
 def test_joints_links_and_limits() -> None:

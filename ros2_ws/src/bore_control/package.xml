@@ -3,7 +3,7 @@
 <package format="3">
   <name>bore_control</name>
   <version>0.1.0</version>
-  <description>Control modules (force, position and speed PID) and the centralized gait state machine of the subsurface bore propagator; owns the robot and gains parameter files.</description>
+  <description>Control modules (force, position and speed PID) and the centralized gait state machine of the subsurface bore propagator; owns the gains parameter file.</description>
   <maintainer email="maintainers@bore-propagator.org">Bore propagator maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -11,6 +11,7 @@
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>bore_msgs</exec_depend>
+  <exec_depend>bore_description</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
 

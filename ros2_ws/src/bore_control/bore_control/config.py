@@ -1,216 +1,64 @@
-"""Load and validate the robot/soil parameter file and the gains file.
+"""Load and validate the gains file; the robot's parameters are bore_description's.
 
-The two YAML files in ``bore_control/config`` are the single source of truth for every number
-of the robot and its controllers. Each section maps onto a frozen dataclass whose fields carry
-their valid range; loading rejects unknown keys, missing keys, wrong types and out-of-range
-values with a :class:`ParameterError` that names every bad entry, its value and the valid range.
+``bore_control/config/gains.yaml`` is the single source of truth for every number of the
+controllers and the gait; the robot file and its loader live in :mod:`bore_description.params`
+(re-exported here, so ``bore_control.config.load_robot_params`` keeps working for one release).
+Each section maps onto a frozen dataclass whose fields carry their valid range (see
+bore_description.params for the rules and messages).
 
-Pure Python (PyYAML only): no rclpy import, so the dynamics library, module simulations and
-unit tests use it directly.
+Pure Python (PyYAML only): no rclpy import.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 import os
-import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
+# The robot half of the configuration is bore_description's; re-exported for one release.
+from bore_description.params import (
+    ROBOT_ENV,  # noqa: F401
+    ROBOT_FILE,  # noqa: F401
+    SOIL_SECTIONS,  # noqa: F401
+    Anchor,  # noqa: F401
+    Drilling,  # noqa: F401
+    ExcavationHead,  # noqa: F401
+    Geometry,  # noqa: F401
+    ModelParams,  # noqa: F401
+    ParameterError,  # noqa: F401
+    Propulsion,  # noqa: F401
+    RobotParams,  # noqa: F401
+    Soil,  # noqa: F401
+    Transmission,  # noqa: F401
+    WorldParams,  # noqa: F401
+    _build,  # noqa: F401
+    _check_value,  # noqa: F401
+    _describe,  # noqa: F401
+    _range,  # noqa: F401
+    _read_yaml,  # noqa: F401
+    apply_soil_overlay,  # noqa: F401
+    load_robot_params,  # noqa: F401
+    load_soil_overlay,  # noqa: F401
+    nonneg,  # noqa: F401
+    positive,  # noqa: F401
+    robot_file,  # noqa: F401
+    robot_params_from_dict,  # noqa: F401
+    soil_overlay_from_dict,  # noqa: F401
+    within,  # noqa: F401
+)
 
 CONFIG_DIR = Path(__file__).resolve().parent / "config"
-ROBOT_FILE = CONFIG_DIR / "robot.yaml"
 GAINS_FILE = CONFIG_DIR / "gains.yaml"
-# Environment variables that select the files loaded when no path is given: one setting reaches
-# every node process (they inherit the environment) and the in-process code alike.
-ROBOT_ENV = "BORE_ROBOT_CONFIG"
 GAINS_ENV = "BORE_GAINS_CONFIG"
-# Sections of robot.yaml a soil file may override.
-SOIL_SECTIONS = ("soil", "drilling")
-
-
-def robot_file() -> Path:
-    """The robot.yaml loaded by default: ``$BORE_ROBOT_CONFIG`` if set (non-empty), else the packaged one."""
-    value = os.environ.get(ROBOT_ENV, "")
-    return Path(value) if value else ROBOT_FILE
 
 
 def gains_file() -> Path:
     """The gains.yaml loaded by default: ``$BORE_GAINS_CONFIG`` if set (non-empty), else the packaged one."""
     value = os.environ.get(GAINS_ENV, "")
     return Path(value) if value else GAINS_FILE
-
-
-class ParameterError(ValueError):
-    """One or more parameters are missing, unknown, of the wrong type or out of range."""
-
-    def __init__(self, problems: list[str], source: str = "") -> None:
-        self.problems = list(problems)
-        where = f" in {source}" if source else ""
-        super().__init__(f"invalid parameters{where}:\n  " + "\n  ".join(self.problems))
-
-
-def _range(lo: float, hi: float, *, lo_open: bool = False, hi_open: bool = False) -> dict:
-    return {"lo": lo, "hi": hi, "lo_open": lo_open, "hi_open": hi_open}
-
-
-def positive(hi: float = math.inf) -> Any:
-    """A float field that must be > 0 (and <= hi)."""
-    return field(metadata=_range(0.0, hi, lo_open=True))
-
-
-def nonneg(hi: float = math.inf) -> Any:
-    """A float field that must be >= 0 (and <= hi)."""
-    return field(metadata=_range(0.0, hi))
-
-
-def within(lo: float, hi: float) -> Any:
-    """A float field in the closed range [lo, hi]."""
-    return field(metadata=_range(lo, hi))
-
-
-def _describe(meta: Mapping[str, Any]) -> str:
-    left = "(" if meta["lo_open"] else "["
-    right = ")" if meta["hi_open"] or math.isinf(meta["hi"]) else "]"
-    hi = "inf" if math.isinf(meta["hi"]) else f"{meta['hi']:g}"
-    return f"{left}{meta['lo']:g}, {hi}{right}"
-
-
-def _in_range(value: float, meta: Mapping[str, Any]) -> bool:
-    lo_ok = value > meta["lo"] if meta["lo_open"] else value >= meta["lo"]
-    hi_ok = value < meta["hi"] if meta["hi_open"] else value <= meta["hi"]
-    return lo_ok and hi_ok
-
-
-# --------------------------------------------------------------------------- robot and soil
-
-
-@dataclass(frozen=True)
-class Geometry:
-    module_diameter: float = positive(1.0)
-    drill_diameter: float = positive(1.0)
-    pad_length: float = positive(0.5)
-    pad_width: float = positive(0.5)
-    pad_thickness: float = positive(0.1)
-
-
-@dataclass(frozen=True)
-class ExcavationHead:
-    body_length: float = positive(1.0)
-    body_mass: float = positive(100.0)
-    drill_length: float = positive(1.0)
-    drill_mass: float = positive(100.0)
-    drill_radius_of_gyration: float = positive(0.5)
-
-
-@dataclass(frozen=True)
-class Propulsion:
-    length: float = positive(1.0)
-    body_mass: float = positive(100.0)
-    slider_mass: float = positive(100.0)
-    stroke_min: float = within(0.0, 0.020)  # paper: 0..20 mm
-    stroke_max: float = within(0.0, 0.020)
-
-
-@dataclass(frozen=True)
-class Anchor:
-    body_length: float = positive(1.0)
-    body_mass: float = positive(100.0)
-    pad_mass: float = positive(10.0)
-    stroke_min: float = within(0.0, 0.025)  # paper: 0..25 mm
-    stroke_max: float = within(0.0, 0.025)
-
-
-@dataclass(frozen=True)
-class Transmission:
-    anchor_ratio: float = positive(1.0)
-    anchor_motor_max_speed: float = positive(1e5)
-    anchor_max_force: float = positive(1e5)
-    propulsion_ratio: float = positive(1.0)
-    propulsion_motor_max_speed: float = positive(1e5)
-    propulsion_max_force: float = positive(1e5)
-    drill_ratio: float = positive(1e3)
-    drill_motor_max_speed: float = positive(1e4)
-    drill_max_torque: float = positive(1e4)
-
-
-@dataclass(frozen=True)
-class Soil:
-    youngs_modulus_composite: float = positive(1e12)
-    youngs_modulus_composite_soft: float = positive(1e12)
-    restitution: float = within(0.0, 1.0)
-    impact_velocity_floor: float = positive(1.0)
-    friction_coefficient: float = within(0.0, 2.0)
-    friction_stiffness: float = positive(1e9)
-    friction_damping: float = nonneg(1e7)
-    radial_clearance: float = positive(0.1)
-    body_friction_coefficient: float = within(0.0, 2.0)
-
-
-@dataclass(frozen=True)
-class Drilling:
-    feed_force: float = positive(1e5)
-    entering_angle: float = field(metadata=_range(0.0, math.pi / 2, lo_open=True))
-    paper_feed_rate: float = positive(1.0)
-    reference_feed_rate: float = positive(1.0)
-    drilling_speed: float = positive(1e3)
-    lateral_disturbance_ratio: float = within(0.0, 1.0)
-    moment_regularisation_speed: float = positive(1e3)
-
-
-@dataclass(frozen=True)
-class WorldParams:
-    """Numerical bounds of the simulator's explicit contact forces."""
-
-    damping_stability_ratio: float = field(metadata=_range(0.0, 2.0, lo_open=True, hi_open=True))
-
-
-@dataclass(frozen=True)
-class ModelParams:
-    """Compliances of the dynamics models that the paper leaves out (ideal joints and supports)."""
-
-    prismatic_servo_stiffness: float = within(1e3, 1e10)  # N/m
-    prismatic_servo_damping: float = within(0.0, 1e6)  # N s/m
-    revolute_servo_stiffness: float = within(1.0, 1e8)  # N m/rad
-    revolute_servo_damping: float = within(0.0, 1e4)  # N m s/rad
-    connection_stiffness: float = within(1e3, 1e10)  # N/m per connecting frame
-    connection_damping: float = within(0.0, 1e6)  # N s/m
-    connection_rotational_stiffness: float = within(1.0, 1e8)  # N m/rad
-    connection_rotational_damping: float = within(0.0, 1e4)  # N m s/rad
-
-
-@dataclass(frozen=True)
-class RobotParams:
-    """All robot and soil parameters (robot.yaml)."""
-
-    geometry: Geometry
-    ehm: ExcavationHead
-    dpm: Propulsion
-    fam: Anchor
-    bpm: Propulsion
-    bam: Anchor
-    transmission: Transmission
-    soil: Soil
-    drilling: Drilling
-    model: ModelParams
-    world: WorldParams
-    gravity: float = nonneg(100.0)
-
-    def anchor(self, module: str) -> Anchor:
-        """The anchor section of ``module`` ("fam" or "bam")."""
-        if module not in ("fam", "bam"):
-            raise ValueError(f"unknown anchoring module {module!r}: valid are 'fam', 'bam'")
-        return getattr(self, module)
-
-    def propulsion(self, module: str) -> Propulsion:
-        """The propulsion section of ``module`` ("dpm" or "bpm")."""
-        if module not in ("dpm", "bpm"):
-            raise ValueError(f"unknown propulsion module {module!r}: valid are 'dpm', 'bpm'")
-        return getattr(self, module)
 
 
 # --------------------------------------------------------------------------- gains and gait
@@ -274,91 +122,6 @@ class Gains:
     drill: DrillGains
     gait: GaitParams
     control_rate: float = field(metadata=_range(1.0, 10000.0))
-
-
-# --------------------------------------------------------------------------- loading
-
-
-def _build(cls: type, data: Any, path: str, problems: list[str]) -> Any:
-    """Build dataclass ``cls`` from ``data``, appending every problem found to ``problems``."""
-    if not isinstance(data, Mapping):
-        problems.append(f"{path or '<root>'}: expected a mapping, got {type(data).__name__} {data!r}")
-        return None
-    fields = {f.name: f for f in dataclasses.fields(cls)}
-    for key in data:
-        if key not in fields:
-            problems.append(f"{path}{key}: unknown key (valid keys: {', '.join(fields)})")
-    values: dict[str, Any] = {}
-    for name, f in fields.items():
-        dotted = f"{path}{name}"
-        ftype = f.type if isinstance(f.type, str) else f.type.__name__
-        if name not in data:
-            # Say what belongs there, so the message alone is enough to fix the file.
-            if dataclasses.is_dataclass(globals().get(ftype)):
-                expected = f"a mapping of {ftype} keys"
-            else:
-                expected = f"{'an integer' if ftype == 'int' else 'a number'} in {_describe(f.metadata)}"
-            problems.append(f"{dotted}: missing (expected {expected})")
-            continue
-        raw = data[name]
-        if dataclasses.is_dataclass(globals().get(ftype)):
-            values[name] = _build(globals()[ftype], raw, dotted + ".", problems)
-            continue
-        value = _check_value(f, raw, dotted, problems)
-        if value is not None:
-            values[name] = value
-    if len(values) != len(fields) or any(v is None for v in values.values()):
-        return None
-    return cls(**values)
-
-
-def _check_value(f: dataclasses.Field, raw: Any, dotted: str, problems: list[str]) -> int | float | None:
-    """The value of scalar field ``f``, or None after appending what is wrong with ``raw``."""
-    meta = f.metadata
-    ftype = f.type if isinstance(f.type, str) else f.type.__name__
-    if ftype == "int":
-        if isinstance(raw, bool) or not isinstance(raw, int):
-            problems.append(f"{dotted} = {raw!r}: expected an integer in {_describe(meta)}")
-            return None
-    elif isinstance(raw, bool) or not isinstance(raw, (int, float)):
-        problems.append(f"{dotted} = {raw!r}: expected a number in {_describe(meta)}")
-        return None
-    if not math.isfinite(raw):
-        problems.append(
-            f"{dotted} = {raw!r}: out of range (not a finite number), valid range {_describe(meta)}"
-        )
-        return None
-    if not _in_range(raw, meta):
-        problems.append(f"{dotted} = {raw!r}: out of range, valid range {_describe(meta)}")
-        return None
-    return int(raw) if ftype == "int" else float(raw)
-
-
-def _cross_checks_robot(p: RobotParams, problems: list[str]) -> None:
-    for name in ("dpm", "bpm", "fam", "bam"):
-        sec = getattr(p, name)
-        if sec.stroke_min >= sec.stroke_max:
-            problems.append(
-                f"{name}.stroke_min = {sec.stroke_min!r}: must be below "
-                f"{name}.stroke_max = {sec.stroke_max!r}"
-            )
-    clearance = 0.5 * (p.geometry.drill_diameter - p.geometry.module_diameter)
-    if p.geometry.drill_diameter <= p.geometry.module_diameter:
-        problems.append(
-            f"geometry.drill_diameter = {p.geometry.drill_diameter!r}: must exceed "
-            f"geometry.module_diameter = {p.geometry.module_diameter!r}"
-        )
-    elif abs(clearance - p.soil.radial_clearance) > 1e-9:
-        problems.append(
-            f"soil.radial_clearance = {p.soil.radial_clearance!r}: must equal (drill_diameter - "
-            f"module_diameter)/2 = {clearance:g}"
-        )
-    for name in ("fam", "bam"):
-        if getattr(p, name).stroke_max <= p.soil.radial_clearance:
-            problems.append(
-                f"{name}.stroke_max = {getattr(p, name).stroke_max!r}: pads must reach the wall, valid "
-                f"range ({p.soil.radial_clearance:g}, 0.025]"
-            )
 
 
 def _cross_checks_gains(g: Gains, problems: list[str]) -> None:
@@ -456,52 +219,6 @@ def check_mission(robot: RobotParams, gains: Gains, source: str = "") -> None:
         raise ParameterError(problems, source)
 
 
-class _Yaml12FloatLoader(yaml.SafeLoader):
-    """SafeLoader that reads ``2.188e6`` as a float (YAML 1.2), not as a string (YAML 1.1)."""
-
-
-_Yaml12FloatLoader.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
-    re.compile(
-        r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
-        |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
-        |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
-        |[-+]?\.(?:inf|Inf|INF)
-        |\.(?:nan|NaN|NAN))$""",
-        re.X,
-    ),
-    list("-+0123456789."),
-)
-
-
-def _read_yaml(path: Path) -> Any:
-    try:
-        text = Path(path).read_text()
-    except OSError as exc:
-        raise ParameterError([f"cannot read {path}: {exc.strerror or exc}"], str(path)) from exc
-    except UnicodeDecodeError as exc:
-        raise ParameterError([f"cannot read {path}: not a text file ({exc.reason})"], str(path)) from exc
-    try:
-        return yaml.load(text, Loader=_Yaml12FloatLoader)  # noqa: S506 (a SafeLoader)
-    except yaml.YAMLError as exc:
-        # One line (the default str() spans several): what is wrong and where.
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
-        what = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise ParameterError([f"not valid YAML: {what}{where}"], str(path)) from exc
-
-
-def robot_params_from_dict(data: Mapping[str, Any], source: str = "") -> RobotParams:
-    """Validate ``data`` (the content of robot.yaml) and return the parameters."""
-    problems: list[str] = []
-    params = _build(RobotParams, data, "", problems)
-    if params is not None:
-        _cross_checks_robot(params, problems)
-    if problems:
-        raise ParameterError(problems, source)
-    return params
-
-
 def gains_from_dict(data: Mapping[str, Any], source: str = "") -> Gains:
     """Validate ``data`` (the content of gains.yaml) and return the gains."""
     problems: list[str] = []
@@ -513,72 +230,10 @@ def gains_from_dict(data: Mapping[str, Any], source: str = "") -> Gains:
     return gains
 
 
-def load_robot_params(path: str | Path | None = None) -> RobotParams:
-    """Load robot.yaml (:func:`robot_file` unless ``path`` is given) and validate it."""
-    path = Path(path) if path is not None else robot_file()
-    return robot_params_from_dict(_read_yaml(path), str(path))
-
-
 def load_gains(path: str | Path | None = None) -> Gains:
     """Load gains.yaml (:func:`gains_file` unless ``path`` is given) and validate it."""
     path = Path(path) if path is not None else gains_file()
     return gains_from_dict(_read_yaml(path), str(path))
-
-
-def soil_overlay_from_dict(data: Any, source: str = "") -> dict[str, dict[str, float]]:
-    """Validate the content of a soil file: a ``soil:`` mapping (and optionally ``drilling:``) whose
-    keys override robot.yaml's sections of the same name. Every key is optional; each given one is
-    checked against its field's type and range (cross checks need the whole robot: see
-    :func:`apply_soil_overlay`)."""
-    problems: list[str] = []
-    sections = {"soil": Soil, "drilling": Drilling}
-    overlay: dict[str, dict[str, float]] = {}
-    if not isinstance(data, Mapping):
-        shown = "an empty file" if data is None else f"{type(data).__name__} {data!r}"
-        raise ParameterError(
-            [f"<root>: expected a mapping with a soil: section (and optionally drilling:), got {shown}"],
-            source,
-        )
-    for key in data:
-        if key not in sections:
-            problems.append(f"{key}: unknown section (valid sections: {', '.join(SOIL_SECTIONS)})")
-    if "soil" not in data:
-        problems.append("soil: missing (a soil file overrides robot.yaml's soil: section)")
-    for name, cls in sections.items():
-        if name not in data:
-            continue
-        raw_section = data[name]
-        if not isinstance(raw_section, Mapping):
-            problems.append(f"{name} = {raw_section!r}: expected a mapping of {cls.__name__} keys")
-            continue
-        fields = {f.name: f for f in dataclasses.fields(cls)}
-        values: dict[str, float] = {}
-        for key, raw in raw_section.items():
-            if key not in fields:
-                problems.append(f"{name}.{key}: unknown key (valid keys: {', '.join(fields)})")
-                continue
-            value = _check_value(fields[key], raw, f"{name}.{key}", problems)
-            if value is not None:
-                values[key] = value
-        overlay[name] = values
-    if problems:
-        raise ParameterError(problems, source)
-    return overlay
-
-
-def load_soil_overlay(path: str | Path) -> dict[str, dict[str, float]]:
-    """Load and validate a soil file (see :func:`soil_overlay_from_dict`)."""
-    return soil_overlay_from_dict(_read_yaml(Path(path)), str(path))
-
-
-def apply_soil_overlay(robot_data: Mapping[str, Any], overlay: Mapping[str, Mapping[str, Any]]) -> dict:
-    """A copy of robot.yaml's content with the soil file's values in place (validate it with
-    :func:`robot_params_from_dict`)."""
-    merged = {key: dict(value) if isinstance(value, Mapping) else value for key, value in robot_data.items()}
-    for section, values in overlay.items():
-        base = merged.get(section)
-        merged[section] = {**(base if isinstance(base, Mapping) else {}), **values}
-    return merged
 
 
 def with_overrides(params: Any, **changes: Any) -> Any:

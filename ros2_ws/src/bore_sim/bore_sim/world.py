@@ -62,7 +62,8 @@ from pathlib import Path
 
 import numpy as np
 import pybullet as pb
-from bore_control.config import RobotParams
+from bore_description.params import RobotParams
+from bore_description.urdf import JOINT_NAMES, RobotLayout, generate_urdf
 from numba import njit
 
 from bore_sim.dynamics.contact import PadContact
@@ -74,7 +75,6 @@ from bore_sim.dynamics.contact_kernels import (
     normal_force_point,
 )
 from bore_sim.dynamics.drilling import DrillingModel, cutting_load_point
-from bore_sim.urdf import JOINT_NAMES, RobotLayout, generate_urdf
 
 MODULES: tuple[str, ...] = ("ehm", "dpm", "fam", "bpm", "bam")
 MODULE_JOINTS: dict[str, tuple[str, ...]] = {

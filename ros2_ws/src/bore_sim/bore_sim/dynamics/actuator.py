@@ -15,7 +15,7 @@ joints as ideal velocity sources; the values there and why are commented in the 
 from __future__ import annotations
 
 import numpy as np
-from bore_control.config import ModelParams
+from bore_description.params import ModelParams
 from numba import njit
 
 from .model import ModuleModel

@@ -10,7 +10,7 @@ no connection compliance; there they are those of a stiff mechanical joint).
 from __future__ import annotations
 
 import numpy as np
-from bore_control.config import ModelParams
+from bore_description.params import ModelParams
 from numba import njit
 
 from .model import ModuleModel, Terms

@@ -27,7 +27,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from bore_control.config import RobotParams
+from bore_description.params import RobotParams
 
 from .contact_kernels import friction_bank, impact_bank, normal_force_bank, normal_force_point
 

@@ -23,7 +23,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from bore_control.config import RobotParams
+from bore_description.params import RobotParams
 from numba import njit
 
 from .contact import _check

@@ -22,7 +22,7 @@ about x, a disc of length l_D across), pads uniform boxes (pad length x width x 
 from __future__ import annotations
 
 import numpy as np
-from bore_control.config import RobotParams
+from bore_description.params import RobotParams
 
 from .model import Frame, Joint, ModuleModel
 from .spatial import box_inertia, cylinder_inertia, rot_x

@@ -1,6 +1,6 @@
 # Robot and soil parameters of the subsurface bore propagator: the single source of truth.
 # Read by the dynamics models, the URDF generator, the simulator, the control nodes and the tests
-# (bore_control.config.load_robot_params). SI units throughout: m, kg, s, N, N m, rad.
+# (bore_description.params.load_robot_params). SI units throughout: m, kg, s, N, N m, rad.
 # "paper" marks a value the paper gives; every other value is chosen here, plausibly, and the
 # reason is given next to it.
 
