@@ -24,6 +24,7 @@ from typing import Any
 import pytest
 import yaml
 from bore_control import config
+from bore_sim import plant as plant_config
 from bore_sim.mission.config_files import prepare_config
 
 BRINGUP = [sys.executable, "-m", "bore_sim.bringup"]
@@ -72,10 +73,10 @@ Case = Callable[[Path], tuple[list[str], list[str]]]
 
 
 def wrong_type(d: Path) -> tuple[list[str], list[str]]:
-    robot = _set(_set(_robot(), "soil.friction_coefficient", "high"), "geometry.pad_length", "5 cm")
+    robot = _set(_set(_robot(), "transmission.drill_ratio", "high"), "geometry.pad_length", "5 cm")
     f = _write(d / "robot.yaml", robot)
     return ["--robot-config", str(f)], [
-        f"{f}: soil.friction_coefficient = 'high': expected a number in [0, 2]",
+        f"{f}: transmission.drill_ratio = 'high': expected a number in (0, 1000]",
         f"{f}: geometry.pad_length = '5 cm': expected a number in (0, 0.5]",
     ]
 
@@ -129,12 +130,12 @@ def missing_file(d: Path) -> tuple[list[str], list[str]]:
 
 def not_finite(d: Path) -> tuple[list[str], list[str]]:
     text = (
-        config.ROBOT_FILE.read_text()
+        plant_config.PLANT_FILE.read_text()
         .replace("restitution: 0.5 ", "restitution: .nan ", 1)
         .replace("feed_force: 150.0 ", "feed_force: .inf ", 1)
     )
-    f = _write(d / "robot.yaml", text)
-    return ["--robot-config", str(f)], [
+    f = _write(d / "plant.yaml", text)
+    return ["--plant-config", str(f)], [
         f"{f}: soil.restitution = nan: out of range (not a finite number), valid range [0, 1]",
         f"{f}: drilling.feed_force = inf: out of range (not a finite number), valid range (0, 100000]",
     ]
@@ -154,7 +155,8 @@ def soil_cross_check(d: Path) -> tuple[list[str], list[str]]:
     # Valid on its own, but the clearance must match robot.yaml's geometry.
     f = _write(d / "soil.yaml", {"soil": {"radial_clearance": 0.01}})
     return ["--soil-config", str(f)], [
-        f"{f}: soil.radial_clearance = 0.01: must equal (drill_diameter - module_diameter)/2 = 0.015",
+        f"{f} applied to {plant_config.PLANT_FILE}: soil.radial_clearance = 0.01: must equal "
+        "(geometry.drill_diameter - geometry.module_diameter)/2 = 0.015 of the robot file",
     ]
 
 
@@ -290,6 +292,7 @@ def test_good_custom_gains_are_written_and_read_by_every_loader(tmp_path: Path, 
     assert env == {
         config.ROBOT_ENV: str((out / "config" / "robot.yaml").resolve()),
         config.GAINS_ENV: str((out / "config" / "gains.yaml").resolve()),
+        plant_config.PLANT_ENV: str((out / "config" / "plant.yaml").resolve()),
     }
     # The run folder records the configuration used: the same values as the files given.
     assert config.load_gains(env[config.GAINS_ENV]) == config.load_gains(gains)
@@ -315,7 +318,7 @@ def test_good_custom_gains_are_written_and_read_by_every_loader(tmp_path: Path, 
     assert MissionConfig(cycles=2).validate() == []
 
 
-def test_good_soil_file_is_merged_into_the_effective_robot_file(tmp_path: Path) -> None:
+def test_good_soil_file_is_merged_into_the_effective_plant_file(tmp_path: Path) -> None:
     soil = _write(
         tmp_path / "soil.yaml",
         {
@@ -325,16 +328,17 @@ def test_good_soil_file_is_merged_into_the_effective_robot_file(tmp_path: Path) 
     )
     env, problems = prepare_config(None, None, soil, tmp_path / "run")
     assert problems == []
-    merged = config.load_robot_params(env[config.ROBOT_ENV])
-    packaged = config.load_robot_params(config.ROBOT_FILE)
+    merged = plant_config.load_plant_params(env[plant_config.PLANT_ENV])
+    packaged = plant_config.load_plant_params(plant_config.PLANT_FILE)
     assert merged.soil.youngs_modulus_composite == 1.5e6
     assert merged.soil.friction_coefficient == 0.4
     assert merged.drilling.feed_force == 120.0
-    # Everything the soil file does not name keeps robot.yaml's value.
+    # Everything the soil file does not name keeps plant.yaml's value; the robot file is untouched.
     assert merged.soil.restitution == packaged.soil.restitution
-    assert merged.geometry == packaged.geometry
-    assert merged.drilling.drilling_speed == packaged.drilling.drilling_speed
-    assert str(soil.resolve()) in Path(env[config.ROBOT_ENV]).read_text().splitlines()[1]
+    assert merged.model == packaged.model
+    assert merged.drilling.reference_feed_rate == packaged.drilling.reference_feed_rate
+    assert config.load_robot_params(env[config.ROBOT_ENV]) == config.load_robot_params(config.ROBOT_FILE)
+    assert str(soil.resolve()) in Path(env[plant_config.PLANT_ENV]).read_text().splitlines()[1]
 
 
 def test_default_path_follows_the_environment(tmp_path: Path, monkeypatch) -> None:

@@ -6,6 +6,9 @@ import numpy as np
 import pytest
 from bore_control.config import load_robot_params
 from bore_sim.dynamics.contact import ImpactMemory, PadContact, StickSlipFriction
+from bore_sim.plant import load_plant_params
+
+PLANT = load_plant_params()
 
 
 @pytest.fixture(scope="module")
@@ -15,7 +18,7 @@ def params():
 
 def test_zero_before_contact_travel(params):
     contact = PadContact.from_params(params)
-    for travel in np.linspace(0.0, params.soil.radial_clearance, 50):
+    for travel in np.linspace(0.0, PLANT.soil.radial_clearance, 50):
         delta = contact.penetration(travel)
         assert delta == 0.0
         assert contact.normal_force(delta, 0.01, 0.01) == 0.0
@@ -30,7 +33,7 @@ def test_paper_magnitude_at_one_millimetre(params):
 
 def test_monotonic_in_penetration_and_stiffer_soil_higher(params):
     stiff = PadContact.from_params(params)
-    soft = PadContact.from_params(params, youngs_modulus=params.soil.youngs_modulus_composite_soft)
+    soft = PadContact.from_params(params, youngs_modulus=PLANT.soil.youngs_modulus_composite_soft)
     deltas = np.linspace(1e-6, 0.01, 200)
     f_stiff = np.array([stiff.normal_force(d, 0.0, 0.0) for d in deltas])
     f_soft = np.array([soft.normal_force(d, 0.0, 0.0) for d in deltas])

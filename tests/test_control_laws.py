@@ -30,7 +30,8 @@ except ImportError:  # pragma: no cover - a linear spring until the dynamics lib
 
     class Wall:
         def force(self, travel: float, rate: float) -> float:
-            return max(0.0, travel - ROBOT.soil.radial_clearance) * 2.4e5
+            clearance = 0.5 * (ROBOT.geometry.drill_diameter - ROBOT.geometry.module_diameter)
+            return max(0.0, travel - clearance) * 2.4e5
 
 
 def run_anchor(

@@ -7,6 +7,9 @@ import math
 import pytest
 from bore_control.config import load_robot_params
 from bore_sim.dynamics.drilling import DrillingModel
+from bore_sim.plant import load_plant_params
+
+PLANT = load_plant_params()
 
 
 @pytest.fixture(scope="module")
@@ -16,7 +19,7 @@ def params():
 
 def test_paper_reference_point(params):
     model = DrillingModel.from_params(params)
-    feed, speed = params.drilling.paper_feed_rate, params.drilling.drilling_speed
+    feed, speed = PLANT.drilling.paper_feed_rate, params.drilling.drilling_speed
     assert model.feed_force(feed, speed) == pytest.approx(150.0)
     assert model.cutting_moment(feed, speed) == pytest.approx(14.25)
     # f_n = v_f / n = 0.05 mm/s / (1 rev/s) at 60 rpm.

@@ -1,6 +1,7 @@
 """Bad input to the dynamics (issue 3 part 5): every kind of invalid parameter is rejected with a
 message naming the parameter, its value and the valid range, through
-``bore_control.config.robot_params_from_dict`` and through the model constructors; an
+``bore_description.params.robot_params_from_dict`` (the robot), ``bore_sim.plant.plant_params_from_dict``
+(the soil and the models' compliances) and through the model constructors; an
 integration that meets NaN stops with the time and the state."""
 
 from __future__ import annotations
@@ -10,7 +11,7 @@ import math
 
 import numpy as np
 import pytest
-from bore_control.config import (
+from bore_description.params import (
     ROBOT_FILE,
     ParameterError,
     _read_yaml,
@@ -23,6 +24,9 @@ from bore_sim.dynamics.drilling import DrillingModel
 from bore_sim.dynamics.integrator import ImplicitEulerStepper, ModuleState
 from bore_sim.dynamics.model import Joint, ModuleModel, SimulationError
 from bore_sim.dynamics.modules import build_anchor_model
+from bore_sim.plant import PLANT_FILE, load_plant_params, plant_params_from_dict
+
+PLANT_SECTIONS = ("soil", "model", "world")
 
 
 @pytest.fixture(scope="module")
@@ -30,9 +34,14 @@ def robot_dict() -> dict:
     return _read_yaml(ROBOT_FILE)
 
 
-def _rejected(data: dict, *fragments: str) -> str:
+@pytest.fixture(scope="module")
+def plant_dict() -> dict:
+    return _read_yaml(PLANT_FILE)
+
+
+def _rejected(data: dict, *fragments: str, parse=robot_params_from_dict) -> str:
     with pytest.raises(ParameterError) as info:
-        robot_params_from_dict(data)
+        parse(data)
     message = str(info.value)
     for fragment in fragments:
         assert fragment in message, message
@@ -62,22 +71,30 @@ def _with(data: dict, section: str, key: str, value) -> dict:
         ("soil", "restitution", math.nan, "[0, 1]"),
     ],
 )
-def test_out_of_range_names_parameter_value_and_range(robot_dict, section, key, value, valid):
-    _rejected(_with(robot_dict, section, key, value), f"{section}.{key} = {value!r}", valid)
+def test_out_of_range_names_parameter_value_and_range(robot_dict, plant_dict, section, key, value, valid):
+    plant = section in PLANT_SECTIONS
+    data = _with(plant_dict if plant else robot_dict, section, key, value)
+    parse = plant_params_from_dict if plant else robot_params_from_dict
+    _rejected(data, f"{section}.{key} = {value!r}", valid, parse=parse)
 
 
-def test_unknown_key_is_rejected(robot_dict):
-    data = _with(robot_dict, "soil", "youngs_modulus", 2.0e6)
-    _rejected(data, "soil.youngs_modulus: unknown key", "youngs_modulus_composite")
+def test_unknown_key_is_rejected(plant_dict):
+    data = _with(plant_dict, "soil", "youngs_modulus", 2.0e6)
+    _rejected(
+        data, "soil.youngs_modulus: unknown key", "youngs_modulus_composite", parse=plant_params_from_dict
+    )
 
 
-def test_missing_key_and_section_are_rejected(robot_dict):
-    data = copy.deepcopy(robot_dict)
+def test_missing_key_and_section_are_rejected(robot_dict, plant_dict):
+    data = copy.deepcopy(plant_dict)
     del data["soil"]["friction_coefficient"]
-    _rejected(data, "soil.friction_coefficient: missing")
-    data = copy.deepcopy(robot_dict)
+    _rejected(data, "soil.friction_coefficient: missing", parse=plant_params_from_dict)
+    data = copy.deepcopy(plant_dict)
     del data["model"]
-    _rejected(data, "model: missing")
+    _rejected(data, "model: missing", parse=plant_params_from_dict)
+    data = copy.deepcopy(robot_dict)
+    del data["transmission"]
+    _rejected(data, "transmission: missing")
 
 
 def test_removed_speed_filter_tau_is_unknown(robot_dict):
@@ -163,7 +180,7 @@ def test_servo_rejects_non_positive_effort():
     with pytest.raises(
         ValueError, match=r"max_effort = \[0\.0, 0\.0\]: out of range, valid range \(0, inf\)"
     ):
-        VelocityServo(model, 0.0, robot.model)
+        VelocityServo(model, 0.0, load_plant_params(robot=robot).model)
 
 
 # ------------------------------------------------------------------ NaN during integration

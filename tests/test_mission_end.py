@@ -133,6 +133,7 @@ def test_sweep_point_records_the_gaits_stop_reason(monkeypatch) -> None:
     from bore_control.config import load_robot_params
     from bore_sim.mission import inprocess
     from bore_sim.mission.inprocess import InProcessResult
+    from bore_sim.plant import load_plant_params
     from bore_sim.sweep import _run_inprocess
 
     reason = "LOCKING_FAM: FAM pads not both >= 237.5 N for 0.2 s within the time limit of 30 s (held 1/2 N)"
@@ -146,6 +147,7 @@ def test_sweep_point_records_the_gaits_stop_reason(monkeypatch) -> None:
     spec = {
         "robot": dataclasses.asdict(load_robot_params()),
         "gains": dataclasses.asdict(load_gains()),
+        "plant": dataclasses.asdict(load_plant_params()),
         "max_sim_time": 5.0,
     }
     assert _run_inprocess(spec)["stopped_reason"] == reason

@@ -12,14 +12,16 @@ import pybullet as pb
 import pytest
 from bore_control.config import load_gains, load_robot_params, with_overrides
 from bore_sim.dynamics.drilling import DrillingModel, cutting_load_point
+from bore_sim.plant import load_plant_params
 from bore_sim.world import BoreWorld
 
 ROBOT = load_robot_params()
 GAINS = load_gains()
+PLANT = load_plant_params()
 FORCE = GAINS.gait.anchoring_force
 DT = 1e-3
 INERTIA = ROBOT.ehm.drill_mass * ROBOT.ehm.drill_radius_of_gyration**2
-W_REG = ROBOT.drilling.moment_regularisation_speed
+W_REG = PLANT.drilling.moment_regularisation_speed
 SOIL = DrillingModel.for_soil(ROBOT)
 
 
@@ -31,8 +33,10 @@ def load(force: float, speed: float, drive: float) -> tuple[float, float, float]
 
 def test_kc_is_a_property_of_the_soil() -> None:
     d = ROBOT.drilling
-    f_n = d.reference_feed_rate * 1e3 / (d.drilling_speed / (2 * math.pi))  # mm/rev
-    k_c = d.feed_force / (0.25 * ROBOT.geometry.drill_diameter * 1e3 * f_n * math.sin(d.entering_angle))
+    f_n = PLANT.drilling.reference_feed_rate * 1e3 / (d.drilling_speed / (2 * math.pi))  # mm/rev
+    k_c = PLANT.drilling.feed_force / (
+        0.25 * ROBOT.geometry.drill_diameter * 1e3 * f_n * math.sin(d.entering_angle)
+    )
     assert SOIL.specific_cutting_force == pytest.approx(k_c, rel=1e-12)
     assert k_c == pytest.approx(15.789, rel=1e-4)  # 150 N at 0.2 mm/rev, D = 190 mm
     # The gait's feed does not reach the soil: the in-process mission at another feed has the same k_c.
@@ -50,7 +54,7 @@ def test_kc_is_a_property_of_the_soil() -> None:
 def test_cutting_load_at_full_speed_is_sandvik() -> None:
     speed = ROBOT.drilling.drilling_speed
     cut, moment, engaged = load(150.0, speed, 14.25)
-    assert cut == pytest.approx(ROBOT.drilling.reference_feed_rate, rel=1e-12)
+    assert cut == pytest.approx(PLANT.drilling.reference_feed_rate, rel=1e-12)
     assert moment == pytest.approx(150.0 * 0.19 / 2.0, rel=1e-12)  # F D / 2 (kappa_r = 90 deg): 14.25 N m
     assert engaged == 1.0
 
@@ -156,10 +160,11 @@ def test_cut_rate_follows_the_bit_speed_over_the_soil() -> None:
     (joint speed 0): relative to the soil the bit turns, so it cuts at the Sandvik rate of that speed.
     Rolling backwards, it does not cut. Frictionless pads, no gravity: the robot is free to roll;
     a ramped push on the BAM presses the bit on the face."""
-    free = with_overrides(ROBOT, gravity=0.0, soil__friction_coefficient=0.0)
+    free = with_overrides(ROBOT, gravity=0.0)
+    frictionless = with_overrides(PLANT, soil__friction_coefficient=0.0)
     results = {}
     for roll in (2.0, -2.0):
-        world = make_world(free)
+        world = make_world(free, plant=frictionless)
         push = 10.0
         for k in range(100):
             world.set_external_load("bam_link", (push * min(1.0, (k + 1) / 50), 0.0, 0.0))
@@ -185,13 +190,13 @@ def test_cut_rate_follows_the_bit_speed_over_the_soil() -> None:
 def test_damping_bound_is_stated_and_reported() -> None:
     world = make_world()
     m_anchor = ROBOT.fam.body_mass + 2 * ROBOT.fam.pad_mass
-    bound = ROBOT.world.damping_stability_ratio * m_anchor / (4 * world.dt)
+    bound = PLANT.world.damping_stability_ratio * m_anchor / (4 * world.dt)
     assert world.contact_damping_limit == pytest.approx(bound) == pytest.approx(187.5)
     report = "\n".join(world.damping_report)
     assert "187.5 N s/m per point" in report
     # The file's bristle damping (1000 N s/m per pad) is above the bound: limited, and said so.
     assert (
-        f"soil.friction_damping = {ROBOT.soil.friction_damping:g}" in report and "375 N s/m per pad" in report
+        f"soil.friction_damping = {PLANT.soil.friction_damping:g}" in report and "375 N s/m per pad" in report
     )
     world.close()
 
@@ -225,7 +230,7 @@ def _body_slide(fraction: float) -> tuple[float, float]:
     world = make_world(initial_pad_travel=0.010, face_gap=0.05)
     for _ in range(100):
         world.step({})
-    capacity = ROBOT.soil.body_friction_coefficient * world.body_wall_normal_force
+    capacity = PLANT.soil.body_friction_coefficient * world.body_wall_normal_force
     assert world.body_wall_normal_force > 10.0
     for k in range(50):
         world.set_external_load("bpm_link", (-fraction * capacity * (k + 1) / 50, 0.0, 0.0))

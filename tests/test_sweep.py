@@ -193,11 +193,13 @@ def test_point_timeout_is_recorded() -> None:
     import dataclasses
 
     from bore_control.config import load_gains, load_robot_params
+    from bore_sim.plant import load_plant_params
     from bore_sim.sweep import run_point
 
     spec = {
         "key": "t", "mode": "inprocess", "max_sim_time": 500.0, "timeout": 0.5,
         "robot": dataclasses.asdict(load_robot_params()), "gains": dataclasses.asdict(load_gains()),
+        "plant": dataclasses.asdict(load_plant_params()),
     }  # fmt: skip
     t0 = time.monotonic()
     result = run_point(spec)
@@ -312,24 +314,24 @@ def test_random_design_is_seeded_latin_hypercube(tmp_path: Path) -> None:
     from bore_sim.mission.study import load_study
 
     text = (
-        "random:\n  gait.anchoring_force: [210, 310]\n  robot.soil.friction_coefficient: [0.2, 0.6]\n"
+        "random:\n  gait.anchoring_force: [210, 310]\n  plant.soil.friction_coefficient: [0.2, 0.6]\n"
         "points: 5\nseed: 3\n"
     )
     a = load_study(_study(tmp_path, text))
     b = load_study(_study(tmp_path, text, "again.yaml"))
     assert [p.values for p in a.points] == [p.values for p in b.points]
-    assert len(a.points) == 5 and a.keys == ["gait.anchoring_force", "robot.soil.friction_coefficient"]
+    assert len(a.points) == 5 and a.keys == ["gait.anchoring_force", "plant.soil.friction_coefficient"]
     # Latin hypercube: each of the 5 equal strata of each range holds exactly one point.
     for key, (lo, hi) in (
         ("gait.anchoring_force", (210, 310)),
-        ("robot.soil.friction_coefficient", (0.2, 0.6)),
+        ("plant.soil.friction_coefficient", (0.2, 0.6)),
     ):
         strata = sorted(int((p.values[key] - lo) / (hi - lo) * 5) for p in a.points)
         assert strata == [0, 1, 2, 3, 4]
     assert a.points[0].gains["gait"]["anchoring_force"] == a.points[0].values["gait.anchoring_force"]
     assert (
-        a.points[0].robot["soil"]["friction_coefficient"]
-        == a.points[0].values["robot.soil.friction_coefficient"]
+        a.points[0].plant["soil"]["friction_coefficient"]
+        == a.points[0].values["plant.soil.friction_coefficient"]
     )
     # The key is the effective configuration's: the same point from another study has the same key.
     assert len({p.key("inprocess", 2.0) for p in a.points}) == 5

@@ -19,10 +19,12 @@ from bore_sim.dynamics.contact import (  # noqa: E402
     StickSlipFriction,
     StickSlipFrictionBank,
 )
+from bore_sim.plant import load_plant_params  # noqa: E402
 from bore_sim.world import MODULE_JOINTS, BoreWorld, check_command, joint_speed_limits  # noqa: E402
 
 ROBOT = load_robot_params()
 GAINS = load_gains()
+PLANT = load_plant_params()
 PAD_SPEED = ROBOT.transmission.anchor_motor_max_speed * ROBOT.transmission.anchor_ratio
 PM_SPEED = ROBOT.transmission.propulsion_motor_max_speed * ROBOT.transmission.propulsion_ratio
 
@@ -99,10 +101,10 @@ def test_pressing_a_pad_gives_the_contact_model_force(travel: float) -> None:
 
 def test_softer_soil_gives_smaller_force() -> None:
     soft = make_world(
-        ROBOT, youngs_modulus=ROBOT.soil.youngs_modulus_composite_soft, initial_pad_travel=0.016
+        ROBOT, youngs_modulus=PLANT.soil.youngs_modulus_composite_soft, initial_pad_travel=0.016
     )
     run(soft, 0.3)
-    model = PadContact.from_params(ROBOT, ROBOT.soil.youngs_modulus_composite_soft)
+    model = PadContact.from_params(ROBOT, PLANT.soil.youngs_modulus_composite_soft)
     force = soft.module_states().fam.normal_force[0]
     assert force == pytest.approx(model.normal_force(model.penetration(0.016), 0.0, 0.0), rel=0.01)
     soft.close()
@@ -123,7 +125,7 @@ def _anchored_on_fam_only() -> BoreWorld:
 def test_slip_threshold(fraction: float, slides: bool) -> None:
     world = _anchored_on_fam_only()
     state = world.module_states()
-    capacity = ROBOT.soil.friction_coefficient * sum(state.fam.normal_force)
+    capacity = PLANT.soil.friction_coefficient * sum(state.fam.normal_force)
     before = state.fam.axial_position
     load = fraction * capacity
     for k in range(50):  # ramp the pull along -x over 0.5 s (a step would overshoot the spring 2x)
@@ -137,7 +139,7 @@ def test_slip_threshold(fraction: float, slides: bool) -> None:
         assert abs(state.fam.axial_position - before) > 1e-2
     else:
         # Stick is elastic: the bristles of both pads stretch by load / stiffness once, then hold.
-        elastic = load / (2 * ROBOT.soil.friction_stiffness)
+        elastic = load / (2 * PLANT.soil.friction_stiffness)
         assert abs(start - before) == pytest.approx(elastic, rel=0.25)
         assert moved < 1e-4, moved
         assert not any(state.fam.slipping)
@@ -155,7 +157,7 @@ def test_drilling_feed_rate_and_force() -> None:
     state = world.module_states()
     rate = (world.face_position - face0) / 5.0
     assert rate == pytest.approx(feed, rel=0.03)
-    assert state.ehm.feed_force == pytest.approx(ROBOT.drilling.feed_force, rel=0.10)
+    assert state.ehm.feed_force == pytest.approx(PLANT.drilling.feed_force, rel=0.10)
     assert state.ehm.cutting_torque > 0.0 and state.ehm.speed == pytest.approx(speed, rel=1e-3)
     # The anchors carry the feed reaction.
     total = sum(state.fam.axial_friction) + sum(state.bam.axial_friction)

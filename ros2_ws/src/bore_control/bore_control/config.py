@@ -11,7 +11,6 @@ Pure Python (PyYAML only): no rclpy import.
 
 from __future__ import annotations
 
-import dataclasses
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -22,31 +21,24 @@ from typing import Any
 from bore_description.params import (
     ROBOT_ENV,  # noqa: F401
     ROBOT_FILE,  # noqa: F401
-    SOIL_SECTIONS,  # noqa: F401
     Anchor,  # noqa: F401
-    Drilling,  # noqa: F401
+    Drill,  # noqa: F401
     ExcavationHead,  # noqa: F401
     Geometry,  # noqa: F401
-    ModelParams,  # noqa: F401
     ParameterError,  # noqa: F401
     Propulsion,  # noqa: F401
     RobotParams,  # noqa: F401
-    Soil,  # noqa: F401
     Transmission,  # noqa: F401
-    WorldParams,  # noqa: F401
     _build,  # noqa: F401
-    _check_value,  # noqa: F401
-    _describe,  # noqa: F401
     _range,  # noqa: F401
     _read_yaml,  # noqa: F401
-    apply_soil_overlay,  # noqa: F401
     load_robot_params,  # noqa: F401
-    load_soil_overlay,  # noqa: F401
     nonneg,  # noqa: F401
     positive,  # noqa: F401
+    register_validator,
     robot_file,  # noqa: F401
     robot_params_from_dict,  # noqa: F401
-    soil_overlay_from_dict,  # noqa: F401
+    with_overrides,  # noqa: F401
     within,  # noqa: F401
 )
 
@@ -236,28 +228,4 @@ def load_gains(path: str | Path | None = None) -> Gains:
     return gains_from_dict(_read_yaml(path), str(path))
 
 
-def with_overrides(params: Any, **changes: Any) -> Any:
-    """Return a copy of a parameter dataclass with ``changes``, re-validated.
-
-    Nested sections are addressed with double underscores: ``soil__friction_coefficient=0.4``.
-    """
-    data = dataclasses.asdict(params)
-    for key, value in changes.items():
-        node = data
-        parts = key.split("__")
-        for part in parts[:-1]:
-            if part not in node or not isinstance(node[part], dict):
-                raise ParameterError([f"{'.'.join(parts)}: unknown key"])
-            node = node[part]
-        if parts[-1] not in node:
-            raise ParameterError([f"{'.'.join(parts)}: unknown key"])
-        node[parts[-1]] = value
-    if isinstance(params, RobotParams):
-        return robot_params_from_dict(data, "overrides")
-    if isinstance(params, Gains):
-        return gains_from_dict(data, "overrides")
-    problems: list[str] = []
-    result = _build(type(params), data, "", problems)
-    if problems:
-        raise ParameterError(problems, "overrides")
-    return result
+register_validator(Gains, gains_from_dict)

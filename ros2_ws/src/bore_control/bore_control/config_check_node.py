@@ -65,7 +65,7 @@ class ConfigCheckNode(Node):
             "robot_file",
             str(config.robot_file()),  # $BORE_ROBOT_CONFIG if set: the file every node loads
             ParameterDescriptor(
-                description="Path of the robot and soil parameter file (robot.yaml; default "
+                description="Path of the robot parameter file (robot.yaml; default "
                 f"${config.ROBOT_ENV} or the packaged one)",
                 read_only=True,
             ),

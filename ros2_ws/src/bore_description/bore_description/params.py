@@ -1,8 +1,9 @@
 """The robot's description: geometry, masses, transmissions, limits (and, for now, the soil it
-drills), as ``robot.yaml`` in this package and the validated :class:`RobotParams`.
+drills is bore_sim's), as ``robot.yaml`` in this package and the validated :class:`RobotParams`.
 
 The single source of truth of every robot number, read by the controllers (bore_control), the
-plant and simulator (bore_sim) and the URDF generator (:mod:`bore_description.urdf`). Each section
+plant and simulator (bore_sim) and the URDF generator (:mod:`bore_description.urdf`). The soil and
+the plant's model parameters are bore_sim's (``bore_sim/config/plant.yaml``). Each section
 maps onto a frozen dataclass whose fields carry their valid range; loading rejects unknown keys,
 missing keys, wrong types and out-of-range values with a :class:`ParameterError` that names every
 bad entry, its value and the valid range. Pure Python (PyYAML only), no rclpy import.
@@ -27,8 +28,6 @@ ROBOT_FILE = CONFIG_DIR / "robot.yaml"
 # Environment variable that selects the file loaded when no path is given: one setting reaches
 # every node process (they inherit the environment) and the in-process code alike.
 ROBOT_ENV = "BORE_ROBOT_CONFIG"
-# Sections of robot.yaml a soil file may override.
-SOIL_SECTIONS = ("soil", "drilling")
 
 
 def robot_file() -> Path:
@@ -78,7 +77,7 @@ def _in_range(value: float, meta: Mapping[str, Any]) -> bool:
     return lo_ok and hi_ok
 
 
-# --------------------------------------------------------------------------- robot and soil
+# --------------------------------------------------------------------------- the robot
 
 
 @dataclass(frozen=True)
@@ -131,53 +130,16 @@ class Transmission:
 
 
 @dataclass(frozen=True)
-class Soil:
-    youngs_modulus_composite: float = positive(1e12)
-    youngs_modulus_composite_soft: float = positive(1e12)
-    restitution: float = within(0.0, 1.0)
-    impact_velocity_floor: float = positive(1.0)
-    friction_coefficient: float = within(0.0, 2.0)
-    friction_stiffness: float = positive(1e9)
-    friction_damping: float = nonneg(1e7)
-    radial_clearance: float = positive(0.1)
-    body_friction_coefficient: float = within(0.0, 2.0)
+class Drill:
+    """The drill's operating point: the bit's nominal speed and its entering angle."""
 
-
-@dataclass(frozen=True)
-class Drilling:
-    feed_force: float = positive(1e5)
-    entering_angle: float = field(metadata=_range(0.0, math.pi / 2, lo_open=True))
-    paper_feed_rate: float = positive(1.0)
-    reference_feed_rate: float = positive(1.0)
     drilling_speed: float = positive(1e3)
-    lateral_disturbance_ratio: float = within(0.0, 1.0)
-    moment_regularisation_speed: float = positive(1e3)
-
-
-@dataclass(frozen=True)
-class WorldParams:
-    """Numerical bounds of the simulator's explicit contact forces."""
-
-    damping_stability_ratio: float = field(metadata=_range(0.0, 2.0, lo_open=True, hi_open=True))
-
-
-@dataclass(frozen=True)
-class ModelParams:
-    """Compliances of the dynamics models that the paper leaves out (ideal joints and supports)."""
-
-    prismatic_servo_stiffness: float = within(1e3, 1e10)  # N/m
-    prismatic_servo_damping: float = within(0.0, 1e6)  # N s/m
-    revolute_servo_stiffness: float = within(1.0, 1e8)  # N m/rad
-    revolute_servo_damping: float = within(0.0, 1e4)  # N m s/rad
-    connection_stiffness: float = within(1e3, 1e10)  # N/m per connecting frame
-    connection_damping: float = within(0.0, 1e6)  # N s/m
-    connection_rotational_stiffness: float = within(1.0, 1e8)  # N m/rad
-    connection_rotational_damping: float = within(0.0, 1e4)  # N m s/rad
+    entering_angle: float = field(metadata=_range(0.0, math.pi / 2, lo_open=True))
 
 
 @dataclass(frozen=True)
 class RobotParams:
-    """All robot and soil parameters (robot.yaml)."""
+    """All robot parameters (robot.yaml)."""
 
     geometry: Geometry
     ehm: ExcavationHead
@@ -186,10 +148,7 @@ class RobotParams:
     bpm: Propulsion
     bam: Anchor
     transmission: Transmission
-    soil: Soil
-    drilling: Drilling
-    model: ModelParams
-    world: WorldParams
+    drilling: Drill
     gravity: float = nonneg(100.0)
 
     def anchor(self, module: str) -> Anchor:
@@ -272,23 +231,11 @@ def _cross_checks_robot(p: RobotParams, problems: list[str]) -> None:
                 f"{name}.stroke_min = {sec.stroke_min!r}: must be below "
                 f"{name}.stroke_max = {sec.stroke_max!r}"
             )
-    clearance = 0.5 * (p.geometry.drill_diameter - p.geometry.module_diameter)
     if p.geometry.drill_diameter <= p.geometry.module_diameter:
         problems.append(
             f"geometry.drill_diameter = {p.geometry.drill_diameter!r}: must exceed "
             f"geometry.module_diameter = {p.geometry.module_diameter!r}"
         )
-    elif abs(clearance - p.soil.radial_clearance) > 1e-9:
-        problems.append(
-            f"soil.radial_clearance = {p.soil.radial_clearance!r}: must equal (drill_diameter - "
-            f"module_diameter)/2 = {clearance:g}"
-        )
-    for name in ("fam", "bam"):
-        if getattr(p, name).stroke_max <= p.soil.radial_clearance:
-            problems.append(
-                f"{name}.stroke_max = {getattr(p, name).stroke_max!r}: pads must reach the wall, valid "
-                f"range ({p.soil.radial_clearance:g}, 0.025]"
-            )
 
 
 class _Yaml12FloatLoader(yaml.SafeLoader):
@@ -343,57 +290,40 @@ def load_robot_params(path: str | Path | None = None) -> RobotParams:
     return robot_params_from_dict(_read_yaml(path), str(path))
 
 
-def soil_overlay_from_dict(data: Any, source: str = "") -> dict[str, dict[str, float]]:
-    """Validate the content of a soil file: a ``soil:`` mapping (and optionally ``drilling:``) whose
-    keys override robot.yaml's sections of the same name. Every key is optional; each given one is
-    checked against its field's type and range (cross checks need the whole robot: see
-    :func:`apply_soil_overlay`)."""
+# Validators of every parameter dataclass with cross checks, by type: with_overrides re-validates
+# through them. Each owning module registers its own (the gains and the plant register theirs).
+VALIDATORS: dict[type, Any] = {}
+
+
+def register_validator(cls: type, from_dict: Any) -> None:
+    """``from_dict(data, source)`` validates a dict of ``cls`` (see :func:`with_overrides`)."""
+    VALIDATORS[cls] = from_dict
+
+
+register_validator(RobotParams, robot_params_from_dict)
+
+
+def with_overrides(params: Any, **changes: Any) -> Any:
+    """Return a copy of a parameter dataclass with ``changes``, re-validated.
+
+    Nested sections are addressed with double underscores: ``transmission__drill_max_torque=30``.
+    """
+    data = dataclasses.asdict(params)
+    for key, value in changes.items():
+        node = data
+        parts = key.split("__")
+        for part in parts[:-1]:
+            if part not in node or not isinstance(node[part], dict):
+                raise ParameterError([f"{'.'.join(parts)}: unknown key"])
+            node = node[part]
+        if parts[-1] not in node:
+            raise ParameterError([f"{'.'.join(parts)}: unknown key"])
+        node[parts[-1]] = value
+    validate = VALIDATORS.get(type(params))
+    if validate is not None:
+        return validate(data, "overrides")
     problems: list[str] = []
-    sections = {"soil": Soil, "drilling": Drilling}
-    overlay: dict[str, dict[str, float]] = {}
-    if not isinstance(data, Mapping):
-        shown = "an empty file" if data is None else f"{type(data).__name__} {data!r}"
-        raise ParameterError(
-            [f"<root>: expected a mapping with a soil: section (and optionally drilling:), got {shown}"],
-            source,
-        )
-    for key in data:
-        if key not in sections:
-            problems.append(f"{key}: unknown section (valid sections: {', '.join(SOIL_SECTIONS)})")
-    if "soil" not in data:
-        problems.append("soil: missing (a soil file overrides robot.yaml's soil: section)")
-    for name, cls in sections.items():
-        if name not in data:
-            continue
-        raw_section = data[name]
-        if not isinstance(raw_section, Mapping):
-            problems.append(f"{name} = {raw_section!r}: expected a mapping of {cls.__name__} keys")
-            continue
-        fields = {f.name: f for f in dataclasses.fields(cls)}
-        values: dict[str, float] = {}
-        for key, raw in raw_section.items():
-            if key not in fields:
-                problems.append(f"{name}.{key}: unknown key (valid keys: {', '.join(fields)})")
-                continue
-            value = _check_value(fields[key], raw, f"{name}.{key}", problems)
-            if value is not None:
-                values[key] = value
-        overlay[name] = values
+    result = _build(type(params), data, "", problems)
     if problems:
-        raise ParameterError(problems, source)
-    return overlay
-
-
-def load_soil_overlay(path: str | Path) -> dict[str, dict[str, float]]:
-    """Load and validate a soil file (see :func:`soil_overlay_from_dict`)."""
-    return soil_overlay_from_dict(_read_yaml(Path(path)), str(path))
-
-
-def apply_soil_overlay(robot_data: Mapping[str, Any], overlay: Mapping[str, Mapping[str, Any]]) -> dict:
-    """A copy of robot.yaml's content with the soil file's values in place (validate it with
-    :func:`robot_params_from_dict`)."""
-    merged = {key: dict(value) if isinstance(value, Mapping) else value for key, value in robot_data.items()}
-    for section, values in overlay.items():
-        base = merged.get(section)
-        merged[section] = {**(base if isinstance(base, Mapping) else {}), **values}
-    return merged
+        raise ParameterError(problems, "overrides")
+    return result

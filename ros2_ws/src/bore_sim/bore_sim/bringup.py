@@ -10,8 +10,9 @@ connected, starts the gait, runs the mission until DONE and writes into the outp
   also printed as a table;
 - ``module_positions.png``, ``anchors.png``, ``propulsion.png``: the paper's Unity figures;
 - ``logs/``: stdout and stderr of every node process;
-- ``config/``: the effective ``robot.yaml`` (``--soil-config`` merged in) and ``gains.yaml`` every
-  node of the run loaded (``--robot-config``, ``--gains-config``; :mod:`bore_sim.mission.config_files`).
+- ``config/``: the effective ``robot.yaml``, ``gains.yaml`` and ``plant.yaml`` (``--soil-config``
+  merged in) every node of the run loaded (``--robot-config``, ``--gains-config``, ``--plant-config``;
+  :mod:`bore_sim.mission.config_files`).
 
 Start order (what makes two lockstep runs identical): the simulator and the gait first; once the
 gait listens to the module states and /gait/start answers, the gait is started (ENGAGING, no
@@ -108,9 +109,12 @@ class MissionConfig:
         """Problems with the values (names the option, the value and the valid range)."""
         from bore_control.config import load_gains, load_robot_params
 
+        from bore_sim.plant import load_plant_params
+
         problems = []
         try:
             robot, gains = load_robot_params(), load_gains()
+            load_plant_params(robot=robot)
         except ValueError as exc:  # ParameterError
             return [str(exc)]
         if self.clock_mode not in ("lockstep", "realtime"):
@@ -191,20 +195,23 @@ class MissionConfig:
         """Every figure of the mission, the files' values filled in."""
         from bore_control.config import load_gains, load_robot_params
 
+        from bore_sim.plant import load_plant_params
+
         robot, gains = load_robot_params(), load_gains()
+        plant = load_plant_params(robot=robot)
         return {
             "cycles": self.cycles if self.cycles is not None else gains.gait.cycles,
             "anchoring_force_n": self.anchoring_force
             if self.anchoring_force is not None
             else gains.gait.anchoring_force,
-            "feed_force_n": robot.drilling.feed_force,
+            "feed_force_n": plant.drilling.feed_force,
             "feed_rate_m_s": self.feed_rate if self.feed_rate is not None else gains.gait.mission_feed_rate,
             "youngs_modulus_pa": self.youngs_modulus
             if self.youngs_modulus is not None
-            else robot.soil.youngs_modulus_composite,
+            else plant.soil.youngs_modulus_composite,
             "friction_coefficient": self.friction
             if self.friction is not None
-            else robot.soil.friction_coefficient,
+            else plant.soil.friction_coefficient,
             "holding_force_n": gains.gait.holding_force,
             "control_rate_hz": self.control_rate if self.control_rate is not None else gains.control_rate,
             "physics_rate_hz": self.physics_rate,
@@ -1171,7 +1178,7 @@ def parser() -> argparse.ArgumentParser:
         "--robot-config",
         type=Path,
         metavar="FILE",
-        help="robot and soil parameter file instead of the packaged robot.yaml (default $BORE_ROBOT_CONFIG)",
+        help="robot parameter file instead of the packaged robot.yaml (default $BORE_ROBOT_CONFIG)",
     )
     p.add_argument(
         "--gains-config",
@@ -1180,10 +1187,16 @@ def parser() -> argparse.ArgumentParser:
         help="gains and gait parameter file instead of the packaged gains.yaml (default $BORE_GAINS_CONFIG)",
     )
     p.add_argument(
+        "--plant-config",
+        type=Path,
+        metavar="FILE",
+        help="soil and plant parameter file instead of bore_sim's plant.yaml (default $BORE_PLANT_CONFIG)",
+    )
+    p.add_argument(
         "--soil-config",
         type=Path,
         metavar="FILE",
-        help="soil file: a soil: mapping (and optionally drilling:) overriding those sections of robot.yaml",
+        help="soil file: a soil: mapping (and optionally drilling:) overriding those sections of plant.yaml",
     )
     return p
 
@@ -1253,7 +1266,9 @@ def main(argv: list[str] | None = None) -> int:
     from bore_sim.mission.config_files import CONFIG_SUBDIR, prepare_config
 
     fresh = [d for d in (out, out / CONFIG_SUBDIR) if not d.exists()]  # removed again on a refusal
-    env, problems = prepare_config(args.robot_config, args.gains_config, args.soil_config, out)
+    env, problems = prepare_config(
+        args.robot_config, args.gains_config, args.soil_config, out, args.plant_config
+    )
     if problems:
         print("bringup: refusing to start, bad configuration:\n  " + "\n  ".join(problems), file=sys.stderr)
         return EXIT_BAD_PARAMETERS

@@ -5,7 +5,7 @@
 
 Each run prints a short summary and writes DIR/<module>.csv (time series, units in the header)
 and DIR/<module>.png (laid out like the paper's figure). Every robot and controller number comes
-from robot.yaml and gains.yaml; the control laws are bore_control's (AnchorControl,
+from robot.yaml, plant.yaml and gains.yaml; the control laws are bore_control's (AnchorControl,
 PropulsionControl, DrillControl, on its PID). Joints are velocity-driven: the control law's
 joint velocity goes to a stiff velocity servo (``dynamics.actuator``) whose force F_m enters the
 model. Physics at ``PHYSICS_RATE`` with the linearly implicit integrator, control at the gains'
@@ -52,6 +52,7 @@ from .dynamics.integrator import ImplicitEulerStepper, ModuleState
 from .dynamics.modules import build_anchor_model, build_excavation_model, build_propulsion_model
 from .dynamics.spatial import force_transform
 from .dynamics.tunnel_contact import TunnelWallContacts
+from .plant import PlantParams, load_plant_params
 
 PHYSICS_RATE = 1000.0  # Hz, as the simulator's (DESIGN: 1 kHz physics, 100 Hz control)
 NOISE_POWER = 1e-10  # paper: band-limited white noise "limit" 1e-10
@@ -128,12 +129,14 @@ def simulate_am(
     noise_power: float = NOISE_POWER,
     seed: int = NOISE_SEED,
     module: str = "fam",
+    plant: PlantParams | None = None,
 ) -> SimResult:
     """Engage / release / engage of an anchoring module on two soils, force PID of the paper."""
+    plant = plant if plant is not None else load_plant_params(robot=robot)
     dt, substeps = _rates(gains, physics_rate)
     model = build_anchor_model(robot, module)
-    soils = (robot.soil.youngs_modulus_composite, robot.soil.youngs_modulus_composite_soft)
-    contacts = [PadContact.from_params(robot, youngs_modulus=e) for e in soils]
+    soils = (plant.soil.youngs_modulus_composite, plant.soil.youngs_modulus_composite_soft)
+    contacts = [PadContact.from_params(robot, youngs_modulus=e, plant=plant) for e in soils]
     tunnel = TunnelWallContacts(
         model,
         contacts,
@@ -141,13 +144,13 @@ def simulate_am(
         wall_radius=0.5 * robot.geometry.drill_diameter,
         module_radius=0.5 * robot.geometry.module_diameter,
     )
-    servo = VelocityServo(model, robot.transmission.anchor_max_force, robot.model)
+    servo = VelocityServo(model, robot.transmission.anchor_max_force, plant.model)
     control = AnchorControl(robot, gains, module)
     stepper = ImplicitEulerStepper(model)
     state = ModuleState.at_rest(model)
     servo.reset(state.q)
     noise = BandLimitedNoise(noise_power, NOISE_SAMPLE_TIME, model.nj, seed)
-    support = ConnectionSupport(model, ["O0", "O4"], robot.model)
+    support = ConnectionSupport(model, ["O0", "O4"], plant.model)
     support.reset(state.position, state.rotation, state.q)
     com0 = model.com_world(state.position, state.quat, state.q)
     steps = int(round(duration / dt))
@@ -250,11 +253,13 @@ def simulate_pm(
     noise_power: float = NOISE_POWER,
     seed: int = NOISE_SEED,
     module: str = "bpm",
+    plant: PlantParams | None = None,
 ) -> SimResult:
     """Elongate / contract a propulsion module held at O0, position PID of the paper, noise."""
+    plant = plant if plant is not None else load_plant_params(robot=robot)
     dt, substeps = _rates(gains, physics_rate)
     model = build_propulsion_model(robot, module)
-    servo = VelocityServo(model, robot.transmission.propulsion_max_force, robot.model)
+    servo = VelocityServo(model, robot.transmission.propulsion_max_force, plant.model)
     control = PropulsionControl(robot, gains, module)
     stepper = ImplicitEulerStepper(model, fixed_base=True)
     state = ModuleState.at_rest(model)
@@ -322,22 +327,29 @@ def simulate_pm(
 # ---------------------------------------------------------------------------------------------- EHM
 
 
-def _drilling_load(drilling: DrillingModel, robot: RobotParams, speed: float) -> tuple[float, float, float]:
+def _drilling_load(
+    drilling: DrillingModel, robot: RobotParams, plant: PlantParams, speed: float
+) -> tuple[float, float, float]:
     """Feed rate, feed force and cutting moment of the EHM scenario at drill speed ``speed``."""
     engagement = min(max(speed / robot.drilling.drilling_speed, 0.0), 1.0)
-    feed_rate = robot.drilling.paper_feed_rate * engagement**2
+    feed_rate = plant.drilling.paper_feed_rate * engagement**2
     return feed_rate, drilling.feed_force(feed_rate, speed), drilling.cutting_moment(feed_rate, speed)
 
 
 def simulate_ehm(
-    robot: RobotParams, gains: Gains, duration: float = EHM_DURATION, physics_rate: float = PHYSICS_RATE
+    robot: RobotParams,
+    gains: Gains,
+    duration: float = EHM_DURATION,
+    physics_rate: float = PHYSICS_RATE,
+    plant: PlantParams | None = None,
 ) -> SimResult:
     """Drill spin-up through the first-order command lag; drilling force and moment while turning."""
+    plant = plant if plant is not None else load_plant_params(robot=robot)
     dt, substeps = _rates(gains, physics_rate)
     model = build_excavation_model(robot)
-    servo = VelocityServo(model, robot.transmission.drill_max_torque, robot.model)
+    servo = VelocityServo(model, robot.transmission.drill_max_torque, plant.model)
     control = DrillControl(robot, gains)
-    drilling = DrillingModel.from_params(robot)
+    drilling = DrillingModel.from_params(robot, plant=plant)
     stepper = ImplicitEulerStepper(model, fixed_base=True)
     state = ModuleState.at_rest(model)
     servo.reset(state.q)
@@ -360,10 +372,10 @@ def simulate_ehm(
         if k % substeps == 0:
             drill_on = EHM_DRILL_ON[0] <= t < EHM_DRILL_ON[1]
             command = np.array([control.update(drill_on, speed, dt * substeps)])
-        feed_rate, feed_force, moment = _drilling_load(drilling, robot, speed)
+        feed_rate, feed_force, moment = _drilling_load(drilling, robot, plant, speed)
         # The moment depends on the speed (above the reference speed it falls as 1/n, a negative
         # damping stronger than the drill's inertia tolerates explicitly): take dM/dw implicitly.
-        moment_slope = (_drilling_load(drilling, robot, speed + 1e-6)[2] - moment) / 1e-6
+        moment_slope = (_drilling_load(drilling, robot, plant, speed + 1e-6)[2] - moment) / 1e-6
         # The face pushes the bit back along -x and resists its rotation (paper: [M 0 0 -F 0 0]).
         load = np.array([-math.copysign(moment, speed), 0.0, 0.0, -feed_force, 0.0, 0.0])
         tau = model.wrench_force("O3", load, terms)
@@ -477,11 +489,18 @@ def plot(result: SimResult, path: Path) -> None:
 SIMULATIONS = {"am": simulate_am, "pm": simulate_pm, "ehm": simulate_ehm}
 
 
-def run(module: str, out: Path, robot: RobotParams | None = None, gains: Gains | None = None) -> SimResult:
+def run(
+    module: str,
+    out: Path,
+    robot: RobotParams | None = None,
+    gains: Gains | None = None,
+    plant: PlantParams | None = None,
+) -> SimResult:
     robot = robot if robot is not None else load_robot_params()
     gains = gains if gains is not None else load_gains()
+    plant = plant if plant is not None else load_plant_params(robot=robot)
     out.mkdir(parents=True, exist_ok=True)
-    result = SIMULATIONS[module](robot, gains)
+    result = SIMULATIONS[module](robot, gains, plant=plant)
     write_csv(result, out / f"{module}.csv")
     plot(result, out / f"{module}.png")
     return result
@@ -497,12 +516,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--gains", type=Path, default=None, help="gains.yaml to use (default: the packaged one)"
     )
+    parser.add_argument(
+        "--plant", type=Path, default=None, help="plant.yaml to use (default: the packaged one)"
+    )
     args = parser.parse_args(argv)
     try:
         robot = load_robot_params(args.robot)
         gains = load_gains(args.gains)
+        plant = load_plant_params(args.plant, robot)
         start = time.perf_counter()
-        result = run(args.module, args.out, robot, gains)
+        result = run(args.module, args.out, robot, gains, plant)
         wall = time.perf_counter() - start
     except (ValueError, RuntimeError) as exc:
         print(f"module_sim: {exc}", file=sys.stderr)

@@ -83,6 +83,7 @@ from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import Marker, MarkerArray
 
 from bore_sim.lockstep_barrier import COMPLETE, LOST_ONLY, LockstepBarrier
+from bore_sim.plant import load_plant_params
 from bore_sim.robot_tf import TUNNEL_FRAME, RobotTf
 from bore_sim.world import MODULE_JOINTS, MODULES, BoreWorld, check_command, joint_speed_limits
 
@@ -130,6 +131,9 @@ class SimulatorNode(Node):
             self, "fault_seed", 0, "seed of the dropped-message choice", {"lo": 0, "hi": 2**31 - 1}
         )
         robot_file = declare(self, "robot_file", "", "robot parameter file (empty: the packaged robot.yaml)")
+        plant_file = declare(
+            self, "plant_file", "", "soil and plant parameter file (empty: $BORE_PLANT_CONFIG or plant.yaml)"
+        )
         youngs = declare(self, "youngs_modulus", 0.0, "soil E*, Pa (0: from the file)", _rng(0.0, 1e12))
         friction = declare(
             self, "friction_coefficient", -1.0, "pad friction mu (<0: from the file)", _rng(-1.0, 2.0)
@@ -171,10 +175,12 @@ class SimulatorNode(Node):
             _rng(0.0, 3600.0),
         )
         robot = load_robot_params(robot_file) if robot_file else load_robot_params()
+        plant = load_plant_params(plant_file or None, robot)
         if friction >= 0.0:
-            robot = with_overrides(robot, soil__friction_coefficient=float(friction))
+            plant = with_overrides(plant, soil__friction_coefficient=float(friction))
         self.world = BoreWorld(
             robot,
+            plant,
             physics_rate=physics_rate,
             control_rate=control_rate,
             youngs_modulus=youngs if youngs > 0.0 else None,

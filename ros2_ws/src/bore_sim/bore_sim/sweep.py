@@ -10,8 +10,8 @@ whole ROS graph through ``bringup`` on a ROS domain of its own.
 Layout of DIR:
 
 - ``points/<key>/``: one folder per point, ``<key>`` a hash of its effective configuration.
-  ``point.json`` (swept values), ``config/robot.yaml`` and ``config/gains.yaml`` (the effective
-  files), then ``summary.json`` when the point ran, or ``error.json`` when it raised or timed out;
+  ``point.json`` (swept values), ``config/robot.yaml``, ``gains.yaml`` and ``plant.yaml`` (the
+  effective files), then ``summary.json`` when the point ran, or ``error.json`` when it raised or timed out;
   ``bag/`` with ``--bags`` (graph mode).
 - ``results.csv`` (and ``results.parquet`` when pyarrow imports): one row per finished point of
   the study, rebuilt from the point folders after every sweep, so a row is never written twice.
@@ -90,7 +90,11 @@ def write_point_inputs(folder: Path, point: Point, key: str, study: Study, mode:
     (folder / "config").mkdir(parents=True, exist_ok=True)
     _write_atomic(
         folder / "config" / "robot.yaml",
-        _yaml_text(f"Effective robot and soil parameters of sweep point {key}", point.robot),
+        _yaml_text(f"Effective robot parameters of sweep point {key}", point.robot),
+    )
+    _write_atomic(
+        folder / "config" / "plant.yaml",
+        _yaml_text(f"Effective soil and plant parameters of sweep point {key}", point.plant),
     )
     _write_atomic(
         folder / "config" / "gains.yaml", _yaml_text(f"Effective gains of sweep point {key}", point.gains)
@@ -173,10 +177,12 @@ def _run_inprocess(spec: dict[str, Any]) -> dict[str, Any]:
     from bore_sim.mission.inprocess import run_mission
     from bore_sim.mission.record import STATE_NAMES
     from bore_sim.mission.summary import compute_summary
+    from bore_sim.plant import plant_params_from_dict
 
     robot = config.robot_params_from_dict(spec["robot"], "sweep point robot.yaml")
     gains = config.gains_from_dict(spec["gains"], "sweep point gains.yaml")
-    res = run_mission(max_sim_time=spec["max_sim_time"], robot=robot, gains=gains)
+    plant = plant_params_from_dict(spec["plant"], "sweep point plant.yaml", robot)
+    res = run_mission(max_sim_time=spec["max_sim_time"], robot=robot, gains=gains, plant=plant)
     summary = compute_summary(
         res.record, holding_force=gains.gait.holding_force, cycles_target=gains.gait.cycles
     )
@@ -229,6 +235,7 @@ def _run_graph(spec: dict[str, Any]) -> dict[str, Any]:
     try:
         (tmp / "robot.yaml").write_text(yaml.safe_dump(spec["robot"], sort_keys=False))
         (tmp / "gains.yaml").write_text(yaml.safe_dump(spec["gains"], sort_keys=False))
+        (tmp / "plant.yaml").write_text(yaml.safe_dump(spec["plant"], sort_keys=False))
         run = tmp / "run"
         timeout = spec.get("timeout")
         with _domain(*spec["domains"]) as domain:
@@ -247,6 +254,8 @@ def _run_graph(spec: dict[str, Any]) -> dict[str, Any]:
                 str(tmp / "robot.yaml"),
                 "--gains-config",
                 str(tmp / "gains.yaml"),
+                "--plant-config",
+                str(tmp / "plant.yaml"),
                 "--out",
                 str(run),
             ]
@@ -636,6 +645,7 @@ def _run_points(
                 "mode": mode,
                 "robot": point.robot,
                 "gains": point.gains,
+                "plant": point.plant,
                 "cycles": study.cycles,
                 "max_sim_time": study.max_sim_time,
                 "timeout": point_timeout,
@@ -726,7 +736,7 @@ def parser() -> argparse.ArgumentParser:
         description="Run a parameter study (grid or Latin hypercube) of missions on Dask; write "
         "DIR/results.csv, one folder per point and the figures.",
         epilog=f"Dotted keys: the section decides the file ({valid_sections()}); "
-        "a robot. or gains. prefix is accepted.",
+        "a robot., gains. or plant. prefix is accepted.",
     )
     p.add_argument("study", type=Path, help="study YAML file (cycles, grid or random, plots)")
     p.add_argument(
@@ -752,6 +762,9 @@ def parser() -> argparse.ArgumentParser:
         "--gains-config", type=Path, help="base gains file (default $BORE_GAINS_CONFIG or packaged)"
     )
     p.add_argument(
+        "--plant-config", type=Path, help="base plant file (default $BORE_PLANT_CONFIG or packaged)"
+    )
+    p.add_argument(
         "--domain-ids",
         type=_domain_range,
         default=DEFAULT_DOMAINS,
@@ -775,7 +788,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.out.exists() and not args.out.is_dir():
         problems.append(f"--out {args.out}: exists and is not a folder")
     try:
-        study = load_study(args.study, args.robot_config, args.gains_config)
+        study = load_study(args.study, args.robot_config, args.gains_config, args.plant_config)
     except StudyError as exc:
         problems.extend(exc.problems)
         study = None

@@ -2,7 +2,8 @@
 
 Pure core of the simulator (PyBullet DIRECT, numpy; no rclpy). Frames: tunnel frame = world,
 REP 103, x along the tunnel axis toward the face, z up, gravity -z, origin on the tunnel axis at
-the BAM base's start position. Every number comes from robot.yaml; the caller gives the initial
+the BAM base's start position. Every number comes from robot.yaml (bore_description) and
+plant.yaml (:mod:`bore_sim.plant`: soil, cutting law, damping bound); the caller gives the initial
 pad force (the gait's anchoring force), so the plant reads no controller parameter.
 
 What is modelled, per physics substep (all forces explicit, ``applyExternalForce``):
@@ -75,6 +76,7 @@ from bore_sim.dynamics.contact_kernels import (
     normal_force_point,
 )
 from bore_sim.dynamics.drilling import DrillingModel, cutting_load_point
+from bore_sim.plant import PlantParams, load_plant_params
 
 MODULES: tuple[str, ...] = ("ehm", "dpm", "fam", "bpm", "bam")
 MODULE_JOINTS: dict[str, tuple[str, ...]] = {
@@ -579,6 +581,7 @@ class BoreWorld:
     def __init__(
         self,
         robot: RobotParams,
+        plant: PlantParams | None = None,
         *,
         physics_rate: float = 1000.0,
         control_rate: float = 100.0,
@@ -601,23 +604,25 @@ class BoreWorld:
                 f"physics_rate / control_rate = {ratio!r}: must be an integer number of substeps"
             )
         self.robot = robot
+        self.plant = plant if plant is not None else load_plant_params(robot=robot)
+        plant = self.plant
         self.physics_rate = float(physics_rate)
         self.control_rate = float(control_rate)
         self.substeps = substeps
         self.dt = 1.0 / self.physics_rate
         self.tick_dt = 1.0 / self.control_rate
         self.layout = RobotLayout.from_params(robot)
-        self.contact = PadContact.from_params(robot, youngs_modulus)
-        self.drilling = DrillingModel.for_soil(robot)
+        self.contact = PadContact.from_params(robot, youngs_modulus, plant)
+        self.drilling = DrillingModel.for_soil(robot, plant)
         self.face_stiffness = (
             self.contact.youngs_modulus * robot.geometry.drill_diameter
         )  # Sneddon flat punch
-        self.disturbance_ratio = robot.drilling.lateral_disturbance_ratio if disturbance else 0.0
+        self.disturbance_ratio = plant.drilling.lateral_disturbance_ratio if disturbance else 0.0
         m_anchor = min(
             robot.fam.body_mass + 2 * robot.fam.pad_mass, robot.bam.body_mass + 2 * robot.bam.pad_mass
         )
-        # The stability bound of an explicit damper, per contact point (see robot.yaml's world:).
-        self.damping_stability_bound = robot.world.damping_stability_ratio * m_anchor / (4.0 * self.dt)
+        # The stability bound of an explicit damper, per contact point (see plant.yaml's world:).
+        self.damping_stability_bound = plant.world.damping_stability_ratio * m_anchor / (4.0 * self.dt)
         self.contact_damping_limit = (
             self.damping_stability_bound if contact_damping_limit is None else float(contact_damping_limit)
         )
@@ -771,9 +776,9 @@ class BoreWorld:
         prm[_P_DISTURBANCE] = self.disturbance_ratio
         prm[_P_FORCE_PER_FEED] = self.drilling.force_per_feed
         prm[_P_MOMENT_PER_FORCE] = self.drilling.moment_per_force
-        prm[_P_REGULARISATION_SPEED] = self.robot.drilling.moment_regularisation_speed
+        prm[_P_REGULARISATION_SPEED] = self.plant.drilling.moment_regularisation_speed
         prm[_P_BIT_INERTIA] = self.robot.ehm.drill_mass * self.robot.ehm.drill_radius_of_gyration**2
-        prm[_P_BODY_MU] = self.robot.soil.body_friction_coefficient
+        prm[_P_BODY_MU] = self.plant.soil.body_friction_coefficient
         self._prm = prm
 
     def _damping_report(self, pad_force: float) -> list[str]:

@@ -8,16 +8,16 @@ to it, ``F_m = k (q_ref + offset - q) + b (qdot_cmd - qdot)``, limited to the ac
 there). On saturation the reference is pulled back so it does not wind up. The force's
 stiffness and damping go to the implicit integrator.
 
-Servo stiffness and damping come from robot.yaml's ``model`` section (the paper treats the
+Servo stiffness and damping come from plant.yaml's ``model`` section (the paper treats the
 joints as ideal velocity sources; the values there and why are commented in the file).
 """
 
 from __future__ import annotations
 
 import numpy as np
-from bore_description.params import ModelParams
 from numba import njit
 
+from ..plant import ModelParams
 from .model import ModuleModel
 
 
@@ -73,7 +73,7 @@ class VelocityServo:
     """Stiff velocity servos on every joint of a module model."""
 
     def __init__(self, model: ModuleModel, max_effort: np.ndarray, params: ModelParams) -> None:
-        """``params``: robot.yaml's ``model`` section (servo stiffness and damping)."""
+        """``params``: plant.yaml's ``model`` section (servo stiffness and damping)."""
         self.model = model
         prismatic = np.array([j.kind == "prismatic" for j in model.joints])
         self.stiffness = np.where(

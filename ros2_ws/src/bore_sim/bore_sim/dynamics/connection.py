@@ -3,16 +3,16 @@
 In the robot an anchoring module hangs between its propulsion modules, and the robot is held by
 its other anchor. For a module simulation the neighbours are a 6-dof spring-damper that holds
 each connecting frame (O0, O4) at its initial pose in the world; the wrench it applies is the
-paper's f0 / f4. Stiffness and damping come from robot.yaml's ``model`` section (the paper gives
+paper's f0 / f4. Stiffness and damping come from plant.yaml's ``model`` section (the paper gives
 no connection compliance; there they are those of a stiff mechanical joint).
 """
 
 from __future__ import annotations
 
 import numpy as np
-from bore_description.params import ModelParams
 from numba import njit
 
+from ..plant import ModelParams
 from .model import ModuleModel, Terms
 
 
@@ -57,7 +57,7 @@ def _on_base(
 
 class ConnectionSupport:
     def __init__(self, model: ModuleModel, frame_names: list[str], params: ModelParams) -> None:
-        """``params``: robot.yaml's ``model`` section (connection stiffness and damping)."""
+        """``params``: plant.yaml's ``model`` section (connection stiffness and damping)."""
         self.model = model
         self.stiffness = params.connection_stiffness
         self.damping = params.connection_damping

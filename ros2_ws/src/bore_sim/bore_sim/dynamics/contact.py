@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 from bore_description.params import RobotParams
 
+from ..plant import PlantParams, load_plant_params
 from .contact_kernels import friction_bank, impact_bank, normal_force_bank, normal_force_point
 
 
@@ -63,9 +64,12 @@ class PadContact:
         _check("friction_damping", self.friction_damping, self.friction_damping >= 0, "[0, inf)")
 
     @classmethod
-    def from_params(cls, params: RobotParams, youngs_modulus: float | None = None) -> PadContact:
-        """Contact of a pad with the soil of robot.yaml (``youngs_modulus`` overrides E*)."""
-        soil = params.soil
+    def from_params(
+        cls, params: RobotParams, youngs_modulus: float | None = None, plant: PlantParams | None = None
+    ) -> PadContact:
+        """Contact of a pad of the robot with the soil of plant.yaml (``plant``, default
+        :func:`~bore_sim.plant.load_plant_params`; ``youngs_modulus`` overrides E*)."""
+        soil = (plant if plant is not None else load_plant_params(robot=params)).soil
         return cls(
             length=params.geometry.pad_length,
             youngs_modulus=soil.youngs_modulus_composite if youngs_modulus is None else float(youngs_modulus),

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from bore_description.params import RobotParams
 from numba import njit
 
+from ..plant import PlantParams, load_plant_params
 from .contact import _check
 
 # Below this spindle speed (rad/s) the bit counts as not turning: f_n = v_f / n would diverge.
@@ -46,23 +47,28 @@ class DrillingModel:
         )
 
     @classmethod
-    def from_params(cls, params: RobotParams, feed_rate: float | None = None) -> DrillingModel:
+    def from_params(
+        cls, params: RobotParams, feed_rate: float | None = None, plant: PlantParams | None = None
+    ) -> DrillingModel:
         """k_c solved from F_f = drilling.feed_force at (feed_rate or paper_feed_rate, drilling_speed).
 
         The paper's EHM simulation uses the paper's feed; the simulated soil is
-        :meth:`for_soil`'s."""
-        drilling = params.drilling
-        reference_feed = drilling.paper_feed_rate if feed_rate is None else float(feed_rate)
+        :meth:`for_soil`'s. The drill's speed and entering angle are the robot's, the feed force
+        the plant file's (``plant``, default :func:`~bore_sim.plant.load_plant_params`)."""
+        drill = params.drilling
+        cutting = (plant if plant is not None else load_plant_params(robot=params)).drilling
+        reference_feed = cutting.paper_feed_rate if feed_rate is None else float(feed_rate)
         _check("feed_rate", reference_feed, reference_feed > 0, "(0, inf) m/s")
         diameter_mm = params.geometry.drill_diameter * 1e3
-        feed_per_rev = _feed_per_revolution(reference_feed, drilling.drilling_speed)
-        k_c = drilling.feed_force / (0.25 * diameter_mm * feed_per_rev * math.sin(drilling.entering_angle))
-        return cls(params.geometry.drill_diameter, drilling.entering_angle, k_c)
+        feed_per_rev = _feed_per_revolution(reference_feed, drill.drilling_speed)
+        k_c = cutting.feed_force / (0.25 * diameter_mm * feed_per_rev * math.sin(drill.entering_angle))
+        return cls(params.geometry.drill_diameter, drill.entering_angle, k_c)
 
     @classmethod
-    def for_soil(cls, params: RobotParams) -> DrillingModel:
+    def for_soil(cls, params: RobotParams, plant: PlantParams | None = None) -> DrillingModel:
         """The soil's model: k_c from F_f = drilling.feed_force at drilling.reference_feed_rate."""
-        return cls.from_params(params, params.drilling.reference_feed_rate)
+        plant = plant if plant is not None else load_plant_params(robot=params)
+        return cls.from_params(params, plant.drilling.reference_feed_rate, plant)
 
     @property
     def moment_per_force(self) -> float:

@@ -1,13 +1,14 @@
 """The configuration files of a run: validate them all, then record the effective ones in the run folder.
 
-``bringup --robot-config FILE --gains-config FILE --soil-config FILE`` hands its files to
+``bringup --robot-config FILE --gains-config FILE --plant-config FILE --soil-config FILE`` hands its files to
 :func:`prepare_config` before anything starts. Every file is checked and the problems of all of
 them are collected (a run with a bad gains file and a bad soil file names both), each line naming
 the file, the entry (dotted key path), its value and what is valid. Only when every file is good
-is ``<out>/config/robot.yaml`` (the soil file merged in) and ``<out>/config/gains.yaml`` written,
-and the environment variables returned that make every loader (:func:`bore_control.config.load_robot_params`,
-:func:`~bore_control.config.load_gains`, in this process and in every node process started
-later) read exactly those files: the run folder records the configuration the run used.
+are ``<out>/config/robot.yaml``, ``gains.yaml`` and ``plant.yaml`` (the soil file merged in)
+written, and the environment variables returned that make every loader
+(:func:`bore_description.params.load_robot_params`, :func:`bore_control.config.load_gains`,
+:func:`bore_sim.plant.load_plant_params`, in this process and in every node process started later)
+read exactly those files: the run folder records the configuration the run used.
 
 Pure Python (PyYAML): no rclpy, so a refusal costs no ROS start-up.
 """
@@ -20,6 +21,8 @@ from typing import Any
 
 import yaml
 from bore_control import config
+
+from bore_sim import plant as plant_config
 
 CONFIG_SUBDIR = "config"
 
@@ -56,35 +59,45 @@ def _validated(path: Path, data: Any, from_dict: Any, problems: list[str]) -> An
 
 
 def prepare_config(
-    robot: Path | None, gains: Path | None, soil: Path | None, out_dir: Path
+    robot: Path | None, gains: Path | None, soil: Path | None, out_dir: Path, plant: Path | None = None
 ) -> tuple[dict[str, str], list[str]]:
     """Validate the given files (None: the effective default, ``$BORE_ROBOT_CONFIG`` /
-    ``$BORE_GAINS_CONFIG`` or the packaged file; no soil file: robot.yaml's own soil).
+    ``$BORE_GAINS_CONFIG`` / ``$BORE_PLANT_CONFIG`` or the packaged file; no soil file: plant.yaml's
+    own soil).
 
     Returns ``(env, problems)``: with problems, ``env`` is empty and nothing is written; else
-    ``env`` maps :data:`bore_control.config.ROBOT_ENV` and ``GAINS_ENV`` to the files written into
-    ``out_dir/config/``.
+    ``env`` maps :data:`bore_description.params.ROBOT_ENV`, ``GAINS_ENV`` and
+    :data:`bore_sim.plant.PLANT_ENV` to the files written into ``out_dir/config/``.
     """
     problems: list[str] = []
     robot_path = Path(robot) if robot is not None else config.robot_file()
     gains_path = Path(gains) if gains is not None else config.gains_file()
+    plant_path = Path(plant) if plant is not None else plant_config.plant_file()
 
-    robot_data = _read(robot_path, problems)
-    robot_params = _validated(robot_path, robot_data, config.robot_params_from_dict, problems)
+    robot_params = _validated(
+        robot_path, _read(robot_path, problems), config.robot_params_from_dict, problems
+    )
     gains_params = _validated(gains_path, _read(gains_path, problems), config.gains_from_dict, problems)
-
+    plant_data = _read(plant_path, problems)
+    plant_params = _validated(plant_path, plant_data, plant_config.plant_params_from_dict, problems)
     if soil is not None:
         soil_path = Path(soil)
-        soil_data = _read(soil_path, problems)
-        overlay = _validated(soil_path, soil_data, config.soil_overlay_from_dict, problems)
-        # The cross checks (e.g. soil.radial_clearance against the geometry) need a good robot file;
-        # what fails only after the merge is the soil file's doing.
-        if overlay is not None and robot_params is not None:
-            merged = config.apply_soil_overlay(robot_data, overlay)
+        overlay = _validated(
+            soil_path, _read(soil_path, problems), plant_config.soil_overlay_from_dict, problems
+        )
+        if overlay is not None and plant_params is not None:
+            merged = plant_config.apply_soil_overlay(plant_data, overlay)
             try:
-                robot_params = config.robot_params_from_dict(merged, str(soil_path))
+                plant_params = plant_config.plant_params_from_dict(merged, str(soil_path))
             except config.ParameterError as exc:
-                problems.extend(f"{soil_path}: {p} (applied to {robot_path})" for p in exc.problems)
+                problems.extend(f"{soil_path}: {p} (applied to {plant_path})" for p in exc.problems)
+    if robot_params is not None and plant_params is not None:
+        # The plant's cross checks need the robot (the soil's clearance is the robot's geometry).
+        where = f"{soil} applied to {plant_path}" if soil is not None else str(plant_path)
+        problems.extend(
+            f"{where}: {p} (with {robot_path})"
+            for p in plant_config.plant_problems(plant_params, robot_params)
+        )
 
     if robot_params is not None and gains_params is not None and not problems:
         # Each file is good alone; what the two together make impossible (time limits at the speeds).
@@ -92,15 +105,21 @@ def prepare_config(
             f"{gains_path}: {p} (with {robot_path})"
             for p in config.mission_problems(robot_params, gains_params)
         )
-    if problems or robot_params is None or gains_params is None:
+    if problems or robot_params is None or gains_params is None or plant_params is None:
         return {}, problems
 
     config_dir = Path(out_dir) / CONFIG_SUBDIR
     config_dir.mkdir(parents=True, exist_ok=True)
     robot_out, gains_out = config_dir / "robot.yaml", config_dir / "gains.yaml"
-    robot_header = [f"Effective robot and soil parameters of this run, from {robot_path.resolve()}"]
-    if soil is not None:
-        robot_header.append(f"with the soil file {Path(soil).resolve()} applied")
-    _dump(robot_out, robot_header, robot_params)
+    plant_out = config_dir / "plant.yaml"
+    _dump(robot_out, [f"Effective robot parameters of this run, from {robot_path.resolve()}"], robot_params)
     _dump(gains_out, [f"Effective gains of this run, from {gains_path.resolve()}"], gains_params)
-    return {config.ROBOT_ENV: str(robot_out.resolve()), config.GAINS_ENV: str(gains_out.resolve())}, []
+    plant_header = [f"Effective soil and plant parameters of this run, from {plant_path.resolve()}"]
+    if soil is not None:
+        plant_header.append(f"with the soil file {Path(soil).resolve()} applied")
+    _dump(plant_out, plant_header, plant_params)
+    return {
+        config.ROBOT_ENV: str(robot_out.resolve()),
+        config.GAINS_ENV: str(gains_out.resolve()),
+        plant_config.PLANT_ENV: str(plant_out.resolve()),
+    }, []

@@ -31,6 +31,8 @@ from bore_sim.mission.record import MissionRecord, RecordBuilder
 if TYPE_CHECKING:
     from bore_control.config import Gains, RobotParams
 
+    from bore_sim.plant import PlantParams
+
 STATE_DONE = 7
 
 
@@ -85,16 +87,19 @@ def build(
     physics_rate: float | None = None,
     robot: RobotParams | None = None,
     gains: Gains | None = None,
+    plant: PlantParams | None = None,
 ) -> tuple[Any, Any, Any, dict[str, Any], float]:
     """World, gait, parameters and controllers, configured like bringup configures the nodes.
 
-    ``robot``/``gains``: validated parameters that stand in for the files (``load_robot_params()``/
-    ``load_gains()``), e.g. a sweep point's; the named overrides apply on top of them.
+    ``robot``/``gains``/``plant``: validated parameters that stand in for the files
+    (``load_robot_params()``/``load_gains()``/``load_plant_params()``), e.g. a sweep point's; the
+    named overrides apply on top of them.
     """
     from bore_control.config import load_gains, load_robot_params, with_overrides
     from bore_control.gait import MODULES, GaitStateMachine
     from bore_control.module_controller import make_module_controller
 
+    from bore_sim.plant import load_plant_params
     from bore_sim.world import BoreWorld
 
     robot = robot if robot is not None else load_robot_params()
@@ -111,8 +116,9 @@ def build(
         g["control_rate"] = float(control_rate)
     if g:
         gains = with_overrides(gains, **g)
+    plant = plant if plant is not None else load_plant_params(robot=robot)
     if friction is not None:
-        robot = with_overrides(robot, soil__friction_coefficient=float(friction))
+        plant = with_overrides(plant, soil__friction_coefficient=float(friction))
     rate = gains.control_rate
     # The simulator node starts its pads at the files' anchoring force (its own parameters aside):
     # the initial pad travel does not follow the gait overrides.
@@ -121,7 +127,7 @@ def build(
         kwargs["physics_rate"] = float(physics_rate)
     if youngs_modulus is not None:
         kwargs["youngs_modulus"] = float(youngs_modulus)
-    world = BoreWorld(robot, **kwargs)
+    world = BoreWorld(robot, plant, **kwargs)
     gait = GaitStateMachine(robot, gains)
     force = gains.gait.anchoring_force
     controllers = {m: make_module_controller(m, robot, gains, 1.0 / rate, force) for m in MODULES}
@@ -134,9 +140,10 @@ def run_mission(
     *,
     robot: RobotParams | None = None,
     gains: Gains | None = None,
+    plant: PlantParams | None = None,
     **overrides: Any,
 ) -> InProcessResult:
-    """Run the mission to DONE (or ``max_sim_time``); ``robot``/``gains`` as in :func:`build`."""
+    """Run the mission to DONE (or ``max_sim_time``); ``robot``/``gains``/``plant`` as in :func:`build`."""
     from bore_control.gait import MODULES, GaitInputs, GaitState, is_time_limit_stop
     from bore_control.module_controller import (
         FROZEN_STATE_TICKS,
@@ -148,7 +155,9 @@ def run_mission(
 
     from bore_sim.world import MODULE_JOINTS, check_command, joint_speed_limits
 
-    world, gait, (robot, gains), controllers, rate = build(robot=robot, gains=gains, **overrides)
+    world, gait, (robot, gains), controllers, rate = build(
+        robot=robot, gains=gains, plant=plant, **overrides
+    )
     dt = 1.0 / rate
     limits = joint_speed_limits(robot)
     builder = RecordBuilder(dt)

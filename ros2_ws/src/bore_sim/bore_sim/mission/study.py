@@ -13,11 +13,13 @@ A study file is YAML with the top-level keys
 Either ``grid`` or ``random``, not both.
 
 Dotted keys name one parameter of the robot file (robot.yaml: its sections ``geometry``, ``ehm``,
-..., ``soil``, ``drilling``, ``model`` and ``gravity``) or of the gains file (gains.yaml: ``anchor``,
-``propulsion``, ``drill``, ``gait`` and ``control_rate``). The first part, the section, decides the
-file: ``soil.youngs_modulus_composite`` is robot.yaml's, ``gait.anchoring_force`` gains.yaml's. A key
-may carry the file as a prefix (``robot.soil.friction_coefficient``, ``gains.gait.cycles``); a
-section name found in both files would need it.
+..., ``transmission``, ``drilling`` and ``gravity``), of the gains file (gains.yaml: ``anchor``,
+``propulsion``, ``drill``, ``gait`` and ``control_rate``) or of the plant file (plant.yaml:
+``soil``, ``drilling``, ``model``, ``world``). The first part, the section, decides the file:
+``soil.youngs_modulus_composite`` is plant.yaml's, ``gait.anchoring_force`` gains.yaml's; for a
+section of two files (``drilling``) the key below it decides (``drilling.drilling_speed`` is the
+robot's, ``drilling.feed_force`` the plant's). A key may carry the file as a prefix
+(``plant.soil.friction_coefficient``, ``gains.gait.cycles``).
 
 Every value is checked by the configuration's own validation (:mod:`bore_control.config`: type,
 range and the cross checks such as release force below anchoring force), on every point of the
@@ -39,8 +41,10 @@ from typing import Any
 
 from bore_control import config
 
+from bore_sim import plant as plant_config
+
 STUDY_KEYS = ("cycles", "grid", "random", "points", "seed", "plots", "max_sim_time")
-FILES = {"robot": config.RobotParams, "gains": config.Gains}
+FILES = {"robot": config.RobotParams, "gains": config.Gains, "plant": plant_config.PlantParams}
 DEFAULT_PLOTS = ("advancement_mm",)
 DEFAULT_MAX_SIM_TIME = 2000.0  # run_mission's default: a 3-cycle mission needs about 300 s
 MAX_POINTS = 100_000  # a guard against a typo (an extra zero) in points or a long grid
@@ -59,7 +63,7 @@ class Param:
     """A swept parameter: its dotted key as written, the file it belongs to and its path there."""
 
     key: str
-    file: str  # "robot" or "gains"
+    file: str  # "robot", "gains" or "plant"
     path: tuple[str, ...]
     is_int: bool
 
@@ -72,11 +76,18 @@ class Point:
     values: dict[str, float | int]
     robot: dict[str, Any]
     gains: dict[str, Any]
+    plant: dict[str, Any]
 
     def key(self, mode: str, max_sim_time: float | None) -> str:
         """Hash of the effective configuration (and what else decides the outcome)."""
         blob = json.dumps(
-            {"robot": self.robot, "gains": self.gains, "mode": mode, "max_sim_time": max_sim_time},
+            {
+                "robot": self.robot,
+                "gains": self.gains,
+                "plant": self.plant,
+                "mode": mode,
+                "max_sim_time": max_sim_time,
+            },
             sort_keys=True,
         )
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
@@ -102,8 +113,13 @@ def _field_type(f: dataclasses.Field) -> str:
 
 
 def _section_cls(f: dataclasses.Field) -> type | None:
-    cls = getattr(config, _field_type(f), None)
+    name = _field_type(f)
+    cls = getattr(config, name, None) or getattr(plant_config, name, None)
     return cls if dataclasses.is_dataclass(cls) else None
+
+
+def _fields(cls: type) -> dict[str, dataclasses.Field]:
+    return {f.name: f for f in dataclasses.fields(cls)}
 
 
 def _names(cls: type) -> list[str]:
@@ -126,10 +142,15 @@ def resolve_key(key: Any) -> tuple[Param | None, str | None]:
             return None, f"{key}: names a whole file; add the parameter (valid sections: {valid_sections()})"
     else:
         files = [name for name, cls in FILES.items() if parts[0] in _names(cls)]
+        if len(files) > 1 and len(parts) > 1:
+            # A section of several files (drilling: robot and plant): the key below it decides.
+            files = [
+                name for name in files if parts[1] in _names(_section_cls(_fields(FILES[name])[parts[0]]))
+            ]
     if not files:
         return None, f"{key}: unknown key (valid sections: {valid_sections()})"
     if len(files) > 1:
-        return None, f"{key}: {parts[0]} is a section of both files; prefix robot. or gains."
+        return None, f"{key}: {parts[0]} is a section of several files; prefix {'. or '.join(files)}."
     cls: type = FILES[files[0]]
     walked: list[str] = []
     for i, part in enumerate(parts):
@@ -163,8 +184,12 @@ def _set(data: dict[str, Any], path: tuple[str, ...], value: Any) -> dict[str, A
 
 
 def _validate(file: str, data: dict[str, Any]) -> list[str]:
-    """The configuration's own problems with ``data`` as the content of robot.yaml or gains.yaml."""
-    parse = config.robot_params_from_dict if file == "robot" else config.gains_from_dict
+    """The configuration's own problems with ``data`` as the content of robot, gains or plant.yaml."""
+    parse = {
+        "robot": config.robot_params_from_dict,
+        "gains": config.gains_from_dict,
+        "plant": plant_config.plant_params_from_dict,
+    }[file]
     try:
         parse(data, f"{file}.yaml")
     except config.ParameterError as exc:
@@ -183,10 +208,14 @@ def _number(value: Any) -> bool:
 
 
 def load_study(
-    path: str | Path, robot_file: str | Path | None = None, gains_file: str | Path | None = None
+    path: str | Path,
+    robot_file: str | Path | None = None,
+    gains_file: str | Path | None = None,
+    plant_file: str | Path | None = None,
 ) -> Study:
     """Read, validate and expand a study file against the base files (default: the effective
-    robot.yaml and gains.yaml, ``$BORE_ROBOT_CONFIG``/``$BORE_GAINS_CONFIG`` or the packaged ones).
+    robot.yaml, gains.yaml and plant.yaml, ``$BORE_ROBOT_CONFIG``/``$BORE_GAINS_CONFIG``/
+    ``$BORE_PLANT_CONFIG`` or the packaged ones).
 
     Raises :class:`StudyError` naming every problem, each with its key and the valid range or type.
     """
@@ -196,6 +225,7 @@ def load_study(
     for name, given, default, load in (
         ("robot", robot_file, config.robot_file, config.load_robot_params),
         ("gains", gains_file, config.gains_file, config.load_gains),
+        ("plant", plant_file, plant_config.plant_file, plant_config.load_plant_params),
     ):
         file = Path(given) if given is not None else default()
         try:
@@ -326,17 +356,20 @@ def load_study(
         for p, v in zip(params, row, strict=True):
             files[p.file] = _set(files[p.file], p.path, v)
         values = {p.key: v for p, v in zip(params, row, strict=True)}
-        point_problems = _validate("robot", files["robot"]) + _validate("gains", files["gains"])
+        point_problems = [q for name in FILES for q in _validate(name, files[name])]
         if not point_problems:
-            # What the two files together make impossible (a time limit at the point's speeds).
-            point_problems = config.mission_problems(
-                config.robot_params_from_dict(files["robot"]), config.gains_from_dict(files["gains"])
+            # What the files together make impossible (a time limit at the point's speeds, a
+            # clearance that is not the robot's).
+            robot = config.robot_params_from_dict(files["robot"])
+            point_problems = config.mission_problems(robot, config.gains_from_dict(files["gains"]))
+            point_problems += plant_config.plant_problems(
+                plant_config.plant_params_from_dict(files["plant"]), robot
             )
         if point_problems:
             shown = ", ".join(f"{k}={v}" for k, v in values.items())
             problems.extend(f"{path}: point {i} ({shown}): {q}" for q in point_problems)
             continue
-        points.append(Point(len(points), values, files["robot"], files["gains"]))
+        points.append(Point(len(points), values, files["robot"], files["gains"], files["plant"]))
     if problems:
         raise StudyError(
             problems[:50] + ([f"... and {len(problems) - 50} more"] if len(problems) > 50 else [])
