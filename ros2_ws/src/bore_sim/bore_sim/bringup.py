@@ -1095,7 +1095,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--youngs-modulus", type=float, help="soil composite Young's modulus E*, Pa (default 2.188e6)"
     )
-    p.add_argument("--friction", type=float, help="pad-soil friction coefficient (default robot.yaml)")
+    p.add_argument("--friction", type=float, help="pad-soil friction coefficient (default plant.yaml)")
     p.add_argument("--feed-rate", type=float, help="mission feed rate, m/s (default 2e-4)")
     p.add_argument("--clock-mode", choices=("lockstep", "realtime"), default="lockstep")
     p.add_argument("--control-rate", type=float, help="control rate, Hz (default 100)")
