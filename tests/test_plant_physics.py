@@ -249,3 +249,19 @@ def test_module_bodies_have_wall_friction() -> None:
     slid, _ = _body_slide(1.3)
     assert slid > 1e-2, slid
     assert capacity > 0.0
+
+
+def test_the_plant_imports_no_controller() -> None:
+    """Dependency order: the plant (world, dynamics, its parameters) needs bore_description only."""
+    import subprocess
+    import sys
+
+    probe = (
+        "import sys, bore_sim.world, bore_sim.plant, bore_sim.dynamics.contact, bore_sim.dynamics.drilling, "
+        "bore_sim.dynamics.modules, bore_sim.dynamics.actuator, bore_sim.dynamics.connection, "
+        "bore_sim.dynamics.integrator, bore_sim.dynamics.tunnel_contact; "
+        "print(sorted(m for m in sys.modules if m.split('.')[0] == 'bore_control'))"
+    )
+    res = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.strip().splitlines()[-1] == "[]"
