@@ -1,5 +1,5 @@
-"""The robot's description: geometry, masses, transmissions, limits (and, for now, the soil it
-drills is bore_sim's), as ``robot.yaml`` in this package and the validated :class:`RobotParams`.
+"""The robot's description: geometry, masses, transmissions, limits and the drill's operating
+point, as ``robot.yaml`` in this package and the validated :class:`RobotParams`.
 
 The single source of truth of every robot number, read by the controllers (bore_control), the
 plant and simulator (bore_sim) and the URDF generator (:mod:`bore_description.urdf`). The soil and
