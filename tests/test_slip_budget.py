@@ -1,0 +1,60 @@
+"""The advancement budget (ideal -> measured, term by term) on synthetic records (no ROS)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from bore_sim.mission.slip_budget import format_budget, slip_budget
+from test_summary import synthetic
+
+pytestmark = pytest.mark.unit
+
+STROKE_MAX = 0.020
+K_T = 5.0e5
+
+
+def test_budget_terms_add_up_to_the_advancement() -> None:
+    rec = synthetic(cycles=2, fam_slip_per_contraction=0.002, stroke=0.018).build()
+    b = slip_budget(rec, stroke_max=STROKE_MAX, pad_tangential_stiffness=K_T)
+    assert b.ideal_mm == pytest.approx(40.0)
+    assert b.stroke_thresholds_mm == pytest.approx(4.0, abs=1e-9)
+    assert b.contraction_shortfall_mm == pytest.approx(0.0, abs=1e-9)
+    # The FAM slid 2 mm back in each contraction, while the BAM was released: that reaches the tail.
+    assert b.slip_mm["CONTRACTING_BPM"]["fam"] == pytest.approx(4.0, abs=1e-9)
+    # While both grip (drilling), the FAM's motion moves the face, not the tail: not counted.
+    assert b.slip_mm["DRILLING"]["fam"] == 0.0
+    assert b.advancement_mm == pytest.approx(32.0, abs=1e-9)
+    assert b.left_over_mm == pytest.approx(0.0, abs=1e-9)
+    table = format_budget(b)
+    assert "slip FAM CONTRACTING_BPM" in table and "= advancement" in table
+
+
+def test_pad_deflection_is_elastic_not_slip() -> None:
+    rec = synthetic(cycles=1, fam_slip_per_contraction=0.0).build()
+    elongating = np.flatnonzero(rec.state == 3)
+    bam = rec.anchors["bam"]
+    # The BAM's pads take up to 50 N each against the push of the BPM, and its base yields by F/k.
+    load = np.linspace(0.0, 50.0, elongating.size)
+    bam.axial_friction[elongating] = load[:, None]
+    after = elongating[-1] + 1
+    bam.axial_friction[after:] = 50.0
+    shift = -load / K_T
+    bam.axial_position[elongating] += shift
+    bam.axial_position[after:] += shift[-1]
+    b = slip_budget(rec, stroke_max=STROKE_MAX, pad_tangential_stiffness=K_T)
+    assert b.elastic_mm["ELONGATING_BPM"]["bam"] == pytest.approx(50.0 / K_T * 1e3, rel=1e-6)
+    assert b.slip_mm["ELONGATING_BPM"]["bam"] == pytest.approx(0.0, abs=1e-9)
+
+
+BAD = [
+    ({"stroke_max": 0.0}, "stroke_max"),
+    ({"pad_tangential_stiffness": float("nan")}, "pad_tangential_stiffness"),
+]
+
+
+@pytest.mark.parametrize(("kwargs", "name"), BAD)
+def test_bad_parameters_are_named(kwargs: dict, name: str) -> None:
+    rec = synthetic(cycles=1).build()
+    args = {"stroke_max": STROKE_MAX, "pad_tangential_stiffness": K_T} | kwargs
+    with pytest.raises(ValueError, match=name):
+        slip_budget(rec, **args)
