@@ -58,3 +58,12 @@ def test_bad_parameters_are_named(kwargs: dict, name: str) -> None:
     args = {"stroke_max": STROKE_MAX, "pad_tangential_stiffness": K_T} | kwargs
     with pytest.raises(ValueError, match=name):
         slip_budget(rec, **args)
+
+
+def test_mechanism_figure_is_drawn(tmp_path) -> None:
+    from bore_sim.mission.plots import plot_slip_mechanism
+
+    rec = synthetic(cycles=1).build()
+    out = tmp_path / "mechanism.png"
+    plot_slip_mechanism(rec, out, friction_coefficient=0.5, cycle=0)
+    assert out.stat().st_size > 10_000

@@ -145,3 +145,54 @@ def plot_all(rec: MissionRecord, out_dir: str | Path) -> list[Path]:
     plot_anchors(rec, paths[1])
     plot_propulsion(rec, paths[2])
     return paths
+
+
+def plot_slip_mechanism(rec: MissionRecord, path: Path, friction_coefficient: float, cycle: int = 0) -> None:
+    """One cycle's ELONGATING_BPM and CONTRACTING_BPM, where the gripping anchor slips: the two
+    propulsion strokes (the DPM retracts while the BPM elongates, so the head stays at the face),
+    the face force, the friction use |F_t| / (mu F_n) of each pad of the gripping anchor, and the
+    anchor base's axial motion."""
+    sel = np.flatnonzero((rec.cycle == cycle) & np.isin(rec.state, (3, 4, 5)))
+    if sel.size == 0:
+        return
+    sel = np.arange(sel[0], sel[-1] + 1)
+    t = rec.time[sel] - rec.time[sel[0]]
+    fig, axes = plt.subplots(4, 1, figsize=(8.0, 9.0), sharex=True)
+    ax = axes[0]
+    ax.plot(t, rec.propulsion["bpm"].position[sel] * 1e3, label="BPM stroke")
+    ax.plot(t, rec.propulsion["dpm"].position[sel] * 1e3, label="DPM stroke")
+    ax.set_ylabel("stroke, mm")
+    ax.legend(fontsize=8)
+    ax = axes[1]
+    ax.plot(t, rec.drill.feed_force[sel], color="k")
+    ax.set_ylabel("face force, N")
+    ax = axes[2]
+    for anchor, state in (("bam", 3), ("fam", 5)):
+        track = rec.anchors[anchor]
+        fn = np.maximum(track.normal_force[sel], 1e-9)
+        use = np.abs(track.axial_friction[sel]) / (friction_coefficient * fn)
+        grip = (rec.state[sel] == state)[:, None] & np.ones((1, 2), bool)
+        use = np.where(grip, use, np.nan)
+        for i, pad in enumerate(("right", "left")):
+            ax.plot(t, use[:, i], label=f"{anchor.upper()} {pad} pad")
+    ax.axhline(1.0, color="r", lw=0.8, ls="--")
+    ax.set_ylabel("friction use |F_t|/(mu F_n)")
+    ax.set_ylim(0.0, 1.1)
+    ax.legend(fontsize=8, ncol=2)
+    ax = axes[3]
+    for anchor in ("bam", "fam"):
+        x = rec.anchors[anchor].axial_position[sel]
+        ax.plot(t, (x - x[0]) * 1e3, label=f"{anchor.upper()} base")
+    ax.set_ylabel("axial motion, mm")
+    ax.set_xlabel(f"time from the start of ELONGATING_BPM, cycle {cycle + 1}, s")
+    ax.legend(fontsize=8)
+    state = rec.state[sel]
+    change = np.flatnonzero(np.diff(state)) + 1
+    for a, b in zip(np.concatenate(([0], change)), np.concatenate((change, [t.size - 1])), strict=True):
+        colour = STATE_COLOURS.get(STATE_NAMES.get(int(state[a]), ""))
+        for axis in axes:
+            axis.axvspan(t[a], t[b], color=colour, lw=0, zorder=0)
+    fig.suptitle("Where the gripping anchor slips: propulsion strokes, face force, friction use")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
