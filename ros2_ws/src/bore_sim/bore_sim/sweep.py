@@ -364,7 +364,7 @@ def result_columns(keys: list[str]) -> list[str]:
             "advancement_mm",
             "face_advance_mm",
         ]
-        + [c for c in plot_columns() if c.startswith(("slip_", "peak_pad_force_"))]
+        + [c for c in plot_columns() if c.startswith(("slip_", "peak_pad_force_", "budget_"))]
         + ["ticks_without_held_anchor", "body_wall_contact_ticks", "max_lateral_offset_mm"]
         + ["stopped_reason", "sim_time_s", "wall_time_s", "error", "worker", "run_dir"]
     )
@@ -394,6 +394,19 @@ def _row(index: int, key: str, values: dict[str, Any], folder: Path, out: Path) 
                 row[f"slip_{state}_{anchor}_mm"] = v
         for pad, v in (s.get("peak_pad_force_n") or {}).items():
             row[f"peak_pad_force_{pad}_n"] = v
+        budget = s.get("budget") or {}
+        for name in (
+            "stroke_thresholds",
+            "contraction_shortfall",
+            "slip_loss_total",
+            "elastic_loss_total",
+            "left_over",
+        ):
+            row[f"budget_{name}_mm"] = budget.get(f"{name}_mm")
+        for kind in ("slip", "elastic"):
+            for state, per in (budget.get(f"{kind}_loss_mm") or {}).items():
+                for anchor, v in per.items():
+                    row[f"budget_{kind}_{state}_{anchor}_mm"] = v
         row["error"] = ""
         return row
     if (folder / "error.json").exists():

@@ -401,4 +401,13 @@ def plot_columns() -> list[str]:
     cols += [f"slip_{s}_{a}_mm" for s in STATE_NAMES.values() for a in ANCHORS]
     cols += [f"peak_pad_force_{a}_{pad}_n" for a in ANCHORS for pad in PAD_NAMES]
     cols += ["ticks_without_held_anchor", "body_wall_contact_ticks", "max_lateral_offset_mm"]
+    # The advancement budget (summary "budget", mission.slip_budget): losses, mm.
+    cols += ["budget_stroke_thresholds_mm", "budget_contraction_shortfall_mm"]
+    cols += ["budget_slip_loss_total_mm", "budget_elastic_loss_total_mm", "budget_left_over_mm"]
+    cols += [
+        f"budget_{kind}_{s}_{a}_mm"
+        for kind in ("slip", "elastic")
+        for s in STATE_NAMES.values()
+        for a in ANCHORS
+    ]
     return cols

@@ -75,9 +75,13 @@ def compute_summary(
     holding_force: float,
     cycles_target: int | None = None,
     stopped_reason: str | None = None,
+    stroke_max: float | None = None,
+    pad_tangential_stiffness: float | None = None,
 ) -> dict[str, Any]:
     """Summary of a mission; wall-clock figures are added by the caller. ``stopped_reason``: why the
-    run ended short of DONE, as the runner knows it ("" when DONE)."""
+    run ended short of DONE, as the runner knows it ("" when DONE). With ``stroke_max`` (the BPM's
+    stroke limit, m) and ``pad_tangential_stiffness`` (N/m per pad) it also holds the advancement
+    budget (:mod:`bore_sim.mission.slip_budget`) under ``budget``."""
     start, stop, done = _mission_window(rec)
     dt = rec.dt
     out: dict[str, Any] = {}
@@ -200,6 +204,12 @@ def compute_summary(
     out["mean_feed_force_drilling_n"] = (
         _r(np.nanmean(ff[drilling]), 2) if np.any(drilling) and np.isfinite(ff[drilling]).any() else None
     )
+    if stroke_max is not None and pad_tangential_stiffness is not None:
+        from bore_sim.mission.slip_budget import slip_budget
+
+        out["budget"] = slip_budget(
+            rec, stroke_max=stroke_max, pad_tangential_stiffness=pad_tangential_stiffness
+        ).as_dict()
     out["definitions"] = {
         "advancement": "BAM base axial displacement from gait start to DONE; "
         "per cycle between cycle-counter increments",
