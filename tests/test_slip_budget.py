@@ -67,3 +67,39 @@ def test_mechanism_figure_is_drawn(tmp_path) -> None:
     out = tmp_path / "mechanism.png"
     plot_slip_mechanism(rec, out, friction_coefficient=0.5, cycle=0)
     assert out.stat().st_size > 10_000
+
+
+def test_slip_study_figure_and_table_from_sweep_rows(tmp_path) -> None:
+    import csv
+
+    from bore_sim.mission.slip_study import main
+
+    cols = [
+        "point",
+        "gait.anchoring_force",
+        "soil.friction_coefficient",
+        "status",
+        "advancement_mm",
+        "budget_slip_ELONGATING_BPM_bam_mm",
+        "budget_elastic_ELONGATING_BPM_bam_mm",
+    ]
+    with (tmp_path / "results.csv").open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=cols)
+        w.writeheader()
+        for i, (force, mu) in enumerate([(150, 0.3), (250, 0.3), (150, 0.5), (250, 0.5)]):
+            w.writerow(
+                {
+                    "point": i,
+                    "gait.anchoring_force": force,
+                    "soil.friction_coefficient": mu,
+                    "status": "ok",
+                    "advancement_mm": 50.0,
+                    "budget_slip_ELONGATING_BPM_bam_mm": 1.0 / force,
+                    "budget_elastic_ELONGATING_BPM_bam_mm": 0.2,
+                }
+            )
+    assert main([str(tmp_path)]) == 0
+    assert (tmp_path / "slip_vs_force.png").stat().st_size > 10_000
+    # A sweep that does not vary the anchoring force cannot make this figure: refused, named.
+    (tmp_path / "results.csv").write_text("point,soil.friction_coefficient,status\n0,0.3,ok\n")
+    assert main([str(tmp_path)]) == 2
