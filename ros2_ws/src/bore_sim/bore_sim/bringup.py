@@ -213,6 +213,8 @@ class MissionConfig:
             if self.friction is not None
             else plant.soil.friction_coefficient,
             "holding_force_n": gains.gait.holding_force,
+            "bpm_stroke_max_m": robot.bpm.stroke_max,
+            "pad_tangential_stiffness_n_m": plant.soil.friction_stiffness,
             "control_rate_hz": self.control_rate if self.control_rate is not None else gains.control_rate,
             "physics_rate_hz": self.physics_rate,
             "clock_mode": self.clock_mode,
@@ -987,6 +989,8 @@ class Bringup:
                 rec,
                 holding_force=resolved["holding_force_n"],
                 cycles_target=resolved["cycles"],
+                stroke_max=resolved["bpm_stroke_max_m"],
+                pad_tangential_stiffness=resolved["pad_tangential_stiffness_n_m"],
                 stopped_reason=self.stopped_reason
                 if code == EXIT_STOPPED
                 else ("" if code == EXIT_OK else f"bringup exit code {code}"),

@@ -184,7 +184,11 @@ def _run_inprocess(spec: dict[str, Any]) -> dict[str, Any]:
     plant = plant_params_from_dict(spec["plant"], "sweep point plant.yaml", robot)
     res = run_mission(max_sim_time=spec["max_sim_time"], robot=robot, gains=gains, plant=plant)
     summary = compute_summary(
-        res.record, holding_force=gains.gait.holding_force, cycles_target=gains.gait.cycles
+        res.record,
+        holding_force=gains.gait.holding_force,
+        cycles_target=gains.gait.cycles,
+        stroke_max=robot.bpm.stroke_max,
+        pad_tangential_stiffness=plant.soil.friction_stiffness,
     )
     last = STATE_NAMES.get(int(res.record.state[-1]), "?") if res.record.n else "?"
     # The gait's own reason when it stopped the mission (a state's time limit), else max_sim_time.

@@ -286,7 +286,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--plots", action="store_true")
     p.add_argument("--quiet", action="store_true")
     args = p.parse_args(argv)
-    from bore_control.config import ParameterError, load_gains
+    from bore_control.config import ParameterError, load_gains, load_robot_params
 
     try:
         res = run_mission(
@@ -299,13 +299,17 @@ def main(argv: list[str] | None = None) -> int:
     except ParameterError as exc:
         print(f"inprocess: refusing to start, bad configuration: {exc}", file=sys.stderr)
         return EXIT_BAD_PARAMETERS
-    gains = load_gains()
+    from bore_sim.plant import load_plant_params
+
+    gains, robot = load_gains(), load_robot_params()
     cycles = args.cycles if args.cycles is not None else gains.gait.cycles
     summary = compute_summary(
         res.record,
         holding_force=gains.gait.holding_force,
         cycles_target=cycles,
         stopped_reason=res.stopped_reason,
+        stroke_max=robot.bpm.stroke_max,
+        pad_tangential_stiffness=load_plant_params(robot=robot).soil.friction_stiffness,
     )
     summary["wall_time_s"] = round(res.wall_time_s, 3)
     summary["mission_wall_time_s"] = round(res.wall_time_s, 3)
