@@ -265,3 +265,40 @@ def test_the_plant_imports_no_controller() -> None:
     res = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr
     assert res.stdout.strip().splitlines()[-1] == "[]"
+
+
+def test_sliding_mass_face_moves_by_newton_and_is_not_cut() -> None:
+    """The paper's Unity face (drilling.face_sliding_mass > 0): a block that the bit pushes. Below its
+    floor friction mu m g it stays; above, it follows m a = F_face - mu m g; the bit cuts nothing.
+    Frictionless pads: a ramped push on the BAM presses the bit on the block."""
+    mass, mu = 10.0, 0.5
+    block = with_overrides(
+        PLANT,
+        soil__friction_coefficient=0.0,
+        drilling__face_sliding_mass=mass,
+        drilling__face_sliding_friction=mu,
+    )
+    sliding = mu * mass * ROBOT.gravity  # 49 N
+    world = make_world(plant=block)
+    try:
+        face0 = world.face_position
+        for k in range(200):
+            world.set_external_load("bam_link", (0.6 * sliding * min(1.0, (k + 1) / 50), 0.0, 0.0))
+            world.step({})
+        held = world.module_states().ehm.feed_force
+        assert held == pytest.approx(0.6 * sliding, rel=0.05)
+        assert world.face_position == face0  # static friction holds it
+        faces, forces = [], []
+        for _ in range(60):
+            world.set_external_load("bam_link", (2.0 * sliding, 0.0, 0.0))
+            world.step({})
+            faces.append(world.face_position)
+            forces.append(world.module_states().ehm.feed_force)
+        assert faces[-1] > face0 + 1e-4
+        # Newton on the block over the last ticks: m a = F - mu m g (a from second differences).
+        x = np.array(faces[-20:])
+        accel = np.diff(x, 2).mean() / world.tick_dt**2
+        assert mass * accel == pytest.approx(np.mean(forces[-19:-1]) - sliding, rel=0.1, abs=1.0)
+        assert world.module_states().ehm.speed == pytest.approx(0.0, abs=1e-3)  # the bit did not cut its way
+    finally:
+        world.close()

@@ -72,6 +72,8 @@ class Cutting:
     reference_feed_rate: float = positive(1.0)
     lateral_disturbance_ratio: float = within(0.0, 1.0)
     moment_regularisation_speed: float = positive(1e3)
+    face_sliding_mass: float = nonneg(1e4)
+    face_sliding_friction: float = within(0.0, 2.0)
 
 
 @dataclass(frozen=True)

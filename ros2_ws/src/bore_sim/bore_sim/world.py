@@ -23,7 +23,10 @@ What is modelled, per physics substep (all forces explicit, ``applyExternalForce
 * **The bit in its bore.** The 190 mm bit fills the bore it cut: its rim takes the radial offset of
   its axis as penetration (same law, length drill_length/2 at each bit face). This supports the
   head; it is not a fault.
-* **The soil face.** A flat rigid punch of the bit's diameter D on the soil: stiffness E* D
+* **The soil face.** (With ``drilling.face_sliding_mass`` > 0, the paper's Unity scene instead: a
+  block of that mass in front of the bit, sliding forward on the tunnel floor with Coulomb friction
+  ``drilling.face_sliding_friction`` when the bit pushes it harder than that friction, cutting
+  nothing.) A flat rigid punch of the bit's diameter D on the soil: stiffness E* D
   (Sneddon). The face recedes only while the bit turns forward relative to the soil (its angular
   velocity in the tunnel frame, not the drill joint's speed relative to the EHM), at the Sandvik
   feed rate of the face force at that speed (:func:`~bore_sim.dynamics.drilling.cutting_load_point`);
@@ -127,12 +130,13 @@ _S_WIDTH = 11
 (_P_EXPONENT, _P_DAMPING_FACTOR, _P_IMPACT_FLOOR, _P_DAMPING_LIMIT, _P_FRICTION_K, _P_FRICTION_C,
  _P_FRICTION_MU, _P_FRICTION_V_SCALE, _P_BORE_RADIUS, _P_DT, _P_FACE_STIFFNESS, _P_BIT_HALF,
  _P_DISTURBANCE, _P_FORCE_PER_FEED, _P_MOMENT_PER_FORCE, _P_REGULARISATION_SPEED, _P_BIT_INERTIA,
- _P_BODY_MU) = range(18)  # fmt: skip
-_P_WIDTH = 18
+ _P_BODY_MU, _P_FACE_MASS, _P_FACE_SLIDING_FORCE) = range(20)  # fmt: skip
+_P_WIDTH = 20
 # World scalars: face position, feed force, cut rate, cutting moment, lateral offset, any point
-# touched at the last substep, a body touched during this tick, the bit's speed over the soil.
-_W_FACE, _W_FEED, _W_CUT, _W_MOMENT, _W_LATERAL, _W_ANY, _W_BODY, _W_BIT_SPEED = range(8)
-_W_WIDTH = 8
+# touched at the last substep, a body touched during this tick, the bit's speed over the soil, the
+# face's own speed (sliding-mass face only).
+_W_FACE, _W_FEED, _W_CUT, _W_MOMENT, _W_LATERAL, _W_ANY, _W_BODY, _W_BIT_SPEED, _W_FACE_SPEED = range(9)
+_W_WIDTH = 9
 
 
 @njit(cache=True)
@@ -256,6 +260,18 @@ def _substep_forces(
         bit_speed,
         drive_torque,
     )
+    mass = prm[_P_FACE_MASS]
+    if mass > 0.0:
+        # The paper's Unity scene: the bit pushes a heavy block that slides on the tunnel floor
+        # (Coulomb, only forward: the bit cannot pull it) and cuts nothing.
+        cut = 0.0
+        moment = 0.0
+        v = ws[_W_FACE_SPEED]
+        drive = force - prm[_P_FACE_SLIDING_FORCE]
+        v = v + dt * drive / mass if (v > 0.0 or drive > 0.0) else 0.0
+        v = max(v, 0.0)
+        ws[_W_FACE_SPEED] = v
+        ws[_W_FACE] += v * dt
     ws[_W_FEED] = force
     ws[_W_CUT] = cut
     ws[_W_MOMENT] = moment
@@ -779,6 +795,10 @@ class BoreWorld:
         prm[_P_REGULARISATION_SPEED] = self.plant.drilling.moment_regularisation_speed
         prm[_P_BIT_INERTIA] = self.robot.ehm.drill_mass * self.robot.ehm.drill_radius_of_gyration**2
         prm[_P_BODY_MU] = self.plant.soil.body_friction_coefficient
+        block = self.plant.drilling
+        prm[_P_FACE_MASS] = block.face_sliding_mass
+        gravity = self.robot.gravity
+        prm[_P_FACE_SLIDING_FORCE] = block.face_sliding_friction * block.face_sliding_mass * gravity
         self._prm = prm
 
     def _damping_report(self, pad_force: float) -> list[str]:

@@ -25,6 +25,10 @@ drilling:
   lateral_disturbance_ratio: 0.1  # lateral force at the bit / face force, rotating with the bit, while it cuts (chosen: ~15 N at 150 N)
   moment_regularisation_speed: 0.05  # rad/s: below this forward bit speed (relative to the soil) the cutting moment falls linearly to 0,
                               # so it is continuous through a stall (0.8 % of the drilling speed; chosen)
+  face_sliding_mass: 0.0      # kg: 0 = the soil face is cut (above). > 0 = the paper's Unity scene, where the drill "pushes a
+                              # heavy mass forward": a block of this mass that slides on the tunnel floor and is not cut
+                              # (docs/studies/slip.md; 30 kg at the friction below needs 147 N, the paper's feed force)
+  face_sliding_friction: 0.5  # Coulomb mu of that block on the tunnel floor (only with face_sliding_mass > 0; chosen)
 
 # Compliances of the dynamics models (bore_sim.dynamics: module simulations, oracle tests). The
 # paper treats the joints as ideal velocity sources and gives no connection compliance; these
