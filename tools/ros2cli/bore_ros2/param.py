@@ -103,7 +103,7 @@ def _nodes_with_parameters(g: Any) -> list[str]:
 
 
 def cmd_param_list(args: argparse.Namespace) -> int | str:
-    from .cli import graph
+    from .common import graph
 
     with graph() as g:
         if args.node_name:
@@ -133,7 +133,7 @@ def cmd_param_list(args: argparse.Namespace) -> int | str:
 
 
 def cmd_param_get(args: argparse.Namespace) -> int | str:
-    from .cli import graph
+    from .common import graph
 
     node = _node_name(args.node_name)
     with graph() as g:
@@ -157,7 +157,7 @@ def cmd_param_get(args: argparse.Namespace) -> int | str:
 def cmd_param_describe(args: argparse.Namespace) -> int | str:
     from rcl_interfaces.srv import DescribeParameters
 
-    from .cli import graph
+    from .common import graph
 
     node = _node_name(args.node_name)
     with graph() as g:
@@ -199,7 +199,7 @@ def cmd_param_describe(args: argparse.Namespace) -> int | str:
 def cmd_param_dump(args: argparse.Namespace) -> int | str:
     import yaml
 
-    from .cli import graph
+    from .common import graph
 
     node = _node_name(args.node_name)
     with graph() as g:
@@ -220,7 +220,7 @@ def cmd_param_set(args: argparse.Namespace) -> int | str:
     from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
     from rcl_interfaces.srv import SetParameters
 
-    from .cli import graph
+    from .common import graph
 
     node = _node_name(args.node_name)
     try:

@@ -2,10 +2,11 @@
 
 Each node runs as its own process, in its own process group (its own session), through the
 executable ``ros2 run`` would use: ``<prefix>/lib/<package>/<executable>`` with the prefix from the
-ament index (:func:`resolve_executable`, the one place that decides). Before the package is
-installed (a source checkout on ``PYTHONPATH``) it falls back to ``python -c 'from <module> import
-main; main()'``. Children get ``PR_SET_PDEATHSIG`` so they die with the bringup even if it is
-killed with SIGKILL, and every group is signalled on stop, so nothing of the graph survives.
+ament index (:func:`find_executable`, the one place that decides, for the project's ``ros2`` shim
+too). Before the package is installed (a source checkout on ``PYTHONPATH``) it falls back to
+``python -c 'from <module> import main; main()'``. Children get ``PR_SET_PDEATHSIG`` so they die
+with the bringup even if it is killed with SIGKILL, and every group is signalled on stop, so
+nothing of the graph survives.
 """
 
 from __future__ import annotations
@@ -38,22 +39,49 @@ class NodeSpec:
     command: list[str] | None = None  # explicit command (tests, wrappers); None: resolve the executable
 
 
+def package_executables(package: str) -> list[Path]:
+    """The executable files under ``<prefix>/lib/<package>``, the ament index's prefix of ``package``.
+
+    This is where ``ros2 run`` looks (ros2pkg walks the folder); the project's ``ros2`` shim and
+    :func:`resolve_executable` both ask here. Raises ament_index_python's ``PackageNotFoundError``.
+    """
+    from ament_index_python.packages import get_package_prefix
+
+    libdir = Path(get_package_prefix(package)) / "lib" / package
+    found: list[Path] = []
+    for dirpath, _dirs, files in os.walk(libdir):
+        for name in files:
+            path = Path(dirpath) / name
+            if os.access(path, os.X_OK):
+                found.append(path)
+    return sorted(found)
+
+
+def find_executable(package: str, executable: str) -> list[Path]:
+    """Every executable named ``executable`` of ``package`` (``ros2 run`` needs exactly one)."""
+    return [p for p in package_executables(package) if p.name == executable]
+
+
 def resolve_executable(package: str, executable: str, module: str | None = None) -> list[str]:
     """The command that starts ``executable`` of ``package``, as ``ros2 run`` resolves it.
 
-    ``<prefix>/lib/<package>/<executable>`` where ``<prefix>`` is the package's prefix in the ament
-    index; when the package is not installed (or has no such executable) and ``module`` is given,
-    the module's ``main`` is run with this interpreter instead.
+    The one match of :func:`find_executable`; when the package is not installed (or has no such
+    executable) and ``module`` is given, the module's ``main`` is run with this interpreter instead.
     """
     try:
-        from ament_index_python.packages import PackageNotFoundError, get_package_prefix
+        from ament_index_python.packages import PackageNotFoundError
 
         try:
-            path = Path(get_package_prefix(package)) / "lib" / package / executable
-            if path.is_file() and os.access(path, os.X_OK):
-                return [str(path)]
+            candidates = find_executable(package, executable)
         except PackageNotFoundError:
-            pass  # not installed: fall back to the module
+            candidates = []  # not installed: fall back to the module
+        if len(candidates) == 1:
+            return [str(candidates[0])]
+        if len(candidates) > 1:
+            raise FileNotFoundError(
+                f"executable {executable!r} of package {package!r} is ambiguous: "
+                + ", ".join(map(str, candidates))
+            )
     except ImportError:
         pass
     if module is None:
