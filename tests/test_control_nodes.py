@@ -16,8 +16,11 @@ from bore_control._node_common import LATCHED_QOS, STATE_QOS  # noqa: E402
 from bore_control.config import load_gains, load_robot_params  # noqa: E402
 from bore_msgs.msg import Activation, AnchorState, DrillState, GaitStatus, PropulsionState, VelocityCommand  # noqa: E402
 from conftest import ros_init  # noqa: E402
+from rcl_interfaces.srv import GetParameters  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
+
+pytestmark = pytest.mark.unit
 
 ROBOT = load_robot_params()
 GAINS = load_gains()
@@ -45,6 +48,7 @@ class Harness:
         self.commands: dict[str, list[VelocityCommand]] = {m: [] for m in ("ehm", "dpm", "fam", "bpm", "bam")}
         self.activations: list[Activation] = []
         self.statuses: list[GaitStatus] = []
+        self.param_clients: dict[str, Any] = {}
         self.pubs: dict[str, Any] = {}
         for module, kind in (
             ("ehm", DrillState),
@@ -127,6 +131,20 @@ class Harness:
 
         return until(find, timeout)
 
+    def handled(self, node: str) -> None:
+        """Round trip a parameter request to ``node``: once it is answered, the node has handled what
+        this harness published before it. The project's executor dispatches ready timers and
+        subscriptions before it takes a request, so a negative check made after this has given the
+        node its chance, however loaded the machine is."""
+        client = self.param_clients.get(node)
+        if client is None:  # kept: the next round trip need not discover the service again
+            client = self.param_clients[node] = self.node.create_client(
+                GetParameters, f"/{node}/get_parameters"
+            )
+        assert client.wait_for_service(timeout_sec=DEADLINE), f"/{node}/get_parameters"
+        future = client.call_async(GetParameters.Request(names=[]))
+        assert until(future.done), f"/{node}/get_parameters: no answer"
+
     def call(self, name: str) -> Trigger.Response:
         client = self.node.create_client(Trigger, name)
         assert client.wait_for_service(timeout_sec=DEADLINE)
@@ -149,11 +167,13 @@ def start(spawn: Callable[..., Any], module: str, *params: str) -> Any:
     return spawn(*args, name=module)
 
 
+@pytest.mark.ros
 def test_anchor_controller_lockstep(spawn: Callable[..., Any], harness: Harness) -> None:
-    proc = start(spawn, "anchor_node", "module:=fam", "activation_wait:=0.5")
+    # activation_wait is long against the round trips of the test under load, short against DEADLINE
+    proc = start(spawn, "anchor_node", "module:=fam", "activation_wait:=2.0")
     harness.ready("fam")
     harness.activation(0, fam=1)
-    time.sleep(0.2)  # let the latched activation reach the node (not an assertion)
+    harness.handled("fam_anchor_controller")  # activation 0 is in before state 0
     harness.anchor_state("fam", 0, force=0.0, pos=0.0)
     cmd = harness.command("fam", 0)
     assert cmd is not None, proc.output()
@@ -168,26 +188,29 @@ def test_anchor_controller_lockstep(spawn: Callable[..., Any], harness: Harness)
     assert list(cmd.motor_velocity) == pytest.approx([TX.anchor_motor_max_speed] * 2)
     assert list(cmd.joint_velocity) == pytest.approx([TX.anchor_motor_max_speed * TX.anchor_ratio] * 2)
 
-    # tick 2 needs the activation of tick >= 1: the state waits for it
-    harness.anchor_state("fam", 2, force=0.0, pos=0.002)
-    assert harness.command("fam", 2, timeout=0.2) is None
+    # tick 2 needs the activation of tick >= 1: the state waits for it. At 12 mm the two activations
+    # differ in sign: 0 (engage, no contact) drives out, 1 (release to the 10 mm retract target) in.
+    harness.anchor_state("fam", 2, force=0.0, pos=0.012)
+    harness.handled("fam_anchor_controller")  # state 2 is in: a node that did not wait has answered
+    assert harness.command("fam", 2, timeout=0.0) is None
     harness.activation(1, state=Activation.STATE_ELONGATING_BPM, fam=-1)
     cmd = harness.command("fam", 2)
-    assert cmd is not None and cmd.joint_velocity[0] > 0.0  # retract target 10 mm is outward of 2 mm
+    assert cmd is not None and cmd.joint_velocity[0] < 0.0  # activation 1, which state 2 waited for
 
     # with no activation of tick >= 2 the node answers tick 3 after activation_wait: the gait is lost,
     # and the anchor acts on SAFE_HOLD (engage), not on the last activation (release: retract to 10 mm)
     harness.anchor_state("fam", 3, pos=0.012)
-    assert harness.command("fam", 3, timeout=0.2) is None
     cmd = harness.command("fam", 3, timeout=5.0)
     assert cmd is not None and cmd.joint_velocity[0] > 0.0  # engaging: out toward the wall
-    assert proc.wait_for_output("no activation of tick >= 2", 5.0)
+    # the node logs the timed-out wait before it answers: the answer came after activation_wait
+    assert "no activation of tick >= 2" in proc.output(), proc.output()
     assert proc.wait_for_output("acting on SAFE_HOLD", 5.0)
     # the gait is taken as lost: the next tick is answered without waiting, until an activation comes
     harness.anchor_state("fam", 4, pos=0.012)
     assert harness.command("fam", 4) is not None
 
 
+@pytest.mark.ros
 def test_anchor_controller_drops_nan_state(spawn: Callable[..., Any], harness: Harness) -> None:
     proc = start(spawn, "anchor_node", "module:=bam")
     harness.ready("bam")
@@ -198,12 +221,13 @@ def test_anchor_controller_drops_nan_state(spawn: Callable[..., Any], harness: H
     assert proc.wait_for_output("NaN or inf", 5.0)
 
 
+@pytest.mark.ros
 def test_propulsion_controller_feed_rate_and_interlock(spawn: Callable[..., Any], harness: Harness) -> None:
     start(spawn, "propulsion_node", "module:=dpm")
     harness.ready("dpm")
     feed = 1.0e-4
     harness.activation(0, dpm=1, propulsion_enabled=True, feed_rate=feed)
-    time.sleep(0.2)
+    harness.handled("dpm_propulsion_controller")
     harness.prop_state("dpm", 0, 0.001)
     cmd = harness.command("dpm", 0)
     assert cmd is not None and list(cmd.joint_names) == ["dpm_joint"]
@@ -222,11 +246,12 @@ def test_propulsion_controller_feed_rate_and_interlock(spawn: Callable[..., Any]
     assert cmd.joint_velocity[0] == pytest.approx(-TX.propulsion_motor_max_speed * TX.propulsion_ratio)
 
 
+@pytest.mark.ros
 def test_drill_controller_spins_up(spawn: Callable[..., Any], harness: Harness) -> None:
     start(spawn, "drill_node")
     harness.ready("ehm")
     harness.activation(0, drill_on=True)
-    time.sleep(0.2)
+    harness.handled("drill_controller")
     harness.drill_state(0, 0.0)
     cmd = harness.command("ehm", 0)
     assert cmd is not None and list(cmd.joint_names) == ["drill_joint"]
@@ -237,6 +262,7 @@ def test_drill_controller_spins_up(spawn: Callable[..., Any], harness: Harness) 
     assert 0.0 < cmd.joint_velocity[0] < ROBOT.drilling.drilling_speed  # through the 0.2 s command lag
 
 
+@pytest.mark.ros
 def test_gait_node_steps_on_complete_ticks(spawn: Callable[..., Any], harness: Harness) -> None:
     proc = start(spawn, "gait_node", "autostart:=true", "cycles:=2")
     for pub in harness.pubs.values():
@@ -255,7 +281,7 @@ def test_gait_node_steps_on_complete_ticks(spawn: Callable[..., Any], harness: H
                 harness.prop_state(m, k, ROBOT.dpm.stroke_min + thr)
 
     tick(0, ("ehm", "dpm", "fam", "bpm"))
-    time.sleep(0.3)
+    harness.handled("gait_state_machine")
     assert not [a for a in harness.activations if a.tick == 0], "stepped before all five states"
     tick(0, ("bam",))
     assert until(lambda: [a for a in harness.activations if a.tick == 0]), proc.output()
@@ -309,6 +335,7 @@ def test_gait_node_steps_on_complete_ticks(spawn: Callable[..., Any], harness: H
         ("gait_node", ["anchoring_force:=10.0"], ["release_force"]),
     ],
 )
+@pytest.mark.ros
 def test_bad_parameters_exit_nonzero(
     spawn: Callable[..., Any], module: str, params: list[str], expect: list[str]
 ) -> None:
@@ -348,6 +375,7 @@ def test_select_activation_rule() -> None:
     assert inbox(0, 1, lockstep=False).select(1, 0.01)[0] == "a1"  # real-time mode: the newest
 
 
+@pytest.mark.ros
 def test_activation_of_tick_k_before_state_k_uses_k_minus_1() -> None:
     """The race of the graph: activation k arrives before the controller's own state k."""
     from bore_control.propulsion_node import PropulsionControllerNode
@@ -396,6 +424,7 @@ def test_activation_of_tick_k_before_state_k_uses_k_minus_1() -> None:
         node.destroy_node()
 
 
+@pytest.mark.ros
 def test_gait_steps_on_the_states_of_its_tick_when_a_newer_state_overtakes() -> None:
     """The gait's race of the graph: /ehm/state of tick k+1 arrives before /bam/state of tick k."""
     from bore_control.gait_node import GaitStateMachineNode

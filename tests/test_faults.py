@@ -24,6 +24,8 @@ from bore_control.gait import GaitInputs, GaitState, GaitStateMachine
 from bore_msgs.msg import Activation, AnchorState
 from test_control_nodes import Harness, start, until
 
+pytestmark = pytest.mark.unit
+
 ROBOT = load_robot_params()
 GAINS = load_gains()
 TX = ROBOT.transmission
@@ -154,6 +156,7 @@ def harness() -> Any:
     h.close()
 
 
+@pytest.mark.ros
 def test_anchor_watchdog_in_sim_time_acts_on_safe_hold(spawn: Callable[..., Any], harness: Harness) -> None:
     """Real-time mode (no lockstep wait): an activation older than activation_timeout (sim s) is stale."""
     proc = start(spawn, "anchor_node", "module:=fam", "lockstep:=false", "activation_timeout:=1.0")
@@ -180,6 +183,7 @@ def test_anchor_watchdog_in_sim_time_acts_on_safe_hold(spawn: Callable[..., Any]
     first_release(201)  # the gait is back
 
 
+@pytest.mark.ros
 def test_injected_nan_command_and_frozen_sensor(spawn: Callable[..., Any], harness: Harness) -> None:
     proc = start(
         spawn,
@@ -190,7 +194,7 @@ def test_injected_nan_command_and_frozen_sensor(spawn: Callable[..., Any], harne
     )
     harness.ready("bam")
     harness.activation(0, bam=1)
-    time.sleep(0.2)
+    harness.handled("bam_anchor_controller")  # the activation is in before the first state
     harness.anchor_state("bam", 1, force=0.0)
     cmd = harness.command("bam", 1)
     assert cmd is not None and all(math.isfinite(v) for v in cmd.joint_velocity), proc.output()
@@ -204,13 +208,14 @@ def test_injected_nan_command_and_frozen_sensor(spawn: Callable[..., Any], harne
     assert cmd is not None and cmd.motor_velocity[0] == pytest.approx(TX.anchor_motor_max_speed)
 
 
+@pytest.mark.ros
 def test_dropped_activation_is_not_waited_for(spawn: Callable[..., Any], harness: Harness) -> None:
     """Lockstep: the activation of tick 2 is lost (t = 0.02 s); state 3 is answered at once with 1's."""
     drop = "faults:=drop:/gait/activation=1.0@0.015-0.025"
     proc = start(spawn, "anchor_node", "module:=fam", "activation_wait:=20.0", drop)
     harness.ready("fam")
     harness.activation(0, fam=1)
-    time.sleep(0.2)
+    harness.handled("fam_anchor_controller")
     harness.anchor_state("fam", 0)
     assert harness.command("fam", 0) is not None, proc.output()
     harness.anchor_state("fam", 1)
@@ -226,6 +231,7 @@ def test_dropped_activation_is_not_waited_for(spawn: Callable[..., Any], harness
     assert cmd.joint_velocity[0] < 0.0  # activation 1 (release), not the lost 2 (engage)
 
 
+@pytest.mark.ros
 def test_restarted_gait_resumes_in_its_state(spawn: Callable[..., Any], harness: Harness) -> None:
     proc = start(spawn, "gait_node", "resume_state:=ELONGATING_BPM", "resume_cycle:=1", "cycles:=3")
     assert until(lambda: harness.statuses), proc.output()
@@ -251,10 +257,14 @@ def test_restarted_gait_resumes_in_its_state(spawn: Callable[..., Any], harness:
     assert harness.activations[-1].cycle == 1
 
 
+@pytest.mark.ros
 def test_gait_wall_watchdog_enters_safe_hold(spawn: Callable[..., Any], harness: Harness) -> None:
     proc = start(spawn, "gait_node", "autostart:=true", "input_wall_timeout:=0.5")
     assert until(lambda: harness.statuses and harness.statuses[-1].running), proc.output()
-    time.sleep(1.5)  # no state yet: the simulator has not started, that is not a fault
+    # no state yet: the simulator has not started, that is not a fault. The node's watchdog (every
+    # 0.25 s) is due again and again over 1.5 s; the round trip makes sure it had its turns.
+    time.sleep(1.5)
+    harness.handled("gait_state_machine")
     assert harness.statuses[-1].state_name == "ENGAGING", proc.output()
     for m in ("fam", "bam"):
         harness.wait_subscribed(harness.pubs[m])
@@ -270,6 +280,7 @@ def test_gait_wall_watchdog_enters_safe_hold(spawn: Callable[..., Any], harness:
     assert harness.statuses[-1].resume_state_name == "ENGAGING"
 
 
+@pytest.mark.ros
 def test_gait_recovers_from_a_module_that_lagged(spawn: Callable[..., Any], harness: Harness) -> None:
     """A module whose states stopped for longer than stale_timeout puts the gait in SAFE_HOLD; once
     they come again, even each one just after the others' (the gait then steps without waiting for
@@ -301,6 +312,7 @@ def test_gait_recovers_from_a_module_that_lagged(spawn: Callable[..., Any], harn
     assert resp.success, resp.message
 
 
+@pytest.mark.ros
 def test_frozen_state_is_detected_and_the_anchor_holds(spawn: Callable[..., Any], harness: Harness) -> None:
     """A state repeated bit for bit while the pads are driven is a stuck sensor: hold until it changes."""
     proc = start(spawn, "anchor_node", "module:=fam", "lockstep:=false", "frozen_state_ticks:=10")

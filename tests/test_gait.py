@@ -8,6 +8,8 @@ from bore_control.gait import ACTIVATION_TABLE, GaitInputs, GaitState, GaitState
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+pytestmark = pytest.mark.unit
+
 ROBOT = load_robot_params()
 GAINS = load_gains()
 G = GAINS.gait
@@ -102,18 +104,17 @@ def test_table_matches_paper() -> None:
 
 
 def test_state_values_match_activation_msg_constants() -> None:
-    names = [
-        "IDLE",
-        "ENGAGING",
-        "DRILLING",
-        "ELONGATING_BPM",
-        "LOCKING_FAM",
-        "CONTRACTING_BPM",
-        "LOCKING_BAM",
-        "DONE",
-        "SAFE_HOLD",
-    ]
-    assert [GaitState[n].value for n in names] == list(range(9))
+    """GaitState and the message's STATE_* constants name the same states with the same numbers."""
+    from bore_msgs.msg import Activation
+
+    # rosidl puts the constants on the message's metaclass, as read-only properties
+    constants = {
+        name.removeprefix("STATE_"): getattr(Activation, name)
+        for name in dir(type(Activation))
+        if name.startswith("STATE_")
+    }
+    assert constants == {state.name: state.value for state in GaitState}
+    assert [state.value for state in GaitState] == list(range(9))
 
 
 @pytest.mark.parametrize("state", list(PAPER_TABLE))

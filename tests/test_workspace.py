@@ -10,6 +10,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.unit
+
 REPO = Path(__file__).resolve().parents[1]
 ENV_SH = REPO / "env.sh"
 
@@ -42,6 +44,7 @@ def test_env_sh_keeps_the_users_discovery_range() -> None:
     assert out.stdout.strip() == "OFF"
 
 
+@pytest.mark.ros
 def test_env_sh_gives_a_working_ros_shell() -> None:
     out = in_clean_shell(
         "python -c 'import rclpy, bore_msgs.msg, bore_control.config, std_srvs.srv; print(\"ok\")' && "
@@ -77,10 +80,13 @@ def test_setup_names_missing_tools_before_doing_anything(tmp_path: Path) -> None
         found = shutil.which(tool)
         assert found
         (bin_dir / tool).symlink_to(found)
-    venv = tmp_path / "must_not_exist"
+    # A copy of the script in a checkout of its own: setup.sh makes its .venv beside its scripts/.
+    checkout = tmp_path / "checkout"
+    (checkout / "scripts").mkdir(parents=True)
+    shutil.copy2(REPO / "scripts" / "setup.sh", checkout / "scripts" / "setup.sh")
     env = {"PATH": str(bin_dir), "HOME": str(tmp_path), "BORE_ROS_DIR": str(tmp_path / "no_ros")}
     out = subprocess.run(
-        [str(bin_dir / "bash"), str(REPO / "scripts" / "setup.sh")],
+        [str(bin_dir / "bash"), str(checkout / "scripts" / "setup.sh")],
         env=env,
         capture_output=True,
         text=True,
@@ -90,7 +96,10 @@ def test_setup_names_missing_tools_before_doing_anything(tmp_path: Path) -> None
     for name in ("cmake", "C++ compiler", "make"):
         assert name in out.stderr
     assert "apt-get install" in out.stderr
-    assert not venv.exists()
+    assert "missing system tools" in out.stderr
+    # nothing was made: no .venv, no env.sh, no build
+    assert sorted(p.name for p in checkout.iterdir()) == ["scripts"]
+    assert [p.name for p in (checkout / "scripts").iterdir()] == ["setup.sh"]
 
 
 def test_ci_script_only_runs_make_test() -> None:
