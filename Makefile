@@ -5,11 +5,12 @@ PYTEST_ARGS ?=
 # Per-test limit (s): a hung ROS process fails its test instead of the run.
 TEST_TIMEOUT ?= 600
 
-.PHONY: help setup run test bench sweep lint clean distclean
+.PHONY: help setup run test test-fast bench sweep lint clean distclean
 
 help:
 	@echo "make run    set up if needed, then run the mission (bringup) into runs/<timestamp>"
 	@echo "make test   set up if needed, then run every test"
+	@echo "make test-fast  set up if needed, then run the unit tests only (no ROS process, no mission)"
 	@echo "make setup  create .venv, install pinned ROS 2 Jazzy wheels and tools, colcon build, write env.sh"
 	@echo "make bench  set up, then run the benchmarks"
 	@echo "make sweep  set up, then run a parameter study: make sweep ARGS=\"STUDY.yaml --out DIR\""
@@ -24,6 +25,10 @@ run: setup
 
 test: setup
 	@. ./env.sh && python -m pytest tests -q --timeout=$(TEST_TIMEOUT) $(PYTEST_ARGS)
+
+# The kinds are the markers of tests/conftest.py: unit, ros, e2e (a test's heaviest marker is its kind).
+test-fast: setup
+	@. ./env.sh && python -m pytest tests -q -m "not ros and not e2e" --timeout=$(TEST_TIMEOUT) $(PYTEST_ARGS)
 
 bench: setup
 	@. ./env.sh && if command -v bench >/dev/null 2>&1; then bench $(ARGS); \

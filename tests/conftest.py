@@ -14,12 +14,60 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 
+
+def _worker_index() -> int | None:
+    """The pytest-xdist worker this process is (gw0 -> 0, ...); None outside xdist."""
+    name = os.environ.get("PYTEST_XDIST_WORKER", "")
+    return int(name[2:]) if name.startswith("gw") and name[2:].isdigit() else None
+
+
+def _test_domain() -> str:
+    """This process's ROS domain: the session's, or under pytest-xdist one per worker.
+
+    ``BORE_TEST_DOMAIN_ID`` is the session's (picked from the pid when unset, so parallel runs
+    differ); worker n of pytest-xdist takes the n-th of ``BORE_TEST_WORKER_DOMAIN_IDS``
+    (comma-separated) or else the session's + n, so the workers' graphs never mix.
+    """
+    base = os.environ.get("BORE_TEST_DOMAIN_ID")
+    if base is None:
+        # Domain ids 0..101 are valid everywhere; the workers' ids stay below 102.
+        base = str(10 + os.getpid() % 80)
+    worker = _worker_index()
+    if worker is None:
+        return base
+    listed = [d.strip() for d in os.environ.get("BORE_TEST_WORKER_DOMAIN_IDS", "").split(",") if d.strip()]
+    return listed[worker] if worker < len(listed) else str(int(base) + worker)
+
+
 # Every test process stays on loopback and on a domain no other run uses.
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-if "BORE_TEST_DOMAIN_ID" not in os.environ:
-    # Domain ids 0..101 are valid everywhere; pick one from the pid so parallel runs differ.
-    os.environ["BORE_TEST_DOMAIN_ID"] = str(10 + os.getpid() % 90)
-os.environ["ROS_DOMAIN_ID"] = os.environ["BORE_TEST_DOMAIN_ID"]
+os.environ["BORE_TEST_DOMAIN_ID"] = os.environ["ROS_DOMAIN_ID"] = _test_domain()
+# Inherited by every process a test starts; what the leak check below looks for. Set by each
+# pytest process for itself, so a worker's check never takes another worker for a leak.
+os.environ["BORE_TEST_SESSION"] = str(os.getpid())
+
+
+#: The kinds of test, lightest first; each test carries at least one, and its heaviest is its kind.
+#: ``make test-fast`` runs the unit tests only (``-m "not ros and not e2e"``).
+TEST_KINDS = {
+    "unit": "pure Python: no ROS process, no ROS graph (the quick set of `make test-fast`)",
+    "ros": "starts ROS nodes or processes, or joins a ROS graph (rclpy, the ros2 command line)",
+    "e2e": "runs whole missions through the bringup, every node its own process",
+}
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    for name, text in TEST_KINDS.items():
+        config.addinivalue_line("markers", f"{name}: {text}")
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Refuse a test without a kind: `make test-fast` would silently leave it out or take it in."""
+    unmarked = [i.nodeid for i in items if not any(i.get_closest_marker(name) for name in TEST_KINDS)]
+    if unmarked:
+        raise pytest.UsageError(
+            "tests without a kind marker (" + ", ".join(TEST_KINDS) + "):\n  " + "\n  ".join(unmarked)
+        )
 
 
 @pytest.fixture
@@ -86,20 +134,31 @@ class Spawned:
         self._log.close()
 
 
-@pytest.fixture
-def spawn(ros_env: dict[str, str], tmp_path: Path) -> Iterator[Callable[..., Spawned]]:
-    """Start processes for a test; every one (and its children) is killed at teardown."""
+def _spawner(env: dict[str, str], logs: Path) -> Iterator[Callable[..., Spawned]]:
     started: list[Spawned] = []
 
     def _spawn(*args: str, env: dict[str, str] | None = None, name: str | None = None) -> Spawned:
         label = name or Path(args[0]).name
-        proc = Spawned(list(args), env or ros_env, tmp_path / f"{label}-{len(started)}.log")
+        proc = Spawned(list(args), env or default_env, logs / f"{label}-{len(started)}.log")
         started.append(proc)
         return proc
 
+    default_env = env
     yield _spawn
     for proc in reversed(started):
         proc.stop()
+
+
+@pytest.fixture
+def spawn(ros_env: dict[str, str], tmp_path: Path) -> Iterator[Callable[..., Spawned]]:
+    """Start processes for a test; every one (and its children) is killed at teardown."""
+    yield from _spawner(ros_env, tmp_path)
+
+
+@pytest.fixture(scope="module")
+def module_spawn(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Callable[..., Spawned]]:
+    """:func:`spawn` for processes that the tests of a module share (ones they only read from)."""
+    yield from _spawner(dict(os.environ, PYTHONUNBUFFERED="1"), tmp_path_factory.mktemp("shared"))
 
 
 @pytest.fixture
@@ -119,8 +178,8 @@ def _ancestors() -> set[int]:
 
 
 def _leaked_processes() -> list[str]:
-    """Live processes carrying this session's BORE_TEST_DOMAIN_ID: started by a test and not stopped."""
-    marker = f"BORE_TEST_DOMAIN_ID={os.environ['BORE_TEST_DOMAIN_ID']}".encode()
+    """Live processes carrying this pytest process's BORE_TEST_SESSION: started by a test, not stopped."""
+    marker = f"BORE_TEST_SESSION={os.environ['BORE_TEST_SESSION']}".encode()
     mine = _ancestors()
     leaked = []
     for entry in Path("/proc").iterdir():
@@ -140,6 +199,8 @@ def _leaked_processes() -> list[str]:
 
 def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
     """Fail the run if a test left a process running (the spawn fixture should have stopped it)."""
+    if session.config.pluginmanager.hasplugin("dsession"):
+        return  # the pytest-xdist controller runs no test; each worker checks its own
     deadline = time.monotonic() + 5.0
     leaked = _leaked_processes()
     while leaked and time.monotonic() < deadline:

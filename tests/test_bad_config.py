@@ -26,6 +26,8 @@ import yaml
 from bore_control import config
 from bore_sim.mission.config_files import prepare_config
 
+pytestmark = pytest.mark.unit
+
 BRINGUP = [sys.executable, "-m", "bore_sim.bringup"]
 HEADER = "bringup: refusing to start, bad configuration:"
 EXIT_BAD_PARAMETERS = 2
@@ -259,6 +261,7 @@ def _refused(spawn, ros_env, tmp_path: Path, args: list[str], index: int) -> tup
 
 
 @pytest.mark.parametrize("case", CASES, ids=[c.__name__ for c in CASES])
+@pytest.mark.ros
 def test_bad_configuration_is_refused(case: Case, spawn, ros_env, tmp_path: Path) -> None:
     args, fragments = case(tmp_path)
     text, _ = _refused(spawn, ros_env, tmp_path, args, CASES.index(case))
@@ -272,6 +275,7 @@ def test_bad_configuration_is_refused(case: Case, spawn, ros_env, tmp_path: Path
     assert "Traceback" not in text, text
 
 
+@pytest.mark.ros
 def test_bad_cli_value_after_good_files_leaves_no_config_folder(spawn, ros_env, tmp_path: Path) -> None:
     # The files pass, cfg.validate() refuses: the config/ just written must go again.
     gains = _write(tmp_path / "gains.yaml", _set(_gains(), "gait.cycles", 5))

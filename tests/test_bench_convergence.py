@@ -16,6 +16,8 @@ from bore_control.config import load_gains
 from bore_sim.mission.inprocess import run_mission
 from bore_sim.mission.summary import compute_summary
 
+pytestmark = pytest.mark.unit
+
 ADVANCEMENT_TOL_MM = 0.5  # per cycle, absolute ...
 ADVANCEMENT_TOL_REL = 0.02  # ... or 2 %, whichever is larger
 SLIP_TOL_MM = 0.3  # total anchor slip of the cycle (both anchors, every state)
@@ -34,9 +36,11 @@ def _total_slip(s: dict[str, Any]) -> float:
 
 
 @pytest.mark.timeout(900)
-def test_control_rate_converged() -> None:
+def test_control_rate_converged(inprocess_summary: dict[str, Any]) -> None:
     rate = load_gains().control_rate
-    base, fine = _summary(rate), _summary(2.0 * rate)
+    # the configured rate's mission is the suite's shared 1-cycle in-process mission
+    assert inprocess_summary["reached_done"], f"{rate:g} Hz: no DONE"
+    base, fine = inprocess_summary, _summary(2.0 * rate)
     for s in (base, fine):
         assert s["cycles_completed"] == 1
         assert s["anchor_held_every_tick"] is True

@@ -33,7 +33,7 @@ from bore_sim.mission.summary import comparable
 
 # A mission's setup (its module fixture) can outlast `make test`'s 600 s per-test timeout on a loaded
 # 2-core machine (the default mission is ~300 s sim at ~1x real time there).
-pytestmark = pytest.mark.timeout(1800)
+pytestmark = [pytest.mark.e2e, pytest.mark.timeout(1800)]
 
 BRINGUP = [sys.executable, "-m", "bore_sim.bringup"]
 BODY_WALL_CONTACT_BOUND = 0

@@ -15,6 +15,8 @@ from rosbags.rosbag2 import Reader
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 
+pytestmark = pytest.mark.unit
+
 
 def _spin_until(executor: SingleThreadedExecutor, cond, timeout: float = 10.0) -> bool:
     deadline = time.monotonic() + timeout
@@ -41,6 +43,7 @@ def test_typestore_has_bore_msgs() -> None:
 
 
 @pytest.mark.parametrize("mode", ["executor", "take_loop"])
+@pytest.mark.ros
 def test_recorder_writes_every_topic(tmp_path: Path, mode: str) -> None:
     ctx = rclpy.Context()
     rclpy.init(context=ctx)

@@ -10,6 +10,7 @@ import textwrap
 import time
 from pathlib import Path
 
+import pytest
 from bore_sim.mission.processes import (
     NodeSpec,
     Supervisor,
@@ -18,6 +19,8 @@ from bore_sim.mission.processes import (
     resolve_executable,
     ros_arguments,
 )
+
+pytestmark = pytest.mark.unit
 
 # A process that starts a grandchild in its own process group and sleeps.
 PARENT = textwrap.dedent(

@@ -7,6 +7,8 @@ import pytest
 from bore_control.config import load_robot_params
 from bore_sim.dynamics.contact import ImpactMemory, PadContact, StickSlipFriction
 
+pytestmark = pytest.mark.unit
+
 
 @pytest.fixture(scope="module")
 def params():

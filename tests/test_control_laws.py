@@ -8,6 +8,8 @@ import pytest
 from bore_control.config import load_gains, load_robot_params
 from bore_control.control_laws import AnchorControl, DrillControl, PropulsionControl
 
+pytestmark = pytest.mark.unit
+
 ROBOT = load_robot_params()
 GAINS = load_gains()
 TX = ROBOT.transmission

@@ -8,6 +8,8 @@ import pytest
 from bore_control.config import load_robot_params
 from bore_sim.dynamics.drilling import DrillingModel
 
+pytestmark = pytest.mark.unit
+
 
 @pytest.fixture(scope="module")
 def params():

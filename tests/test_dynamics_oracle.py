@@ -16,6 +16,8 @@ from bore_sim.dynamics.spatial import quat_to_rotation
 
 pin = pytest.importorskip("pinocchio")
 
+pytestmark = pytest.mark.unit
+
 MODULES = ("am", "pm", "ehm")
 
 

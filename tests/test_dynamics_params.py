@@ -24,6 +24,8 @@ from bore_sim.dynamics.integrator import ImplicitEulerStepper, ModuleState
 from bore_sim.dynamics.model import Joint, ModuleModel, SimulationError
 from bore_sim.dynamics.modules import build_anchor_model
 
+pytestmark = pytest.mark.unit
+
 
 @pytest.fixture(scope="module")
 def robot_dict() -> dict:

@@ -8,6 +8,8 @@ from bore_control.config import load_robot_params, with_overrides
 from bore_sim.dynamics.modules import build_model
 from scipy.integrate import solve_ivp
 
+pytestmark = pytest.mark.unit
+
 MODULES = ("am", "pm", "ehm")
 
 

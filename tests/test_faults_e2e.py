@@ -15,6 +15,7 @@ import os
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -22,7 +23,7 @@ from bore_control.config import load_gains
 from bore_control.faults import unit_hash
 from bore_sim.mission.bagio import read_record
 
-pytestmark = pytest.mark.timeout(1800)
+pytestmark = [pytest.mark.e2e, pytest.mark.timeout(1800)]
 
 GAINS = load_gains()
 DT = 1.0 / GAINS.control_rate
@@ -58,6 +59,12 @@ def fault_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subproces
     detail = f"stdout:\n{proc.stdout[-3000:]}\nstderr:\n{proc.stderr[-4000:]}"
     assert (out / "summary.json").exists(), detail
     return out, proc, json.loads((out / "summary.json").read_text())
+
+
+@pytest.fixture(scope="module")
+def fault_record(fault_run: tuple) -> Any:
+    """The fault run's bag, read once for the tests that look at the trajectories."""
+    return read_record(fault_run[0] / "bag", DT)
 
 
 def _events(summary: dict, kind: str) -> dict[str, dict]:
@@ -120,13 +127,13 @@ def test_gait_restarted_resumes_where_it_stopped(fault_run: tuple) -> None:
     assert back[-1]["resumed"] and back[-1]["resume_message"].rstrip(")").endswith("DRILLING"), back
 
 
-def test_controllers_hold_while_the_gait_is_dead(fault_run: tuple) -> None:
+def test_controllers_hold_while_the_gait_is_dead(fault_run: tuple, fault_record: Any) -> None:
     """Between the gait's death and its return: both anchors keep their force, the PMs stop."""
-    out, _proc, s = fault_run
+    _out, _proc, s = fault_run
     died = _events(s, "killed")["gait_state_machine"]["tick"]
     back = [e for e in s["faults"]["events"] if e["event"] == "restarted" and e["resumed"]]
     back = next(e["tick"] for e in back if e["node"] == "gait_state_machine")
-    rec = read_record(out / "bag", DT)
+    rec = fault_record
     window = (rec.tick >= died) & (rec.tick <= back)
     assert window.sum() >= 10, (died, back)
     for a in ("fam", "bam"):
@@ -148,8 +155,10 @@ def test_ten_percent_of_commands_lost_are_counted(fault_run: tuple) -> None:
     assert 0.07 * 5 * n < inv["dropped_commands"] < 0.13 * 5 * n, (inv["dropped_commands"], n)
 
 
-def test_nan_commands_never_reach_the_physics_and_the_module_holds(fault_run: tuple) -> None:
-    out, _proc, s = fault_run
+def test_nan_commands_never_reach_the_physics_and_the_module_holds(
+    fault_run: tuple, fault_record: Any
+) -> None:
+    _out, _proc, s = fault_run
     inv = s["faults"]["invariants"]
     k0, k1 = round(NAN_WINDOW[0] / DT), round(NAN_WINDOW[1] / DT)
     # every NaN command of the window was rejected, except the ones the drop fault took first
@@ -157,7 +166,7 @@ def test_nan_commands_never_reach_the_physics_and_the_module_holds(fault_run: tu
     timed_out = inv["command_timeout_ticks"]
     assert k1 - k0 - lost - timed_out <= inv["rejected_commands"] <= k1 - k0 - lost, inv
     assert inv["nonfinite_joint_states"] == 0
-    rec = read_record(out / "bag", DT)
+    rec = fault_record
     window = (rec.tick >= k0 + 1) & (rec.tick < k1)
     x = rec.propulsion["dpm"].position[window]
     # drilling feeds the DPM at 0.2 mm/s: 0.4 mm in the window without the fault; held: still

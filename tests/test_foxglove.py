@@ -23,6 +23,8 @@ import pytest
 pytest.importorskip("foxglove")
 from websockets.sync.client import connect  # noqa: E402
 
+pytestmark = pytest.mark.e2e
+
 BRINGUP = [sys.executable, "-m", "bore_sim.bringup"]
 SUBPROTOCOLS = ["foxglove.sdk.v1", "foxglove.websocket.v1"]
 

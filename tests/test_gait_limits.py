@@ -15,6 +15,8 @@ from bore_control.gait import GaitState, GaitStateMachine, is_time_limit_stop
 
 from tests.test_gait import BPM_MIN, DPM_MAX, DT, F_ANCHOR, Driver
 
+pytestmark = pytest.mark.unit
+
 ROBOT = load_robot_params()
 GAINS = load_gains()
 G = GAINS.gait

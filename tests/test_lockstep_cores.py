@@ -18,6 +18,8 @@ from bore_control.module_controller import (
     safe_hold_activation,
 )
 
+pytestmark = pytest.mark.unit
+
 ROBOT = load_robot_params()
 GAINS = load_gains()
 DT = 1.0 / GAINS.control_rate

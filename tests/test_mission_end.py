@@ -9,6 +9,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 import yaml
 from bore_control.config import GAINS_ENV, GAINS_FILE, _read_yaml, load_gains, with_overrides
 from bore_sim.mission.inprocess import (
@@ -22,6 +23,8 @@ from bore_sim.mission.inprocess import (
 from bore_sim.mission.summary import compute_summary, format_table
 
 from tests.test_summary import synthetic
+
+pytestmark = pytest.mark.unit
 
 INPROCESS = [sys.executable, "-m", "bore_sim.mission.inprocess"]
 # The pads start pressed at the file's 250 N; 400 N + 0.2 s of dwell cannot come within 0.25 s.
@@ -43,6 +46,7 @@ def test_mission_that_cannot_complete_stops_with_its_reason() -> None:
     assert "stopped" in format_table(s) and res.stopped_reason in format_table(s)
 
 
+@pytest.mark.e2e
 def test_inprocess_command_exits_6_with_stopped_reason(tmp_path: Path) -> None:
     gains = _read_yaml(GAINS_FILE)
     gains["gait"].update(SHORT)
@@ -94,6 +98,7 @@ def test_a_tick_without_held_anchor_exits_7_and_the_table_says_so_first() -> Non
     assert format_table(good).splitlines()[0] == "Mission summary"
 
 
+@pytest.mark.e2e
 def test_bringup_stops_in_safe_hold_with_exit_6(spawn, ros_env, tmp_path: Path) -> None:
     # The whole graph, a mission the gait gives up on at once: bringup stops (does not wait for the
     # wall-time guard) and records the gait's reason.

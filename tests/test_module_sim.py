@@ -7,6 +7,8 @@ import pytest
 from bore_control.config import load_gains, load_robot_params
 from bore_sim.module_sim import simulate_am
 
+pytestmark = pytest.mark.unit
+
 
 @pytest.fixture(scope="module")
 def am_result():

@@ -13,6 +13,8 @@ from pathlib import Path
 import pytest
 from roundtrip_helper import TYPES  # the list the helper process round-trips: one list for both sides
 
+pytestmark = pytest.mark.unit
+
 HELPER = Path(__file__).with_name("roundtrip_helper.py")
 
 
@@ -60,6 +62,7 @@ def test_helper_covers_every_msg_file() -> None:
 
 
 @pytest.mark.parametrize("type_name", TYPES)
+@pytest.mark.ros
 def test_roundtrip(received: dict[str, dict], type_name: str) -> None:
     row = received[type_name]
     assert row["ok"], f"{type_name} changed on the way: {row['diff']}"

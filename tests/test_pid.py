@@ -7,6 +7,8 @@ import math
 import pytest
 from bore_control.pid import PID
 
+pytestmark = pytest.mark.unit
+
 
 def simulate_first_order(
     pid: PID, reference: float, gain: float, tau: float, dt: float, steps: int, y0: float = 0.0

@@ -16,6 +16,8 @@ from pathlib import Path
 import pytest
 import yaml
 
+pytestmark = pytest.mark.ros
+
 REPO = Path(__file__).resolve().parents[1]
 HELPER = Path(__file__).with_name("cli_helper.py")
 ROS2 = shutil.which("ros2") or "ros2"
@@ -39,16 +41,28 @@ def yaml_docs(text: str) -> list[dict]:
     return [yaml.safe_load(doc) for doc in text.split("\n---\n") if doc.strip() and doc.strip() != "---"]
 
 
-@pytest.fixture
-def config_check(spawn):
+def _start_config_check(spawn):
     proc = spawn(ROS2, "run", "bore_control", "config_check", name="config_check")
     assert proc.wait_for_output("parameters valid", timeout=60), proc.output()
     return proc
 
 
+@pytest.fixture(scope="module")
+def config_check(module_spawn):
+    """One config_check node for the tests that only read its graph and topic."""
+    return _start_config_check(module_spawn)
+
+
 @pytest.fixture
-def helper(spawn):
-    proc = spawn(sys.executable, str(HELPER), name="cli_helper")
+def own_config_check(spawn):
+    """A config_check node of the test's own (the test stops it)."""
+    return _start_config_check(spawn)
+
+
+@pytest.fixture(scope="module")
+def helper(module_spawn):
+    """One helper process for the tests that only read what it publishes and serves."""
+    proc = module_spawn(sys.executable, str(HELPER), name="cli_helper")
     assert proc.wait_for_output("cli_helper ready", timeout=60), proc.output()
     return proc
 
@@ -176,10 +190,10 @@ def test_run_forwards_ros_args_and_fails_on_bad_file(ros_env, tmp_path) -> None:
     assert "invalid parameters" in out.stderr + out.stdout
 
 
-def test_run_stops_cleanly_on_sigint(config_check) -> None:
-    config_check.signal(signal.SIGINT)
-    assert config_check.wait(timeout=20) == 0
-    assert "Traceback" not in config_check.output()
+def test_run_stops_cleanly_on_sigint(own_config_check) -> None:
+    own_config_check.signal(signal.SIGINT)
+    assert own_config_check.wait(timeout=20) == 0
+    assert "Traceback" not in own_config_check.output()
 
 
 def test_echo_unpublished_topic_with_type_waits_until_sigint(spawn) -> None:

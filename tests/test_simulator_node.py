@@ -20,6 +20,8 @@ from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
+pytestmark = pytest.mark.ros
+
 
 @pytest.fixture
 def ros():

@@ -18,6 +18,8 @@ from bore_sim.dynamics.spatial import (
     spatial_inertia,
 )
 
+pytestmark = pytest.mark.unit
+
 RNG = np.random.default_rng(7)
 
 

@@ -10,6 +10,8 @@ import pytest
 from bore_sim.mission.record import RecordBuilder
 from bore_sim.mission.summary import comparable, compute_summary, format_table
 
+pytestmark = pytest.mark.unit
+
 DT = 0.01
 # (state, ticks, dpm, fam, bpm, bam)
 PHASES = [

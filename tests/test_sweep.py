@@ -18,6 +18,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.unit
+
 STUDY_4 = """\
 cycles: 1
 max_sim_time: {sim}
@@ -101,6 +103,7 @@ def _check_complete(out: Path, n: int) -> list[dict[str, str]]:
     return rows
 
 
+@pytest.mark.e2e
 def test_local_cluster_four_points_then_rerun_runs_none(tmp_path: Path, spawn) -> None:
     out = tmp_path / "out"
     study = _study(tmp_path, STUDY_4.format(sim=2.0))
@@ -132,6 +135,7 @@ def test_local_cluster_four_points_then_rerun_runs_none(tmp_path: Path, spawn) -
     assert len(_log(out)) == 4
 
 
+@pytest.mark.e2e
 def test_external_scheduler_and_workers(tmp_path: Path, spawn) -> None:
     address, client = _cluster(spawn, workers=2, nanny=False)
     try:
@@ -148,6 +152,7 @@ def test_external_scheduler_and_workers(tmp_path: Path, spawn) -> None:
         _shutdown(client)
 
 
+@pytest.mark.e2e
 def test_point_that_raises_is_recorded_and_the_others_finish(tmp_path: Path, spawn) -> None:
     # control_rate 300 Hz passes the gains file's range [1, 10000] but the world refuses it at build
     # time: 1000 Hz physics is not an integer number of substeps of it.
@@ -168,6 +173,7 @@ def test_point_that_raises_is_recorded_and_the_others_finish(tmp_path: Path, spa
     assert again.wait(timeout=SWEEP_TIMEOUT) == 0 and "0 to run" in again.output(), again.output()
 
 
+@pytest.mark.e2e
 def test_ctrl_c_keeps_finished_points_and_a_rerun_completes(tmp_path: Path, spawn) -> None:
     out = tmp_path / "out"
     study = _study(tmp_path, STUDY_4.format(sim=3.0))
@@ -205,6 +211,7 @@ def test_point_timeout_is_recorded() -> None:
     assert time.monotonic() - t0 < 30.0
 
 
+@pytest.mark.e2e
 def test_worker_killed_mid_point_loses_and_duplicates_nothing(tmp_path: Path, spawn) -> None:
     address, client = _cluster(spawn, workers=2)
     try:
@@ -335,6 +342,7 @@ def test_random_design_is_seeded_latin_hypercube(tmp_path: Path) -> None:
     assert len({p.key("inprocess", 2.0) for p in a.points}) == 5
 
 
+@pytest.mark.e2e
 def test_graph_mode_point_on_its_own_domain(tmp_path: Path, spawn) -> None:
     """--mode graph: the point runs as the ROS graph (bringup) on a domain of the pool, here this test
     session's own; the wall-time limit stops it early, the partial summary says why; --bags keeps the bag."""

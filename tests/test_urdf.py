@@ -8,6 +8,8 @@ import pytest
 from bore_control.config import load_robot_params, with_overrides
 from bore_sim.urdf import JOINT_NAMES, generate_urdf, installed_urdf_path
 
+pytestmark = pytest.mark.unit
+
 pybullet = pytest.importorskip("pybullet")
 
 

@@ -21,6 +21,8 @@ from bore_sim.dynamics.contact import (  # noqa: E402
 )
 from bore_sim.world import MODULE_JOINTS, BoreWorld, check_command, joint_speed_limits  # noqa: E402
 
+pytestmark = pytest.mark.unit
+
 ROBOT = load_robot_params()
 GAINS = load_gains()
 PAD_SPEED = ROBOT.transmission.anchor_motor_max_speed * ROBOT.transmission.anchor_ratio
