@@ -4,6 +4,12 @@ SHELL := /bin/bash
 PYTEST_ARGS ?=
 # Per-test limit (s): a hung ROS process fails its test instead of the run.
 TEST_TIMEOUT ?= 600
+# pytest-xdist workers (e.g. TEST_WORKERS=2), each on a ROS domain of its own (tests/conftest.py);
+# 0, the default: one process. Each file runs on one worker; the files go out longest first
+# (conftest.LONG_FILES), not by test count. Not the default: on 2 cores a second worker was not shown
+# to be faster, and the fault mission's restarted gait went stale under that load (README, Tests).
+TEST_WORKERS ?= 0
+XDIST = $(if $(filter-out 0,$(TEST_WORKERS)),-n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder)
 
 .PHONY: help setup run test test-fast bench sweep lint clean distclean
 
@@ -24,11 +30,11 @@ run: setup
 	@scripts/run_mission.sh $(ARGS)
 
 test: setup
-	@. ./env.sh && python -m pytest tests -q --timeout=$(TEST_TIMEOUT) $(PYTEST_ARGS)
+	@. ./env.sh && python -m pytest tests -q $(XDIST) --timeout=$(TEST_TIMEOUT) $(PYTEST_ARGS)
 
 # The kinds are the markers of tests/conftest.py: unit, ros, e2e (a test's heaviest marker is its kind).
 test-fast: setup
-	@. ./env.sh && python -m pytest tests -q -m "not ros and not e2e" --timeout=$(TEST_TIMEOUT) $(PYTEST_ARGS)
+	@. ./env.sh && python -m pytest tests -q -m "not ros and not e2e" $(XDIST) --timeout=$(TEST_TIMEOUT) $(PYTEST_ARGS)
 
 bench: setup
 	@. ./env.sh && if command -v bench >/dev/null 2>&1; then bench $(ARGS); \

@@ -61,13 +61,47 @@ def pytest_configure(config: pytest.Config) -> None:
         config.addinivalue_line("markers", f"{name}: {text}")
 
 
+#: Test files in the order pytest-xdist hands them out (``make test``: ``--dist loadfile``, each file
+#: on one worker, so its module-scoped fixtures run once): the longest first, so that no worker
+#: starts one of them near the end (the 3-cycle mission ~150 s, the fault mission and the 1-cycle
+#: missions ~80 s each on the idle machine); the others follow in file order.
+LONG_FILES = ("test_bringup_e2e.py", "test_faults_e2e.py", "test_bringup_one_cycle_e2e.py")
+
+
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    """Refuse a test without a kind: `make test-fast` would silently leave it out or take it in."""
+    """Refuse a test without a kind (`make test-fast` would silently leave it out or take it in),
+    and put the long files first."""
     unmarked = [i.nodeid for i in items if not any(i.get_closest_marker(name) for name in TEST_KINDS)]
     if unmarked:
         raise pytest.UsageError(
             "tests without a kind marker (" + ", ".join(TEST_KINDS) + "):\n  " + "\n  ".join(unmarked)
         )
+    rank = {name: i for i, name in enumerate(LONG_FILES)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable: file order otherwise
+
+
+def run_once(tmp_path_factory: pytest.TempPathFactory, name: str, produce: Callable[[Path], dict]) -> dict:
+    """``produce(folder)`` once per test session, also across pytest-xdist workers.
+
+    Its result (JSON) and folder are kept in the session's temporary root; a worker that asks while
+    another one produces waits for it (a file lock). A failed ``produce`` leaves nothing, so the next
+    asker tries again and fails with its own error.
+    """
+    import fcntl
+    import json
+
+    base = tmp_path_factory.getbasetemp()
+    root = base.parent if _worker_index() is not None else base  # workers' temp dirs share a parent
+    result = root / f"run-once-{name}.json"
+    with open(root / f"run-once-{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if result.exists():
+            return json.loads(result.read_text())
+        folder = root / f"run-once-{name}"
+        folder.mkdir(exist_ok=True)
+        value = produce(folder)
+        result.write_text(json.dumps(value))
+        return value
 
 
 @pytest.fixture
@@ -214,6 +248,31 @@ def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
             except (ProcessLookupError, PermissionError):
                 pass
         session.exitstatus = pytest.ExitCode.TESTS_FAILED
+
+
+# The bringup missions that several tests read (tests/bringup_missions.py): each once per session.
+@pytest.fixture(scope="session")
+def default_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subprocess.CompletedProcess, dict]:
+    """The paper's default mission through the graph (3 cycles)."""
+    from bringup_missions import bringup_mission
+
+    return bringup_mission(tmp_path_factory, "default_mission")
+
+
+@pytest.fixture(scope="session")
+def short_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subprocess.CompletedProcess, dict]:
+    """The default mission with one cycle, through the graph."""
+    from bringup_missions import bringup_mission
+
+    return bringup_mission(tmp_path_factory, "short_mission")
+
+
+@pytest.fixture(scope="session")
+def composed_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subprocess.CompletedProcess, dict]:
+    """The 1-cycle mission with every node in one process (one executor), over ROS topics."""
+    from bringup_missions import bringup_mission
+
+    return bringup_mission(tmp_path_factory, "composed_mission")
 
 
 @pytest.fixture(scope="session")

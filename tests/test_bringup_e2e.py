@@ -1,14 +1,10 @@
-"""End to end: the bringup runs the whole graph (every node its own process, lockstep).
+"""End to end: the bringup runs the whole graph (every node its own process, lockstep): the paper's
+default mission, and a graph stopped by SIGTERM or by a killed node.
 
-Runs shared by the tests (module-scoped, so each mission runs once per session):
-
-- ``default_run``: the paper's default mission (3 cycles, 250 N, 0.2 mm/s feed, ~300 s sim);
-- ``short_run``: the same with ``--cycles 1`` (~100 s sim), the graph in processes;
-- ``composed_run``: ``--cycles 1 --composed`` (all nodes in one process, still over ROS topics).
-
-Determinism: lockstep makes every run the same computation, so the short run, the composed run
-and the in-process loop (the same core code without middleware) must give identical summaries,
-and the first cycle of the default mission must equal the short mission's only cycle.
+The missions (``default_run``, ``short_run``: conftest.py, bringup_missions.py) run once per session;
+the 1-cycle missions' own tests are in test_bringup_one_cycle_e2e.py. Determinism: lockstep makes
+every run the same computation, so the first cycle of the default mission must equal the short
+mission's only cycle.
 
 Body-wall contacts: the default mission must have none (bound 0): the robot hangs on its pads
 and at least one anchor holds at every tick.
@@ -20,8 +16,6 @@ import json
 import os
 import re
 import signal
-import subprocess
-import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -29,58 +23,14 @@ from typing import Any
 import pytest
 from bore_sim.mission.bagio import read_record, topic_counts
 from bore_sim.mission.recorder import KNOWN_TOPICS
-from bore_sim.mission.summary import comparable
+from bringup_missions import BRINGUP
 
 # A mission's setup (its module fixture) can outlast `make test`'s 600 s per-test timeout on a loaded
 # 2-core machine (the default mission is ~300 s sim at ~1x real time there).
 pytestmark = [pytest.mark.e2e, pytest.mark.timeout(1800)]
 
-BRINGUP = [sys.executable, "-m", "bore_sim.bringup"]
 BODY_WALL_CONTACT_BOUND = 0
-MAX_WALL = "1500"  # s, a guard only: bringup exits 4 beyond it
 STATE_TOPICS = ("/ehm/state", "/dpm/state", "/fam/state", "/bpm/state", "/bam/state")
-
-
-def _env() -> dict[str, str]:
-    env = dict(os.environ)
-    env["PYTHONUNBUFFERED"] = "1"
-    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    return env
-
-
-def _run(out: Path, *args: str) -> tuple[subprocess.CompletedProcess, dict[str, Any]]:
-    proc = subprocess.run(
-        [*BRINGUP, "--out", str(out), "--max-wall-time", MAX_WALL, *args],
-        env=_env(),
-        capture_output=True,
-        text=True,
-        timeout=float(MAX_WALL) + 120,
-    )
-    summary_path = out / "summary.json"
-    detail = f"stdout:\n{proc.stdout[-3000:]}\nstderr:\n{proc.stderr[-3000:]}"
-    assert summary_path.exists(), f"no summary.json; {detail}"
-    return proc, json.loads(summary_path.read_text())
-
-
-@pytest.fixture(scope="module")
-def default_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subprocess.CompletedProcess, dict]:
-    out = tmp_path_factory.mktemp("default") / "run"
-    proc, summary = _run(out)
-    return out, proc, summary
-
-
-@pytest.fixture(scope="module")
-def short_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subprocess.CompletedProcess, dict]:
-    out = tmp_path_factory.mktemp("short") / "run"
-    proc, summary = _run(out, "--cycles", "1", "--no-plots", "--quiet")
-    return out, proc, summary
-
-
-@pytest.fixture(scope="module")
-def composed_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subprocess.CompletedProcess, dict]:
-    out = tmp_path_factory.mktemp("composed") / "run"
-    proc, summary = _run(out, "--cycles", "1", "--composed", "--no-plots", "--quiet")
-    return out, proc, summary
 
 
 def test_default_mission_reaches_done(default_run: tuple) -> None:
@@ -138,36 +88,6 @@ def test_default_mission_bag(default_run: tuple) -> None:
     assert s["ticks"] <= n
 
 
-def test_composed_equals_in_process_loop(composed_run: tuple, inprocess_summary: dict) -> None:
-    """The graph in one executor and the core loop without middleware: the same computation."""
-    _, proc, composed = composed_run
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    assert composed["reached_done"] and composed["cycles_completed"] == 1
-    assert comparable(composed) == comparable(inprocess_summary)
-
-
-def test_two_lockstep_runs_identical(short_run: tuple, composed_run: tuple) -> None:
-    """Every node its own process vs all in one process: two lockstep runs, identical summaries.
-
-    Needs each controller to use exactly the activation of tick k-1 at tick k (DESIGN.md), also
-    when the gait's activation k reaches it before its own state k.
-    """
-    _, p1, a = short_run
-    _, p2, b = composed_run
-    assert p1.returncode == 0, p1.stderr[-3000:]
-    assert p2.returncode == 0, p2.stderr[-3000:]
-    assert a["reached_done"] and a["cycles_completed"] == 1
-    assert comparable(a) == comparable(b)
-
-
-def test_graph_equals_in_process_loop(short_run: tuple, inprocess_summary: dict) -> None:
-    assert comparable(inprocess_summary) == comparable(short_run[2])
-
-
-def test_first_cycle_of_default_mission_equals_short_mission(default_run: tuple, short_run: tuple) -> None:
-    assert default_run[2]["advancement_per_cycle_mm"][0] == short_run[2]["advancement_per_cycle_mm"][0]
-
-
 # --------------------------------------------------------------------------- stopping
 
 
@@ -222,144 +142,6 @@ def test_killed_node_is_named_and_exit_is_non_zero(spawn: Any, tmp_path: Path) -
     assert s["run"]["died"]["node"] == "fam_controller"
 
 
-# ---------------------------------------------------------------- the robot model in the bag (#15)
-
-
-def _bag_messages(bag: Path, topics: tuple[str, ...]) -> dict[str, list[tuple[int, Any]]]:
-    from bore_sim.mission.bagio import make_typestore
-    from rosbags.rosbag2 import Reader
-
-    store = make_typestore()
-    out: dict[str, list[tuple[int, Any]]] = {t: [] for t in topics}
-    with Reader(bag) as reader:
-        conns = [c for c in reader.connections if c.topic in topics]
-        for conn, t, raw in reader.messages(connections=conns):
-            out[conn.topic].append((t, store.deserialize_cdr(raw, conn.msgtype)))
-    return out
-
-
-def _stamp(header: Any) -> int:
-    return header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
-
-
-@pytest.fixture(scope="module")
-def short_bag_model(short_run: tuple) -> dict[str, list[tuple[int, Any]]]:
-    out, proc, _s = short_run
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    topics = ("/robot_description", "/tf_static", "/tf", "/joint_states", "/sim/markers")
-    return _bag_messages(out / "bag", topics)
-
-
-def test_bag_robot_description_is_the_installed_urdf(short_bag_model: dict) -> None:
-    import xml.etree.ElementTree as ET
-
-    from bore_sim.urdf import installed_urdf_path
-
-    descriptions = short_bag_model["/robot_description"]
-    assert len(descriptions) == 1
-    text = descriptions[0][1].data
-    assert text == installed_urdf_path().read_text()
-    assert ET.fromstring(text).attrib["name"] == "bore_propagator"
-
-
-def test_bag_tf_covers_every_urdf_link(short_bag_model: dict) -> None:
-    import xml.etree.ElementTree as ET
-
-    from bore_sim.urdf import installed_urdf_path
-
-    links = {e.attrib["name"] for e in ET.fromstring(installed_urdf_path().read_text()).iter("link")}
-    static = short_bag_model["/tf_static"]
-    assert len(static) == 1
-    dynamic = short_bag_model["/tf"]
-    parents: dict[str, str] = {}
-    for _t, m in static[:1] + dynamic[:1]:
-        for tr in m.transforms:
-            parents[tr.child_frame_id] = tr.header.frame_id
-    assert links <= set(parents), links - set(parents)
-    # One tree rooted at the fixed tunnel frame; REP 105 base_link on the base link.
-    for frame in parents:
-        f = frame
-        for _ in range(len(parents) + 1):
-            if f == "tunnel":
-                break
-            f = parents[f]
-        assert f == "tunnel", frame
-    assert parents["bam_link"] == "tunnel" and parents["base_link"] == "bam_link"
-    # 50 Hz of the 100 Hz ticks, from tick 0, every message with the same frames.
-    joint_stamps = [_stamp(m.header) for _t, m in short_bag_model["/joint_states"]]
-    tf_stamps = [_stamp(m.transforms[0].header) for _t, m in dynamic]
-    assert tf_stamps[0] == joint_stamps[0] == 0
-    assert tf_stamps == [k * 20_000_000 for k in range(len(tf_stamps))]
-    assert len(tf_stamps) >= len(joint_stamps) // 2 - 1
-    assert {len(m.transforms) for _t, m in dynamic} == {len(dynamic[0][1].transforms)}
-    assert short_bag_model["/sim/markers"], "no /sim/markers"
-
-
-def test_bag_link_poses_agree_with_joint_states_by_forward_kinematics(short_bag_model: dict) -> None:
-    """Pad and slider poses from chaining the bag's transforms = Pinocchio's FK of the URDF at the
-    /joint_states positions and the base pose (an independent kinematics of the same model)."""
-    np = pytest.importorskip("numpy")
-    pin = pytest.importorskip("pinocchio")
-    from bore_sim.urdf import installed_urdf_path
-
-    model = pin.buildModelFromXML(installed_urdf_path().read_text(), pin.JointModelFreeFlyer())
-    data = model.createData()
-    static = {tr.child_frame_id: tr for tr in short_bag_model["/tf_static"][0][1].transforms}
-    joints = {_stamp(m.header): m for _t, m in short_bag_model["/joint_states"]}
-    dynamic = short_bag_model["/tf"]
-    checked = 0
-    for _t, m in dynamic[:: max(1, len(dynamic) // 25)]:
-        js = joints[_stamp(m.transforms[0].header)]
-        edges = dict(static)
-        edges.update({tr.child_frame_id: tr for tr in m.transforms})
-
-        def world(frame: str, edges: dict = edges) -> Any:
-            if frame == "tunnel":
-                return pin.SE3.Identity()
-            tr = edges[frame].transform
-            q = tr.rotation
-            local = pin.SE3(
-                pin.Quaternion(q.w, q.x, q.y, q.z).toRotationMatrix(),
-                np.array([tr.translation.x, tr.translation.y, tr.translation.z]),
-            )
-            return world(edges[frame].header.frame_id) * local
-
-        base = edges["bam_link"].transform
-        q = pin.neutral(model)
-        q[:7] = [
-            base.translation.x, base.translation.y, base.translation.z,
-            base.rotation.x, base.rotation.y, base.rotation.z, base.rotation.w,
-        ]  # fmt: skip
-        for name, pos in zip(js.name, js.position, strict=True):
-            jm = model.joints[model.getJointId(name)]
-            if jm.nq == 2:  # continuous: (cos, sin)
-                q[jm.idx_q : jm.idx_q + 2] = [np.cos(pos), np.sin(pos)]
-            else:
-                q[jm.idx_q] = pos
-        pin.framesForwardKinematics(model, data, q)
-        for link in ("fam_pad_right_link", "fam_pad_left_link", "bam_pad_right_link", "bam_pad_left_link",
-                     "dpm_slider_link", "bpm_slider_link", "drill_link", "ehm_link"):  # fmt: skip
-            expected = data.oMf[model.getFrameId(link)]
-            got = world(link)
-            assert np.allclose(got.translation, expected.translation, atol=1e-9), link
-            assert np.allclose(got.rotation, expected.rotation, atol=1e-9), link
-        checked += 1
-    assert checked >= 20
-    # The pads really moved during the cycle (the check is not of a frozen robot).
-    pads = [js.position[list(js.name).index("fam_pad_right_joint")] for js in joints.values()]
-    assert max(pads) - min(pads) > 1e-3
-
-
-def test_mission_video_frames_match_the_mission(short_run: tuple, tmp_path: Path) -> None:
-    from bore_sim.mission.video import frame_ticks, render_video
-    from PIL import Image
-
-    out, _proc, _s = short_run
-    rec = read_record(out / "bag", dt=0.01)
-    path, frames = render_video(rec, tmp_path, fps=10.0, speed=100.0, force_gif=True)
-    ticks = frame_ticks(rec, 10.0, 100.0)
-    assert frames == len(ticks) and ticks[0] == 0 and ticks[-1] == rec.n - 1
-    with Image.open(path) as gif:
-        assert gif.n_frames == frames
-        # 10 sim s per frame at 10 frames per s: the video lasts the mission / 100
-        assert abs(frames * 0.1 - rec.n * rec.dt / 100.0) <= 0.2
+# Last: by then the 1-cycle file (another pytest-xdist worker) has likely run the short mission.
+def test_first_cycle_of_default_mission_equals_short_mission(default_run: tuple, short_run: tuple) -> None:
+    assert default_run[2]["advancement_per_cycle_mm"][0] == short_run[2]["advancement_per_cycle_mm"][0]
