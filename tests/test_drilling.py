@@ -11,6 +11,8 @@ from bore_sim.plant import load_plant_params
 
 PLANT = load_plant_params()
 
+pytestmark = pytest.mark.unit
+
 
 @pytest.fixture(scope="module")
 def params():

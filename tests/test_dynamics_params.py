@@ -28,6 +28,8 @@ from bore_sim.plant import PLANT_FILE, load_plant_params, plant_params_from_dict
 
 PLANT_SECTIONS = ("soil", "model", "world")
 
+pytestmark = pytest.mark.unit
+
 
 @pytest.fixture(scope="module")
 def robot_dict() -> dict:

@@ -22,6 +22,8 @@ from bore_sim.dynamics.contact import (  # noqa: E402
 from bore_sim.plant import load_plant_params  # noqa: E402
 from bore_sim.world import MODULE_JOINTS, BoreWorld, check_command, joint_speed_limits  # noqa: E402
 
+pytestmark = pytest.mark.unit
+
 ROBOT = load_robot_params()
 GAINS = load_gains()
 PLANT = load_plant_params()
