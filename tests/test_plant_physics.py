@@ -24,6 +24,8 @@ INERTIA = ROBOT.ehm.drill_mass * ROBOT.ehm.drill_radius_of_gyration**2
 W_REG = PLANT.drilling.moment_regularisation_speed
 SOIL = DrillingModel.for_soil(ROBOT)
 
+pytestmark = pytest.mark.unit
+
 
 def load(force: float, speed: float, drive: float) -> tuple[float, float, float]:
     return cutting_load_point(
