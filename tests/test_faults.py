@@ -258,12 +258,13 @@ def test_gait_wall_watchdog_enters_safe_hold(spawn: Callable[..., Any], harness:
     assert harness.statuses[-1].state_name == "ENGAGING", proc.output()
     for m in ("fam", "bam"):
         harness.wait_subscribed(harness.pubs[m])
-    harness.drill_state(0, 0.0)
-    harness.prop_state("dpm", 0, 0.0)
-    harness.prop_state("bpm", 0, 0.0)
-    harness.anchor_state("fam", 0)
-    harness.anchor_state("bam", 0)
-    assert until(lambda: [a for a in harness.activations if a.tick == 0]), proc.output()
+    for tick in (0, 1):  # before tick 1 the longer first_tick_wall_timeout applies (discovery)
+        harness.drill_state(tick, 0.0)
+        harness.prop_state("dpm", tick, 0.0)
+        harness.prop_state("bpm", tick, 0.0)
+        harness.anchor_state("fam", tick)
+        harness.anchor_state("bam", tick)
+        assert until(lambda t=tick: [a for a in harness.activations if a.tick == t]), proc.output()
     # then nothing for 0.5 s of wall time: the simulator is gone
     assert until(lambda: harness.statuses[-1].state_name == "SAFE_HOLD", 10.0), proc.output()
     assert "no module state" in harness.statuses[-1].reason

@@ -106,6 +106,7 @@ def test_timeout_and_bad_commands_in_process(ros) -> None:
         parameter_overrides=[
             Parameter("wait_for_controllers", value=False),
             Parameter("command_timeout", value=0.3),
+            Parameter("first_command_timeout", value=0.3),  # nobody ever answers tick 0
         ]
     )
     node = rclpy.create_node("commander")

@@ -23,6 +23,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from bore_control.config import ParameterError
 from bore_control.module_controller import ACTIVATION_TIMEOUT, FROZEN_STATE_TICKS
+from bore_control.timeouts import ACTIVATION_WAIT, STARTUP_TIMEOUT
 
 #: /<module>/state, /<module>/command, /joint_states: reliable, keep last 1000 (DESIGN.md). The writer's
 #: history is what a slow reader can still get: with 100, a recorder starved under a load of 8 on 2
@@ -211,6 +212,24 @@ def all_finite(values: Any) -> bool:
     return True
 
 
+_ACTIVATION_VALUES = (-1, 0, 1)
+
+
+def activation_problem(msg: Any) -> str:
+    """Why an Activation must not be acted on ("" if it is good): a gait state or a module activation
+    out of its range would make a control law raise, a non-finite feed rate reach a speed limit."""
+    from bore_control.gait import GaitState
+
+    if msg.state not in GaitState._value2member_map_:
+        return f"unknown state {msg.state}"
+    for name in ("dpm", "fam", "bpm", "bam"):
+        if getattr(msg, name) not in _ACTIVATION_VALUES:
+            return f"{name} = {getattr(msg, name)} not in -1, 0, 1"
+    if not (math.isfinite(msg.feed_rate) and msg.feed_rate >= 0.0):
+        return f"feed_rate {msg.feed_rate!r} not finite and >= 0"
+    return ""
+
+
 def run(node_factory: Callable[[], Node], name: str, args: list[str] | None = None) -> int:
     """Spin one node alone; a bad parameter is logged and gives exit code 2."""
     rclpy.init(args=args)
@@ -284,7 +303,8 @@ class LockstepController(Node):
     k (the gait and the controllers run in parallel) and must not be used before tick k+1 (see
     :class:`bore_control.module_controller.ActivationInbox`). If no activation of tick >= k-1 has
     arrived, the state waits (event-driven: the activation's arrival processes it) for at most
-    ``activation_wait`` wall seconds, after which the last known activation (or HOLD) is used and
+    ``activation_wait`` wall seconds (``first_activation_wait`` before the first activation since the
+    start: the gait may not be discovered yet), after which the last known activation (or HOLD) is used and
     the wait counted; after such a timeout the controller does not wait again until an activation
     arrives, so a missing gait costs one wait, not one per tick. With ``lockstep`` false (the
     simulator's real-time mode) it never waits. States holding NaN or inf are dropped, counted,
@@ -332,9 +352,16 @@ class LockstepController(Node):
         self.activation_wait = declare(
             self,
             "activation_wait",
-            0.5,
+            ACTIVATION_WAIT,
             "wall seconds to wait for the activation of tick k-1",
             meta=seconds_range(60.0),
+        )
+        self.first_activation_wait = declare(
+            self,
+            "first_activation_wait",
+            STARTUP_TIMEOUT,
+            "wall seconds to wait for the first activation after a (re)start (discovery of the gait)",
+            meta=seconds_range(3600.0),
         )
         self.lockstep = declare(self, "lockstep", True, "lockstep protocol (false: simulator real-time mode)")
         self.activation_timeout = declare(
@@ -369,6 +396,7 @@ class LockstepController(Node):
         from bore_control.module_controller import ActivationInbox, FrozenStateWatch
 
         self.dropped_states = 0
+        self.stale_states = 0
         self.dropped_activations = 0
         self.commands_sent = 0
         self.state_timeouts = 0
@@ -387,6 +415,9 @@ class LockstepController(Node):
         self._wait_timer = self.create_timer(
             self.activation_wait, self._on_wait_timeout, clock=steady_clock(), autostart=False
         )
+        self._first_wait_timer = self.create_timer(
+            self.first_activation_wait, self._on_wait_timeout, clock=steady_clock(), autostart=False
+        )
         self.create_subscription(
             Activation,
             "/gait/activation",
@@ -400,6 +431,12 @@ class LockstepController(Node):
         self._state_watchdog = self.create_timer(
             self.state_timeout / 2.0, self._on_state_watchdog, clock=steady_clock()
         )
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        self._diag_pub = self.create_publisher(
+            DiagnosticArray, "/diagnostics", LATCHED_QOS, event_callbacks=no_pub_events()
+        )
+        self._publish_diagnostics()
         faults = f", faults {'; '.join(f.text for f in self.faults)}" if self.faults else ""
         self.get_logger().info(
             f"{module} {self.KIND} ready (dt {self.dt:g} s, lockstep {self.lockstep}{faults})"
@@ -445,6 +482,24 @@ class LockstepController(Node):
         )
         self._nan = CommandFaults(self.faults, f"/{self.module}/command")
         self._freeze = SensorFreeze(self.faults, f"/{self.module}/state")
+
+    def _publish_diagnostics(self) -> None:
+        """/diagnostics (latched): the counters of rejected inputs, on every change (rare: no timer)."""
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+        counters = {
+            "dropped_states": self.dropped_states,  # NaN or inf
+            "stale_states": self.stale_states,  # older tick than one already answered
+            "dropped_activations": self.dropped_activations,  # non-finite or out-of-range fields
+        }
+        status = DiagnosticStatus(
+            level=DiagnosticStatus.OK if not any(counters.values()) else DiagnosticStatus.WARN,
+            name=self.get_name(),
+            message="inputs rejected" if any(counters.values()) else "ok",
+            hardware_id=self.module,
+            values=[KeyValue(key=k, value=str(v)) for k, v in counters.items()],
+        )
+        self._diag_pub.publish(DiagnosticArray(status=[status]))
 
     def _on_state_watchdog(self) -> None:
         if self._last_state_tick < 0 or self._pending is not None:
@@ -497,13 +552,14 @@ class LockstepController(Node):
     # ---------------------------------------------------------------- callbacks
 
     def _on_activation(self, msg: Any) -> None:
-        if not math.isfinite(msg.feed_rate):
+        problem = activation_problem(msg)
+        if problem:
             self.dropped_activations += 1
             self.get_logger().warn(
-                f"dropped activation of tick {msg.tick} with non-finite feed_rate "
-                f"({self.dropped_activations} so far)",
+                f"dropped activation of tick {msg.tick}: {problem} ({self.dropped_activations} so far)",
                 throttle_duration_sec=WARN_THROTTLE,
             )
+            self._publish_diagnostics()
             return
         inbox = self.inbox
         tick = msg.tick
@@ -528,13 +584,13 @@ class LockstepController(Node):
     def _release_pending(self, tick: int) -> None:
         pending = self._pending
         if pending is not None and self.inbox.releases(tick, pending.tick):
-            self._wait_timer.cancel()
+            self._cancel_waits()
             self._pending = None
             self._answer(pending)
 
     def _on_state(self, msg: Any) -> None:
         if self._pending is not None:  # only outside lockstep: a newer state overtook the wait
-            self._wait_timer.cancel()
+            self._cancel_waits()
             pending, self._pending = self._pending, None
             self._answer(pending)
         if not self.controller.state_finite(msg):
@@ -544,11 +600,23 @@ class LockstepController(Node):
                 f"({self.dropped_states} dropped so far)",
                 throttle_duration_sec=WARN_THROTTLE,
             )
+            self._publish_diagnostics()
             self.hold()
             self._publish(msg)
             return
         tick = msg.tick
-        if tick < self._last_state_tick:  # ticks went back (/sim/reset): forget the old activations
+        if tick < self._last_state_tick:
+            if tick != 0:
+                # a stale or out-of-order state: nobody waits for its command any more
+                self.stale_states += 1
+                self.get_logger().warn(
+                    f"dropped /{self.module}/state of tick {tick} older than tick {self._last_state_tick} "
+                    f"({self.stale_states} so far)",
+                    throttle_duration_sec=WARN_THROTTLE,
+                )
+                self._publish_diagnostics()
+                return
+            # ticks went back to 0 (/sim/reset): forget the old activations
             self.inbox.reset()
             if self._act_delay is not None:
                 self._act_delay.clear()
@@ -559,18 +627,25 @@ class LockstepController(Node):
             msg = self._freeze.apply(msg, st.sec + st.nanosec * 1e-9)
         if self.inbox.must_wait(tick):
             self._pending = msg
-            self._wait_timer.reset()
+            # before any activation arrived the gait may not be discovered yet: the start-up wait
+            (self._wait_timer if self.inbox.has_activation else self._first_wait_timer).reset()
             return
         self._answer(msg)
 
-    def _on_wait_timeout(self) -> None:
+    def _cancel_waits(self) -> None:
         self._wait_timer.cancel()
+        self._first_wait_timer.cancel()
+
+    def _on_wait_timeout(self) -> None:
+        first = not self._first_wait_timer.is_canceled()
+        self._cancel_waits()
         pending, self._pending = self._pending, None
         if pending is None:
             return
         self.inbox.wait_timed_out()
+        waited = self.first_activation_wait if first else self.activation_wait
         self.get_logger().warn(
-            f"no activation of tick >= {pending.tick - 1} within {self.activation_wait:g} s (wall): gait "
+            f"no activation of tick >= {pending.tick - 1} within {waited:g} s (wall): gait "
             f"lost, acting on SAFE_HOLD ({self.inbox.activation_timeouts} timeouts so far)",
             throttle_duration_sec=WARN_THROTTLE,
         )

@@ -14,7 +14,8 @@ too; a time-limit SAFE_HOLD is published at once with its reason in ``GaitStatus
 (``GaitStatus.dropped_inputs``) and warned about (throttled).
 
 Watchdogs and restart (docs/DESIGN.md, "Faults"): with no module state at all for
-``input_wall_timeout`` wall seconds a running gait enters SAFE_HOLD. ``resume_state`` and
+``input_wall_timeout`` wall seconds (``first_tick_wall_timeout`` before tick 1: the simulator
+may wait for discovery at tick 0) a running gait enters SAFE_HOLD. ``resume_state`` and
 ``resume_cycle`` start a gait that replaces one that died: in SAFE_HOLD, with that many cycles
 done, and ``/gait/resume`` returns to ``resume_state`` (``GaitStatus.resume_state_name``).
 """
@@ -47,6 +48,7 @@ from bore_control._node_common import (
 from bore_control.config import load_gains, load_robot_params, with_overrides
 from bore_control.gait import MODULES, RUNNING_STATES, GaitInputs, GaitState, GaitStateMachine
 from bore_control.tick_sync import TickSynchroniser
+from bore_control.timeouts import INPUT_WALL_TIMEOUT, STARTUP_TIMEOUT
 
 _EHM, _DPM, _FAM, _BPM, _BAM = range(5)
 
@@ -74,8 +76,16 @@ class GaitStateMachineNode(Node):
         self.input_wall_timeout = declare(
             self,
             "input_wall_timeout",
-            2.0,
+            INPUT_WALL_TIMEOUT,
             "wall s without any module state before a running gait enters SAFE_HOLD (simulator lost)",
+            meta=seconds_range(),
+        )
+        self.first_tick_wall_timeout = declare(
+            self,
+            "first_tick_wall_timeout",
+            STARTUP_TIMEOUT + INPUT_WALL_TIMEOUT,
+            "the same before tick 1 (the simulator may wait its first_command_timeout at tick 0 for a "
+            "controller to be discovered)",
             meta=seconds_range(),
         )
         running = tuple(s.name for s in RUNNING_STATES)
@@ -207,7 +217,8 @@ class GaitStateMachineNode(Node):
         if not self.sync.started:
             return  # no state yet: the simulator has not started (bringup starts the gait first)
         silent = time.monotonic() - self._last_input_wall
-        if silent < self.input_wall_timeout or not self.core.running:
+        limit = self.input_wall_timeout if self.last_tick >= 1 else self.first_tick_wall_timeout
+        if silent < limit or not self.core.running:
             return
         self.core.pause(f"no module state for {silent:.1f} s (wall)")
         self.get_logger().warn(f"SAFE_HOLD: {self.core.reason}")

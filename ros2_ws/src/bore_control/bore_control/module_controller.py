@@ -226,6 +226,11 @@ class ActivationInbox:
         self.gait_lost = False
         return True
 
+    @property
+    def has_activation(self) -> bool:
+        """Whether any activation arrived (stored or lost on the way) since the start or a reset."""
+        return self.newest_tick >= 0
+
     def arrived_lost(self, tick: int) -> None:
         """An activation lost on the way (an injected drop): its tick counts as arrived, so no state
         waits for it, but its content is gone."""

@@ -21,6 +21,15 @@ refused by bringup). The in-process loop has no messages to lose and no node to 
 faults it is skipped and says so. ``--fault-matrix`` runs the fault-free mission and then each
 fault of :data:`FAULT_MATRIX` alone (graph mode, ``--cycles 1`` unless given) and prints the
 table of issue 7: the invariants (all must be 0) and the advancement against the fault-free run.
+
+``--soak N`` (issue 16): one mission (graph mode) long enough for N SIGKILLs of randomly chosen
+nodes (the five controllers and the gait, never the simulator) at random sim times, drawn from
+``--soak-seed``; every node is restarted and the gait resumed each time. It ends with one JSON
+line: ``violations`` (ticks without a held anchor + missing ticks + non-finite joint states),
+``restarts``, ``max_rejoin_wall_s`` (restart to resumed gait, wall), ``leaked_processes`` (node
+processes alive after bringup exited), ``leaked_shm`` (Fast DDS files in /dev/shm a node mapped whose
+owner is gone, after the run), ``rss_growth`` (the largest ratio, over the nodes, of a node's peak RSS
+at the last restart to that at the first).
 """
 
 from __future__ import annotations
@@ -55,8 +64,6 @@ FAULT_MATRIX = (
     "nan:/dpm/command@20-25",
     "freeze:/fam/state@96-101",
 )
-#: lockstep wall waits in the fault runs: short, so an outage lasts in sim time too
-FAULT_COMMAND_TIMEOUT = 0.5
 
 
 def mode_command(mode: str, out: Path, extra: list[str]) -> list[str]:
@@ -124,7 +131,7 @@ def fault_matrix(out: Path, cycles: list[str], timeout: float, domain: int) -> i
     for i, (name, args) in enumerate(cases):
         folder = out / f"case{i:02d}"
         print(f"bench: fault {i}/{len(cases) - 1}: {name} ...", flush=True)
-        extra = [*cycles, "--command-timeout", str(FAULT_COMMAND_TIMEOUT), *args]
+        extra = [*cycles, *args]  # the default waits: short per tick, long for discovery
         r = run_mode("graph", folder, extra, timeout, domain)
         s = json.loads((folder / "summary.json").read_text()) if (folder / "summary.json").exists() else {}
         adv = s.get("advancement_mm")
@@ -181,6 +188,100 @@ def fault_matrix(out: Path, cycles: list[str], timeout: float, domain: int) -> i
     return 1 if bad else 0
 
 
+#: the nodes a soak kills (the simulator stands in for the hardware and is never killed)
+SOAK_NODES = (
+    "gait_state_machine",
+    "ehm_controller",
+    "dpm_controller",
+    "fam_controller",
+    "bpm_controller",
+    "bam_controller",
+)
+#: sim seconds of the 1-cycle default mission (approximate), and the least sim time between two kills
+SOAK_CYCLE_SIM_S = 95.0
+SOAK_MIN_GAP_S = 2.0
+
+
+def soak_plan(kills: int, seed: int, cycles: int | None = None) -> tuple[int, list[str]]:
+    """(cycles, kill faults): ``kills`` kills at seeded random sim times (at least SOAK_MIN_GAP_S
+    apart, from 2 s on, all within the mission) of seeded random nodes of SOAK_NODES."""
+    import math
+    import random
+
+    rng = random.Random(seed)
+    if cycles is None:
+        cycles = max(1, math.ceil(kills * 3.0 * SOAK_MIN_GAP_S / SOAK_CYCLE_SIM_S))
+    span = cycles * SOAK_CYCLE_SIM_S - 5.0 - kills * SOAK_MIN_GAP_S
+    if span <= 0.0:
+        raise ValueError(f"--soak {kills}: too many kills for {cycles} cycles")
+    # gaps of at least SOAK_MIN_GAP_S: sorted uniform points over the span, then shifted apart
+    points = sorted(rng.uniform(0.0, span) for _ in range(kills))
+    times = [2.0 + p + i * SOAK_MIN_GAP_S for i, p in enumerate(points)]
+    return cycles, [f"kill:{rng.choice(SOAK_NODES)}@{t:.2f}" for t in times]
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except (OSError, IndexError):
+        return False
+
+
+def soak_report(summary: dict[str, Any]) -> dict[str, Any]:
+    """The soak's figures from bringup's summary.json, and the leak checks after bringup exited."""
+    from bore_sim.mission.shm import zombies
+
+    faults = summary.get("faults", {})
+    events = faults.get("events", [])
+    rejoin = [e["rejoin_wall_s"] for e in events if e["event"] == "restarted" and "rejoin_wall_s" in e]
+    died = [e.get("peak_rss_kb") or {} for e in events if e["event"] == "died"]
+    growth: dict[str, float] = {}
+    if len(died) >= 2:
+        first, last = died[0], died[-1]
+        growth = {
+            n: round(last[n] / first[n], 3) for n in first if n in last and first[n] > 0 and last[n] > 0
+        }
+    pids = faults.get("node_pids", [])
+    shm_seen = faults.get("shm_files", [])
+    return {
+        "violations": _invariant_violations(summary) if summary else None,
+        "restarts": sum(faults.get("restarts", {}).values()),
+        "max_rejoin_wall_s": max(rejoin) if rejoin else None,
+        "leaked_processes": sum(1 for pid in pids if _pid_alive(pid)),
+        "leaked_shm": len(zombies(set(shm_seen) | set(faults.get("leaked_shm", [])))),
+        "rss_growth": max(growth.values()) if growth else None,
+        "rss_growth_by_node": growth,
+        "kills_not_reached": faults.get("kills_not_reached"),
+        "reached_done": summary.get("reached_done"),
+        "sim_time_s": summary.get("sim_time_s"),
+        "advancement_mm": summary.get("advancement_mm"),
+        "removed_shm": len(faults.get("removed_shm", [])),
+    }
+
+
+def soak(out: Path, kills: int, seed: int, cycles: int | None, timeout: float, domain: int) -> int:
+    cycles, plan = soak_plan(kills, seed, cycles)
+    print(f"bench: soak of {kills} kills (seed {seed}), {cycles} cycles, ROS_DOMAIN_ID={domain}", flush=True)
+    for f in plan:
+        print(f"  {f}", flush=True)
+    extra = ["--cycles", str(cycles), "--max-restarts", str(kills + 3)]
+    for f in plan:
+        extra += ["--fault", f]
+    r = run_mode("graph", out / "soak", extra, timeout, domain)
+    path = out / "soak" / "summary.json"
+    summary = json.loads(path.read_text()) if path.exists() else {}
+    line = soak_report(summary)
+    line["exit_code"] = r["exit_code"]
+    line["out"] = str((out / "soak").resolve())
+    if r.get("error"):
+        print(f"  bringup exit {r['exit_code']}: {r['error'][-1500:]}", flush=True)
+    print(json.dumps(line), flush=True)
+    leaks = line["leaked_processes"] or line["leaked_shm"]
+    ok = r["exit_code"] == 0 and line["violations"] == 0 and not leaks
+    return 0 if ok else 1
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="bench", description=__doc__.split("\n\n")[0])
     p.add_argument("--out", type=Path, help="folder for the runs (default runs/bench-<timestamp>)")
@@ -200,6 +301,13 @@ def main(argv: list[str] | None = None) -> int:
         help="the fault-free mission, then each fault of the issue-7 table alone (graph mode); "
         "prints the table",
     )
+    p.add_argument(
+        "--soak",
+        type=int,
+        metavar="N",
+        help="one mission with N SIGKILLs of random nodes at random times (seeded); ends with its JSON line",
+    )
+    p.add_argument("--soak-seed", type=int, default=0, help="seed of the soak's kills (default 0)")
     for name, what in (("robot", "robot and soil"), ("gains", "gains"), ("soil", "soil")):
         p.add_argument(f"--{name}-config", type=Path, metavar="FILE", help=f"{what} file, as bringup's")
     args = p.parse_args(argv)
@@ -230,6 +338,12 @@ def main(argv: list[str] | None = None) -> int:
         fault_args += ["--restart", args.restart]
     if args.command_timeout is not None:
         fault_args += ["--command-timeout", str(args.command_timeout)]
+    if args.soak is not None:
+        if not 1 <= args.soak <= 1000:
+            print(f"bench: --soak {args.soak}: out of range, valid range [1, 1000]", file=sys.stderr)
+            return 2
+        domain = args.domain_id if args.domain_id is not None else 20 + os.getpid() % 80
+        return soak(out, args.soak, args.soak_seed, args.cycles, args.timeout, domain)
     if args.fault_matrix:
         domain = args.domain_id if args.domain_id is not None else 20 + os.getpid() % 80
         cycles = ["--cycles", str(args.cycles if args.cycles is not None else 1)]

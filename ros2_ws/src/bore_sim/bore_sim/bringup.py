@@ -73,7 +73,6 @@ NODE_CLASSES = {
     "bore_control.drill_node": "DrillControllerNode",
 }
 SIMULATOR = "simulator"
-LOCKSTEP_WAIT_S = 5.0
 GAIT = "gait_state_machine"
 
 
@@ -222,12 +221,11 @@ def node_specs(cfg: MissionConfig) -> list[NodeSpec]:
         sim["control_rate"] = float(cfg.control_rate)
     if cfg.physics_rate is not None:
         sim["physics_rate"] = float(cfg.physics_rate)
-    # Lockstep waits (wall seconds): the simulator for a command, a controller for the activation
-    # of tick k-1. Longer than the nodes' 0.5 s defaults, so that discovery on a loaded machine
-    # (a controller that has not matched the gait's activation publisher yet at tick 1) costs
-    # time, not a hold command; a node that dies is caught by the supervision anyway.
-    wait = float(cfg.command_timeout) if cfg.command_timeout is not None else LOCKSTEP_WAIT_S
-    if lockstep or cfg.command_timeout is not None:
+    # Per-tick lockstep waits (wall s): the simulator for a command, a controller for the activation
+    # of tick k-1; the nodes' defaults (bore_control.timeouts) unless --command-timeout is given.
+    # Discovery at start-up and after a restart has its own long waits in the nodes.
+    wait = float(cfg.command_timeout) if cfg.command_timeout is not None else None
+    if wait is not None:
         sim["command_timeout"] = wait
     if cfg.youngs_modulus is not None:
         sim["youngs_modulus"] = float(cfg.youngs_modulus)
@@ -240,7 +238,7 @@ def node_specs(cfg: MissionConfig) -> list[NodeSpec]:
         if cfg.fault_seed:
             sim["fault_seed"] = int(cfg.fault_seed)
     # The gait's wall-time watchdog must not fire while the lockstep graph waits out a dead node.
-    gait: dict[str, Any] = {"input_wall_timeout": 2.0 * wait + 1.0} if lockstep else {}
+    gait: dict[str, Any] = {"input_wall_timeout": 2.0 * wait + 1.0} if lockstep and wait is not None else {}
     if cfg.cycles is not None:
         gait["cycles"] = int(cfg.cycles)
     if cfg.anchoring_force is not None:
@@ -254,7 +252,7 @@ def node_specs(cfg: MissionConfig) -> list[NodeSpec]:
     for m in MODULES:
         exe, module = CONTROLLER_OF[m]
         params: dict[str, Any] = {"lockstep": lockstep}
-        if lockstep:
+        if lockstep and wait is not None:
             params["activation_wait"] = wait
         if m != "ehm":
             params = {"module": m, **params}
@@ -739,8 +737,16 @@ class Bringup:
         name = child.name
         self.restarts[name] = self.restarts.get(name, 0) + 1
         injected = child.pid in self._killed
+        assert self.supervisor is not None
+        self.supervisor.sample_memory()
         self._event(
-            "died", name, exit_code=code, injected=injected, stderr=[] if injected else child.stderr_tail(5)
+            "died",
+            name,
+            exit_code=code,
+            injected=injected,
+            stderr=[] if injected else child.stderr_tail(5),
+            # the peak RSS of every node process at this moment: RSS growth over many restarts
+            peak_rss_kb={c.name: sum(c.peak_kb.values()) for c in self.supervisor.children},
         )
         self.error(
             f"{name} (pid {child.pid}) died: {describe_exit(code)}; restarting it "
@@ -762,6 +768,7 @@ class Bringup:
         self.say(f"restarted {name:<20} pid {new.pid}")
         t0 = time.monotonic()
         self._wait_connected("all", {s.name for s in self.specs})
+        self.supervisor.sample_memory()  # its Fast DDS files, to remove them should it be killed too
         if name != GAIT:
             module = next(m for m in MODULES if controller_name(m) == name)
             self._await_rejoined(module, died_tick)
@@ -865,6 +872,8 @@ class Bringup:
             res = self._call(self.sim_start_client, 10.0)
             if res is None or not res.success:
                 raise RuntimeError(f"/sim/start failed: {res.message if res is not None else 'no answer'}")
+            if self.supervisor is not None:
+                self.supervisor.sample_memory()  # every node's Fast DDS files, known from the start
             gc.collect()
             gc.freeze()  # the recorder's and the supervisor's start-up objects: out of every full collection
             self.t_mission_start = time.monotonic()
@@ -1054,6 +1063,12 @@ class Bringup:
         return code
 
 
+    def _all_pids(self) -> list[int]:
+        """Every node process started (restarted ones included), for a leak check after the run."""
+        if self.supervisor is None:
+            return []
+        return sorted(c.pid for c in self.supervisor.children + self.supervisor.retired)
+
     def _fault_summary(self, bag: Path, rec: Any, summary: dict[str, Any]) -> dict[str, Any]:
         """What was injected, what happened, and the invariants of issue 7 (all must be 0)."""
         from bore_sim.mission.faultcheck import fault_invariants
@@ -1068,6 +1083,10 @@ class Bringup:
             "seed": self.cfg.fault_seed,
             "restart_policy": self.restart_policy,
             "restarts": dict(self.restarts),
+            "node_pids": self._all_pids(),
+            "removed_shm": list(self.supervisor.removed_shm) if self.supervisor is not None else [],
+            "leaked_shm": self.supervisor.leaked_shm() if self.supervisor is not None else [],
+            "shm_files": self.supervisor.shm_files() if self.supervisor is not None else [],
             "kills_not_reached": [f.text for f in self.pending_kills],
             "events": self.events,
             "invariants": invariants,
@@ -1078,6 +1097,8 @@ class Bringup:
 
 
 def parser() -> argparse.ArgumentParser:
+    from bore_control.timeouts import COMMAND_TIMEOUT, STARTUP_TIMEOUT
+
     p = argparse.ArgumentParser(
         prog="bringup",
         description="Start the whole bore propagator graph (simulator, gait, five controllers), run the "
@@ -1096,8 +1117,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--command-timeout",
         type=float,
-        help=f"lockstep: wall s the simulator waits for a command and a controller for the activation "
-        f"(default {LOCKSTEP_WAIT_S:g})",
+        help=f"lockstep: wall s the simulator waits for a command of a tick and a controller for the "
+        f"activation of the tick before (default {COMMAND_TIMEOUT:g}; discovery at start-up and after a "
+        f"restart waits up to {STARTUP_TIMEOUT:g} s)",
     )
     p.add_argument(
         "--domain-id",

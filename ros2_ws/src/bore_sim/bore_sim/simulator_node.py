@@ -8,7 +8,9 @@ Robot model: /robot_description (the URDF it loaded), /tf_static (fixed joints) 
 
 Lockstep (default, DESIGN.md): publish tick k, wait for the five commands of tick k, step. The
 wait is event-driven: each command callback checks completion; a one-shot wall-clock timer
-(``command_timeout``) gives every module that did not answer its hold command (zero velocity),
+(``command_timeout``; ``first_command_timeout`` while a module has never answered: discovery)
+gives every module that did not answer its last command (for up to ``command_repeat_ticks`` ticks
+in a row, counted in /sim/status.repeated_commands) or else its hold command (zero velocity),
 counts it and reports it in /sim/status. Before tick 0 the node waits (wall timer, startup only)
 until every command topic has a publisher and every state topic a subscriber, so tick 0 is the
 first state every controller sees. Real time: a wall timer at the control rate steps with the
@@ -54,6 +56,7 @@ from bore_control._node_common import (
     steady_clock,
 )
 from bore_control.config import ParameterError, load_gains, load_robot_params, with_overrides
+from bore_control.timeouts import COMMAND_REPEAT_TICKS, COMMAND_TIMEOUT, LOST_COMMAND_WAIT, STARTUP_TIMEOUT
 from bore_msgs.msg import (
     AnchorState,
     DrillState,
@@ -82,7 +85,7 @@ from std_srvs.srv import Trigger
 from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import Marker, MarkerArray
 
-from bore_sim.lockstep_barrier import COMPLETE, LOST_ONLY, LockstepBarrier
+from bore_sim.lockstep_barrier import COMPLETE, LOST_ONLY, STARTUP, LockstepBarrier
 from bore_sim.robot_tf import TUNNEL_FRAME, RobotTf
 from bore_sim.world import MODULE_JOINTS, MODULES, BoreWorld, check_command, joint_speed_limits
 
@@ -109,12 +112,31 @@ class SimulatorNode(Node):
             self, "control_rate", gains.control_rate, "control rate, Hz", _rng(1.0, 10000.0)
         )
         self.command_timeout = declare(
-            self, "command_timeout", 0.5, "wall s to wait for a module's command", _rng(0.0, 3600.0, True)
+            self,
+            "command_timeout",
+            COMMAND_TIMEOUT,
+            "lockstep: wall s to wait for a module's command of one tick",
+            _rng(0.0, 3600.0, True),
+        )
+        self.first_command_timeout = declare(
+            self,
+            "first_command_timeout",
+            STARTUP_TIMEOUT,
+            "lockstep: wall s to wait for a module's first command (discovery at start-up)",
+            _rng(0.0, 3600.0, True),
+        )
+        repeat_ticks = declare(
+            self,
+            "command_repeat_ticks",
+            COMMAND_REPEAT_TICKS,
+            "ticks a module's last command is applied again when its command is missing, before the "
+            "hold command (counted in /sim/status.repeated_commands; 0: hold at once)",
+            {"lo": 0, "hi": 1000},
         )
         self.lost_wait = declare(
             self,
             "lost_command_wait",
-            0.05,
+            LOST_COMMAND_WAIT,
             "lockstep: wall s to wait for a module that missed a wait (lost), until it answers again",
             _rng(0.0, 3600.0, True),
         )
@@ -243,7 +265,7 @@ class SimulatorNode(Node):
         self.finished = False
         self.done = Future()  # completed when max_sim_time is reached
         # Commands: the lockstep barrier, and the latest command of each module in real time.
-        self.barrier = LockstepBarrier(MODULES, self.hold)
+        self.barrier = LockstepBarrier(MODULES, self.hold, repeat_ticks)
         self.answers = self.barrier.answers  # real time fills it directly
         self.latest: dict[str, tuple[tuple[float, ...], float, int]] = {}  # velocities, wall s, tick
         for m in MODULES:
@@ -278,6 +300,9 @@ class SimulatorNode(Node):
             )
             self._lost_timer = self.create_timer(
                 self.lost_wait, self._on_timeout, clock=self._clock, autostart=False
+            )
+            self._first_timer = self.create_timer(
+                self.first_command_timeout, self._on_timeout, clock=self._clock, autostart=False
             )
         self._preview = False  # re-publishing tick 0 while waiting for the graph
         if self.autostart:
@@ -639,26 +664,33 @@ class SimulatorNode(Node):
         if back:
             self._warn("back", f"tick {self.world.tick}: /{module}/command answers again")
         if outcome == COMPLETE:
-            self._timeout.cancel()
-            self._lost_timer.cancel()
+            self._cancel_waits()
             self._advance([])
         elif outcome == LOST_ONLY:
             # only lost modules are missing: give them the short wait
             self._timeout.cancel()
+            self._first_timer.cancel()
             if self._lost_timer.is_canceled():
                 self._lost_timer.reset()
 
-    def _on_timeout(self) -> None:
+    def _cancel_waits(self) -> None:
         self._timeout.cancel()
         self._lost_timer.cancel()
+        self._first_timer.cancel()
+
+    def _on_timeout(self) -> None:
+        first = not self._first_timer.is_canceled()
+        self._cancel_waits()
         if self.finished:
             return
         missing, newly_lost = self.barrier.time_out()
         self.timeouts += 1
         if newly_lost:
+            waited = self.first_command_timeout if first else self.command_timeout
             self.get_logger().warning(
-                f"tick {self.world.tick}: no command from {newly_lost} within {self.command_timeout:g} s "
-                f"(wall): hold command applied; waiting at most {self.lost_wait:g} s for them from now on"
+                f"tick {self.world.tick}: no command from {newly_lost} within {waited:g} s (wall): last "
+                f"command for up to {self.barrier.repeat_ticks} ticks, then hold; waiting at most "
+                f"{self.lost_wait:g} s for them from now on"
             )
         self._advance(missing)
 
@@ -778,6 +810,7 @@ class SimulatorNode(Node):
         st.timed_out_modules = timed_out
         st.lost_modules = sorted(self.barrier.lost)
         st.dropped_commands = self.dropped_commands()
+        st.repeated_commands = self.barrier.repeated
         st.real_time_factor = self._rtf
         # States first (they trigger the controllers), then the rest.
         if arm:
@@ -791,8 +824,11 @@ class SimulatorNode(Node):
         if self.tf_every and tick % self.tf_every == 0:
             self._publish_tf(sec, nsec, s.joints.position)
         if arm and self.clock_mode == "lockstep" and not self.finished:
-            if self.barrier.wait_kind() == LOST_ONLY:
+            kind = self.barrier.wait_kind()
+            if kind == LOST_ONLY:
                 self._lost_timer.reset()  # nobody to wait for in full
+            elif kind == STARTUP:
+                self._first_timer.reset()  # a module not discovered yet: the start-up wait
             else:
                 self._timeout.reset()
 

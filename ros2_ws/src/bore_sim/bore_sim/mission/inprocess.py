@@ -60,6 +60,9 @@ class InProcessResult:
     stopped_reason: str = ""
     #: true when the gait stopped the mission (a state's time limit ran out: SAFE_HOLD)
     stopped: bool = False
+    #: commands lost to an injected drop, and those replaced by the module's last command
+    dropped_commands: int = 0
+    repeated_commands: int = 0
 
 
 def exit_code(reached_done: bool, stopped: bool, summary: dict[str, Any]) -> int:
@@ -134,9 +137,17 @@ def run_mission(
     *,
     robot: RobotParams | None = None,
     gains: Gains | None = None,
+    faults: str = "",
+    fault_seed: int = 0,
+    command_repeat_ticks: int | None = None,
     **overrides: Any,
 ) -> InProcessResult:
-    """Run the mission to DONE (or ``max_sim_time``); ``robot``/``gains`` as in :func:`build`."""
+    """Run the mission to DONE (or ``max_sim_time``); ``robot``/``gains`` as in :func:`build`.
+
+    ``faults``: drop faults on /<module>/command (``;``-separated, :mod:`bore_control.faults`), applied
+    as the simulator node applies them, through its :class:`~bore_sim.lockstep_barrier.LockstepBarrier`
+    (a lost command: the module's last one for up to ``command_repeat_ticks`` ticks, then hold)."""
+    from bore_control.faults import LinkFaults, parse_faults
     from bore_control.gait import MODULES, GaitInputs, GaitState, is_time_limit_stop
     from bore_control.module_controller import (
         FROZEN_STATE_TICKS,
@@ -145,12 +156,22 @@ def run_mission(
         FrozenStateWatch,
         safe_hold_activation,
     )
+    from bore_control.timeouts import COMMAND_REPEAT_TICKS
 
+    from bore_sim.lockstep_barrier import LockstepBarrier
     from bore_sim.world import MODULE_JOINTS, check_command, joint_speed_limits
 
     world, gait, (robot, gains), controllers, rate = build(robot=robot, gains=gains, **overrides)
     dt = 1.0 / rate
     limits = joint_speed_limits(robot)
+    parsed, problems = parse_faults(t for t in faults.split(";") if t.strip())
+    bad = [f.text for f in parsed if f.kind != "drop" or f.target not in {f"/{m}/command" for m in MODULES}]
+    if problems or bad:
+        raise ValueError(f"faults = {faults!r}: in-process only drop:/<module>/command=F ({problems or bad})")
+    links = {m: LinkFaults(parsed, f"/{m}/command", dt, fault_seed) for m in MODULES}
+    hold = {m: (0.0,) * len(MODULE_JOINTS[m]) for m in MODULES}
+    repeat = COMMAND_REPEAT_TICKS if command_repeat_ticks is None else command_repeat_ticks
+    barrier = LockstepBarrier(MODULES, hold, repeat)
     builder = RecordBuilder(dt)
     inputs = GaitInputs()
     ok, message = gait.start()
@@ -214,12 +235,14 @@ def run_mission(
                     raw[m], motor[m] = c.update(state, inboxes[m].select(k, now)[0])
             for inbox in inboxes.values():
                 inbox.receive(k, now, act)
-            # --- the simulator's command check
-            commands: dict[str, tuple[float, ...]] = {}
+            # --- the simulator's link faults, command check and lockstep barrier
             for m, values in raw.items():
+                if links[m].enabled and links[m].drop(k, now):
+                    barrier.answer(m, None)
+                    continue
                 check = check_command(m, MODULE_JOINTS[m], values, limits)
-                if check.velocities is not None:
-                    commands[m] = check.velocities
+                barrier.answer(m, check.velocities if check.velocities is not None else hold[m])
+            commands = barrier.take()
             if record:
                 p = st.positions
                 builder.add_positions(k, p.ehm, p.dpm, p.fam, p.bpm, p.bam, p.face, p.lateral_offset)
@@ -260,7 +283,10 @@ def run_mission(
     world.close()
     if not reached and not stopped:
         reason = f"max_sim_time {max_sim_time:g} s reached in state {GaitState(gait.state).name}"
-    return InProcessResult(builder.build(), wall, k + 1, reached, reason, stopped)
+    dropped = sum(link.dropped for link in links.values())
+    return InProcessResult(
+        builder.build(), wall, k + 1, reached, reason, stopped, dropped, barrier.repeated
+    )
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -178,6 +178,7 @@ class Child:
         self.started = time.monotonic()
         self.peak_kb: dict[int, int] = {}
         self.cpu_s: dict[int, float] = {}
+        self.shm_files: set[str] = set()  # Fast DDS files in /dev/shm its processes mapped
 
     @property
     def name(self) -> str:
@@ -193,9 +194,20 @@ class Child:
     def sample_memory(self) -> None:
         if self.proc.poll() is not None:
             return
+        from bore_sim.mission.shm import mapped_fastdds_files
+
         for pid in process_tree(self.proc.pid):
             self.peak_kb[pid] = max(self.peak_kb.get(pid, 0), vm_hwm_kb(pid))
             self.cpu_s[pid] = max(self.cpu_s.get(pid, 0.0), cpu_seconds(pid))
+            self.shm_files |= mapped_fastdds_files(pid)
+
+    def remove_shm_zombies(self, ports: bool = True) -> list[str]:
+        """Remove the Fast DDS segments (and ports) it mapped whose owner is gone (a SIGKILLed
+        participant cannot remove its own); returns their names. Ports only once the whole graph
+        is stopped (:func:`bore_sim.mission.shm.remove_zombies` says why)."""
+        from bore_sim.mission.shm import remove_zombies
+
+        return remove_zombies(self.shm_files, ports=ports)
 
     def signal_group(self, sig: int) -> None:
         try:
@@ -233,6 +245,7 @@ class Supervisor:
         self.env = child_environment(env)
         self.children: list[Child] = []
         self.retired: list[Child] = []  # children that died and were restarted (kept for accounting)
+        self.removed_shm: list[str] = []  # zombie Fast DDS files of dead children, removed
 
     def start(self, spec: NodeSpec, extra_args: Sequence[str] = (), instance: int = 0) -> Child:
         if spec.command is not None:
@@ -254,6 +267,7 @@ class Supervisor:
         child.close_logs()
         self.children.remove(child)
         self.retired.append(child)
+        self.removed_shm += child.remove_shm_zombies(ports=False)
         return self.start(spec if spec is not None else child.spec, instance=child.instance + 1)
 
     def dead(self) -> list[tuple[Child, int]]:
@@ -301,4 +315,16 @@ class Supervisor:
             except subprocess.TimeoutExpired:
                 pass
             c.close_logs()
+        for c in self.children + self.retired:
+            self.removed_shm += c.remove_shm_zombies()
         return {c.name: c.poll() for c in self.children}
+
+    def shm_files(self) -> list[str]:
+        """Every Fast DDS file in /dev/shm any child mapped."""
+        return sorted(set().union(*(c.shm_files for c in self.children + self.retired)))
+
+    def leaked_shm(self) -> list[str]:
+        """Fast DDS files any child mapped that are still there with their owner gone."""
+        from bore_sim.mission.shm import zombies
+
+        return zombies(self.shm_files())

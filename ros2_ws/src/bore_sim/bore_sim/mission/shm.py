@@ -1,0 +1,100 @@
+"""Fast DDS shared-memory files a killed node leaves in /dev/shm, found and removed. No rclpy.
+
+Every Fast DDS participant with the shared-memory transport (rmw_fastrtps always adds it under
+ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST) creates a segment ``fastrtps_<16 hex>`` with a lock file
+``<segment>_el``, and a port ``fastrtps_port<N>`` (its user-data unicast port) with a lock file
+``_el`` or ``_sl`` and a semaphore ``sem.fastrtps_port<N>_mutex``. A live owner holds the lock file's
+flock; a process that ends normally removes its files, one killed with SIGKILL leaves them behind
+(about 0.55 MB per segment). A file set whose lock nobody holds any more is a zombie: this is the
+test ``fastdds shm clean`` uses, limited here to the files the node itself had mapped, so a file
+of another graph on the machine is never touched.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import os
+import re
+from collections.abc import Iterable
+from pathlib import Path
+
+SHM_DIR = Path("/dev/shm")
+_SEGMENT = re.compile(r"^fastrtps_[0-9a-z]{16}$")
+_PORT = re.compile(r"^fastrtps_port\d{1,5}$")
+
+
+def mapped_fastdds_files(pid: int) -> set[str]:
+    """Names of the Fast DDS files in /dev/shm that process ``pid`` maps (empty if it is gone)."""
+    names: set[str] = set()
+    try:
+        with open(f"/proc/{pid}/maps") as f:
+            for line in f:
+                path = line.rsplit(None, 1)[-1] if "/dev/shm/fastrtps_" in line else ""
+                if path.startswith("/dev/shm/"):
+                    names.add(path[len("/dev/shm/") :])
+    except OSError:
+        pass
+    return names
+
+
+def _locked(path: Path) -> bool:
+    """Whether someone holds the flock of ``path`` (a missing file is not locked)."""
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return False
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        return True
+    finally:
+        os.close(fd)
+    return False
+
+
+def _family(name: str) -> tuple[list[str], list[str]] | None:
+    """(lock files, all files) of a segment or port name, None for anything else."""
+    if _SEGMENT.match(name):
+        return [f"{name}_el", f"{name}_sl"], [name, f"{name}_el", f"{name}_sl"]
+    if _PORT.match(name):
+        return [f"{name}_el", f"{name}_sl"], [name, f"{name}_el", f"{name}_sl", f"sem.{name}_mutex"]
+    return None
+
+
+def zombies(names: Iterable[str], shm_dir: Path = SHM_DIR) -> list[str]:
+    """The segments and ports among ``names`` that still exist and whose owner is gone."""
+    out = []
+    for name in sorted(set(names)):
+        family = _family(name)
+        if family is None or not (shm_dir / name).exists():
+            continue
+        locks, _files = family
+        present = [lock for lock in locks if (shm_dir / lock).exists()]
+        if not present or not any(_locked(shm_dir / lock) for lock in present):
+            out.append(name)
+    return out
+
+
+def remove_zombies(names: Iterable[str], shm_dir: Path = SHM_DIR, ports: bool = True) -> list[str]:
+    """Remove every file of the zombie segments (and ports, if ``ports``) among ``names``; returns the
+    names removed.
+
+    A zombie *port* must stay while other participants of the graph run: they keep the port they
+    opened for the dead participant by its number, and the process that replaces it gets the same
+    participant id, hence the same port number. Removed, the new process creates a new port file
+    and the others go on writing into the old one: it is never reached (seen in a kill -9 and
+    restart experiment: a restarted publisher not discovered in 40 s). A zombie *segment* (the dead
+    participant's own outgoing data) is never opened again and can go at once."""
+    removed = []
+    for name in zombies(names, shm_dir):
+        if not ports and _PORT.match(name):
+            continue
+        family = _family(name)
+        assert family is not None
+        for f in family[1]:
+            try:
+                os.unlink(shm_dir / f)
+            except OSError:
+                continue
+        removed.append(name)
+    return removed
