@@ -17,7 +17,7 @@ from bore_control.faults import parse_faults
 from bore_control.gait import MODULES, RUNNING_STATES, GaitInputs, GaitState, GaitStateMachine
 from bore_control.module_controller import ActivationInbox, ActivationView, make_module_controller
 from bore_control.tick_sync import TickSynchroniser
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
 ROBOT = load_robot_params()
@@ -260,3 +260,115 @@ def test_activation_check_refuses_what_a_control_law_cannot_take(state, fields, 
         c = make_module_controller(module, ROBOT, GAINS, DT)
         joint, motor = c.update(_state(module, [0.001, 0.0, 100.0, 100.0]), view)
         assert all(math.isfinite(v) for v in joint + motor)
+
+
+@settings(max_examples=1, derandomize=True, deadline=None, database=None, phases=[Phase.generate])
+@given(
+    generated_acts=st.lists(
+        st.tuples(st.integers(0, 12), st.tuples(*[st.integers(-3, 3)] * 4), ANY_FLOAT), max_size=10
+    ),
+    generated_states=st.lists(st.tuples(st.integers(0, 8), ANY_FLOAT, ANY_FLOAT), max_size=10),
+)
+def test_live_controller_survives_generated_messages_and_counts_rejections(
+    generated_acts, generated_states
+) -> None:
+    """A live anchor controller (in this process, over DDS) fed hypothesis-generated activations and
+    states: it never raises, every command it sends is finite and within the motor's speed, and the
+    counters on its /diagnostics equal the rejected messages it was sent."""
+    rclpy = pytest.importorskip("rclpy")
+    from bore_control._node_common import (
+        ACTIVATION_QOS,
+        LATCHED_QOS,
+        STATE_QOS,
+        activation_problem,
+    )
+    from bore_control.anchor_node import AnchorControllerNode
+    from bore_msgs.msg import Activation, AnchorState, VelocityCommand
+    from conftest import ros_init
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+
+    started_here = not rclpy.ok()
+    if started_here:
+        ros_init()
+    # the generated messages, and one of each kind for sure: good and bad activations, NaN states
+    acts = [(2, (1, 1, 0, 1), 1e-4), *generated_acts, (9, (1, 1, 0, 1), 1e-4), (2, (5, 1, 0, 1), 0.0)]
+    states = [(0, 10.0, 0.01), *generated_states, (3, math.nan, 0.01), (5, 1e300, 0.02), (4, 1.0, 0.0)]
+    node = AnchorControllerNode(
+        parameter_overrides=[
+            Parameter("module", value="fam"),
+            Parameter("activation_wait", value=0.05),
+            Parameter("first_activation_wait", value=0.05),
+        ]
+    )
+    h = rclpy.create_node("fuzz_harness")
+    commands: list[VelocityCommand] = []
+    diags: list[DiagnosticArray] = []
+    h.create_subscription(VelocityCommand, "/fam/command", commands.append, STATE_QOS)
+    h.create_subscription(DiagnosticArray, "/diagnostics", diags.append, LATCHED_QOS)
+    act_pub = h.create_publisher(Activation, "/gait/activation", ACTIVATION_QOS)
+    state_pub = h.create_publisher(AnchorState, "/fam/state", STATE_QOS)
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    ex.add_node(h)
+
+    def spin_until(cond, timeout: float = 10.0) -> bool:
+        import time
+
+        deadline = time.monotonic() + timeout
+        while not cond() and time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.02)  # a callback that raises fails the test here
+        return cond()
+
+    try:
+        assert spin_until(lambda: act_pub.get_subscription_count() and state_pub.get_subscription_count())
+        bad_acts = 0
+        for i, x in enumerate(acts):
+            a = _act_ns(x)
+            msg = Activation(tick=i, state=a.state, dpm=a.dpm, fam=a.fam, bpm=a.bpm, bam=a.bam)
+            msg.feed_rate = a.feed_rate
+            bad = bool(activation_problem(a))
+            bad_acts += bad
+            act_pub.publish(msg)
+            assert spin_until(
+                lambda n=bad_acts, t=(-1 if bad else i): node.dropped_activations == n
+                and node.inbox.newest_tick >= t
+            )
+        bad_states = stale = 0
+        newest = -1
+        for tick, force, pos in states:
+            m = AnchorState(module="fam\x7f\u00e9\U0001f600", tick=tick)  # strings of any kind
+            m.normal_force, m.pad_position = [force, 1.0], [pos, 0.0]
+            finite = math.isfinite(force + pos)
+            before = node.dropped_states + node.stale_states + node.commands_sent
+            state_pub.publish(m)
+            if not finite:
+                bad_states += 1
+            elif tick < newest and tick != 0:
+                stale += 1
+            else:
+                newest = tick
+            assert spin_until(
+                lambda b=before: node.dropped_states + node.stale_states + node.commands_sent > b
+            )
+        counts = (node.dropped_activations, node.dropped_states, node.stale_states)
+        assert counts == (bad_acts, bad_states, stale)
+        want = {"dropped_states": bad_states, "stale_states": stale, "dropped_activations": bad_acts}
+        want = {k: str(v) for k, v in want.items()}
+        assert spin_until(lambda: diags and {kv.key: kv.value for kv in diags[-1].status[0].values} == want)
+        top = ROBOT.transmission.anchor_motor_max_speed
+        assert commands and all(
+            all(math.isfinite(v) and abs(v) <= top * (1 + 1e-9) for v in c.motor_velocity) for c in commands
+        )
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+        h.destroy_node()
+        if started_here:
+            rclpy.try_shutdown()
+
+
+def _act_ns(x):
+    state, (dpm, fam, bpm, bam), feed = x
+    return SimpleNamespace(state=state, dpm=dpm, fam=fam, bpm=bpm, bam=bam, feed_rate=feed)
