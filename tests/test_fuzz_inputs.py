@@ -23,6 +23,8 @@ from hypothesis import strategies as st
 ROBOT = load_robot_params()
 GAINS = load_gains()
 DT = 1.0 / GAINS.control_rate
+pytestmark = pytest.mark.unit
+
 FUZZ = settings(
     max_examples=40, derandomize=True, deadline=None, suppress_health_check=[HealthCheck.too_slow]
 )
@@ -262,6 +264,7 @@ def test_activation_check_refuses_what_a_control_law_cannot_take(state, fields, 
         assert all(math.isfinite(v) for v in joint + motor)
 
 
+@pytest.mark.ros
 @settings(max_examples=1, derandomize=True, deadline=None, database=None, phases=[Phase.generate])
 @given(
     generated_acts=st.lists(
