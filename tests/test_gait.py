@@ -382,4 +382,10 @@ def test_property_never_releases_last_engaged_anchor(events: list[dict]) -> None
                 assert activation(out) == (0, 1, 0, 1) and not out.drill_on and out.feed_rate == 0.0
             # 5. the drill turns and the DPM feeds only in DRILLING
             assert out.drill_on == (out.state == GaitState.DRILLING)
-            assert 0.0 <= out.feed_rate <= G.mission_feed_rate
+            # 6. the DPM's speed limit: the (load-aware) feed in DRILLING, following the BPM in
+            #    ELONGATING_BPM (x_DPM + x_BPM held), else none
+            assert out.feed_rate >= 0.0
+            if out.state == GaitState.DRILLING:
+                assert out.feed_rate <= G.mission_feed_rate
+            elif out.state != GaitState.ELONGATING_BPM:
+                assert out.feed_rate == 0.0

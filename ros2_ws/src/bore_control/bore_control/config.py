@@ -213,6 +213,7 @@ class AnchorGains:
     derivative_filter_tau: float = nonneg(10.0)
     retract_position: float = within(0.0, 0.025)
     retract_gain: float = positive(1e6)
+    centring_gain: float = nonneg(1e3)  # 1/s, differential mode: pad travel difference to zero
 
 
 @dataclass(frozen=True)
@@ -252,6 +253,12 @@ class GaitParams:
     locking_fam_time_limit: float = positive(1e5)
     contracting_bpm_time_limit: float = positive(1e5)
     locking_bam_time_limit: float = positive(1e5)
+    feed_torque_fraction: float = field(metadata=_range(0.0, 1.0, lo_open=True))
+    feed_force_limit: float = positive(1e5)
+    feed_adapt_rate: float = positive(1e3)
+    feed_scale_min: float = field(metadata=_range(0.0, 1.0, lo_open=True))
+    slip_feed_fraction: float = field(metadata=_range(0.0, 1.0, lo_open=True))
+    head_hold_gain: float = nonneg(1e3)
 
 
 @dataclass(frozen=True)

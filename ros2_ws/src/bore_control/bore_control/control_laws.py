@@ -33,13 +33,26 @@ def _check_activation(activation: int) -> int:
 
 
 class AnchorControl:
-    """Force control of the two pads of an anchoring module (FAM or BAM).
+    """Force control of the two pads of an anchoring module (FAM or BAM), split into two modes.
 
-    Activation 1: a PID per pad on the pad's normal force (N) to the anchoring force; while a pad
-    is not yet in contact the force error is the whole anchoring force, so the pad drives out at
-    the motor's speed limit. Activation -1: a position loop (``gains.anchor.retract_gain``, 1/s) to
+    The anchor's body floats between its pads, so the two pad forces are not independent: at rest
+    their difference is whatever lateral load the body carries, whatever the pads do. Two force
+    PIDs, one per pad, would each chase the anchoring force against that load, one pad backing off
+    and the other pressing on: the body walks sideways for as long as the load lasts. Instead:
+
+    * common mode (activation 1): one PID, the paper's force gains, on the mean normal force to the
+      anchoring force; its output drives both pads alike. While neither pad touches the wall the
+      error is the whole anchoring force, so the pads drive out at the motor's speed limit;
+    * differential mode (whenever force control is on): the body's centring, from the pad
+      positions alone: a P loop (``gains.anchor.centring_gain``, 1/s) drives the travel difference
+      ``q_right - q_left`` to zero, half on each pad with opposite signs. The lead screws are not
+      back-drivable, so the travels move only by the commands: the loop is a pure integrator,
+      exact with P alone, and no load can make it walk. It has priority over the common mode at
+      the speed limit.
+
+    Activation -1: a position loop per pad (``gains.anchor.retract_gain``, 1/s) to
     ``gains.anchor.retract_position``, clear of the wall. Activation 0: hold (zero velocity). The
-    force integrators restart (bumpless, from zero output) whenever force control is (re-)entered.
+    common integrator restarts (bumpless, from zero output) whenever force control is (re-)entered.
     Pads never drive beyond their stroke.
     """
 
@@ -55,28 +68,28 @@ class AnchorControl:
         g = gains.anchor
         self.retract_position = g.retract_position
         self.retract_gain = g.retract_gain
+        self.centring_gain = g.centring_gain
         force = gains.gait.anchoring_force if anchoring_force is None else float(anchoring_force)
         if not force > 0.0 or force == float("inf"):
             raise ValueError(f"anchoring_force = {anchoring_force!r}: out of range, valid range (0, inf)")
         self.anchoring_force = force
-        limits = (-self.max_motor_speed, self.max_motor_speed)
-        self.pids = [
-            PID(
-                g.kp,
-                g.ki,
-                g.kd,
-                output_limits=limits,
-                derivative_filter_tau=g.derivative_filter_tau,
-                antiwindup="clamping",
-            )
-            for _ in range(2)
-        ]
+        self.pid = PID(
+            g.kp,
+            g.ki,
+            g.kd,
+            output_limits=(-self.max_motor_speed, self.max_motor_speed),
+            derivative_filter_tau=g.derivative_filter_tau,
+            antiwindup="clamping",
+        )
         self.mode: int | None = None
+        self.common_motor = 0.0  # rad/s, the common-mode command of the last step
+        self.differential_motor = 0.0  # rad/s, added to the right pad, taken from the left
         self.motor_velocity = [0.0, 0.0]
         self.joint_velocity = [0.0, 0.0]
 
     def reset(self) -> None:
         self.mode = None
+        self.common_motor = self.differential_motor = 0.0
         for i in range(2):
             self.motor_velocity[i] = 0.0
             self.joint_velocity[i] = 0.0
@@ -88,14 +101,22 @@ class AnchorControl:
         if activation != self.mode:
             _check_activation(activation)
             if activation == FORWARD:
-                for i in range(2):
-                    self.pids[i].reset(measurement=normal_force[i], reference=self.anchoring_force)
+                mean = 0.5 * (normal_force[0] + normal_force[1])
+                self.pid.reset(measurement=mean, reference=self.anchoring_force)
             self.mode = activation
         vmax = self.max_motor_speed
         ratio = self.ratio
+        common = differential = 0.0
+        if activation == FORWARD:
+            mean = 0.5 * (normal_force[0] + normal_force[1])
+            differential = -0.5 * self.centring_gain * (pad_position[0] - pad_position[1]) / ratio
+            differential = min(max(differential, -vmax), vmax)
+            # The centring keeps its share at the speed limit: the common mode gets what is left.
+            room = vmax - abs(differential)
+            common = min(max(self.pid.update(self.anchoring_force, mean, dt), -room), room)
         for i in range(2):
             if activation == FORWARD:
-                motor = self.pids[i].update(self.anchoring_force, normal_force[i], dt)
+                motor = common + differential if i == 0 else common - differential
             elif activation == BACKWARD:
                 motor = self.retract_gain * (self.retract_position - pad_position[i]) / ratio
                 motor = min(max(motor, -vmax), vmax)
@@ -106,6 +127,8 @@ class AnchorControl:
                 motor = 0.0
             self.motor_velocity[i] = motor
             self.joint_velocity[i] = motor * ratio
+        self.common_motor = common
+        self.differential_motor = differential
         return self.joint_velocity
 
 

@@ -39,7 +39,13 @@ Interlocks, applied to every step's output:
 * ``propulsion_enabled`` is false until the anchor being released is *clear*, so no PM pushes or
   pulls a module whose pads still grip. Clear, with hysteresis: both pads below ``release_force -
   clear_hysteresis`` to become clear, it stays clear while both stay below ``release_force``;
-* ``feed_rate`` = ``mission_feed_rate * clip(drill_speed / drilling_speed, 0, 1)`` in DRILLING, else 0.
+* ``feed_rate`` (the DPM's speed limit) = ``mission_feed_rate * clip(drill_speed / drilling_speed, 0,
+  1) * feed_scale`` in DRILLING, where ``feed_scale`` (<= 1) is the load-aware part: it keeps the
+  measured cutting moment within ``feed_torque_fraction`` of the drill's torque rating and the
+  feed force within what the anchors take (``feed_force_limit``, lowered when a gripping anchor
+  slips), so the bit does not stall and the anchors are not dragged; in ELONGATING_BPM the speed at
+  which the DPM contracts as the BPM elongates (x_DPM + x_BPM held: the head stays at the face);
+  else 0.
 
 Pure Python, no rclpy. :meth:`GaitStateMachine.step` mutates and returns one :class:`GaitOutput`
 (no allocation per tick); the caller copies what it needs.
@@ -63,6 +69,20 @@ def is_time_limit_stop(state: int, reason: str) -> bool:
     state's time limit ran out: the mission cannot go on by itself (unlike a pause requested for a
     node restart)."""
     return state == GaitState.SAFE_HOLD and f" {TIME_LIMIT_TAG} " in reason
+
+
+def feed_limits(robot: RobotParams, gains: Gains) -> dict[str, float]:
+    """The figures the load-aware feed works with (for the run summary): the nominal feed, the
+    drilling speed it is scaled by, and the cutting-moment and feed-force limits."""
+    g = gains.gait
+    return {
+        "mission_feed_rate": g.mission_feed_rate,
+        "drilling_speed": robot.drilling.drilling_speed,
+        "torque_limit": g.feed_torque_fraction * robot.transmission.drill_max_torque,
+        "torque_fraction": g.feed_torque_fraction,
+        "drill_max_torque": robot.transmission.drill_max_torque,
+        "force_limit": g.feed_force_limit,
+    }
 
 
 class GaitState(IntEnum):
@@ -117,6 +137,11 @@ class GaitInputs:
     dpm_position: float = 0.0  # m, elongation
     bpm_position: float = 0.0  # m
     drill_speed: float = 0.0  # rad/s
+    cutting_torque: float = 0.0  # N m, measured cutting moment on the bit (DrillState.cutting_torque)
+    feed_force: float = 0.0  # N, measured axial force between bit and face (DrillState.feed_force)
+    #: a pad of the anchor slips (AnchorState.slipping, either pad)
+    fam_slipping: bool = False
+    bam_slipping: bool = False
     #: sim time (s) each module's state was stamped with, in MODULES order; -inf = never received
     stamps: list[float] = field(default_factory=lambda: [-math.inf] * 5)
 
@@ -133,7 +158,12 @@ class GaitOutput:
     bam: int = 0
     drill_on: bool = False
     propulsion_enabled: bool = False
+    #: DPM speed limit, m/s: in DRILLING the feed, in ELONGATING_BPM the contraction that keeps
+    #: x_DPM + x_BPM at its value of the phase start (the head stays at the face); else 0 (unused)
     feed_rate: float = 0.0
+    #: what limits the feed below mission_feed_rate x drill speed ratio in DRILLING ("" if nothing):
+    #: "drill torque", "feed force" or "anchor slip"
+    feed_limited_by: str = ""
     #: reason of the transition made in this step (or by a request since the last step), else ""
     transition: str = ""
     #: true if an interlock overrode the table in this step
@@ -155,6 +185,24 @@ class GaitStateMachine:
         self.cycles = g.cycles
         self.stale_timeout = g.stale_timeout
         self.feed_rate = g.mission_feed_rate
+        # Load-aware feed: the limits are the control side's own (gains.yaml, the drill's torque
+        # rating); the soil's parameters stay unknown here, its load is measured.
+        self.torque_limit = g.feed_torque_fraction * robot.transmission.drill_max_torque
+        self.force_limit = g.feed_force_limit
+        self.feed_adapt_rate = g.feed_adapt_rate
+        self.feed_scale_min = g.feed_scale_min
+        self.slip_force_fraction = g.slip_feed_fraction
+        self.head_hold_gain = g.head_hold_gain
+        self.feed_scale = 1.0  # what the load allows of the nominal feed, in [feed_scale_min, 1]
+        self.learned_force_limit = math.inf  # N: feed force at which a gripping anchor slipped, x fraction
+        self.feed_limited_by = ""
+        self.min_feed_scale = 1.0  # the lowest feed_scale of the mission (for the status/summary)
+        self._last_step: float | None = None
+        self._entries = 0  # states entered so far (a new ELONGATING_BPM takes a new x_DPM + x_BPM)
+        self._held_sum_entry = -1
+        self._dpm_limit = 0.0
+        self._pm_sum_start = 0.0  # x_DPM + x_BPM when ELONGATING_BPM was entered
+        self._bpm_last = 0.0
         self.drilling_speed = robot.drilling.drilling_speed
         self.dpm_max = robot.dpm.stroke_max - g.pm_safety_threshold
         self.dpm_min = robot.dpm.stroke_min + g.pm_safety_threshold
@@ -222,6 +270,7 @@ class GaitStateMachine:
     # ------------------------------------------------------------------ requests
 
     def _enter(self, state: GaitState, reason: str) -> None:
+        self._entries += 1
         self.state = state
         self.reason = reason
         self.entered_at = None
@@ -233,6 +282,9 @@ class GaitStateMachine:
         if self.state in (GaitState.IDLE, GaitState.DONE):
             self.cycle = 0
             self.stop_reason = ""
+            self.feed_scale = self.min_feed_scale = 1.0
+            self.learned_force_limit = math.inf
+            self.feed_limited_by = ""
             self._enter(GaitState.ENGAGING, "start requested")
             return True, "started: ENGAGING"
         if self.state == GaitState.SAFE_HOLD:
@@ -290,6 +342,8 @@ class GaitStateMachine:
     def step(self, inputs: GaitInputs, now: float) -> GaitOutput:
         """Advance on the module states ``inputs`` at sim time ``now`` (s); returns the activation."""
         self.now = now
+        dt = 0.0 if self._last_step is None else max(now - self._last_step, 0.0)
+        self._last_step = now
         if self.entered_at is None:
             self.entered_at = now
         self.stale_module = self._stale(inputs, now)
@@ -329,8 +383,54 @@ class GaitStateMachine:
                     self._enter(GaitState.DRILLING, f"BAM anchored, cycle {self.cycle} done")
         if self.entered_at is None:
             self.entered_at = now
+        if self.state == GaitState.DRILLING:
+            self._adapt_feed(inputs, dt)
+        self._hold_pm_sum(inputs, dt)
         self.refresh_output(inputs)
         return self.output
+
+    def _adapt_feed(self, inputs: GaitInputs, dt: float) -> None:
+        """Load-aware feed: scale the feed so the measured cutting moment stays within
+        ``feed_torque_fraction`` of the drill's torque rating and the feed force within what the
+        anchors take (``feed_force_limit``, lowered to ``slip_feed_fraction`` of the feed force at
+        which a gripping anchor was seen to slip). The cutting load grows with the feed per
+        revolution, so the scale follows ``d ln(scale)/dt = -feed_adapt_rate ln(load / limit)``
+        (a first-order approach to the limit), never above 1 and never below ``feed_scale_min``."""
+        force = max(inputs.feed_force, 0.0)
+        if (inputs.fam_slipping or inputs.bam_slipping) and force > 0.0:
+            self.learned_force_limit = min(self.learned_force_limit, self.slip_force_fraction * force)
+        torque_ratio = abs(inputs.cutting_torque) / self.torque_limit
+        force_limit = min(self.force_limit, self.learned_force_limit)
+        force_ratio = force / force_limit
+        ratio = max(torque_ratio, force_ratio)
+        if ratio > 1.0 or self.feed_scale < 1.0:
+            # Floor on the ratio: an unloaded bit (ratio 0) lets the scale recover at a bounded rate.
+            step = -self.feed_adapt_rate * dt * math.log(max(ratio, 0.5))
+            self.feed_scale = min(max(self.feed_scale * math.exp(step), self.feed_scale_min), 1.0)
+            self.min_feed_scale = min(self.min_feed_scale, self.feed_scale)
+        if self.feed_scale < 1.0:
+            if torque_ratio >= force_ratio:
+                self.feed_limited_by = "drill torque"
+            else:
+                self.feed_limited_by = "anchor slip" if force_limit < self.force_limit else "feed force"
+
+    def _hold_pm_sum(self, inputs: GaitInputs, dt: float) -> None:
+        """x_DPM = x_BPM of the paper's gait: while the BPM elongates the DPM contracts by as much,
+        so x_DPM + x_BPM keeps its value of the phase start and the head stays at the face. The
+        gait gives the DPM a speed limit: the BPM's measured speed plus ``head_hold_gain`` times
+        the excess of the sum (feedback on what the one-tick delay and the loads leave)."""
+        bpm = inputs.bpm_position
+        if self.state != GaitState.ELONGATING_BPM:
+            self._bpm_last = bpm
+            return
+        if self._held_sum_entry != self._entries:
+            self._held_sum_entry = self._entries
+            self._pm_sum_start = inputs.dpm_position + bpm
+            self._bpm_last = bpm
+        speed = (bpm - self._bpm_last) / dt if dt > 0.0 else 0.0
+        self._bpm_last = bpm
+        excess = inputs.dpm_position + bpm - self._pm_sum_start
+        self._dpm_limit = max(speed + self.head_hold_gain * excess, 0.0)
 
     def _time_limit_reason(self, state: GaitState, inputs: GaitInputs) -> str:
         """What stayed false in ``state`` for its whole time limit, with the values seen last."""
@@ -410,9 +510,14 @@ class GaitStateMachine:
         out.propulsion_enabled = propulsion
         if state == GaitState.DRILLING and inputs is not None:
             ratio = inputs.drill_speed / self.drilling_speed
-            out.feed_rate = self.feed_rate * min(max(ratio, 0.0), 1.0)
+            out.feed_rate = self.feed_rate * min(max(ratio, 0.0), 1.0) * self.feed_scale
+            out.feed_limited_by = self.feed_limited_by if self.feed_scale < 1.0 else ""
+        elif state == GaitState.ELONGATING_BPM and inputs is not None:
+            out.feed_rate = self._dpm_limit
+            out.feed_limited_by = ""
         else:
             out.feed_rate = 0.0
+            out.feed_limited_by = ""
         out.transition = self._pending
         out.interlocked = interlocked
         self._pending = ""

@@ -96,6 +96,7 @@ class GaitStateMachineNode(Node):
             except ValueError as exc:
                 raise ConfigurationError(f"parameter resume_cycle = {resume_cycle}: {exc}") from None
         self.inputs = GaitInputs()
+        self._feed_limited_by = ""  # the last feed limit logged
         self._apply = (self._apply_ehm, self._apply_dpm, self._apply_fam, self._apply_bpm, self._apply_bam)
         self.sync = TickSynchroniser(
             self.inputs.stamps, self._apply_row, self._step, stale_limit=gains.gait.stale_timeout
@@ -152,10 +153,13 @@ class GaitStateMachineNode(Node):
 
     # Applying one state to the inputs (at step time, see _arrived): False when it holds NaN or inf.
     def _apply_ehm(self, msg: DrillState) -> bool:
-        speed = msg.speed
-        if not math.isfinite(speed):
+        speed, torque, force = msg.speed, msg.cutting_torque, msg.feed_force
+        if not math.isfinite(speed + torque + force):
             return False
-        self.inputs.drill_speed = speed
+        inputs = self.inputs
+        inputs.drill_speed = speed
+        inputs.cutting_torque = torque
+        inputs.feed_force = force
         return True
 
     def _apply_dpm(self, msg: PropulsionState) -> bool:
@@ -180,10 +184,16 @@ class GaitStateMachineNode(Node):
         return True
 
     def _apply_fam(self, msg: AnchorState) -> bool:
-        return self._apply_anchor(self.inputs.fam_force, msg)
+        if not self._apply_anchor(self.inputs.fam_force, msg):
+            return False
+        self.inputs.fam_slipping = bool(msg.slipping[0] or msg.slipping[1])
+        return True
 
     def _apply_bam(self, msg: AnchorState) -> bool:
-        return self._apply_anchor(self.inputs.bam_force, msg)
+        if not self._apply_anchor(self.inputs.bam_force, msg):
+            return False
+        self.inputs.bam_slipping = bool(msg.slipping[0] or msg.slipping[1])
+        return True
 
     def _on_ehm(self, msg: DrillState) -> None:
         self._arrived(_EHM, msg)
@@ -245,6 +255,12 @@ class GaitStateMachineNode(Node):
         self._stamp = stamp
         out = self.core.step(self.inputs, now)
         self._publish_activation(tick, stamp)
+        if out.feed_limited_by != self._feed_limited_by:
+            self._feed_limited_by = out.feed_limited_by
+            if out.feed_limited_by:
+                self.get_logger().info(
+                    f"tick {tick}: feed limited by {out.feed_limited_by} to {out.feed_rate:.3g} m/s"
+                )
         if out.transition:
             self.get_logger().info(f"tick {tick}: {GaitState(out.state).name} ({out.transition})")
             self._publish_status()

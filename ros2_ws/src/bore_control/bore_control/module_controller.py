@@ -28,6 +28,9 @@ ANCHOR_MODULES = ("fam", "bam")
 PROPULSION_MODULES = ("dpm", "bpm")
 DRILL_MODULES = ("ehm",)
 _DRILLING = int(GaitState.DRILLING)
+#: States in which the DPM's speed is limited to Activation.feed_rate: the feed while drilling, and
+#: the contraction that follows the BPM (x_DPM + x_BPM held) while it elongates.
+_DPM_LIMITED_STATES = (_DRILLING, int(GaitState.ELONGATING_BPM))
 #: Defaults of the controllers' lockstep watchdogs (node parameters ``activation_timeout``, sim s,
 #: and ``frozen_state_ticks``).
 ACTIVATION_TIMEOUT = 0.25
@@ -115,7 +118,7 @@ class AnchorController(ModuleController):
 
 class PropulsionController(ModuleController):
     """Position control of a propulsion module (``PropulsionControl``); the DPM's speed is limited
-    to the gait's feed rate while DRILLING."""
+    to the gait's ``feed_rate`` while DRILLING (the feed) and ELONGATING_BPM (following the BPM)."""
 
     def __init__(self, robot: RobotParams, gains: Gains, module: str, dt: float) -> None:
         if module not in PROPULSION_MODULES:
@@ -133,7 +136,8 @@ class PropulsionController(ModuleController):
         if activation is None:
             law.update(0, False, state.position, self.dt)
         else:
-            limit = activation.feed_rate if (self._limit_feed and activation.state == _DRILLING) else None
+            limited = self._limit_feed and activation.state in _DPM_LIMITED_STATES
+            limit = activation.feed_rate if limited else None
             act = getattr(activation, self.module)
             law.update(act, activation.propulsion_enabled, state.position, self.dt, limit)
         return [law.joint_velocity], [law.motor_velocity]

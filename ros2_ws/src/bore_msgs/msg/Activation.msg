@@ -28,4 +28,4 @@ int8 bpm                    # body propulsion module activation
 int8 bam                    # back anchoring module activation
 bool drill_on               # true while the drill is to turn at the drilling speed
 bool propulsion_enabled     # interlock: false while an anchor being released still grips the wall
-float64 feed_rate           # m/s, DPM speed limit while drilling (feed per revolution held; 0 outside Drilling)
+float64 feed_rate           # m/s, DPM speed limit: the (load-aware) feed in Drilling, the contraction holding x_DPM + x_BPM in Elongating BPM; 0 otherwise

@@ -171,11 +171,17 @@ class MissionConfig:
         }
         if self.control_rate is not None:
             changes["control_rate"] = float(self.control_rate)
+        from bore_sim.dynamics.drilling import DrillingModel
+        from bore_sim.mission.feasibility import drilling_problems
+
+        # The soil's cutting law as the simulator's world builds it (from the files' gains).
+        drilling = DrillingModel.from_params(robot, gains.gait.mission_feed_rate)
         try:
             gains = with_overrides(gains, **changes) if changes else gains
         except ParameterError as exc:
             return [f"with the options applied: {p}" for p in exc.problems]
-        return [f"with the options applied: {p}" for p in mission_problems(robot, gains)]
+        problems = mission_problems(robot, gains) or drilling_problems(robot, gains, drilling)
+        return [f"with the options applied: {p}" for p in problems]
 
     def restart_policy(self) -> str:
         if self.restart is not None:
@@ -210,6 +216,16 @@ class MissionConfig:
             "physics_rate_hz": self.physics_rate,
             "clock_mode": self.clock_mode,
         }
+
+    def feed_limits(self) -> dict[str, float]:
+        """The load-aware feed's figures of this mission (for the summary's ``feed``)."""
+        from bore_control.config import load_gains, load_robot_params, with_overrides
+        from bore_control.gait import feed_limits
+
+        gains = load_gains()
+        if self.feed_rate is not None:
+            gains = with_overrides(gains, gait__mission_feed_rate=float(self.feed_rate))
+        return feed_limits(load_robot_params(), gains)
 
 
 def node_specs(cfg: MissionConfig) -> list[NodeSpec]:
@@ -983,6 +999,7 @@ class Bringup:
                 stopped_reason=self.stopped_reason
                 if code == EXIT_STOPPED
                 else ("" if code == EXIT_OK else f"bringup exit code {code}"),
+                feed_limits=self.cfg.feed_limits(),
             )
         except Exception as exc:  # noqa: BLE001 - a summary of a broken run must not hide the cause
             self.error(f"could not summarise the bag: {type(exc).__name__}: {exc}")
@@ -1052,7 +1069,6 @@ class Bringup:
             print(format_table(summary), file=self.stream, flush=True)
         print(f"output: {self.out.resolve()}", file=self.stream, flush=True)
         return code
-
 
     def _fault_summary(self, bag: Path, rec: Any, summary: dict[str, Any]) -> dict[str, Any]:
         """What was injected, what happened, and the invariants of issue 7 (all must be 0)."""

@@ -169,6 +169,7 @@ def _stopped_reason(summary: dict[str, Any], why: str) -> str:
 
 def _run_inprocess(spec: dict[str, Any]) -> dict[str, Any]:
     from bore_control import config
+    from bore_control.gait import feed_limits
 
     from bore_sim.mission.inprocess import run_mission
     from bore_sim.mission.record import STATE_NAMES
@@ -178,7 +179,10 @@ def _run_inprocess(spec: dict[str, Any]) -> dict[str, Any]:
     gains = config.gains_from_dict(spec["gains"], "sweep point gains.yaml")
     res = run_mission(max_sim_time=spec["max_sim_time"], robot=robot, gains=gains)
     summary = compute_summary(
-        res.record, holding_force=gains.gait.holding_force, cycles_target=gains.gait.cycles
+        res.record,
+        holding_force=gains.gait.holding_force,
+        cycles_target=gains.gait.cycles,
+        feed_limits=feed_limits(robot, gains),
     )
     last = STATE_NAMES.get(int(res.record.state[-1]), "?") if res.record.n else "?"
     # The gait's own reason when it stopped the mission (a state's time limit), else max_sim_time.

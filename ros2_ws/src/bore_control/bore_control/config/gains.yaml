@@ -14,6 +14,9 @@
 control_rate: 100.0           # Hz. PM deadbeat bound: Kp*ratio/rate = 0.32 < 1. tests/test_bench_convergence.py: 100 vs 200 Hz, 1 cycle in-process: advancement 16.725 vs 16.705 mm (50 Hz: 16.760 mm, also within 0.5 mm; kept at 100 Hz: two unit tests assume it)
 
 anchor:
+  # Common mode (both pads alike): the paper's force PID on the mean normal force of the two pads.
+  # The body floats between its pads: their force difference is the lateral load it carries and no
+  # pad command changes it at rest, so only the mean is a force to control (bore_control.control_laws).
   kp: 4.0                     # rad/s per N, paper
   ki: 1.0                     # rad/s per N s, paper
   kd: 0.005                   # rad/s per N/s, paper
@@ -21,6 +24,11 @@ anchor:
   retract_position: 0.010     # m, release target: 5 mm clear of the wall (chosen)
   retract_gain: 20.0          # 1/s, P gain of the retract position loop, output joint velocity (chosen;
                               # gain*dt = 0.2 at 100 Hz: 200 1/s gave gain*dt = 2, a sustained oscillation)
+  centring_gain: 5.0          # 1/s, differential mode (opposite on the two pads): P loop driving the pad travel
+                              # difference q_right - q_left to zero, so the body stays centred between them and a
+                              # steady lateral load cannot walk it sideways (chosen: gain*dt = 0.05 at 100 Hz, a
+                              # 0.2 s time constant, slower than the force loop's ~0.1 s; the lead screws are not
+                              # back-drivable, so the travel difference is a pure integrator of the commands)
 
 propulsion:
   kp: 100.0                   # rad/s per mm, paper
@@ -69,3 +77,22 @@ gait:
   locking_fam_time_limit: 30.0
   contracting_bpm_time_limit: 60.0
   locking_bam_time_limit: 30.0
+  # Load-aware feed (DRILLING): the DPM's feed is scaled down (never up) when the measured load on the
+  # bit exceeds what the drill and the anchors take. The limits are the control side's own (this file,
+  # the drill's torque rating in robot.yaml's transmission), never the soil's parameters; the load is
+  # measured (DrillState.cutting_torque and feed_force, AnchorState.slipping). The summary reports any
+  # limiting with its figure. Default mission: 14.25 N m and 150 N, below both limits (feed unchanged).
+  feed_torque_fraction: 0.8   # the cutting moment may use this fraction of transmission.drill_max_torque
+                              # (0.8 x 40 = 32 N m: the rest is the speed loop's margin, so the bit never stalls)
+  feed_force_limit: 250.0     # N, the most feed force drilling may put on the anchors (chosen: 4 pads x 250 N
+                              # with mu 0.25 of margin below the 0.5 of robot.yaml's nominal pad)
+  feed_adapt_rate: 2.0        # 1/s, d ln(scale)/dt = -rate ln(load/limit): 63 % of the way to the limit in 0.5 s,
+                              # slower than the drill's 0.2 s speed loop it acts through (chosen)
+  feed_scale_min: 0.02        # the feed is never scaled below this (a feed that would need less ends on
+                              # drilling_time_limit with the limit named)
+  slip_feed_fraction: 0.8     # a gripping anchor that slips while drilling lowers the feed force limit to
+                              # this fraction of the feed force measured then (the anchors' friction, measured)
+  # x_DPM = x_BPM (paper, gait figure): while the BPM elongates the DPM contracts by as much, so the head
+  # stays at the face. The DPM's speed limit in ELONGATING_BPM = the BPM's measured speed + this gain x
+  # (x_DPM + x_BPM - its value at the phase start).
+  head_hold_gain: 10.0        # 1/s (chosen: gain x dt = 0.1 at 100 Hz, well inside the one-tick-delay bound of 1)

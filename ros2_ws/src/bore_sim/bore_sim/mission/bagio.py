@@ -85,7 +85,7 @@ def read_record(bag: str | Path, dt: float) -> MissionRecord:
             if topic == "/sim/module_positions":
                 b.add_positions(m.tick, m.ehm, m.dpm, m.fam, m.bpm, m.bam, m.face, m.lateral_offset)
             elif topic == "/gait/activation":
-                b.add_activation(m.tick, m.state, m.cycle, m.dpm, m.fam, m.bpm, m.bam)
+                b.add_activation(m.tick, m.state, m.cycle, m.dpm, m.fam, m.bpm, m.bam, m.feed_rate)
             elif topic == "/sim/status":
                 b.add_status(m.tick, m.body_wall_contact_ticks, m.command_timeouts)
             elif topic == "/ehm/state":

@@ -60,6 +60,8 @@ class InProcessResult:
     stopped_reason: str = ""
     #: true when the gait stopped the mission (a state's time limit ran out: SAFE_HOLD)
     stopped: bool = False
+    #: the (robot, gains) the mission ran with, overrides applied
+    parameters: tuple[Any, Any] | None = None
 
 
 def exit_code(reached_done: bool, stopped: bool, summary: dict[str, Any]) -> int:
@@ -91,10 +93,11 @@ def build(
     ``robot``/``gains``: validated parameters that stand in for the files (``load_robot_params()``/
     ``load_gains()``), e.g. a sweep point's; the named overrides apply on top of them.
     """
-    from bore_control.config import load_gains, load_robot_params, with_overrides
+    from bore_control.config import ParameterError, load_gains, load_robot_params, with_overrides
     from bore_control.gait import MODULES, GaitStateMachine
     from bore_control.module_controller import make_module_controller
 
+    from bore_sim.mission.feasibility import drilling_problems
     from bore_sim.world import BoreWorld
 
     robot = robot if robot is not None else load_robot_params()
@@ -121,8 +124,12 @@ def build(
         kwargs["physics_rate"] = float(physics_rate)
     if youngs_modulus is not None:
         kwargs["youngs_modulus"] = float(youngs_modulus)
+    gait = GaitStateMachine(robot, gains)  # refuses what the control files alone make impossible
     world = BoreWorld(robot, **kwargs)
-    gait = GaitStateMachine(robot, gains)
+    problems = drilling_problems(robot, gains, world.drilling)
+    if problems:
+        world.close()
+        raise ParameterError(problems, "mission")
     force = gains.gait.anchoring_force
     controllers = {m: make_module_controller(m, robot, gains, 1.0 / rate, force) for m in MODULES}
     return world, gait, (robot, gains), controllers, rate
@@ -178,6 +185,10 @@ def run_mission(
             states = {"ehm": st.ehm, "dpm": st.dpm, "fam": st.fam, "bpm": st.bpm, "bam": st.bam}
             # --- gait (gait_node._on_*: inputs, then one step when all five states of tick k are in)
             inputs.drill_speed = st.ehm.speed
+            inputs.cutting_torque = st.ehm.cutting_torque
+            inputs.feed_force = st.ehm.feed_force
+            inputs.fam_slipping = bool(st.fam.slipping[0] or st.fam.slipping[1])
+            inputs.bam_slipping = bool(st.bam.slipping[0] or st.bam.slipping[1])
             inputs.dpm_position = st.dpm.position
             inputs.bpm_position = st.bpm.position
             inputs.fam_force[0], inputs.fam_force[1] = (
@@ -223,7 +234,9 @@ def run_mission(
             if record:
                 p = st.positions
                 builder.add_positions(k, p.ehm, p.dpm, p.fam, p.bpm, p.bam, p.face, p.lateral_offset)
-                builder.add_activation(k, act.state, act.cycle, act.dpm, act.fam, act.bpm, act.bam)
+                builder.add_activation(
+                    k, act.state, act.cycle, act.dpm, act.fam, act.bpm, act.bam, act.feed_rate
+                )
                 for m in ("fam", "bam"):
                     s = getattr(st, m)
                     builder.add_anchor(
@@ -260,7 +273,7 @@ def run_mission(
     world.close()
     if not reached and not stopped:
         reason = f"max_sim_time {max_sim_time:g} s reached in state {GaitState(gait.state).name}"
-    return InProcessResult(builder.build(), wall, k + 1, reached, reason, stopped)
+    return InProcessResult(builder.build(), wall, k + 1, reached, reason, stopped, (robot, gains))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -277,7 +290,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--plots", action="store_true")
     p.add_argument("--quiet", action="store_true")
     args = p.parse_args(argv)
-    from bore_control.config import ParameterError, load_gains
+    from bore_control.config import ParameterError
 
     try:
         res = run_mission(
@@ -290,13 +303,15 @@ def main(argv: list[str] | None = None) -> int:
     except ParameterError as exc:
         print(f"inprocess: refusing to start, bad configuration: {exc}", file=sys.stderr)
         return EXIT_BAD_PARAMETERS
-    gains = load_gains()
-    cycles = args.cycles if args.cycles is not None else gains.gait.cycles
+    from bore_control.gait import feed_limits
+
+    robot, gains = res.parameters
     summary = compute_summary(
         res.record,
         holding_force=gains.gait.holding_force,
-        cycles_target=cycles,
+        cycles_target=gains.gait.cycles,
         stopped_reason=res.stopped_reason,
+        feed_limits=feed_limits(robot, gains),
     )
     summary["wall_time_s"] = round(res.wall_time_s, 3)
     summary["mission_wall_time_s"] = round(res.wall_time_s, 3)

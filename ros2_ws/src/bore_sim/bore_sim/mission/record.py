@@ -87,6 +87,8 @@ class MissionRecord:
     command_timeouts: np.ndarray  # cumulative
     lateral_offset: np.ndarray
     meta: dict = field(default_factory=dict)
+    #: the gait's Activation.feed_rate in force (m/s, the DPM's speed limit; NaN where not recorded)
+    feed_rate: np.ndarray | None = None
 
     @property
     def n(self) -> int:
@@ -122,6 +124,7 @@ class MissionRecord:
             command_timeouts=cut(self.command_timeouts),
             lateral_offset=cut(self.lateral_offset),
             meta=dict(self.meta),
+            feed_rate=None if self.feed_rate is None else cut(self.feed_rate),
         )
 
 
@@ -132,6 +135,7 @@ class RecordBuilder:
         self.dt = float(dt)
         self._positions: dict[int, tuple[float, ...]] = {}
         self._activation: dict[int, tuple[int, int, int, int, int, int]] = {}
+        self._feed: dict[int, tuple[float]] = {}
         self._anchor: dict[str, dict[int, tuple]] = {m: {} for m in ANCHORS}
         self._prop: dict[str, dict[int, tuple[float, float, float]]] = {m: {} for m in PROPULSION}
         self._drill: dict[int, tuple[float, float, float, float]] = {}
@@ -154,9 +158,19 @@ class RecordBuilder:
         self._positions[int(tick)] = (ehm, dpm, fam, bpm, bam, face, lateral_offset)
 
     def add_activation(
-        self, tick: int, state: int, cycle: int, dpm: int, fam: int, bpm: int, bam: int
+        self,
+        tick: int,
+        state: int,
+        cycle: int,
+        dpm: int,
+        fam: int,
+        bpm: int,
+        bam: int,
+        feed_rate: float | None = None,
     ) -> None:
         self._activation[int(tick)] = (int(state), int(cycle), int(dpm), int(fam), int(bpm), int(bam))
+        if feed_rate is not None:
+            self._feed[int(tick)] = (float(feed_rate),)
 
     def add_anchor(
         self,
@@ -227,6 +241,9 @@ class RecordBuilder:
         act = np.array(self._aligned(shifted, ticks, 6, (STATE_IDLE, 0, 0, 0, 0, 0)), dtype=np.int64).reshape(
             n, 6
         )
+        feed = np.array(
+            self._aligned({k + 1: v for k, v in self._feed.items()}, ticks, 1, (np.nan,)), dtype=float
+        ).reshape(n)
         anchors: dict[str, AnchorTrack] = {}
         for m in ANCHORS:
             rows = self._aligned(
@@ -266,4 +283,5 @@ class RecordBuilder:
             command_timeouts=status[:, 1],
             lateral_offset=pos[:, 6],
             meta=dict(self.meta),
+            feed_rate=feed,
         )

@@ -19,6 +19,7 @@ Definitions (also written into the JSON under ``definitions``):
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from itertools import pairwise
 from typing import Any
 
@@ -69,15 +70,73 @@ def anchorage_broken(summary: dict[str, Any]) -> bool:
     return summary.get("anchor_held_from_s") is not None and not summary.get("anchor_held_every_tick")
 
 
+def feed_summary(rec: MissionRecord, window: slice, limits: Mapping[str, float]) -> dict[str, Any]:
+    """What the load-aware feed did while drilling: the feed the gait commanded against the nominal
+    one (``mission_feed_rate x clip(drill speed / drilling speed, 0, 1)``, the speed of the tick before,
+    as the gait computed it), and, where it was lower, what limited it, with the measured figure.
+
+    ``limits``: :func:`bore_control.gait.feed_limits` of the run's parameters."""
+    nominal_feed = float(limits["mission_feed_rate"])
+    out: dict[str, Any] = {"mission_feed_rate_m_s": nominal_feed, "limited": False}
+    state = rec.state[window]
+    feed = rec.feed_rate[window] if rec.feed_rate is not None else np.full(state.size, np.nan)
+    speed_before = np.concatenate(([0.0], rec.drill.speed[:-1]))[window]
+    ratio = np.clip(speed_before / float(limits["drilling_speed"]), 0.0, 1.0)
+    drilling = (state == 2) & np.isfinite(feed)
+    nominal = nominal_feed * ratio
+    # The load's share of the nominal feed (1 = not limited); meaningful where the bit turns.
+    turning = drilling & (ratio > 0.05)
+    scale = np.ones(state.size)
+    scale[turning] = feed[turning] / nominal[turning]
+    limited = turning & (scale < 1.0 - 1e-6)
+    out["limited_ticks"] = int(np.count_nonzero(limited))
+    if not limited.any():
+        out["message"] = ""
+        return out
+    allowed = float(np.min(scale[limited]) * nominal_feed)
+    torque = np.abs(rec.drill.cutting_torque[window][limited])
+    force = rec.drill.feed_force[window][limited]
+    torque_ratio = torque / float(limits["torque_limit"])
+    force_ratio = force / float(limits["force_limit"])
+    if np.nanmax(torque_ratio) >= max(np.nanmax(force_ratio), 0.9):
+        by = "drill torque"
+        figure = (
+            f"cutting moment up to {np.nanmax(torque):.1f} N m, limit {limits['torque_limit']:g} N m = "
+            f"{limits['torque_fraction']:g} x drill_max_torque {limits['drill_max_torque']:g} N m"
+        )
+    elif np.nanmax(force_ratio) >= 0.9:
+        by = "feed force"
+        figure = (
+            f"feed force up to {np.nanmax(force):.0f} N, "
+            f"limit gait.feed_force_limit {limits['force_limit']:g} N"
+        )
+    else:
+        by = "anchor slip"
+        figure = (
+            f"an anchor slipped while drilling; feed force then held below {np.nanmax(force):.0f} N "
+            f"(gait.slip_feed_fraction of the force at the slip)"
+        )
+    out.update(
+        limited=True,
+        limited_by=by,
+        lowest_feed_rate_m_s=_r(allowed, 9),
+        limited_time_s=_r(np.count_nonzero(limited) * rec.dt, 3),
+        message=f"feed limited to {allowed:.3g} m/s (of {nominal_feed:g}) by {by}: {figure}",
+    )
+    return out
+
+
 def compute_summary(
     rec: MissionRecord,
     *,
     holding_force: float,
     cycles_target: int | None = None,
     stopped_reason: str | None = None,
+    feed_limits: Mapping[str, float] | None = None,
 ) -> dict[str, Any]:
     """Summary of a mission; wall-clock figures are added by the caller. ``stopped_reason``: why the
-    run ended short of DONE, as the runner knows it ("" when DONE)."""
+    run ended short of DONE, as the runner knows it ("" when DONE). ``feed_limits``
+    (:func:`bore_control.gait.feed_limits`): adds ``feed``, what the load-aware feed did."""
     start, stop, done = _mission_window(rec)
     dt = rec.dt
     out: dict[str, Any] = {}
@@ -200,6 +259,8 @@ def compute_summary(
     out["mean_feed_force_drilling_n"] = (
         _r(np.nanmean(ff[drilling]), 2) if np.any(drilling) and np.isfinite(ff[drilling]).any() else None
     )
+    if feed_limits is not None:
+        out["feed"] = feed_summary(rec, win, feed_limits)
     out["definitions"] = {
         "advancement": "BAM base axial displacement from gait start to DONE; "
         "per cycle between cycle-counter increments",
@@ -249,6 +310,9 @@ def format_table(summary: dict[str, Any]) -> str:
     )
     row("BPM stroke per cycle", ", ".join(f"{v}" for v in summary.get("bpm_stroke_per_cycle_mm", [])) + " mm")
     row("face advance (drilled)", f"{summary.get('face_advance_mm')} mm")
+    feed = summary.get("feed")
+    if feed is not None:
+        row("feed", feed["message"] or f"{feed['mission_feed_rate_m_s']:g} m/s, not limited")
     row("sim time", f"{summary.get('sim_time_s')} s")
     if "wall_time_s" in summary:
         row("wall time", f"{summary.get('wall_time_s')} s")
