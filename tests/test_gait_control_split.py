@@ -9,7 +9,6 @@ import pytest
 from bore_control.config import load_gains, load_robot_params, with_overrides
 from bore_control.control_laws import FORWARD, AnchorControl
 from bore_control.gait import GaitInputs, GaitState, GaitStateMachine
-from bore_control.pid import PID
 
 ROBOT = load_robot_params()
 GAINS = load_gains()
@@ -73,21 +72,13 @@ def test_split_anchor_control_holds_a_floating_body_under_a_steady_lateral_load(
 
 
 def test_two_independent_pad_pids_walk_the_same_body() -> None:
-    """The model above can fail: one PID per pad chasing the anchoring force walks the body sideways
+    """The model above can fail: one PID per pad chasing the anchoring force (the paper's controller,
+    ``per_pad=True``, kept for the AM module simulation's held body) walks the floating body sideways
     for as long as the load lasts (what the split removes)."""
     load = 60.0
-    limits = (-TX.anchor_motor_max_speed, TX.anchor_motor_max_speed)
-    a = GAINS.anchor
-    pids = [PID(a.kp, a.ki, a.kd, output_limits=limits, antiwindup="clamping") for _ in range(2)]
+    per_pad = AnchorControl(ROBOT, GAINS, "fam", per_pad=True)
     body = FloatingAnchor(load)
-    f0 = body.forces()
-    for i in range(2):
-        pids[i].reset(measurement=f0[i], reference=G.anchoring_force)
-
-    def law(q, f):
-        return [pids[i].update(G.anchoring_force, f[i], DT) * TX.anchor_ratio for i in range(2)]
-
-    hist = _run(law, body, 20.0)
+    hist = _run(lambda q, f: list(per_pad.update(FORWARD, q, f, DT)), body, 20.0)
     # walked ~9 mm, until a pad ran into its stroke end (the split keeps it within 1 mm)
     assert max(abs(y) for y, _, _ in hist) > 5e-3
     assert abs(body.q[0] - body.q[1]) > 5e-3
@@ -270,3 +261,88 @@ def test_a_soil_the_drill_cannot_cut_in_time_is_refused() -> None:
     problems = drilling_problems(ROBOT, GAINS, harder)
     assert problems[0].startswith("gait.mission_feed_rate = 0.0002: the feed force limit allows only")
     assert "gait.feed_scale_min = 0.02" in problems[0]
+
+
+# ----------------------------------------------------------------------------- the summary says so
+
+
+def _record(feed: float, torque: float, force: float, ticks: int = 20):
+    from bore_sim.mission.record import RecordBuilder
+
+    b = RecordBuilder(DT)
+    for k in range(ticks):
+        b.add_positions(k, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        b.add_activation(k, int(GaitState.DRILLING), 0, 1, 1, 0, 1, feed)
+        b.add_drill(k, ROBOT.drilling.drilling_speed, force, torque, 0.0)
+    return b.build()
+
+
+def test_summary_names_what_limited_the_feed() -> None:
+    from bore_control.gait import feed_limits
+    from bore_sim.mission.summary import compute_summary
+
+    limits = feed_limits(ROBOT, GAINS)
+    full = compute_summary(
+        _record(G.mission_feed_rate, 14.25, 150.0), holding_force=200.0, feed_limits=limits
+    )
+    assert full["feed"]["limited"] is False and full["feed"]["message"] == ""
+    half = compute_summary(
+        _record(0.5 * G.mission_feed_rate, 32.0, 150.0), holding_force=200.0, feed_limits=limits
+    )
+    feed = half["feed"]
+    assert feed["limited"] and feed["limited_by"] == "drill torque"
+    assert feed["feed_rate_m_s"] == pytest.approx(0.5 * G.mission_feed_rate)
+    assert feed["message"].startswith(
+        "feed limited to 0.0001 m/s (median; lowest 0.0001, nominal 0.0002) by drill torque"
+    )
+    assert "limit 32 N m = 0.8 x drill_max_torque 40 N m" in feed["message"]
+    force = compute_summary(
+        _record(0.5 * G.mission_feed_rate, 14.0, 250.0), holding_force=200.0, feed_limits=limits
+    )
+    assert force["feed"]["limited_by"] == "feed force"
+    slip = compute_summary(
+        _record(0.5 * G.mission_feed_rate, 10.0, 100.0), holding_force=200.0, feed_limits=limits
+    )
+    assert slip["feed"]["limited_by"] == "anchor slip"
+    # without the figures (an old caller) there is no feed section, and nothing else changes
+    assert "feed" not in compute_summary(_record(G.mission_feed_rate, 14.25, 150.0), holding_force=200.0)
+
+
+# ----------------------------------------------------------------------------- in the mission
+
+
+def test_inprocess_mission_above_the_feed_limit_holds_centres_and_reports() -> None:
+    """One cycle at 6e-4 m/s (3x the default feed): before the split and the load-aware feed this
+    mission walked both anchors 6-10 mm sideways, slipped 11.7 mm backward while drilling and had
+    168 ticks without a held anchor. Now every tick holds, the pads stay centred, the feed is
+    limited with its reason in the summary, and x_DPM + x_BPM is held while the BPM elongates."""
+    import numpy as np
+    from bore_control.gait import feed_limits
+    from bore_sim.mission.inprocess import run_mission
+    from bore_sim.mission.summary import compute_summary
+
+    res = run_mission(max_sim_time=400.0, cycles=1, feed_rate=6e-4)
+    assert res.reached_done
+    robot, gains = res.parameters
+    rec = res.record
+    summary = compute_summary(
+        rec, holding_force=G.holding_force, cycles_target=1, feed_limits=feed_limits(robot, gains)
+    )
+    assert summary["anchor_held_every_tick"] and summary["ticks_without_held_anchor"] == 0
+    assert summary["advancement_mm"] > 15.0
+    assert summary["feed"]["limited"] and summary["feed"]["limited_by"] == "feed force"
+    assert summary["feed"]["message"].startswith("feed limited to ")
+    assert summary["slip_mm"]["DRILLING"]["fam"] > -1.0  # was -11.7 mm
+    for a in ("fam", "bam"):
+        q = rec.anchors[a].pad_position
+        assert np.nanmax(np.abs(q[:, 0] - q[:, 1])) < 1e-4  # centred (was up to 10 mm apart)
+    elongating = (rec.state == int(GaitState.ELONGATING_BPM)) & (rec.propulsion["bpm"].velocity > 1e-4)
+    assert elongating.any()
+    total = rec.propulsion["dpm"].position + rec.propulsion["bpm"].position
+    start = total[np.flatnonzero(elongating)[0] - 1]
+    # The DPM starts two ticks after the BPM (the gait's activation is applied a tick later, the BPM's
+    # speed is measured over a tick) and cannot run faster than the BPM's top speed to catch up: the
+    # sum stays within 2 ticks of that speed (0.19 mm) plus the BPM's stopping overshoot. Without the
+    # hold the first cycle's BPM, starting at stroke_min, ran 1.1 mm further than the DPM contracted.
+    top = TX.propulsion_motor_max_speed * TX.propulsion_ratio
+    assert np.max(np.abs(total[elongating] - start)) < 2 * top * DT + 0.15e-3

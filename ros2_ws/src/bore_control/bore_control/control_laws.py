@@ -50,6 +50,10 @@ class AnchorControl:
       exact with P alone, and no load can make it walk. It has priority over the common mode at
       the speed limit.
 
+    ``per_pad=True`` gives the paper's controller instead, one force PID per pad (same gains), for
+    a body held by its supports: the paper's AM module simulation (two soils, the body on stiff
+    connections), where equal travels would leave the softer pad short of the anchoring force.
+
     Activation -1: a position loop per pad (``gains.anchor.retract_gain``, 1/s) to
     ``gains.anchor.retract_position``, clear of the wall. Activation 0: hold (zero velocity). The
     common integrator restarts (bumpless, from zero output) whenever force control is (re-)entered.
@@ -57,9 +61,16 @@ class AnchorControl:
     """
 
     def __init__(
-        self, robot: RobotParams, gains: Gains, module: str, anchoring_force: float | None = None
+        self,
+        robot: RobotParams,
+        gains: Gains,
+        module: str,
+        anchoring_force: float | None = None,
+        *,
+        per_pad: bool = False,
     ) -> None:
         section = robot.anchor(module)  # raises ValueError on an unknown module
+        self.per_pad = per_pad
         self.module = module
         self.ratio = robot.transmission.anchor_ratio
         self.max_motor_speed = robot.transmission.anchor_motor_max_speed
@@ -73,14 +84,19 @@ class AnchorControl:
         if not force > 0.0 or force == float("inf"):
             raise ValueError(f"anchoring_force = {anchoring_force!r}: out of range, valid range (0, inf)")
         self.anchoring_force = force
-        self.pid = PID(
-            g.kp,
-            g.ki,
-            g.kd,
-            output_limits=(-self.max_motor_speed, self.max_motor_speed),
-            derivative_filter_tau=g.derivative_filter_tau,
-            antiwindup="clamping",
-        )
+
+        def force_pid() -> PID:
+            return PID(
+                g.kp,
+                g.ki,
+                g.kd,
+                output_limits=(-self.max_motor_speed, self.max_motor_speed),
+                derivative_filter_tau=g.derivative_filter_tau,
+                antiwindup="clamping",
+            )
+
+        self.pid = force_pid()  # common mode
+        self.pad_pids = [force_pid(), force_pid()]  # per_pad
         self.mode: int | None = None
         self.common_motor = 0.0  # rad/s, the common-mode command of the last step
         self.differential_motor = 0.0  # rad/s, added to the right pad, taken from the left
@@ -103,11 +119,13 @@ class AnchorControl:
             if activation == FORWARD:
                 mean = 0.5 * (normal_force[0] + normal_force[1])
                 self.pid.reset(measurement=mean, reference=self.anchoring_force)
+                for i in range(2):
+                    self.pad_pids[i].reset(measurement=normal_force[i], reference=self.anchoring_force)
             self.mode = activation
         vmax = self.max_motor_speed
         ratio = self.ratio
         common = differential = 0.0
-        if activation == FORWARD:
+        if activation == FORWARD and not self.per_pad:
             mean = 0.5 * (normal_force[0] + normal_force[1])
             differential = -0.5 * self.centring_gain * (pad_position[0] - pad_position[1]) / ratio
             differential = min(max(differential, -vmax), vmax)
@@ -115,7 +133,9 @@ class AnchorControl:
             room = vmax - abs(differential)
             common = min(max(self.pid.update(self.anchoring_force, mean, dt), -room), room)
         for i in range(2):
-            if activation == FORWARD:
+            if activation == FORWARD and self.per_pad:
+                motor = self.pad_pids[i].update(self.anchoring_force, normal_force[i], dt)
+            elif activation == FORWARD:
                 motor = common + differential if i == 0 else common - differential
             elif activation == BACKWARD:
                 motor = self.retract_gain * (self.retract_position - pad_position[i]) / ratio

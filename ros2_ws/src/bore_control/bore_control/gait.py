@@ -16,8 +16,9 @@ table exactly)::
 
 Transitions: start: IDLE/DONE -> ENGAGING; ENGAGING -> DRILLING when both anchors are
 *anchored*; DRILLING -> ELONGATING_BPM when the DPM reaches its drilling stroke (maximal
-elongation, ``stroke_max - pm_safety_threshold``); ELONGATING_BPM -> LOCKING_FAM when the BPM is
-at its maximal and the DPM at its minimal elongation (``stroke_min + pm_safety_threshold``);
+elongation, ``stroke_max - pm_safety_threshold``); ELONGATING_BPM -> LOCKING_FAM when the DPM is
+at its minimal elongation (``stroke_min + pm_safety_threshold``) and the BPM at its maximal one or
+back at the phase start's ``x_DPM + x_BPM`` (x_DPM = x_BPM);
 LOCKING_FAM -> CONTRACTING_BPM when the FAM is anchored; CONTRACTING_BPM -> LOCKING_BAM when the
 BPM is at its minimal elongation; LOCKING_BAM -> DRILLING (one cycle more) or DONE (after
 ``cycles``) when the BAM is anchored. "At" a target: within ``position_tolerance``. *Anchored*:
@@ -363,9 +364,13 @@ class GaitStateMachine:
             if inputs.dpm_position >= self.dpm_max - self.tol:
                 self._enter(GaitState.ELONGATING_BPM, "DPM at drilling stroke")
         elif state == GaitState.ELONGATING_BPM:
-            if (
-                inputs.bpm_position >= self.bpm_max - self.tol
-                and inputs.dpm_position <= self.dpm_min + self.tol
+            # x_DPM = x_BPM: the BPM elongates by what the DPM contracts. Where the BPM started below
+            # its minimal elongation (the first cycle starts at stroke_min) it stops when the sum is
+            # back at its phase-start value, short of its maximum; further would push the head on.
+            held = self._held_sum_entry == self._entries
+            sum_back = held and inputs.dpm_position + inputs.bpm_position >= self._pm_sum_start - self.tol
+            if inputs.dpm_position <= self.dpm_min + self.tol and (
+                inputs.bpm_position >= self.bpm_max - self.tol or sum_back
             ):
                 self._enter(GaitState.LOCKING_FAM, "BPM elongated, DPM contracted")
         elif state == GaitState.LOCKING_FAM:

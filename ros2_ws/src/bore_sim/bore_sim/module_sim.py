@@ -142,7 +142,8 @@ def simulate_am(
         module_radius=0.5 * robot.geometry.module_diameter,
     )
     servo = VelocityServo(model, robot.transmission.anchor_max_force, robot.model)
-    control = AnchorControl(robot, gains, module)
+    # The paper's AM simulation holds the body on its connections: its per-pad force PIDs.
+    control = AnchorControl(robot, gains, module, per_pad=True)
     stepper = ImplicitEulerStepper(model)
     state = ModuleState.at_rest(model)
     servo.reset(state.q)

@@ -4,8 +4,9 @@ plus the four corners of the feed x E* plane, each classified by how it ended.
 ``python -m bore_sim.mission.acceptance --out DIR [--workers 2] [--cases FILE]`` reads the cases
 (default: ``docs/studies/acceptance.yaml``, relative to the working directory: run it from the
 repository root), runs
-them, writes ``DIR/<case>/summary.json`` (or ``refused.txt``), ``DIR/acceptance.json`` and the table
-``DIR/acceptance.md``, and exits 0 when every case is acceptable:
+them, writes ``DIR/<case>/summary.json`` (or ``refused.txt``) and ``row.json``, ``DIR/acceptance.json`` and
+the table ``DIR/acceptance.md``, and exits 0 when every case is acceptable (a rerun into the same DIR
+keeps the cases with a ``row.json``):
 
 - ``DONE, held``: DONE with the anchorage invariant held on every tick;
 - ``refused``: the configuration was refused before anything started (the reason is kept);
@@ -68,6 +69,9 @@ def run_case(case: dict[str, Any], cycles: int, max_sim_time: float, out: Path) 
 
     folder = out / case["name"]
     folder.mkdir(parents=True, exist_ok=True)
+    done = folder / "row.json"
+    if done.exists():  # a rerun (after an interrupted one) keeps the cases that finished
+        return json.loads(done.read_text())
     options = {k: v for k, v in case.items() if k != "name"}
     row: dict[str, Any] = {"case": case["name"], **options}
     try:
@@ -75,6 +79,7 @@ def run_case(case: dict[str, Any], cycles: int, max_sim_time: float, out: Path) 
     except ParameterError as exc:
         (folder / "refused.txt").write_text(str(exc) + "\n")
         row.update(outcome="refused", reason="; ".join(exc.problems))
+        done.write_text(json.dumps(row) + "\n")
         return row
     robot, gains = res.parameters
     summary = compute_summary(
@@ -104,6 +109,7 @@ def run_case(case: dict[str, Any], cycles: int, max_sim_time: float, out: Path) 
         sim_time_s=summary["sim_time_s"],
         reason=summary["stopped_reason"] or feed.get("message", ""),
     )
+    done.write_text(json.dumps(row) + "\n")
     return row
 
 

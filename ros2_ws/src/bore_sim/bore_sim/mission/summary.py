@@ -93,7 +93,9 @@ def feed_summary(rec: MissionRecord, window: slice, limits: Mapping[str, float])
     if not limited.any():
         out["message"] = ""
         return out
-    allowed = float(np.min(scale[limited]) * nominal_feed)
+    # The feed the load allowed while limited: its median (a transient dip is the lowest figure).
+    allowed = float(np.median(scale[limited]) * nominal_feed)
+    lowest = float(np.min(scale[limited]) * nominal_feed)
     torque = np.abs(rec.drill.cutting_torque[window][limited])
     force = rec.drill.feed_force[window][limited]
     torque_ratio = torque / float(limits["torque_limit"])
@@ -119,9 +121,13 @@ def feed_summary(rec: MissionRecord, window: slice, limits: Mapping[str, float])
     out.update(
         limited=True,
         limited_by=by,
-        lowest_feed_rate_m_s=_r(allowed, 9),
+        feed_rate_m_s=_r(allowed, 9),
+        lowest_feed_rate_m_s=_r(lowest, 9),
         limited_time_s=_r(np.count_nonzero(limited) * rec.dt, 3),
-        message=f"feed limited to {allowed:.3g} m/s (of {nominal_feed:g}) by {by}: {figure}",
+        message=(
+            f"feed limited to {allowed:.3g} m/s (median; lowest {lowest:.3g}, nominal {nominal_feed:g}) "
+            f"by {by}: {figure}"
+        ),
     )
     return out
 
