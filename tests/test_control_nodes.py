@@ -215,11 +215,22 @@ def test_propulsion_controller_feed_rate_and_interlock(spawn: Callable[..., Any]
     harness.prop_state("dpm", 2, 0.019)
     cmd = harness.command("dpm", 2)  # waits for activation 1
     assert cmd is not None and cmd.joint_velocity[0] == 0.0  # interlock: hold
-    harness.activation(2, state=Activation.STATE_ELONGATING_BPM, dpm=-1, propulsion_enabled=True)
+    # ELONGATING_BPM: the DPM contracts at most at feed_rate, the speed the gait measures on the BPM
+    # (x_DPM + x_BPM held); with the BPM at its top speed, the DPM's top speed
+    top = TX.propulsion_motor_max_speed * TX.propulsion_ratio
+    harness.activation(
+        2, state=Activation.STATE_ELONGATING_BPM, dpm=-1, propulsion_enabled=True, feed_rate=top
+    )
     harness.prop_state("dpm", 3, 0.019)
     cmd = harness.command("dpm", 3)
     assert cmd is not None
-    assert cmd.joint_velocity[0] == pytest.approx(-TX.propulsion_motor_max_speed * TX.propulsion_ratio)
+    assert cmd.joint_velocity[0] == pytest.approx(-top)
+    harness.activation(
+        3, state=Activation.STATE_ELONGATING_BPM, dpm=-1, propulsion_enabled=True, feed_rate=0.0
+    )
+    harness.prop_state("dpm", 4, 0.019)
+    cmd = harness.command("dpm", 4)
+    assert cmd is not None and cmd.joint_velocity[0] == 0.0  # the BPM stands: so does the DPM
 
 
 def test_drill_controller_spins_up(spawn: Callable[..., Any], harness: Harness) -> None:
