@@ -173,6 +173,7 @@ def _stopped_reason(summary: dict[str, Any], why: str) -> str:
 
 def _run_inprocess(spec: dict[str, Any]) -> dict[str, Any]:
     from bore_control import config
+    from bore_control.gait import feed_limits
 
     from bore_sim.mission.inprocess import run_mission
     from bore_sim.mission.record import STATE_NAMES
@@ -189,6 +190,7 @@ def _run_inprocess(spec: dict[str, Any]) -> dict[str, Any]:
         cycles_target=gains.gait.cycles,
         stroke_max=robot.bpm.stroke_max,
         pad_tangential_stiffness=plant.soil.friction_stiffness,
+        feed_limits=feed_limits(robot, gains),
     )
     last = STATE_NAMES.get(int(res.record.state[-1]), "?") if res.record.n else "?"
     # The gait's own reason when it stopped the mission (a state's time limit), else max_sim_time.
