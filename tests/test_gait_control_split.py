@@ -1,5 +1,6 @@
-"""Issue 12, control half: common/differential pad control, the load-aware feed, x_DPM = x_BPM and the
-refusal of a soil the drill cannot cut in time. Cores with time injected; no timing asserts."""
+"""The gait and control away from the paper's operating point: common/differential pad control, the
+load-aware feed, x_DPM = x_BPM and the refusal of a soil the drill cannot cut in time. Cores with
+time injected; no timing asserts."""
 
 from __future__ import annotations
 
@@ -10,12 +11,14 @@ from bore_control.config import load_gains, load_robot_params, with_overrides
 from bore_control.control_laws import FORWARD, AnchorControl
 from bore_control.gait import GaitInputs, GaitState, GaitStateMachine
 
+pytestmark = pytest.mark.unit
+
 ROBOT = load_robot_params()
 GAINS = load_gains()
 G = GAINS.gait
 DT = 1.0 / GAINS.control_rate
 TX = ROBOT.transmission
-CLEARANCE = ROBOT.soil.radial_clearance
+CLEARANCE = 0.5 * (ROBOT.geometry.drill_diameter - ROBOT.geometry.module_diameter)
 WALL_STIFFNESS = 2.4e5  # N/m per pad: the Pereira contact's slope near 250 N (gains.yaml)
 
 
@@ -245,7 +248,7 @@ def test_a_soil_the_drill_cannot_cut_in_time_is_refused() -> None:
     from bore_sim.dynamics.drilling import DrillingModel
     from bore_sim.mission.feasibility import drilling_problems
 
-    drilling = DrillingModel.from_params(ROBOT, G.mission_feed_rate)
+    drilling = DrillingModel.for_soil(ROBOT)
     assert drilling_problems(ROBOT, GAINS, drilling) == []
     # a feed above the drill's torque runs, limited (the summary says so): not refused
     fast = with_overrides(GAINS, gait__mission_feed_rate=1e-3)

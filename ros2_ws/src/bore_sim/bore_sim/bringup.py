@@ -176,9 +176,10 @@ class MissionConfig:
             changes["control_rate"] = float(self.control_rate)
         from bore_sim.dynamics.drilling import DrillingModel
         from bore_sim.mission.feasibility import drilling_problems
+        from bore_sim.plant import load_plant_params
 
-        # The soil's cutting law as the simulator's world builds it (from the files' gains).
-        drilling = DrillingModel.from_params(robot, gains.gait.mission_feed_rate)
+        # The soil's cutting law as the simulator's world builds it (the plant file's soil).
+        drilling = DrillingModel.for_soil(robot, load_plant_params(robot=robot))
         try:
             gains = with_overrides(gains, **changes) if changes else gains
         except ParameterError as exc:

@@ -104,8 +104,8 @@ def build(
     from bore_control.gait import MODULES, GaitStateMachine
     from bore_control.module_controller import make_module_controller
 
-    from bore_sim.plant import load_plant_params
     from bore_sim.mission.feasibility import drilling_problems
+    from bore_sim.plant import load_plant_params
     from bore_sim.world import BoreWorld
 
     robot = robot if robot is not None else load_robot_params()
