@@ -279,12 +279,12 @@ def composed_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subpro
 def inprocess_summary() -> dict:
     """The fault-free 1-cycle mission of the in-process loop (the same computation as the lockstep
     graph, without middleware): the reference of the end-to-end and fault tests."""
-    from bore_control.config import load_gains
     from bore_sim.mission.inprocess import run_mission
-    from bore_sim.mission.summary import compute_summary
+    from bore_sim.mission.summary import mission_summary
 
     res = run_mission(cycles=1)
-    return compute_summary(res.record, holding_force=load_gains().gait.holding_force, cycles_target=1)
+    robot, gains = res.parameters
+    return mission_summary(res.record, robot, gains, cycles_target=1)
 
 
 def ros_init() -> None:

@@ -173,25 +173,17 @@ def _stopped_reason(summary: dict[str, Any], why: str) -> str:
 
 def _run_inprocess(spec: dict[str, Any]) -> dict[str, Any]:
     from bore_control import config
-    from bore_control.gait import feed_limits
 
     from bore_sim.mission.inprocess import run_mission
     from bore_sim.mission.record import STATE_NAMES
-    from bore_sim.mission.summary import compute_summary
+    from bore_sim.mission.summary import mission_summary
     from bore_sim.plant import plant_params_from_dict
 
     robot = config.robot_params_from_dict(spec["robot"], "sweep point robot.yaml")
     gains = config.gains_from_dict(spec["gains"], "sweep point gains.yaml")
     plant = plant_params_from_dict(spec["plant"], "sweep point plant.yaml", robot)
     res = run_mission(max_sim_time=spec["max_sim_time"], robot=robot, gains=gains, plant=plant)
-    summary = compute_summary(
-        res.record,
-        holding_force=gains.gait.holding_force,
-        cycles_target=gains.gait.cycles,
-        stroke_max=robot.bpm.stroke_max,
-        pad_tangential_stiffness=plant.soil.friction_stiffness,
-        feed_limits=feed_limits(robot, gains),
-    )
+    summary = mission_summary(res.record, robot, gains, plant)
     last = STATE_NAMES.get(int(res.record.state[-1]), "?") if res.record.n else "?"
     # The gait's own reason when it stopped the mission (a state's time limit), else max_sim_time.
     summary["stopped_reason"] = _stopped_reason(

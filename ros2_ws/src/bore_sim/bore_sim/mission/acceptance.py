@@ -62,10 +62,9 @@ def load_cases(path: Path) -> tuple[int, float, list[dict[str, Any]]]:
 def run_case(case: dict[str, Any], cycles: int, max_sim_time: float, out: Path) -> dict[str, Any]:
     """One case: its row of the table (and its summary.json in ``out/<name>``)."""
     from bore_control.config import ParameterError
-    from bore_control.gait import feed_limits
 
     from bore_sim.mission.inprocess import run_mission
-    from bore_sim.mission.summary import compute_summary
+    from bore_sim.mission.summary import mission_summary
 
     folder = out / case["name"]
     folder.mkdir(parents=True, exist_ok=True)
@@ -82,12 +81,8 @@ def run_case(case: dict[str, Any], cycles: int, max_sim_time: float, out: Path) 
         done.write_text(json.dumps(row) + "\n")
         return row
     robot, gains = res.parameters
-    summary = compute_summary(
-        res.record,
-        holding_force=gains.gait.holding_force,
-        cycles_target=cycles,
-        stopped_reason=res.stopped_reason,
-        feed_limits=feed_limits(robot, gains),
+    summary = mission_summary(
+        res.record, robot, gains, cycles_target=cycles, stopped_reason=res.stopped_reason
     )
     summary["wall_time_s"] = round(res.wall_time_s, 3)
     (folder / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")

@@ -321,7 +321,7 @@ def run_mission(
 
 def main(argv: list[str] | None = None) -> int:
     from bore_sim.mission.processes import vm_hwm_kb
-    from bore_sim.mission.summary import compute_summary, format_table
+    from bore_sim.mission.summary import format_table, mission_summary
 
     p = argparse.ArgumentParser(prog="inprocess", description="The mission without middleware (benchmark c).")
     p.add_argument("--out", type=Path, required=True)
@@ -346,20 +346,8 @@ def main(argv: list[str] | None = None) -> int:
     except ParameterError as exc:
         print(f"inprocess: refusing to start, bad configuration: {exc}", file=sys.stderr)
         return EXIT_BAD_PARAMETERS
-    from bore_control.gait import feed_limits
-
-    from bore_sim.plant import load_plant_params
-
     robot, gains = res.parameters
-    summary = compute_summary(
-        res.record,
-        holding_force=gains.gait.holding_force,
-        cycles_target=gains.gait.cycles,
-        stopped_reason=res.stopped_reason,
-        stroke_max=robot.bpm.stroke_max,
-        pad_tangential_stiffness=load_plant_params(robot=robot).soil.friction_stiffness,
-        feed_limits=feed_limits(robot, gains),
-    )
+    summary = mission_summary(res.record, robot, gains, stopped_reason=res.stopped_reason)
     summary["wall_time_s"] = round(res.wall_time_s, 3)
     summary["mission_wall_time_s"] = round(res.wall_time_s, 3)
     sim = summary["sim_time_s"] or 0.0

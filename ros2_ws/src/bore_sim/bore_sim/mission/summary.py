@@ -289,6 +289,36 @@ def compute_summary(
     return out
 
 
+def mission_summary(
+    rec: MissionRecord,
+    robot: Any,
+    gains: Any,
+    plant: Any = None,
+    *,
+    cycles_target: int | None = None,
+    stopped_reason: str | None = None,
+) -> dict[str, Any]:
+    """:func:`compute_summary` with everything the mission's parameters give: the holding force and
+    cycles of the gains, the feed limits (:func:`bore_control.gait.feed_limits`) and the advancement
+    budget (the robot's BPM stroke, the plant's pad tangential stiffness; ``plant`` default: the
+    plant file). The one call of every runner, so that their summaries compare key for key."""
+    from bore_control.gait import feed_limits
+
+    if plant is None:
+        from bore_sim.plant import load_plant_params
+
+        plant = load_plant_params(robot=robot)
+    return compute_summary(
+        rec,
+        holding_force=gains.gait.holding_force,
+        cycles_target=gains.gait.cycles if cycles_target is None else cycles_target,
+        stopped_reason=stopped_reason,
+        stroke_max=robot.bpm.stroke_max,
+        pad_tangential_stiffness=plant.soil.friction_stiffness,
+        feed_limits=feed_limits(robot, gains),
+    )
+
+
 def comparable(summary: dict[str, Any]) -> dict[str, Any]:
     """The summary without machine-dependent figures (wall times, memory) and without what only a
     graph run has (``run``; ``faults``: injected faults, events with wall times, bag checks), for
