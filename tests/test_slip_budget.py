@@ -103,3 +103,10 @@ def test_slip_study_figure_and_table_from_sweep_rows(tmp_path) -> None:
     # A sweep that does not vary the anchoring force cannot make this figure: refused, named.
     (tmp_path / "results.csv").write_text("point,soil.friction_coefficient,status\n0,0.3,ok\n")
     assert main([str(tmp_path)]) == 2
+
+
+def test_inprocess_runner_refuses_a_negative_face_mass_by_name(capsys) -> None:
+    from bore_sim.mission.inprocess import EXIT_BAD_PARAMETERS, main
+
+    assert main(["--out", "/nonexistent-never-written", "--face-sliding-mass", "-1"]) == EXIT_BAD_PARAMETERS
+    assert "drilling.face_sliding_mass = -1.0" in capsys.readouterr().err

@@ -330,13 +330,27 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--youngs-modulus", type=float)
     p.add_argument("--friction", type=float)
     p.add_argument("--feed-rate", type=float)
-    p.add_argument("--plots", action="store_true")
+    p.add_argument(
+        "--face-sliding-mass",
+        type=float,
+        help="kg: the face is a block of this mass the bit pushes (the paper's Unity scene; plant.yaml "
+        "drilling.face_sliding_mass, default 0: the soil face is cut)",
+    )
+    p.add_argument("--plots", action="store_true", help="mission figures and slip_mechanism.png (cycle 1)")
     p.add_argument("--quiet", action="store_true")
     args = p.parse_args(argv)
-    from bore_control.config import ParameterError
+    from bore_control.config import ParameterError, load_robot_params, with_overrides
+
+    from bore_sim.plant import load_plant_params
 
     try:
+        robot = load_robot_params()
+        plant = load_plant_params(robot=robot)
+        if args.face_sliding_mass is not None:
+            plant = with_overrides(plant, drilling__face_sliding_mass=args.face_sliding_mass)
         res = run_mission(
+            robot=robot,
+            plant=plant,
             cycles=args.cycles,
             anchoring_force=args.anchoring_force,
             youngs_modulus=args.youngs_modulus,
@@ -347,7 +361,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"inprocess: refusing to start, bad configuration: {exc}", file=sys.stderr)
         return EXIT_BAD_PARAMETERS
     robot, gains = res.parameters
-    summary = mission_summary(res.record, robot, gains, stopped_reason=res.stopped_reason)
+    summary = mission_summary(res.record, robot, gains, plant, stopped_reason=res.stopped_reason)
     summary["wall_time_s"] = round(res.wall_time_s, 3)
     summary["mission_wall_time_s"] = round(res.wall_time_s, 3)
     sim = summary["sim_time_s"] or 0.0
@@ -357,9 +371,11 @@ def main(argv: list[str] | None = None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     if args.plots:
-        from bore_sim.mission.plots import plot_all
+        from bore_sim.mission.plots import plot_all, plot_slip_mechanism
 
         plot_all(res.record, args.out)
+        mu = args.friction if args.friction is not None else plant.soil.friction_coefficient
+        plot_slip_mechanism(res.record, args.out / "slip_mechanism.png", mu, cycle=0)
     if not args.quiet:
         print(format_table(summary))
     print(f"output: {args.out.resolve()}")
