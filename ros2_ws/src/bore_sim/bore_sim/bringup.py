@@ -58,6 +58,25 @@ EXIT_OK, EXIT_ERROR, EXIT_BAD_PARAMETERS, EXIT_NODE_DIED, EXIT_WALL_TIME, EXIT_N
 )
 # The gait stopped the mission in SAFE_HOLD (a state's time limit); a tick came with no held anchor.
 EXIT_STOPPED, EXIT_ANCHORAGE = 6, 7
+# A SAFE_HOLD the gait entered itself on a stale input (an input that came late, e.g. while a
+# restarted node was being discovered) is resumed by bringup once the inputs are fresh again; if they
+# stay stale this long (s of sim time; the world keeps stepping on hold), the mission stops (exit 6).
+STALE_HOLD_LIMIT_S = 30.0
+STALE_REASON = "stale input"
+
+
+def stale_hold_action(
+    state: int, reason: str, tick: int, stale_since: int | None, dt: float, limit: float = STALE_HOLD_LIMIT_S
+) -> tuple[str, int | None]:
+    """What bringup does about the gait's status: ("none" | "resume" | "stop", tick the stale hold
+    began). Only a SAFE_HOLD the gait entered on a stale input counts; a requested or time-limit one
+    does not."""
+    from bore_sim.mission.record import STATE_SAFE_HOLD
+
+    if state != STATE_SAFE_HOLD or not reason.startswith(STALE_REASON):
+        return "none", None
+    since = tick if stale_since is None else stale_since
+    return ("stop" if (tick - since) * dt > limit else "resume"), since
 MODULES = ("ehm", "dpm", "fam", "bpm", "bam")
 CONTROLLER_OF = {
     "ehm": ("drill_controller", "bore_control.drill_node"),
@@ -658,6 +677,9 @@ class Bringup:
         t_end = None if self.max_wall_time is None else self.t_start + self.max_wall_time
         x0: float | None = None
         next_sample = 0.0
+        dt = 1.0 / self.cfg.resolved()["control_rate_hz"]
+        stale_since: int | None = None  # tick at which the gait paused itself on a stale input
+        next_resume = 0.0
         while True:
             self._check_stop()
             self._supervise()
@@ -673,6 +695,26 @@ class Bringup:
                 self._progress(status, positions, x0, force=True)
                 self._end_progress_line()
                 return EXIT_OK
+            action = "none"
+            if status is not None:
+                action, stale_since = stale_hold_action(
+                    status.state, status.reason, status.tick, stale_since, dt
+                )
+            if action != "none":
+                if action == "stop":
+                    self.t_mission_end = time.monotonic()
+                    self.cpu_at_end = self._cpu_snapshot()
+                    self._end_progress_line()
+                    limit = f"{STALE_HOLD_LIMIT_S:g} s of sim time"
+                    self.stopped_reason = f"SAFE_HOLD: {status.reason} did not recover within {limit}"
+                    self.error(f"mission stopped: {self.stopped_reason}")
+                    return EXIT_STOPPED
+                if time.monotonic() >= next_resume:
+                    next_resume = time.monotonic() + 1.0
+                    ok, message = self._resume_gait(1.0)
+                    if ok:
+                        self.say(f"gait resumed after '{status.reason}': {message}")
+                        stale_since = None
             # A pause bringup asked for (node restart) or a restarted gait resumes; a time-limit
             # SAFE_HOLD is the gait giving up: nothing more will happen, stop and report why.
             if status is not None and is_time_limit_stop(status.state, status.reason):
