@@ -34,7 +34,8 @@ KILLS = (
     "kill:gait_state_machine@DRILLING+8",
     "kill:dpm_controller@DRILLING+15",
     "kill:bam_controller@ELONGATING_BPM+0.5",  # the BAM is the only anchor
-    "kill:bpm_controller@ELONGATING_BPM+1",  # the BPM pushes the robot on the BAM (after the resume)
+    "kill:bpm_controller@ELONGATING_BPM+0.3",  # the BPM pushes the robot on the BAM (after the resume:
+    # the gait ends the phase when x_DPM + x_BPM is back, under 1 s after the BAM kill's resume)
     "kill:fam_controller@CONTRACTING_BPM+0.5",  # the FAM is the only anchor
 )
 DROP = 0.1
