@@ -4,12 +4,13 @@ SHELL := /bin/bash
 PYTEST_ARGS ?=
 # Per-test limit (s): a hung ROS process fails its test instead of the run.
 TEST_TIMEOUT ?= 600
-# pytest-xdist workers (e.g. TEST_WORKERS=2), each on a ROS domain of its own (tests/conftest.py);
-# 0, the default: one process. Each file runs on one worker; the files go out longest first
-# (conftest.LONG_FILES), not by test count. Not the default: on 2 cores a second worker was not shown
-# to be faster, and the fault mission's restarted gait went stale under that load (README, Tests).
-TEST_WORKERS ?= 0
-XDIST = $(if $(filter-out 0,$(TEST_WORKERS)),-n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder)
+# pytest-xdist workers, each on a ROS domain of its own (tests/conftest.py); 0: one process. Each file
+# runs on one worker; the files go out longest first (conftest.LONG_FILES), not by test count. Two on
+# this 2-core machine: the graph missions leave a core partly idle in their lockstep waits (README, Tests).
+TEST_WORKERS ?= 2
+# No worker restarts: a worker the test watchdog ends (a hung test) would otherwise be replaced and
+# handed the same file again, up to 4 x workers times.
+XDIST = $(if $(filter-out 0,$(TEST_WORKERS)),-n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder --max-worker-restart 0)
 
 .PHONY: help setup run test test-fast bench sweep lint clean distclean
 
@@ -37,9 +38,7 @@ test-fast: setup
 	@. ./env.sh && python -m pytest tests -q -m "not ros and not e2e" $(XDIST) --timeout=$(TEST_TIMEOUT) $(PYTEST_ARGS)
 
 bench: setup
-	@. ./env.sh && if command -v bench >/dev/null 2>&1; then bench $(ARGS); \
-	elif [ -x ros2_ws/install/bore_sim/lib/bore_sim/bench ]; then ros2 run bore_sim bench $(ARGS); \
-	else echo "make bench: the bench command is not built yet (it comes with the bringup issue)"; fi
+	@. ./env.sh && ros2 run bore_sim bench $(ARGS)
 
 sweep: setup
 	@. ./env.sh && ros2 run bore_sim sweep $(ARGS)

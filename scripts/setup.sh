@@ -231,6 +231,7 @@ else
 fi
 # The project's commands (bringup, bench, module_sim, ...) as plain commands too, not only via `ros2 run`.
 _bore_prepend PATH "$_bore_root/ros2_ws/install/bore_sim/lib/bore_sim"
+_bore_prepend PATH "$_bore_root/ros2_ws/install/bore_bringup/lib/bore_bringup"
 EOS
     if [[ $MODE == wheels ]]; then
         cat <<EOS

@@ -19,7 +19,7 @@ from typing import Any
 
 import pytest
 
-BRINGUP = [sys.executable, "-m", "bore_sim.bringup"]
+BRINGUP = [sys.executable, "-m", "bore_bringup.bringup"]
 MAX_WALL = "1500"  # s, a guard only: bringup exits 4 beyond it
 
 

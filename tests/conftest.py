@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import faulthandler
 import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -250,6 +252,96 @@ def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
         session.exitstatus = pytest.ExitCode.TESTS_FAILED
 
 
+#: How long past ``--timeout`` a test may run before the watchdog ends the session. pytest-timeout's
+#: default method raises from a SIGALRM handler, which runs only between bytecodes: a main thread
+#: blocked inside a C call (a DDS participant being created or deleted) never sees it, and the run
+#: would hang until CI's own limit.
+WATCHDOG_GRACE_S = float(os.environ.get("BORE_TEST_WATCHDOG_GRACE_S", "60"))
+
+
+class _Watchdog:
+    """Ends a run whose current test outlives its timeout: prints every thread's stack and the test,
+    kills the processes the tests started, and exits with 3."""
+
+    def __init__(self, limit_s: float, config: pytest.Config) -> None:
+        self.limit_s = limit_s
+        self.config = config
+        self.nodeid: str | None = None
+        self.started = 0.0
+        self._lock = threading.Lock()
+        threading.Thread(target=self._watch, name="test-watchdog", daemon=True).start()
+
+    def begin(self, nodeid: str) -> None:
+        with self._lock:
+            self.nodeid, self.started = nodeid, time.monotonic()
+
+    def end(self) -> None:
+        with self._lock:
+            self.nodeid = None
+
+    def _watch(self) -> None:
+        while True:
+            time.sleep(2.0)
+            with self._lock:
+                nodeid, elapsed = self.nodeid, time.monotonic() - self.started
+            if nodeid is None or elapsed < self.limit_s:
+                continue
+            capture = self.config.pluginmanager.getplugin("capturemanager")
+            if capture is not None:
+                capture.suspend_global_capture(in_=False)  # else the report dies with the process
+            err = sys.__stderr__
+            err.write(f"\n\nwatchdog: {nodeid} still running after {elapsed:.0f} s; stacks:\n")
+            err.flush()
+            faulthandler.dump_traceback(file=err, all_threads=True)
+            for row in _leaked_processes():
+                err.write(f"watchdog: killing {row}\n")
+                try:
+                    os.kill(int(row.split(":", 1)[0]), signal.SIGKILL)
+                except (ProcessLookupError, PermissionError):
+                    pass
+            err.flush()
+            os._exit(3)
+
+
+_watchdog: _Watchdog | None = None
+
+
+def pytest_sessionstart(session: pytest.Session) -> None:
+    """Start the watchdog (when a per-test timeout is set), and remove the Fast DDS shared-memory
+    files that no live participant holds: a killed run's ports would otherwise be reopened by this
+    session's participants, which take the same port numbers on the same domain."""
+    global _watchdog
+    timeout = float(session.config.getoption("timeout", None) or 0)
+    if timeout > 0 and _watchdog is None:
+        _watchdog = _Watchdog(timeout + WATCHDOG_GRACE_S, session.config)
+    _remove_dead_fastdds_files()
+
+
+def _remove_dead_fastdds_files() -> None:
+    try:
+        from bore_sim.mission.shm import SHM_DIR, remove_zombies, zombies
+    except ImportError:  # the workspace is not built: no ROS test will run either
+        return
+    if not SHM_DIR.is_dir():
+        return
+    names = [p.name for p in SHM_DIR.iterdir() if p.name.startswith("fastrtps_")]
+    names = [n for n in names if not n.endswith("_el")]
+    dead = set(zombies(names))
+    # A dead participant's port must stay while another graph of this machine runs (shm.py says why).
+    remove_zombies(names, ports=not (set(names) - dead))
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_protocol(item: pytest.Item, nextitem: pytest.Item | None):
+    if _watchdog is not None:
+        _watchdog.begin(item.nodeid)
+    try:
+        yield
+    finally:
+        if _watchdog is not None:
+            _watchdog.end()
+
+
 # The bringup missions that several tests read (tests/bringup_missions.py): each once per session.
 @pytest.fixture(scope="session")
 def default_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subprocess.CompletedProcess, dict]:
@@ -292,7 +384,7 @@ def ros_init() -> None:
 
     rclpy's signal handler shuts the default context down but leaves it in place, after which
     ``rclpy.init()`` raises "Context.init() must only be called once" for every later test module
-    of the session (seen in a full run); a fresh default context is taken then.
+    of the session; a fresh default context is taken then.
     """
     import rclpy
     from rclpy.utilities import get_default_context

@@ -29,7 +29,7 @@ from bore_sim.mission.config_files import prepare_config
 
 pytestmark = pytest.mark.unit
 
-BRINGUP = [sys.executable, "-m", "bore_sim.bringup"]
+BRINGUP = [sys.executable, "-m", "bore_bringup.bringup"]
 HEADER = "bringup: refusing to start, bad configuration:"
 EXIT_BAD_PARAMETERS = 2
 FAST_S = 30.0  # generous on a loaded 2-core machine: a refusal takes well under a second
@@ -37,11 +37,11 @@ RUN_MARKER = "BORE_BAD_CONFIG_RUN"
 
 
 def _robot() -> dict[str, Any]:
-    return config._read_yaml(config.ROBOT_FILE)
+    return config.read_yaml(config.ROBOT_FILE)
 
 
 def _gains() -> dict[str, Any]:
-    return config._read_yaml(config.GAINS_FILE)
+    return config.read_yaml(config.GAINS_FILE)
 
 
 def _write(path: Path, data: Any) -> Path:
@@ -316,7 +316,7 @@ def test_good_custom_gains_are_written_and_read_by_every_loader(tmp_path: Path, 
         monkeypatch.setenv(key, value)
     assert config.load_gains().gait.cycles == 7
     assert config.gains_file() == Path(env[config.GAINS_ENV])
-    from bore_sim.bringup import MissionConfig
+    from bore_bringup.options import MissionConfig
 
     assert MissionConfig().resolved()["cycles"] == 7
     assert MissionConfig(cycles=2).validate() == []

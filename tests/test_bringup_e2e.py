@@ -70,21 +70,21 @@ def test_default_mission_bag(default_run: tuple) -> None:
     counts = topic_counts(out / "bag")
     for topic in KNOWN_TOPICS:
         assert counts.get(topic, 0) > 0, f"{topic} not recorded"
-    # One message per tick on every per-tick topic of the simulator, from tick 0 on, none lost; the
-    # stop may cut the last tick between two of its publishes.
+    # One message per tick on every per-tick topic of the simulator, from tick 0 on, none lost, and
+    # one answer to each from every controller: bringup pauses the world and lets the record settle
+    # before it stops a node (Bringup.end_world), so no topic's record is cut short.
     rec = read_record(out / "bag", dt=0.01)
     n = counts["/sim/module_positions"]
     assert int(rec.tick[0]) == 0 and rec.n == n
     for topic in (*STATE_TOPICS, "/joint_states", "/sim/status"):
-        assert abs(counts[topic] - n) <= 1, (topic, counts[topic], n)
-    # Every tick but possibly the last was answered by every controller. The simulator publishes the
-    # states of a tick before /sim/module_positions, so a stop between the two leaves some controllers
-    # with an answer to a tick whose positions were never published (n + 1, seen in a clean-clone run).
+        assert counts[topic] == n, (topic, counts[topic], n)
     for m in ("ehm", "dpm", "fam", "bpm", "bam"):
-        assert n - 1 <= counts[f"/{m}/command"] <= n + 1
+        assert counts[f"/{m}/command"] == n, (m, counts[f"/{m}/command"], n)
     # The gait steps once per tick (plus nothing else on /gait/activation but a pause).
     assert n - 2 <= counts["/gait/activation"] <= n + 1
-    assert counts["/clock"] >= 0.99 * n  # best effort by design
+    # Best effort by design: a recorder starved by other load loses some (98.7 % kept at a load of 8
+    # to 15 on 2 cores); most of it must still be there.
+    assert counts["/clock"] >= 0.9 * n
     assert s["ticks"] <= n
 
 

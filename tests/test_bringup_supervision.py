@@ -72,8 +72,8 @@ def test_parameters_formatting() -> None:
 
 
 def test_resolve_executable_falls_back_to_module() -> None:
-    cmd = resolve_executable("no_such_package_xyz", "exe", "bore_sim.bringup")
-    assert cmd[0] == sys.executable and "from bore_sim.bringup import main" in cmd[-1]
+    cmd = resolve_executable("no_such_package_xyz", "exe", "bore_bringup.bringup")
+    assert cmd[0] == sys.executable and "from bore_bringup.bringup import main" in cmd[-1]
 
 
 def test_resolve_executable_uses_installed_script() -> None:

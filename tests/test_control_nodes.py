@@ -12,8 +12,8 @@ import pytest
 
 rclpy = pytest.importorskip("rclpy")
 
-from bore_control._node_common import LATCHED_QOS, STATE_QOS  # noqa: E402
 from bore_control.config import load_gains, load_robot_params  # noqa: E402
+from bore_control.qos import LATCHED_QOS, STATE_QOS  # noqa: E402
 from bore_msgs.msg import Activation, AnchorState, DrillState, GaitStatus, PropulsionState, VelocityCommand  # noqa: E402
 from conftest import ros_init  # noqa: E402
 from rcl_interfaces.srv import GetParameters  # noqa: E402
@@ -170,7 +170,7 @@ def start(spawn: Callable[..., Any], module: str, *params: str) -> Any:
 @pytest.mark.ros
 def test_anchor_controller_lockstep(spawn: Callable[..., Any], harness: Harness) -> None:
     # activation_wait is long against the round trips of the test under load, short against DEADLINE
-    proc = start(spawn, "anchor_node", "module:=fam", "activation_wait:=2.0")
+    proc = start(spawn, "anchor_node", "module:=fam", "activation_wait:=2.0", "lost_activation_wait:=2.0")
     harness.ready("fam")
     harness.activation(0, fam=1)
     harness.handled("fam_anchor_controller")  # activation 0 is in before state 0
@@ -205,9 +205,21 @@ def test_anchor_controller_lockstep(spawn: Callable[..., Any], harness: Harness)
     # the node logs the timed-out wait before it answers: the answer came after activation_wait
     assert "no activation of tick >= 2" in proc.output(), proc.output()
     assert proc.wait_for_output("acting on SAFE_HOLD", 5.0)
-    # the gait is taken as lost: the next tick is answered without waiting, until an activation comes
+    # the gait is taken as lost: the next tick waits only lost_activation_wait (the world runs on
+    # slowly while the gait restarts), then is answered on SAFE_HOLD, without a counted timeout
     harness.anchor_state("fam", 4, pos=0.012)
-    assert harness.command("fam", 4) is not None
+    harness.handled("fam_anchor_controller")
+    assert harness.command("fam", 4, timeout=0.0) is None
+    cmd = harness.command("fam", 4)
+    assert cmd is not None and cmd.joint_velocity[0] > 0.0
+    # the gait is back: its activation releases the waiting state at once
+    harness.anchor_state("fam", 5, pos=0.012)
+    harness.handled("fam_anchor_controller")
+    assert harness.command("fam", 5, timeout=0.0) is None
+    harness.activation(4, state=Activation.STATE_ELONGATING_BPM, fam=-1)
+    cmd = harness.command("fam", 5, timeout=1.5)
+    assert cmd is not None and cmd.joint_velocity[0] < 0.0  # activation 4 (release), not SAFE_HOLD
+    assert proc.wait_for_output("gait back", 5.0)
 
 
 @pytest.mark.ros
@@ -356,129 +368,3 @@ def test_bad_parameters_exit_nonzero(
     assert rc != 0, out
     for text in expect:
         assert text in out, out
-
-
-# ------------------------------------------------------------------ activation selection (in-process)
-
-
-def _act(tick: int, **fields: Any) -> Activation:
-    msg = Harness.stamp(Activation(), tick)
-    for k, v in fields.items():
-        setattr(msg, k, v)
-    return msg
-
-
-def test_select_activation_rule() -> None:
-    """The lockstep selection rule of the controllers' core: the latest activation of tick <= k-1."""
-    from bore_control.module_controller import ActivationInbox
-
-    def inbox(*ticks: int, lockstep: bool = True) -> ActivationInbox:
-        box = ActivationInbox("SAFE", lockstep=lockstep)
-        for t in ticks:
-            box.receive(t, 0.01 * t, f"a{t}")
-        return box
-
-    assert inbox().select(0, 0.0) == (None, None)
-    assert inbox(0).select(0, 0.0)[0] is None  # k = 0: HOLD even with activation 0 known
-    assert inbox(0).select(1, 0.01)[0] == "a0"
-    assert inbox(0, 1).select(1, 0.01)[0] == "a0"  # activation 1 came before state 1: tick 0 is used
-    assert inbox(0, 1).select(2, 0.02)[0] == "a1"
-    assert inbox(0, 1, lockstep=False).select(1, 0.01)[0] == "a1"  # real-time mode: the newest
-
-
-@pytest.mark.ros
-def test_activation_of_tick_k_before_state_k_uses_k_minus_1() -> None:
-    """The race of the graph: activation k arrives before the controller's own state k."""
-    from bore_control.propulsion_node import PropulsionControllerNode
-
-    if not rclpy.ok():
-        rclpy.init()
-    node = PropulsionControllerNode("test_select_dpm", start_parameter_services=False)
-    used: list[Any] = []
-    orig = node.compute
-
-    def spy(msg: Any, activation: Any) -> None:
-        used.append(None if activation is None else activation.tick)
-        orig(msg, activation)
-
-    node.compute = spy  # type: ignore[method-assign]
-    try:
-        feed = 1.0e-4
-        node._on_activation(
-            _act(0, dpm=1, propulsion_enabled=True, feed_rate=feed, state=Activation.STATE_DRILLING)
-        )
-
-        def state(k: int) -> PropulsionState:
-            m = Harness.stamp(PropulsionState(), k)
-            m.module = "dpm"
-            m.position = 0.001
-            return m
-
-        node._on_state(state(0))
-        assert used == [None]  # k = 0: HOLD
-        assert node._cmd.joint_velocity[0] == 0.0
-        # activation 1 (interlock: hold) arrives before state 1: state 1 must still use activation 0
-        node._on_activation(_act(1, dpm=-1, propulsion_enabled=False, state=Activation.STATE_ELONGATING_BPM))
-        node._on_state(state(1))
-        assert used == [None, 0]
-        assert node._cmd.joint_velocity[0] == pytest.approx(feed, rel=1e-9)
-        # state 2 in order: activation 1
-        node._on_state(state(2))
-        assert used == [None, 0, 1] and node._cmd.joint_velocity[0] == 0.0
-        # state 3 before activation 2: it waits, and activation 2 releases it with tick 2
-        node._on_state(state(3))
-        assert used == [None, 0, 1] and node._pending is not None
-        node._on_activation(_act(2, dpm=-1, propulsion_enabled=True, state=Activation.STATE_ELONGATING_BPM))
-        assert used == [None, 0, 1, 2] and node._pending is None
-        assert node.commands_sent == 4
-    finally:
-        node.destroy_node()
-
-
-@pytest.mark.ros
-def test_gait_steps_on_the_states_of_its_tick_when_a_newer_state_overtakes() -> None:
-    """The gait's race of the graph: /ehm/state of tick k+1 arrives before /bam/state of tick k."""
-    from bore_control.gait_node import GaitStateMachineNode
-    from rclpy.parameter import Parameter
-
-    if not rclpy.ok():
-        rclpy.init()
-    node = GaitStateMachineNode("test_gait_stage", parameter_overrides=[Parameter("autostart", value=True)])
-    seen: list[tuple[int, float]] = []
-    step = node.core.step
-
-    def spy(inputs: Any, now: float) -> Any:
-        seen.append((node.last_tick, inputs.drill_speed))
-        return step(inputs, now)
-
-    node.core.step = spy  # type: ignore[method-assign]
-    f = GAINS.gait.anchoring_force
-
-    def send(module: str, k: int) -> None:
-        if module == "ehm":
-            m = Harness.stamp(DrillState(), k)
-            m.speed = 10.0 * k
-            node._on_ehm(m)
-        elif module in ("fam", "bam"):
-            m = Harness.stamp(AnchorState(), k)
-            m.module, m.normal_force, m.pad_position = module, [f, f], [0.016, 0.016]
-            (node._on_fam if module == "fam" else node._on_bam)(m)
-        else:
-            m = Harness.stamp(PropulsionState(), k)
-            m.module, m.position = module, 0.001
-            (node._on_dpm if module == "dpm" else node._on_bpm)(m)
-
-    try:
-        for m in ("ehm", "dpm", "fam", "bpm", "bam"):
-            send(m, 0)
-        for m in ("ehm", "dpm", "fam", "bpm"):
-            send(m, 1)
-        send("ehm", 2)  # overtakes bam of tick 1
-        assert seen == [(0, 0.0)]
-        send("bam", 1)
-        assert seen == [(0, 0.0), (1, 10.0)]  # tick 1 stepped on the drill speed of tick 1, not 2
-        for m in ("dpm", "fam", "bpm", "bam"):
-            send(m, 2)
-        assert seen[-1] == (2, 20.0)
-    finally:
-        node.destroy_node()

@@ -14,8 +14,8 @@ import pytest
 from bore_description.params import (
     ROBOT_FILE,
     ParameterError,
-    _read_yaml,
     load_robot_params,
+    read_yaml,
     robot_params_from_dict,
 )
 from bore_sim.dynamics.actuator import VelocityServo
@@ -33,12 +33,12 @@ pytestmark = pytest.mark.unit
 
 @pytest.fixture(scope="module")
 def robot_dict() -> dict:
-    return _read_yaml(ROBOT_FILE)
+    return read_yaml(ROBOT_FILE)
 
 
 @pytest.fixture(scope="module")
 def plant_dict() -> dict:
-    return _read_yaml(PLANT_FILE)
+    return read_yaml(PLANT_FILE)
 
 
 def _rejected(data: dict, *fragments: str, parse=robot_params_from_dict) -> str:

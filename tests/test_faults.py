@@ -9,7 +9,7 @@ from collections.abc import Callable
 from typing import Any
 
 import pytest
-from bore_control.config import load_gains, load_robot_params
+from bore_control.config import load_gains, load_robot_params, with_overrides
 from bore_control.faults import (
     CommandFaults,
     DelayLine,
@@ -132,8 +132,10 @@ def test_nan_window_and_sensor_freeze() -> None:
 # --------------------------------------------------------------------------- gait restore
 
 
-def test_restored_gait_starts_in_safe_hold_and_resumes_where_it_stopped() -> None:
-    g = GaitStateMachine(ROBOT, GAINS)
+@pytest.mark.parametrize("mode", ["paper", "load-aware"])
+def test_restored_gait_starts_in_safe_hold_and_resumes_where_it_stopped(mode: str) -> None:
+    gains = with_overrides(GAINS, gait__mode=mode)
+    g = GaitStateMachine(ROBOT, gains)
     g.restore(GaitState.CONTRACTING_BPM, 2)
     assert g.state == GaitState.SAFE_HOLD and g.cycle == 2
     out = g.step(GaitInputs(fam_force=[250.0, 250.0], bam_force=[250.0, 250.0], stamps=[0.0] * 5), 0.0)
@@ -141,9 +143,9 @@ def test_restored_gait_starts_in_safe_hold_and_resumes_where_it_stopped() -> Non
     ok, message = g.resume()
     assert ok and g.state == GaitState.CONTRACTING_BPM and g.cycle == 2, message
     with pytest.raises(ValueError, match="not a running state"):
-        GaitStateMachine(ROBOT, GAINS).restore(GaitState.DONE, 0)
+        GaitStateMachine(ROBOT, gains).restore(GaitState.DONE, 0)
     with pytest.raises(ValueError, match="out of range"):
-        GaitStateMachine(ROBOT, GAINS).restore(GaitState.DRILLING, GAINS.gait.cycles)
+        GaitStateMachine(ROBOT, gains).restore(GaitState.DRILLING, GAINS.gait.cycles)
 
 
 # --------------------------------------------------------------------------- nodes
@@ -231,9 +233,21 @@ def test_dropped_activation_is_not_waited_for(spawn: Callable[..., Any], harness
     assert cmd.joint_velocity[0] < 0.0  # activation 1 (release), not the lost 2 (engage)
 
 
+def _all_states(harness: Harness, k: int) -> None:
+    """The five module states of tick ``k``, both anchors holding."""
+    harness.drill_state(k, 0.0)
+    harness.prop_state("dpm", k, 0.0)
+    harness.prop_state("bpm", k, 0.0)
+    harness.anchor_state("fam", k, force=250.0)
+    harness.anchor_state("bam", k, force=250.0)
+
+
 @pytest.mark.ros
-def test_restarted_gait_resumes_in_its_state(spawn: Callable[..., Any], harness: Harness) -> None:
-    proc = start(spawn, "gait_node", "resume_state:=ELONGATING_BPM", "resume_cycle:=1", "cycles:=3")
+@pytest.mark.parametrize("mode", ["paper", "load-aware"])
+def test_restarted_gait_resumes_in_its_state(spawn: Callable[..., Any], harness: Harness, mode: str) -> None:
+    proc = start(
+        spawn, "gait_node", "resume_state:=ELONGATING_BPM", "resume_cycle:=1", "cycles:=3", f"mode:={mode}"
+    )
     assert until(lambda: harness.statuses), proc.output()
     st = harness.statuses[-1]
     assert (st.state_name, st.resume_state_name, st.cycle) == ("SAFE_HOLD", "ELONGATING_BPM", 1)
@@ -241,11 +255,7 @@ def test_restarted_gait_resumes_in_its_state(spawn: Callable[..., Any], harness:
         harness.wait_subscribed(harness.pubs[m])
 
     def tick(k: int) -> None:
-        harness.drill_state(k, 0.0)
-        harness.prop_state("dpm", k, 0.0)
-        harness.prop_state("bpm", k, 0.0)
-        harness.anchor_state("fam", k, force=250.0)
-        harness.anchor_state("bam", k, force=250.0)
+        _all_states(harness, k)
 
     tick(0)
     assert until(lambda: [a for a in harness.activations if a.tick == 0]), proc.output()
@@ -255,6 +265,34 @@ def test_restarted_gait_resumes_in_its_state(spawn: Callable[..., Any], harness:
     assert until(lambda: [a for a in harness.activations if a.tick == 1])
     assert harness.activations[-1].state == Activation.STATE_ELONGATING_BPM
     assert harness.activations[-1].cycle == 1
+    # The load-aware gait sends its anchoring force targets (the paper's none: the controllers' own).
+    targets = (harness.activations[-1].fam_force, harness.activations[-1].bam_force)
+    floor = GAINS.gait.load_aware_force_min
+    assert targets == ((floor, floor) if mode == "load-aware" else (0.0, 0.0))
+
+
+@pytest.mark.ros
+def test_restarted_gait_resumes_by_itself_once_its_inputs_are_fresh(
+    spawn: Callable[..., Any], harness: Harness
+) -> None:
+    restart = ("resume_state:=ELONGATING_BPM", "resume_cycle:=1", "resume_when_fresh:=true")
+    proc = start(spawn, "gait_node", *restart, "cycles:=3")
+    assert until(lambda: harness.statuses), proc.output()
+    assert harness.statuses[-1].state_name == "SAFE_HOLD"
+    for m in ("fam", "bam"):
+        harness.wait_subscribed(harness.pubs[m])
+
+    def tick(k: int) -> None:
+        _all_states(harness, k)
+
+    tick(0)  # all inputs fresh at its first tick: it resumes, in force from the next tick, no request
+    assert until(lambda: [a for a in harness.activations if a.tick == 0]), proc.output()
+    assert harness.activations[-1].state == Activation.STATE_SAFE_HOLD
+    tick(1)
+    assert until(lambda: [a for a in harness.activations if a.tick == 1]), proc.output()
+    assert harness.activations[-1].state == Activation.STATE_ELONGATING_BPM
+    assert harness.activations[-1].cycle == 1
+    assert proc.wait_for_output("restarted, inputs fresh", 5.0)
 
 
 @pytest.mark.ros
@@ -344,3 +382,30 @@ def test_frozen_state_is_detected_and_the_anchor_holds(spawn: Callable[..., Any]
     harness.anchor_state("fam", k + 2, force=0.0, pos=0.0121)  # it moves again: control resumes
     cmd = harness.command("fam", k + 2)
     assert cmd is not None and cmd.motor_velocity[0] > 0.0
+
+
+def test_outage_ends_where_the_mission_goes_on_again() -> None:
+    """From a kill to bringup's restarted tick, or earlier where the state in force leaves the SAFE_HOLD
+    that followed the kill (a restarted gait resumes itself)."""
+    from types import SimpleNamespace
+
+    from bore_sim.mission.faultcheck import outages, resumed_tick
+
+    hold, drill = int(GaitState.SAFE_HOLD), int(GaitState.DRILLING)
+    tick = list(range(100, 140))
+    state = [drill] * 5 + [hold] * 3 + [drill] * 32  # killed at 102, SAFE_HOLD 105-107, resumed at 108
+    rec = SimpleNamespace(tick=tick, state=state)
+    assert resumed_tick(rec, 102, 130, hold) == 108
+    assert resumed_tick(rec, 102, 106, hold) == 106  # bringup's tick when it comes first
+    assert resumed_tick(rec, 110, 130, hold) == 130  # no SAFE_HOLD after the kill: bringup's tick
+    events = [
+        {"event": "killed", "node": "gait_state_machine", "tick": 102},
+        {"event": "died", "node": "gait_state_machine", "tick": 103},
+        {"event": "restarted", "node": "gait_state_machine", "tick": 130},
+        {"event": "killed", "node": "fam_controller", "tick": 131},
+        {"event": "restarted", "node": "fam_controller", "tick": 135},
+    ]
+    assert outages(rec, events, 0.01, hold) == [
+        {"node": "gait_state_machine", "outage_sim_s": 0.06},
+        {"node": "fam_controller", "outage_sim_s": 0.04},
+    ]

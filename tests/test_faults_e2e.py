@@ -3,13 +3,15 @@ mission while every control module and the gait are killed in turn, each in the 
 matters most, and restarted by bringup; at the same time 10 % of every command topic and of
 /gait/activation are lost and the DPM controller sends NaN for 2 s of drilling.
 
-One run (module-scoped) carries all the faults, to keep the suite short; each test checks one
-property of it. Lockstep waits are 0.5 s (``--command-timeout``), so an outage lasts in sim time
-too: the simulator goes on with the dead module's hold command.
+One run per gait (module-scoped, ``--gait paper`` and ``--gait load-aware``) carries all the
+faults, to keep the suite short; each test checks one property of it, for both gaits. Lockstep
+waits are 0.5 s (``--command-timeout``), so an outage lasts in sim time too: the simulator goes on
+with the dead module's hold command.
 """
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import subprocess
@@ -21,7 +23,9 @@ import numpy as np
 import pytest
 from bore_control.config import load_gains
 from bore_control.faults import unit_hash
+from bore_control.gait import GaitState
 from bore_sim.mission.bagio import read_record
+from bore_sim.mission.faultcheck import resumed_tick
 
 pytestmark = [pytest.mark.e2e, pytest.mark.timeout(1800)]
 
@@ -48,10 +52,13 @@ LOSSY = (
 SEED = 7
 
 
-@pytest.fixture(scope="module")
-def fault_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subprocess.CompletedProcess, dict]:
+@pytest.fixture(scope="module", params=["paper", "load-aware"])
+def fault_run(
+    request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory
+) -> tuple[Path, subprocess.CompletedProcess, dict]:
     out = tmp_path_factory.mktemp("faults") / "run"
-    args = [sys.executable, "-m", "bore_sim.bringup", "--out", str(out), "--cycles", "1", "--no-plots"]
+    args = [sys.executable, "-m", "bore_bringup.bringup", "--out", str(out), "--cycles", "1", "--no-plots"]
+    args += ["--gait", request.param]
     args += ["--quiet", "--command-timeout", "0.5", "--fault-seed", str(SEED), "--max-wall-time", "1200"]
     for f in (*KILLS, *LOSSY):
         args += ["--fault", f]
@@ -59,7 +66,9 @@ def fault_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subproces
     proc = subprocess.run(args, env=env, capture_output=True, text=True, timeout=1500)
     detail = f"stdout:\n{proc.stdout[-3000:]}\nstderr:\n{proc.stderr[-4000:]}"
     assert (out / "summary.json").exists(), detail
-    return out, proc, json.loads((out / "summary.json").read_text())
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["gait"] == request.param
+    return out, proc, summary
 
 
 @pytest.fixture(scope="module")
@@ -93,8 +102,9 @@ def test_every_module_and_the_gait_killed_in_turn_the_mission_completes(
     assert restarts == {name: 1 for name in killed if name != "gait_state_machine"}
     resumed = {e["node"] for e in faults["events"] if e["event"] == "restarted" and e["resumed"]}
     assert resumed == killed, faults["events"]
-    # advancement within 10 % of the fault-free mission
-    ref = inprocess_summary["advancement_mm"]
+    # advancement within 10 % of the fault-free mission of the same gait
+    paper = s["gait"] == "paper"
+    ref = inprocess_summary["advancement_mm"] if paper else _fault_free_advancement(s["gait"])
     assert abs(s["advancement_mm"] - ref) <= 0.1 * ref, (s["advancement_mm"], ref)
 
 
@@ -128,15 +138,38 @@ def test_gait_restarted_resumes_where_it_stopped(fault_run: tuple) -> None:
     assert back[-1]["resumed"] and back[-1]["resume_message"].rstrip(")").endswith("DRILLING"), back
 
 
+@functools.cache
+def _fault_free_advancement(gait: str) -> float:
+    """The fault-free 1-cycle mission of the in-process loop with ``gait`` (advancement, mm)."""
+    from bore_control.config import with_overrides
+    from bore_sim.mission.inprocess import run_mission
+    from bore_sim.mission.summary import mission_summary
+
+    res = run_mission(gains=with_overrides(GAINS, gait__mode=gait, gait__cycles=1))
+    robot, gains = res.parameters
+    return mission_summary(res.record, robot, gains, cycles_target=1)["advancement_mm"]
+
+
 def test_controllers_hold_while_the_gait_is_dead(fault_run: tuple, fault_record: Any) -> None:
-    """Between the gait's death and its return: both anchors keep their force, the PMs stop."""
+    """Between the gait's death and its return: both anchors keep their force, and the PMs stop once
+    the controllers act on SAFE_HOLD; the outage lasts under 1 s of sim time."""
     _out, _proc, s = fault_run
     died = _events(s, "killed")["gait_state_machine"]["tick"]
     back = [e for e in s["faults"]["events"] if e["event"] == "restarted" and e["resumed"]]
     back = next(e["tick"] for e in back if e["node"] == "gait_state_machine")
     rec = fault_record
+    # The restarted gait starts in SAFE_HOLD and resumes by itself at its first fresh tick
+    # (resume_when_fresh), which can be long before bringup reports the restart: the outage ends
+    # where the state in force leaves that SAFE_HOLD.
+    window = (rec.tick > died) & (rec.tick <= back)
+    assert np.any(window & (rec.state == int(GaitState.SAFE_HOLD))), (
+        "the gait's SAFE_HOLD is not in the record"
+    )
+    back = resumed_tick(rec, died, back, int(GaitState.SAFE_HOLD)) - 1
+    gait_outage = next(o for o in s["faults"]["outages"] if o["node"] == "gait_state_machine")
+    assert gait_outage["outage_sim_s"] == pytest.approx((back + 1 - died) * DT)
     window = (rec.tick >= died) & (rec.tick <= back)
-    assert window.sum() >= 10, (died, back)
+    assert window.sum() >= 1 and (back - died) * DT < 1.0, (died, back)
     for a in ("fam", "bam"):
         f = rec.anchors[a].normal_force[window]
         assert f.min() >= GAINS.gait.holding_force, (a, f.min())

@@ -25,7 +25,7 @@ from websockets.sync.client import connect  # noqa: E402
 
 pytestmark = pytest.mark.e2e
 
-BRINGUP = [sys.executable, "-m", "bore_sim.bringup"]
+BRINGUP = [sys.executable, "-m", "bore_bringup.bringup"]
 SUBPROTOCOLS = ["foxglove.sdk.v1", "foxglove.websocket.v1"]
 
 

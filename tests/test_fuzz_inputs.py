@@ -17,6 +17,7 @@ from bore_control.faults import parse_faults
 from bore_control.gait import MODULES, RUNNING_STATES, GaitInputs, GaitState, GaitStateMachine
 from bore_control.module_controller import ActivationInbox, ActivationView, make_module_controller
 from bore_control.tick_sync import TickSynchroniser
+from bore_description.urdf import JOINT_NAMES
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
@@ -30,16 +31,7 @@ FUZZ = settings(
 )
 ANY_FLOAT = st.floats(allow_nan=True, allow_infinity=True, width=64)
 BIG_FLOAT = st.floats(min_value=-1e300, max_value=1e300, allow_nan=False)
-JOINTS = (
-    "drill_joint",
-    "dpm_joint",
-    "fam_pad_right_joint",
-    "fam_pad_left_joint",
-    "bpm_joint",
-    "bam_pad_right_joint",
-    "bam_pad_left_joint",
-)
-NAME = st.one_of(st.sampled_from(JOINTS), st.text(max_size=20))
+NAME = st.one_of(st.sampled_from(JOINT_NAMES), st.text(max_size=20))
 
 
 @FUZZ
@@ -251,7 +243,7 @@ def test_activation_check_refuses_what_a_control_law_cannot_take(state, fields, 
     """An activation the controllers accept never makes a control law raise (the node drops and counts
     the others: ``dropped_activations`` in its /diagnostics)."""
     pytest.importorskip("rclpy")
-    from bore_control._node_common import activation_problem
+    from bore_control.node_common import activation_problem
 
     dpm, fam, bpm, bam = fields
     msg = SimpleNamespace(state=state, dpm=dpm, fam=fam, bpm=bpm, bam=bam, feed_rate=feed)
@@ -279,13 +271,9 @@ def test_live_controller_survives_generated_messages_and_counts_rejections(
     states: it never raises, every command it sends is finite and within the motor's speed, and the
     counters on its /diagnostics equal the rejected messages it was sent."""
     rclpy = pytest.importorskip("rclpy")
-    from bore_control._node_common import (
-        ACTIVATION_QOS,
-        LATCHED_QOS,
-        STATE_QOS,
-        activation_problem,
-    )
     from bore_control.anchor_node import AnchorControllerNode
+    from bore_control.node_common import activation_problem
+    from bore_control.qos import ACTIVATION_QOS, LATCHED_QOS, STATE_QOS
     from bore_msgs.msg import Activation, AnchorState, VelocityCommand
     from conftest import ros_init
     from diagnostic_msgs.msg import DiagnosticArray
@@ -335,8 +323,9 @@ def test_live_controller_survives_generated_messages_and_counts_rejections(
             bad_acts += bad
             act_pub.publish(msg)
             assert spin_until(
-                lambda n=bad_acts, t=(-1 if bad else i): node.dropped_activations == n
-                and node.inbox.newest_tick >= t
+                lambda n=bad_acts, t=(-1 if bad else i): (
+                    node.dropped_activations == n and node.inbox.newest_tick >= t
+                )
             )
         bad_states = stale = 0
         newest = -1

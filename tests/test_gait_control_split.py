@@ -5,6 +5,7 @@ time injected; no timing asserts."""
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import pytest
 from bore_control.config import load_gains, load_robot_params, with_overrides
@@ -188,10 +189,23 @@ def test_feed_limit_restarts_with_the_mission() -> None:
 # ----------------------------------------------------------------------------- x_DPM = x_BPM
 
 
+def _move_pms(d: GaitDriver, out, dpm, bpm, tick: int) -> None:
+    """The DPM's and BPM's controllers act on the gait's output ``out`` of tick ``tick``; each module
+    moves by its commanded velocity for one tick (an ideal actuator)."""
+    from bore_control.module_controller import ActivationView
+
+    act = ActivationView(tick, int(out.state), 0, out.dpm, out.fam, out.bpm, out.bam, False,
+                         out.propulsion_enabled, out.feed_rate)  # fmt: skip
+    v_dpm = dpm.update(SimpleNamespace(position=d.inp.dpm_position), act)[0][0]
+    v_bpm = bpm.update(SimpleNamespace(position=d.inp.bpm_position), act)[0][0]
+    d.inp.dpm_position += v_dpm * DT
+    d.inp.bpm_position += v_bpm * DT
+
+
 def test_dpm_contracts_as_the_bpm_elongates() -> None:
     """ELONGATING_BPM: the DPM's speed limit follows the BPM, so x_DPM + x_BPM keeps its value of the
     phase start (the head stays at the face) while the BPM runs at its top speed."""
-    from bore_control.module_controller import ActivationView, PropulsionController
+    from bore_control.module_controller import PropulsionController
 
     d = GaitDriver()
     d.until(GaitState.DRILLING)
@@ -202,15 +216,8 @@ def test_dpm_contracts_as_the_bpm_elongates() -> None:
     bpm = PropulsionController(ROBOT, GAINS, "bpm", DT)
     start = d.inp.dpm_position + d.inp.bpm_position
     worst = 0.0
-    from types import SimpleNamespace
-
     for k in range(400):
-        act = ActivationView(k, int(out.state), 0, out.dpm, out.fam, out.bpm, out.bam, False,
-                             out.propulsion_enabled, out.feed_rate)  # fmt: skip
-        v_dpm = dpm.update(SimpleNamespace(position=d.inp.dpm_position), act)[0][0]
-        v_bpm = bpm.update(SimpleNamespace(position=d.inp.bpm_position), act)[0][0]
-        d.inp.dpm_position += v_dpm * DT
-        d.inp.bpm_position += v_bpm * DT
+        _move_pms(d, out, dpm, bpm, k)
         out = d.step()
         worst = max(worst, abs(d.inp.dpm_position + d.inp.bpm_position - start))
         if out.state == GaitState.LOCKING_FAM:
@@ -220,6 +227,39 @@ def test_dpm_contracts_as_the_bpm_elongates() -> None:
     # the one-tick delay leaves at most one tick of the BPM's top speed
     assert worst <= 1.05 * top * DT
     assert worst > 0.0
+
+
+def test_phase_with_less_bpm_room_than_dpm_stroke_completes() -> None:
+    """A phase resumed after a restart can begin with the BPM nearer its end than the DPM is to its
+    start: the sum is held while the BPM has room, then the DPM finishes on its own instead of being
+    held at zero speed until the time limit."""
+    from bore_control.module_controller import PropulsionController
+
+    d = GaitDriver()
+    d.until(GaitState.DRILLING)
+    d.inp.dpm_position = ROBOT.dpm.stroke_max - G.pm_safety_threshold
+    bpm_max = ROBOT.bpm.stroke_max - G.pm_safety_threshold
+    d.inp.bpm_position = bpm_max - 0.005  # 5 mm of BPM room for about 18 mm of DPM stroke
+    out = d.until(GaitState.ELONGATING_BPM)
+    d.inp.fam_force[:] = [0.0, 0.0]
+    dpm = PropulsionController(ROBOT, GAINS, "dpm", DT)
+    bpm = PropulsionController(ROBOT, GAINS, "bpm", DT)
+    start = d.inp.dpm_position + d.inp.bpm_position
+    worst_while_room = 0.0
+    released = False
+    for k in range(2000):
+        _move_pms(d, out, dpm, bpm, k)
+        if d.inp.bpm_position < bpm_max - 2 * G.position_tolerance:
+            worst_while_room = max(worst_while_room, abs(d.inp.dpm_position + d.inp.bpm_position - start))
+        out = d.step()
+        released = released or (out.state == GaitState.ELONGATING_BPM and out.feed_rate > 0.0 and
+                                d.inp.bpm_position >= bpm_max - G.position_tolerance)  # fmt: skip
+        if out.state == GaitState.LOCKING_FAM:
+            break
+    assert out.state == GaitState.LOCKING_FAM
+    assert released
+    top = TX.propulsion_motor_max_speed * TX.propulsion_ratio
+    assert worst_while_room <= 1.05 * top * DT
 
 
 def test_without_the_tracking_limit_the_sum_is_not_held() -> None:

@@ -44,6 +44,62 @@ def test_state_waits_for_activation_k_minus_1_and_is_released_by_it() -> None:
     assert box.select(2, 0.02)[0].tick == 1
 
 
+def test_select_activation_rule() -> None:
+    """The lockstep selection rule of the controllers' core: the latest activation of tick <= k-1."""
+
+    def inbox(*ticks: int, lockstep: bool = True) -> ActivationInbox:
+        box = ActivationInbox("SAFE", lockstep=lockstep)
+        for t in ticks:
+            box.receive(t, 0.01 * t, f"a{t}")
+        return box
+
+    assert inbox().select(0, 0.0) == (None, None)
+    assert inbox(0).select(0, 0.0)[0] is None  # k = 0: HOLD even with activation 0 known
+    assert inbox(0).select(1, 0.01)[0] == "a0"
+    assert inbox(0, 1).select(1, 0.01)[0] == "a0"  # activation 1 came before state 1: tick 0 is used
+    assert inbox(0, 1).select(2, 0.02)[0] == "a1"
+    assert inbox(0, 1, lockstep=False).select(1, 0.01)[0] == "a1"  # real-time mode: the newest
+
+
+def test_activation_of_tick_k_before_state_k_is_answered_with_k_minus_1() -> None:
+    """The race of the graph, as the propulsion node runs it: activation k may arrive before the
+    controller's own state k; state k is answered with activation k-1 (HOLD at k = 0), and a state
+    whose activation k-1 is missing waits until it arrives."""
+    box = ActivationInbox(safe_hold_activation())
+    pm = make_module_controller("dpm", ROBOT, GAINS, DT)
+    feed = 1.0e-4
+    used: list[int | None] = []
+    pending: list[int] = []
+
+    def answer(k: int) -> float:
+        activation = box.select(k, k * DT)[0]
+        used.append(None if activation is None else activation.tick)
+        joint, _ = pm.update(SimpleNamespace(position=0.001, velocity=0.0, actuator_force=0.0), activation)
+        return joint[0]
+
+    def on_state(k: int) -> float | None:
+        if box.must_wait(k):
+            pending.append(k)
+            return None
+        return answer(k)
+
+    def on_activation(a: ActivationView) -> float | None:
+        box.receive(a.tick, a.tick * DT, a)
+        if pending and box.releases(a.tick, pending[-1]):
+            return answer(pending.pop())
+        return None
+
+    on_activation(view(0, dpm=1, feed_rate=feed))
+    assert on_state(0) == 0.0 and used == [None]  # k = 0: HOLD
+    # activation 1 (interlock: hold) arrives before state 1: state 1 still uses activation 0
+    on_activation(view(1, dpm=-1, propulsion_enabled=False, state=int(GaitState.ELONGATING_BPM)))
+    assert on_state(1) == pytest.approx(feed, rel=1e-9) and used == [None, 0]
+    assert on_state(2) == 0.0 and used == [None, 0, 1]  # in order: activation 1
+    assert on_state(3) is None and pending == [3]  # activation 2 not in: the state waits
+    released = on_activation(view(2, dpm=-1, state=int(GaitState.ELONGATING_BPM)))
+    assert released is not None and used == [None, 0, 1, 2] and pending == []
+
+
 def test_wait_timeout_means_the_gait_is_lost_until_an_activation_arrives() -> None:
     safe = safe_hold_activation()
     box = ActivationInbox(safe)
@@ -57,6 +113,21 @@ def test_wait_timeout_means_the_gait_is_lost_until_an_activation_arrives() -> No
     assert box.safe_hold_ticks == 2
     box.receive(6, 0.06, view(6))
     assert not box.gait_lost and box.select(7, 0.07)[0].tick == 6
+
+
+def test_a_lost_gait_gets_the_short_per_tick_wait_until_it_is_back() -> None:
+    box = ActivationInbox(safe_hold_activation())
+    box.receive(0, 0.0, view(0))
+    assert not box.lost_wait(5)  # connected: the long wait (must_wait), not this one
+    box.wait_timed_out()
+    assert box.lost_wait(6) and not box.must_wait(6)
+    assert not box.lost_wait(0)  # tick 0 never waits
+    box.receive(6, 0.06, view(6))  # the gait is back
+    assert not box.lost_wait(7) and not box.must_wait(7)
+    realtime = ActivationInbox(safe_hold_activation(), lockstep=False)
+    realtime.receive(0, 0.0, view(0))
+    realtime.wait_timed_out()
+    assert not realtime.lost_wait(5)  # the simulator's real-time mode never waits
 
 
 def test_an_activation_too_old_in_sim_time_switches_to_safe_hold() -> None:

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from bore_control.config import GAINS_ENV, GAINS_FILE, _read_yaml, load_gains, with_overrides
+from bore_control.config import GAINS_ENV, GAINS_FILE, load_gains, read_yaml, with_overrides
 from bore_sim.mission.inprocess import (
     EXIT_ANCHORAGE,
     EXIT_DONE,
@@ -27,13 +27,15 @@ from tests.test_summary import synthetic
 pytestmark = pytest.mark.unit
 
 INPROCESS = [sys.executable, "-m", "bore_sim.mission.inprocess"]
-# The pads start pressed at the file's 250 N; 400 N + 0.2 s of dwell cannot come within 0.25 s.
+# The pads start pressed at 250 N (``initial_pad_force``; by default they would start at the anchoring
+# force); 400 N + 0.2 s of dwell cannot come within 0.25 s.
 SHORT = {"engaging_time_limit": 0.25}
+START_FORCE = 250.0
 
 
 def test_mission_that_cannot_complete_stops_with_its_reason() -> None:
     gains = with_overrides(load_gains(), gait__engaging_time_limit=SHORT["engaging_time_limit"])
-    res = run_mission(max_sim_time=5.0, gains=gains, anchoring_force=400.0)
+    res = run_mission(max_sim_time=5.0, gains=gains, anchoring_force=400.0, initial_pad_force=START_FORCE)
     assert res.stopped and not res.reached_done
     assert res.stopped_reason.startswith("ENGAGING: FAM and BAM pads not all >= 387.5 N for 0.2 s"), (
         res.stopped_reason
@@ -48,13 +50,13 @@ def test_mission_that_cannot_complete_stops_with_its_reason() -> None:
 
 @pytest.mark.e2e
 def test_inprocess_command_exits_6_with_stopped_reason(tmp_path: Path) -> None:
-    gains = _read_yaml(GAINS_FILE)
+    gains = read_yaml(GAINS_FILE)
     gains["gait"].update(SHORT)
     (tmp_path / "gains.yaml").write_text(yaml.safe_dump(gains))
     env = {**__import__("os").environ, GAINS_ENV: str(tmp_path / "gains.yaml")}
     out = tmp_path / "run"
     proc = subprocess.run(
-        [*INPROCESS, "--out", str(out), "--anchoring-force", "400"],
+        [*INPROCESS, "--out", str(out), "--anchoring-force", "400", "--initial-pad-force", str(START_FORCE)],
         env=env,
         capture_output=True,
         text=True,
@@ -102,7 +104,7 @@ def test_a_tick_without_held_anchor_exits_7_and_the_table_says_so_first() -> Non
 def test_bringup_stops_in_safe_hold_with_exit_6(spawn, ros_env, tmp_path: Path) -> None:
     # The whole graph, a mission the gait gives up on at once: bringup stops (does not wait for the
     # wall-time guard) and records the gait's reason.
-    gains = _read_yaml(GAINS_FILE)
+    gains = read_yaml(GAINS_FILE)
     gains["gait"].update(SHORT)
     gains_file = tmp_path / "gains.yaml"
     gains_file.write_text(yaml.safe_dump(gains))
@@ -110,7 +112,7 @@ def test_bringup_stops_in_safe_hold_with_exit_6(spawn, ros_env, tmp_path: Path) 
     proc = spawn(
         sys.executable,
         "-m",
-        "bore_sim.bringup",
+        "bore_bringup.bringup",
         "--out",
         str(out),
         "--quiet",
@@ -121,6 +123,8 @@ def test_bringup_stops_in_safe_hold_with_exit_6(spawn, ros_env, tmp_path: Path) 
         str(gains_file),
         "--anchoring-force",
         "400",
+        "-p",
+        f"simulator:initial_pad_force:={START_FORCE}",
         name="bringup",
     )
     code = proc.wait(timeout=240)

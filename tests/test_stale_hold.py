@@ -4,7 +4,7 @@ stop (exit 6) with a named reason if they stay stale past the limit; other holds
 from __future__ import annotations
 
 import pytest
-from bore_sim.bringup import STALE_HOLD_LIMIT_S, stale_hold_action
+from bore_bringup.runner import STALE_HOLD_LIMIT_S, stale_hold_action
 from bore_sim.mission.record import STATE_NAMES
 
 pytestmark = pytest.mark.unit

@@ -115,3 +115,71 @@ def test_callback_exception_propagates(context) -> None:
         spin_until(executor, lambda: False, timeout=5.0)
     executor.shutdown()
     node.destroy_node()
+
+
+def test_services_are_polled_not_waited_for_on_every_wake_up(context) -> None:
+    """A server whose node sees nothing else still answers (its blocking wait wakes for the poll),
+    while a stream of messages does not add the services to every wait."""
+    from bore_control import wait_set_executor
+
+    server = rclpy.create_node("wse_poll_srv", context=context)
+    served: list[float] = []
+
+    def serve(_req: Trigger.Request, resp: Trigger.Response) -> Trigger.Response:
+        served.append(time.monotonic())
+        resp.success = True
+        return resp
+
+    server.create_service(Trigger, "/wse/poll", serve)
+    got: list[int] = []
+    server.create_subscription(Int32, "/wse/poll_numbers", lambda m: got.append(m.data), QOS)
+    server_exec = WaitSetExecutor(context=context)
+    server_exec.add_node(server)
+    added: list[int] = []
+    real_wait = server_exec._wait_and_dispatch
+
+    def counting(timeout_sec: float | None) -> None:
+        added.append(int(server_exec._next_service_poll * 1e9))
+        real_wait(timeout_sec)
+
+    server_exec._wait_and_dispatch = counting
+    import threading
+
+    spinner = threading.Thread(target=server_exec.spin, daemon=True)  # blocks without a timeout
+    spinner.start()
+
+    client_ctx = rclpy.Context()
+    rclpy.init(context=client_ctx)
+    try:
+        caller = rclpy.create_node("wse_poll_cli", context=client_ctx)
+        client = caller.create_client(Trigger, "/wse/poll")
+        pub = caller.create_publisher(Int32, "/wse/poll_numbers", QOS)
+        client_exec = WaitSetExecutor(context=client_ctx)
+        client_exec.add_node(caller)
+        assert client.wait_for_service(timeout_sec=20.0)
+        t0 = time.monotonic()
+        future = client.call_async(Trigger.Request())
+        client_exec.spin_until_future_complete(future, timeout_sec=20.0)
+        assert future.done() and future.result().success
+        assert served and served[0] - t0 < 10 * wait_set_executor.SERVICE_POLL_PERIOD + 1.0
+        # 200 messages in a burst: the server wakes for them, but polls its services at most once per
+        # period, so most of those wake-ups do not renew the poll deadline.
+        assert spin_until(client_exec, lambda: pub.get_subscription_count() > 0)
+        before = len(added)
+        for i in range(200):
+            pub.publish(Int32(data=i))
+            if i % 20 == 0:
+                client_exec.spin_once(timeout_sec=0.0)
+        deadline = time.monotonic() + 20.0
+        while len(got) < 200 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert got == list(range(200))
+        wakes = added[before:]
+        assert len(set(wakes)) < len(wakes)  # several wake-ups shared one poll deadline
+        client_exec.shutdown()
+        caller.destroy_node()
+    finally:
+        client_ctx.try_shutdown()
+        server_exec.shutdown()
+        spinner.join(timeout=5.0)
+        server.destroy_node()

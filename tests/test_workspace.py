@@ -112,3 +112,19 @@ def test_env_sh_sets_fast_dds_discovery_profile() -> None:
     assert Path(out.stdout.strip()).is_file()
     out = in_clean_shell('echo "$FASTRTPS_DEFAULT_PROFILES_FILE"', FASTRTPS_DEFAULT_PROFILES_FILE="/mine.xml")
     assert out.stdout.strip() == "/mine.xml"
+
+
+def test_fast_dds_profile_sets_a_sub_second_writer_heartbeat() -> None:
+    """The default profile's reliable-writer heartbeat: with Fast DDS's 3 s, a restarted node's
+    first samples were repaired only at the next heartbeat (rejoins 3, 6, 9 s late in soaks)."""
+    import xml.etree.ElementTree as ET
+
+    path = Path(in_clean_shell('echo "$FASTRTPS_DEFAULT_PROFILES_FILE"').stdout.strip())
+    ns = {"f": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
+    writers = ET.parse(path).getroot().findall("f:data_writer", ns)
+    writers = [w for w in writers if w.get("is_default_profile") == "true"]
+    assert len(writers) == 1
+    period = writers[0].find("f:times/f:heartbeatPeriod", ns)
+    assert period is not None
+    seconds = int(period.findtext("f:sec", "0", ns)) + int(period.findtext("f:nanosec", "0", ns)) * 1e-9
+    assert 0.0 < seconds <= 0.5

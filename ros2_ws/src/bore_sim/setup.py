@@ -20,14 +20,14 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            # Entry points are added by the dynamics (#3) and simulator (#5) issues.
+            # Alias of `ros2 run bore_bringup bringup` for one release.
             "bringup = bore_sim.bringup:main",
             "bench = bore_sim.bench:main",
             "module_sim = bore_sim.module_sim:main",
             "dynamics_bench = bore_sim.dyn_bench:main",
-            "simulator = bore_sim.simulator_node:main",  # simulator (#5)
-            "sim_bench = bore_sim.sim_bench:main",  # simulator (#5)
-            "sweep = bore_sim.sweep:main",  # parameter studies on Dask (#13)
+            "simulator = bore_sim.simulator_node:main",
+            "sim_bench = bore_sim.sim_bench:main",
+            "sweep = bore_sim.sweep:main",
         ],
     },
 )

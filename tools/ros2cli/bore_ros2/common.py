@@ -88,6 +88,22 @@ def is_hidden(name: str) -> bool:
     return any(part.startswith("_") for part in name.split("/"))
 
 
+def print_names_and_types(
+    names_and_types: list[tuple[str, list[str]]], *, include_hidden: bool, count: bool, show_types: bool
+) -> int:
+    """What ``topic list`` and ``service list`` print: the sorted names (hidden ones only with
+    ``include_hidden``), as their number (``count``) or one a line, their types too with ``show_types``."""
+    entries = sorted(names_and_types)
+    if not include_hidden:
+        entries = [(n, t) for n, t in entries if not is_hidden(n)]
+    if count:
+        print(len(entries))
+        return 0
+    for name, types in entries:
+        print(f"{name} [{', '.join(types)}]" if show_types else name)
+    return 0
+
+
 def expand_topic(name: str) -> str:
     return name if name.startswith("/") else "/" + name
 

@@ -7,21 +7,19 @@ import math
 from typing import Any
 
 from . import convert
-from .common import add_strategy_args, expand_topic, graph, is_hidden
+from .common import add_strategy_args, expand_topic, graph, print_names_and_types
 
 
 def cmd_service_list(args: argparse.Namespace) -> int | str:
     with graph() as g:
         g.spin_for(args.spin_time)
-        services = sorted(g.node.get_service_names_and_types())
-    if not args.include_hidden_services:
-        services = [(n, t) for n, t in services if not is_hidden(n)]
-    if args.count_services:
-        print(len(services))
-        return 0
-    for name, types in services:
-        print(f"{name} [{', '.join(types)}]" if args.show_types else name)
-    return 0
+        services = g.node.get_service_names_and_types()
+    return print_names_and_types(
+        services,
+        include_hidden=args.include_hidden_services,
+        count=args.count_services,
+        show_types=args.show_types,
+    )
 
 
 def cmd_service_call(args: argparse.Namespace) -> int | str:

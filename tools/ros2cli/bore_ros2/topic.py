@@ -8,7 +8,15 @@ import time
 from typing import Any
 
 from . import convert
-from .common import Graph, add_qos_args, add_strategy_args, expand_topic, graph, is_hidden, qos_from_args
+from .common import (
+    Graph,
+    add_qos_args,
+    add_strategy_args,
+    expand_topic,
+    graph,
+    print_names_and_types,
+    qos_from_args,
+)
 
 DEFAULT_TRUNCATE_LENGTH = 128
 
@@ -16,15 +24,10 @@ DEFAULT_TRUNCATE_LENGTH = 128
 def cmd_topic_list(args: argparse.Namespace) -> int | str:
     with graph() as g:
         g.spin_for(args.spin_time)
-        topics = sorted(g.node.get_topic_names_and_types())
-    if not args.include_hidden_topics:
-        topics = [(n, t) for n, t in topics if not is_hidden(n)]
-    if args.count_topics:
-        print(len(topics))
-        return 0
-    for name, types in topics:
-        print(f"{name} [{', '.join(types)}]" if args.show_types else name)
-    return 0
+        topics = g.node.get_topic_names_and_types()
+    return print_names_and_types(
+        topics, include_hidden=args.include_hidden_topics, count=args.count_topics, show_types=args.show_types
+    )
 
 
 def _resolve_type(g: Graph, topic: str, type_name: str | None, spin_time: float) -> type | str:

@@ -29,15 +29,16 @@ from bore_description.params import (
     Propulsion,  # noqa: F401
     RobotParams,  # noqa: F401
     Transmission,  # noqa: F401
-    _build,  # noqa: F401
-    _range,  # noqa: F401
-    _read_yaml,  # noqa: F401
+    choice,
     load_robot_params,  # noqa: F401
     nonneg,  # noqa: F401
     positive,  # noqa: F401
+    read_yaml,
     register_validator,
     robot_file,  # noqa: F401
     robot_params_from_dict,  # noqa: F401
+    validated,
+    value_range,
     with_overrides,  # noqa: F401
     within,  # noqa: F401
 )
@@ -93,7 +94,7 @@ class GaitParams:
     holding_force: float = positive(1e4)
     pm_safety_threshold: float = within(0.0, 0.010)
     position_tolerance: float = positive(0.005)
-    cycles: int = field(metadata=_range(1, 1000))
+    cycles: int = field(metadata=value_range(1, 1000))
     mission_feed_rate: float = positive(0.1)
     stale_timeout: float = positive(60.0)
     engage_hysteresis: float = nonneg(1e3)
@@ -104,12 +105,30 @@ class GaitParams:
     locking_fam_time_limit: float = positive(1e5)
     contracting_bpm_time_limit: float = positive(1e5)
     locking_bam_time_limit: float = positive(1e5)
-    feed_torque_fraction: float = field(metadata=_range(0.0, 1.0, lo_open=True))
+    feed_torque_fraction: float = field(metadata=value_range(0.0, 1.0, lo_open=True))
     feed_force_limit: float = positive(1e5)
     feed_adapt_rate: float = positive(1e3)
-    feed_scale_min: float = field(metadata=_range(0.0, 1.0, lo_open=True))
-    slip_feed_fraction: float = field(metadata=_range(0.0, 1.0, lo_open=True))
+    feed_scale_min: float = field(metadata=value_range(0.0, 1.0, lo_open=True))
+    slip_feed_fraction: float = field(metadata=value_range(0.0, 1.0, lo_open=True))
     head_hold_gain: float = nonneg(1e3)
+    #: paper: the paper's gait (constant anchoring_force, strokes pm_safety_threshold short of the
+    #: limits); load-aware: the load_aware_* entries below
+    mode: str = choice("paper", "load-aware")
+    load_aware_friction: float = field(metadata=value_range(0.0, 2.0, lo_open=True))
+    load_aware_friction_min: float = field(metadata=value_range(0.0, 2.0, lo_open=True))
+    load_aware_slip_fraction: float = field(metadata=value_range(0.0, 1.0, lo_open=True))
+    load_aware_slip_ticks: int = field(metadata=value_range(1, 1000))
+    load_aware_margin: float = within(1.0, 10.0)
+    load_aware_force_min: float = positive(1e4)
+    load_aware_force_max: float = positive(1e4)
+    load_aware_force_fall_tau: float = nonneg(100.0)
+    load_aware_stroke_margin: float = within(0.0, 0.010)
+
+
+def pm_threshold(gait: GaitParams) -> float:
+    """How far short of their stroke limits the propulsion modules stop (m): the paper's safety
+    threshold, or in the load-aware gait the actuator's position limit (the material margin)."""
+    return gait.load_aware_stroke_margin if gait.mode == "load-aware" else gait.pm_safety_threshold
 
 
 @dataclass(frozen=True)
@@ -120,7 +139,7 @@ class Gains:
     propulsion: PropulsionGains
     drill: DrillGains
     gait: GaitParams
-    control_rate: float = field(metadata=_range(1.0, 10000.0))
+    control_rate: float = field(metadata=value_range(1.0, 10000.0))
 
 
 def _cross_checks_gains(g: Gains, problems: list[str]) -> None:
@@ -154,6 +173,23 @@ def _cross_checks_gains(g: Gains, problems: list[str]) -> None:
             f"gait.release_force = {gait.release_force!r}: must be below gait.holding_force = "
             f"{gait.holding_force!r} (an anchor cannot be clear and engaged at once)"
         )
+    anchored = gait.holding_force + gait.engage_hysteresis + gait.force_tolerance
+    if gait.load_aware_force_min < anchored:
+        # An anchor servoed to the floor must count as anchored and engaged, or the gait never goes on.
+        problems.append(
+            f"gait.load_aware_force_min = {gait.load_aware_force_min!r}: must be at least "
+            f"gait.holding_force + gait.engage_hysteresis + gait.force_tolerance = {anchored:g} N"
+        )
+    if gait.load_aware_force_max < gait.load_aware_force_min:
+        problems.append(
+            f"gait.load_aware_force_max = {gait.load_aware_force_max!r}: must be at least "
+            f"gait.load_aware_force_min = {gait.load_aware_force_min!r}"
+        )
+    if gait.load_aware_friction_min > gait.load_aware_friction:
+        problems.append(
+            f"gait.load_aware_friction_min = {gait.load_aware_friction_min!r}: must not exceed "
+            f"gait.load_aware_friction = {gait.load_aware_friction!r}"
+        )
     for name in ("engaging", "locking_fam", "locking_bam"):
         limit = getattr(gait, f"{name}_time_limit")
         if limit <= gait.anchor_dwell:
@@ -168,14 +204,21 @@ def mission_problems(robot: RobotParams, gains: Gains) -> list[str]:
     below the least time the state needs at the configured speeds (strokes over the top speed)."""
     g = gains.gait
     problems: list[str] = []
-    dpm_travel = (robot.dpm.stroke_max - robot.dpm.stroke_min) - 2.0 * g.pm_safety_threshold
-    bpm_travel = (robot.bpm.stroke_max - robot.bpm.stroke_min) - 2.0 * g.pm_safety_threshold
+    threshold = pm_threshold(g)
+    threshold_name = "load_aware_stroke_margin" if g.mode == "load-aware" else "pm_safety_threshold"
+    dpm_travel = (robot.dpm.stroke_max - robot.dpm.stroke_min) - 2.0 * threshold
+    bpm_travel = (robot.bpm.stroke_max - robot.bpm.stroke_min) - 2.0 * threshold
     for name, travel in (("dpm", dpm_travel), ("bpm", bpm_travel)):
         if travel <= 2.0 * g.position_tolerance:
             problems.append(
-                f"gait.pm_safety_threshold = {g.pm_safety_threshold!r}: leaves {travel * 1e3:g} mm of the "
+                f"gait.{threshold_name} = {threshold!r}: leaves {travel * 1e3:g} mm of the "
                 f"{name} stroke, no more than 2 gait.position_tolerance"
             )
+    if g.mode == "load-aware" and g.load_aware_force_max > robot.transmission.anchor_max_force:
+        problems.append(
+            f"gait.load_aware_force_max = {g.load_aware_force_max!r}: above transmission.anchor_max_force = "
+            f"{robot.transmission.anchor_max_force!r} N, the pads can never press that hard"
+        )
     if g.anchoring_force > robot.transmission.anchor_max_force:
         problems.append(
             f"gait.anchoring_force = {g.anchoring_force!r}: above transmission.anchor_max_force = "
@@ -220,19 +263,13 @@ def check_mission(robot: RobotParams, gains: Gains, source: str = "") -> None:
 
 def gains_from_dict(data: Mapping[str, Any], source: str = "") -> Gains:
     """Validate ``data`` (the content of gains.yaml) and return the gains."""
-    problems: list[str] = []
-    gains = _build(Gains, data, "", problems)
-    if gains is not None:
-        _cross_checks_gains(gains, problems)
-    if problems:
-        raise ParameterError(problems, source)
-    return gains
+    return validated(Gains, data, source, _cross_checks_gains)
 
 
 def load_gains(path: str | Path | None = None) -> Gains:
     """Load gains.yaml (:func:`gains_file` unless ``path`` is given) and validate it."""
     path = Path(path) if path is not None else gains_file()
-    return gains_from_dict(_read_yaml(path), str(path))
+    return gains_from_dict(read_yaml(path), str(path))
 
 
 register_validator(Gains, gains_from_dict)

@@ -17,17 +17,10 @@ import yaml
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
 from bore_control import config
-
-LATCHED = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=1,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.TRANSIENT_LOCAL,
-)
+from bore_control.qos import LATCHED_QOS
 
 
 def _plain(value: Any) -> Any:
@@ -80,7 +73,7 @@ class ConfigCheckNode(Node):
             ),
         ).value
         self.summary = summary_yaml(robot_file, gains_file)  # ParameterError propagates to main()
-        self.publisher = self.create_publisher(String, "/bore/config", LATCHED)
+        self.publisher = self.create_publisher(String, "/bore/config", LATCHED_QOS)
         self.publisher.publish(String(data=self.summary))
         self.get_logger().info(f"parameters valid: robot_file={robot_file} gains_file={gains_file}")
 

@@ -16,7 +16,7 @@ lists the law owns (``motor_velocity``, ``joint_velocity``), which the caller co
 
 from __future__ import annotations
 
-from bore_control.config import Gains, RobotParams
+from bore_control.config import AnchorGains, Gains, PropulsionGains, RobotParams, pm_threshold
 from bore_control.pid import PID
 
 FORWARD = 1
@@ -24,6 +24,21 @@ HOLD = 0
 BACKWARD = -1
 
 _M_TO_MM = 1000.0
+
+
+def _motor_pid(g: AnchorGains | PropulsionGains, max_motor_speed: float) -> PID:
+    """The paper's PID of gain section ``g``, its output (a motor speed) limited to the motor's.
+
+    Clamping anti-windup and a filtered derivative: the force and position loops alike.
+    """
+    return PID(
+        g.kp,
+        g.ki,
+        g.kd,
+        output_limits=(-max_motor_speed, max_motor_speed),
+        derivative_filter_tau=g.derivative_filter_tau,
+        antiwindup="clamping",
+    )
 
 
 def _check_activation(activation: int) -> int:
@@ -84,19 +99,9 @@ class AnchorControl:
         if not force > 0.0 or force == float("inf"):
             raise ValueError(f"anchoring_force = {anchoring_force!r}: out of range, valid range (0, inf)")
         self.anchoring_force = force
-
-        def force_pid() -> PID:
-            return PID(
-                g.kp,
-                g.ki,
-                g.kd,
-                output_limits=(-self.max_motor_speed, self.max_motor_speed),
-                derivative_filter_tau=g.derivative_filter_tau,
-                antiwindup="clamping",
-            )
-
-        self.pid = force_pid()  # common mode
-        self.pad_pids = [force_pid(), force_pid()]  # per_pad
+        self.max_force = robot.transmission.anchor_max_force
+        self.pid = _motor_pid(g, self.max_motor_speed)  # common mode
+        self.pad_pids = [_motor_pid(g, self.max_motor_speed) for _ in range(2)]  # per_pad
         self.mode: int | None = None
         self.common_motor = 0.0  # rad/s, the common-mode command of the last step
         self.differential_motor = 0.0  # rad/s, added to the right pad, taken from the left
@@ -155,11 +160,11 @@ class AnchorControl:
 class PropulsionControl:
     """Position control of a propulsion module (DPM or BPM) on its elongation, error in mm.
 
-    Activation 1: to the maximal elongation ``stroke_max - pm_safety_threshold``; -1: to the
-    minimal ``stroke_min + pm_safety_threshold``; 0, or ``propulsion_enabled`` false: hold (zero
-    velocity). ``speed_limit`` (m/s, the DPM's ``Activation.feed_rate`` while drilling) lowers the
-    motor's speed limit for that step. The PID restarts whenever the target changes or motion
-    resumes after a hold.
+    Activation 1: to the maximal elongation ``stroke_max - threshold``; -1: to the minimal
+    ``stroke_min + threshold`` (``threshold``: :func:`bore_control.config.pm_threshold`); 0, or
+    ``propulsion_enabled`` false: hold (zero velocity). ``speed_limit`` (m/s, the DPM's
+    ``Activation.feed_rate`` while drilling) lowers the motor's speed limit for that step. The PID
+    restarts whenever the target changes or motion resumes after a hold.
     """
 
     def __init__(self, robot: RobotParams, gains: Gains, module: str) -> None:
@@ -167,23 +172,17 @@ class PropulsionControl:
         self.module = module
         self.ratio = robot.transmission.propulsion_ratio
         self.max_motor_speed = robot.transmission.propulsion_motor_max_speed
-        threshold = gains.gait.pm_safety_threshold
+        # The load-aware gait's stroke margin is the actuator's position limit (the material margin).
+        threshold = pm_threshold(gains.gait)
         self.max_target = section.stroke_max - threshold
         self.min_target = section.stroke_min + threshold
         if self.min_target >= self.max_target:
             raise ValueError(
-                f"gait.pm_safety_threshold = {threshold!r}: leaves no stroke for {module} "
+                f"gait.pm_safety_threshold (or load_aware_stroke_margin) = {threshold!r}: leaves no stroke "
+                f"for {module} "
                 f"(valid range [0, {(section.stroke_max - section.stroke_min) / 2:g}))"
             )
-        g = gains.propulsion
-        self.pid = PID(
-            g.kp,
-            g.ki,
-            g.kd,
-            output_limits=(-self.max_motor_speed, self.max_motor_speed),
-            derivative_filter_tau=g.derivative_filter_tau,
-            antiwindup="clamping",
-        )
+        self.pid = _motor_pid(gains.propulsion, self.max_motor_speed)
         self.mode: int | None = None
         self.motor_velocity = 0.0
         self.joint_velocity = 0.0

@@ -16,9 +16,9 @@ from typing import Any
 
 from bore_msgs.msg import DrillState
 
-from bore_control._node_common import LockstepController, declare_section, run
 from bore_control.config import with_overrides
 from bore_control.module_controller import DrillController
+from bore_control.node_common import LockstepController, declare_section, run
 
 
 class DrillControllerNode(LockstepController):

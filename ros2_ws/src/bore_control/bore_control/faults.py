@@ -34,10 +34,11 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from bore_description.params import MODULES
+
 from bore_control.gait import GaitState
 
 KINDS = ("kill", "drop", "delay", "nan", "freeze")
-MODULES = ("ehm", "dpm", "fam", "bpm", "bam")
 COMMAND_TOPICS = tuple(f"/{m}/command" for m in MODULES)
 STATE_TOPICS = tuple(f"/{m}/state" for m in MODULES)
 ACTIVATION_TOPIC = "/gait/activation"

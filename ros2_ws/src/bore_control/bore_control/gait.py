@@ -48,6 +48,22 @@ Interlocks, applied to every step's output:
   which the DPM contracts as the BPM elongates (x_DPM + x_BPM held: the head stays at the face);
   else 0.
 
+Two gaits, one key (gains.yaml ``gait.mode``): ``paper`` is the above with the constant
+``anchoring_force`` and the PMs stopping ``pm_safety_threshold`` short of their limits.
+``load-aware`` keeps the states, transitions and interlocks and changes two things:
+
+* anchoring: each anchor gets a force target (``GaitOutput.fam_force``/``bam_force``, sent in the
+  Activation; the anchor controllers servo to it) of ``load_aware_margin x load / (2 mu)``, load
+  = the largest of the measured feed force and the DPM and BPM actuator forces, within
+  [``load_aware_force_min``, ``load_aware_force_max``]; while drilling the FAM, which shares the
+  feed force and is released next, holds half of it. mu starts at ``load_aware_friction`` and
+  each slip of a gripping anchor lasting ``load_aware_slip_ticks`` multiplies it by
+  ``load_aware_slip_fraction`` (not below
+  ``load_aware_friction_min``). A target rises at once and falls with
+  ``load_aware_force_fall_tau``. "Anchored" is then both pads >= the anchor's target - tolerance;
+* strokes: the PMs go to ``load_aware_stroke_margin`` (0.1 mm) of their limits, the position limit
+  of the actuator (:func:`bore_control.config.pm_threshold`).
+
 Pure Python, no rclpy. :meth:`GaitStateMachine.step` mutates and returns one :class:`GaitOutput`
 (no allocation per tick); the caller copies what it needs.
 """
@@ -59,7 +75,9 @@ import math
 from dataclasses import dataclass, field
 from enum import IntEnum
 
-from bore_control.config import Gains, GaitParams, RobotParams, check_mission
+from bore_description.params import MODULES
+
+from bore_control.config import Gains, GaitParams, RobotParams, check_mission, pm_threshold
 
 #: Marks the reason of a SAFE_HOLD the gait entered on a state's time limit (see is_time_limit_stop).
 TIME_LIMIT_TAG = "time limit"
@@ -125,9 +143,6 @@ RUNNING_STATES = frozenset(
     }
 )
 
-#: Order of the input stamps in :class:`GaitInputs` (and of the module states the gait needs).
-MODULES = ("ehm", "dpm", "fam", "bpm", "bam")
-
 
 @dataclass(slots=True)
 class GaitInputs:
@@ -140,6 +155,8 @@ class GaitInputs:
     drill_speed: float = 0.0  # rad/s
     cutting_torque: float = 0.0  # N m, measured cutting moment on the bit (DrillState.cutting_torque)
     feed_force: float = 0.0  # N, measured axial force between bit and face (DrillState.feed_force)
+    dpm_force: float = 0.0  # N, DPM actuator force (PropulsionState.actuator_force)
+    bpm_force: float = 0.0  # N, BPM actuator force
     #: a pad of the anchor slips (AnchorState.slipping, either pad)
     fam_slipping: bool = False
     bam_slipping: bool = False
@@ -169,6 +186,10 @@ class GaitOutput:
     transition: str = ""
     #: true if an interlock overrode the table in this step
     interlocked: bool = False
+    #: N per pad, the anchoring force target of each anchor (load-aware gait); 0: the anchor
+    #: controller's own anchoring_force (the paper's gait)
+    fam_force: float = 0.0
+    bam_force: float = 0.0
 
 
 class GaitStateMachine:
@@ -205,11 +226,22 @@ class GaitStateMachine:
         self._pm_sum_start = 0.0  # x_DPM + x_BPM when ELONGATING_BPM was entered
         self._bpm_last = 0.0
         self.drilling_speed = robot.drilling.drilling_speed
-        self.dpm_max = robot.dpm.stroke_max - g.pm_safety_threshold
-        self.dpm_min = robot.dpm.stroke_min + g.pm_safety_threshold
-        self.bpm_max = robot.bpm.stroke_max - g.pm_safety_threshold
-        self.bpm_min = robot.bpm.stroke_min + g.pm_safety_threshold
+        threshold = pm_threshold(g)
+        self.dpm_max = robot.dpm.stroke_max - threshold
+        self.dpm_min = robot.dpm.stroke_min + threshold
+        self.bpm_max = robot.bpm.stroke_max - threshold
+        self.bpm_min = robot.bpm.stroke_min + threshold
         self.tol = g.position_tolerance
+        self.dpm_release_speed = (
+            robot.transmission.propulsion_motor_max_speed * robot.transmission.propulsion_ratio
+        )
+        # Load-aware anchoring: the target follows the largest axial load in the chain (in the
+        # single-anchor phases one anchor carries all of it), margin x load / (2 pads x mu).
+        self.load_aware = g.mode == "load-aware"
+        self.friction = g.load_aware_friction  # the mu assumed, lowered when a gripping anchor slips
+        floor = g.load_aware_force_min if self.load_aware else g.anchoring_force
+        self.anchor_target = {"fam": floor, "bam": floor}
+        self._slip_ticks = {"fam": 0, "bam": 0}  # consecutive ticks a gripping anchor has slipped
         self.engage_force = g.holding_force + g.engage_hysteresis
         self.clear_force = g.release_force - g.clear_hysteresis
         self.time_limits: dict[GaitState, float] = {
@@ -246,9 +278,56 @@ class GaitStateMachine:
         limit = self.holding_force if was_engaged else self.engage_force
         return forces[0] >= limit and forces[1] >= limit
 
-    def anchor_anchored(self, forces: list[float]) -> bool:
-        """Anchored (a lock state may end after the dwell): both pads >= anchoring force - tolerance."""
-        return forces[0] >= self.anchored_force and forces[1] >= self.anchored_force
+    def anchor_anchored(self, forces: list[float], anchor: str = "") -> bool:
+        """Anchored (a lock state may end after the dwell): both pads >= the anchoring force target
+        of ``anchor`` (the constant anchoring force in the paper's gait) - tolerance."""
+        limit = self.anchored_threshold(anchor)
+        return forces[0] >= limit and forces[1] >= limit
+
+    def anchored_threshold(self, anchor: str) -> float:
+        if self.load_aware and anchor:
+            return self.anchor_target[anchor] - self.params.force_tolerance
+        return self.anchored_force
+
+    def load_aware_target(self, inputs: GaitInputs, share: float = 1.0) -> float:
+        """The anchoring force (N per pad) that holds ``share`` of the measured axial load with the
+        margin: ``margin x share x load / (2 mu)``, within [force_min, force_max]. The load is the
+        largest of the feed force and the two propulsion actuator forces."""
+        g = self.params
+        load = max(inputs.feed_force, abs(inputs.dpm_force), abs(inputs.bpm_force), 0.0)
+        raw = g.load_aware_margin * share * load / (2.0 * self.friction)
+        return min(max(raw, g.load_aware_force_min), g.load_aware_force_max)
+
+    def _update_targets(self, inputs: GaitInputs, dt: float) -> None:
+        """Load-aware anchoring: learn mu from slips of a gripping anchor, then move the targets
+        (up at once, down with ``load_aware_force_fall_tau``: a load that drops for a tick must not
+        unload the pads that hold it)."""
+        g = self.params
+        row = ACTIVATION_TABLE[self.state]
+        for name, slipping, act in (
+            ("fam", inputs.fam_slipping, row[1]),
+            ("bam", inputs.bam_slipping, row[3]),
+        ):
+            gripping = act > 0 and self.engaged[name] and self.state in RUNNING_STATES
+            # A slip of a tick or two is the load moving over from the other anchor (the force loop
+            # follows in ~0.1 s); one that lasts load_aware_slip_ticks says mu is lower than assumed.
+            ticks = self._slip_ticks[name] + 1 if gripping and slipping else 0
+            if ticks == g.load_aware_slip_ticks:
+                self.friction = max(self.friction * g.load_aware_slip_fraction, g.load_aware_friction_min)
+            self._slip_ticks[name] = ticks
+        full = self.load_aware_target(inputs)
+        # While drilling the FAM shares the feed force with the BAM and is released next: it holds
+        # half. The BAM carries the load alone next, so it is at its full target before the FAM
+        # lets go (the force loop needs ~0.1 s, the load moves over within a few ticks).
+        shared = self.state in (GaitState.ENGAGING, GaitState.DRILLING)
+        tau = g.load_aware_force_fall_tau
+        for name in ("fam", "bam"):
+            target = self.load_aware_target(inputs, 0.5) if shared and name == "fam" else full
+            current = self.anchor_target[name]
+            if target >= current or tau <= 0.0:
+                self.anchor_target[name] = target
+            else:
+                self.anchor_target[name] = current + (target - current) * dt / (tau + dt)
 
     def anchor_clear(self, forces: list[float], was_clear: bool = False) -> bool:
         """Clear of the wall: both pads below ``release_force - clear_hysteresis``, or below
@@ -286,6 +365,9 @@ class GaitStateMachine:
             self.feed_scale = self.min_feed_scale = 1.0
             self.learned_force_limit = math.inf
             self.feed_limited_by = ""
+            self.friction = self.params.load_aware_friction
+            if self.load_aware:
+                self.anchor_target["fam"] = self.anchor_target["bam"] = self.params.load_aware_force_min
             self._enter(GaitState.ENGAGING, "start requested")
             return True, "started: ENGAGING"
         if self.state == GaitState.SAFE_HOLD:
@@ -349,6 +431,8 @@ class GaitStateMachine:
             self.entered_at = now
         self.stale_module = self._stale(inputs, now)
         self._latch(inputs)
+        if self.load_aware:
+            self._update_targets(inputs, dt)
         state = self.state
         if self.stale_module and state in RUNNING_STATES:
             self.pause(f"stale input: /{self.stale_module}/state")
@@ -356,9 +440,9 @@ class GaitStateMachine:
             self.stop_reason = self._time_limit_reason(state, inputs)
             self.pause(self.stop_reason)
         elif state == GaitState.ENGAGING:
-            if self._dwell(
-                self.anchor_anchored(inputs.fam_force) and self.anchor_anchored(inputs.bam_force), now
-            ):
+            fam, bam = inputs.fam_force, inputs.bam_force
+            both = self.anchor_anchored(fam, "fam") and self.anchor_anchored(bam, "bam")
+            if self._dwell(both, now):
                 self._enter(GaitState.DRILLING, "both anchors anchored")
         elif state == GaitState.DRILLING:
             if inputs.dpm_position >= self.dpm_max - self.tol:
@@ -374,13 +458,13 @@ class GaitStateMachine:
             ):
                 self._enter(GaitState.LOCKING_FAM, "BPM elongated, DPM contracted")
         elif state == GaitState.LOCKING_FAM:
-            if self._dwell(self.anchor_anchored(inputs.fam_force), now):
+            if self._dwell(self.anchor_anchored(inputs.fam_force, "fam"), now):
                 self._enter(GaitState.CONTRACTING_BPM, "FAM anchored")
         elif state == GaitState.CONTRACTING_BPM:
             if inputs.bpm_position <= self.bpm_min + self.tol:
                 self._enter(GaitState.LOCKING_BAM, "BPM contracted")
         elif state == GaitState.LOCKING_BAM:
-            if self._dwell(self.anchor_anchored(inputs.bam_force), now):
+            if self._dwell(self.anchor_anchored(inputs.bam_force, "bam"), now):
                 self.cycle += 1
                 if self.cycle >= self.cycles:
                     self._enter(GaitState.DONE, f"BAM anchored, {self.cycle} cycles done")
@@ -436,12 +520,27 @@ class GaitStateMachine:
         self._bpm_last = bpm
         excess = inputs.dpm_position + bpm - self._pm_sum_start
         self._dpm_limit = max(speed + self.head_hold_gain * excess, 0.0)
+        if (
+            self._dpm_limit == 0.0
+            and bpm >= self.bpm_max - self.tol
+            and inputs.dpm_position > self.dpm_min + self.tol
+        ):
+            # The BPM is at its end and the sum is back, but the DPM is not: the phase began with more
+            # DPM stroke left than BPM room (a phase resumed after a restart). The sum can no longer be
+            # held; the DPM finishes at its own speed, drawing the bit back from the face by the rest.
+            self._dpm_limit = self.dpm_release_speed
 
     def _time_limit_reason(self, state: GaitState, inputs: GaitInputs) -> str:
         """What stayed false in ``state`` for its whole time limit, with the values seen last."""
         limit = f"within the {TIME_LIMIT_TAG} of {self.time_limits[state]:g} s"
         fam, bam = inputs.fam_force, inputs.bam_force
         anchored = f">= {self.anchored_force:g} N for {self.dwell:g} s"
+        if self.load_aware:
+            anchored = (
+                f">= the load-aware target less {self.params.force_tolerance:g} N (FAM "
+                f"{self.anchored_threshold('fam'):.1f} N, BAM {self.anchored_threshold('bam'):.1f} N) "
+                f"for {self.dwell:g} s"
+            )
         mm = 1e3
         if state == GaitState.ENGAGING:
             what = (
@@ -525,5 +624,10 @@ class GaitStateMachine:
             out.feed_limited_by = ""
         out.transition = self._pending
         out.interlocked = interlocked
+        if self.load_aware and state != GaitState.IDLE:
+            out.fam_force = self.anchor_target["fam"]
+            out.bam_force = self.anchor_target["bam"]
+        else:
+            out.fam_force = out.bam_force = 0.0
         self._pending = ""
         return out

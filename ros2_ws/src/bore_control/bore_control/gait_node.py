@@ -17,7 +17,10 @@ Watchdogs and restart (docs/DESIGN.md, "Faults"): with no module state at all fo
 ``input_wall_timeout`` wall seconds (``first_tick_wall_timeout`` before tick 1: the simulator
 may wait for discovery at tick 0) a running gait enters SAFE_HOLD. ``resume_state`` and
 ``resume_cycle`` start a gait that replaces one that died: in SAFE_HOLD, with that many cycles
-done, and ``/gait/resume`` returns to ``resume_state`` (``GaitStatus.resume_state_name``).
+done, and ``/gait/resume`` returns to ``resume_state`` (``GaitStatus.resume_state_name``). With
+``resume_when_fresh`` such a gait resumes by itself at its first tick whose inputs are all fresh
+(the check ``/gait/resume`` makes), once: the world runs on while a supervisor would still be
+discovering the new gait's service.
 """
 
 from __future__ import annotations
@@ -26,14 +29,15 @@ import math
 import time
 from typing import Any
 
+from bore_description.params import value_range
 from bore_msgs.msg import Activation, AnchorState, DrillState, GaitStatus, PropulsionState
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
-from bore_control._node_common import (
-    ACTIVATION_QOS,
-    LATCHED_QOS,
-    STATE_QOS,
+from bore_control.config import load_gains, load_robot_params, with_overrides
+from bore_control.conversions import fill_activation
+from bore_control.gait import MODULES, RUNNING_STATES, GaitInputs, GaitState, GaitStateMachine
+from bore_control.node_common import (
     WARN_THROTTLE,
     ConfigurationError,
     declare,
@@ -45,8 +49,8 @@ from bore_control._node_common import (
     seconds_range,
     steady_clock,
 )
-from bore_control.config import load_gains, load_robot_params, with_overrides
-from bore_control.gait import MODULES, RUNNING_STATES, GaitInputs, GaitState, GaitStateMachine
+from bore_control.qos import ACTIVATION_QOS, LATCHED_QOS, STATE_QOS
+from bore_control.stamps import stamp_seconds
 from bore_control.tick_sync import TickSynchroniser
 from bore_control.timeouts import INPUT_WALL_TIMEOUT, STARTUP_TIMEOUT
 
@@ -70,7 +74,7 @@ class GaitStateMachineNode(Node):
             "status_rate",
             10.0,
             "GaitStatus rate (Hz of sim time), besides transitions",
-            meta={"lo": 0.0, "hi": 1000.0, "lo_open": True, "hi_open": False},
+            meta=value_range(0.0, 1000.0, lo_open=True),
         )
         self.status_period = 1.0 / rate
         self.input_wall_timeout = declare(
@@ -97,8 +101,15 @@ class GaitStateMachineNode(Node):
             choices=("", *sorted(running)),
         )
         resume_cycle = declare(
-            self, "resume_cycle", 0, "restart: cycles already done", meta={"lo": 0, "hi": 1000}
+            self, "resume_cycle", 0, "restart: cycles already done", meta=value_range(0, 1000)
         )
+        resume_when_fresh = declare(
+            self,
+            "resume_when_fresh",
+            False,
+            "restart: resume by itself at the first tick with fresh inputs (else wait for /gait/resume)",
+        )
+        self._resume_pending = bool(resume_state) and resume_when_fresh
         self.core = GaitStateMachine(robot, gains)
         if resume_state:
             try:
@@ -173,15 +184,17 @@ class GaitStateMachineNode(Node):
         return True
 
     def _apply_dpm(self, msg: PropulsionState) -> bool:
-        if not math.isfinite(msg.position):
+        if not math.isfinite(msg.position + msg.actuator_force):
             return False
         self.inputs.dpm_position = msg.position
+        self.inputs.dpm_force = msg.actuator_force
         return True
 
     def _apply_bpm(self, msg: PropulsionState) -> bool:
-        if not math.isfinite(msg.position):
+        if not math.isfinite(msg.position + msg.actuator_force):
             return False
         self.inputs.bpm_position = msg.position
+        self.inputs.bpm_force = msg.actuator_force
         return True
 
     @staticmethod
@@ -245,7 +258,7 @@ class GaitStateMachineNode(Node):
         """Stage the state under its tick (:class:`bore_control.tick_sync.TickSynchroniser`)."""
         self._last_input_wall = time.monotonic()
         st = msg.header.stamp
-        self.sync.arrive(index, msg.tick, st.sec + st.nanosec * 1e-9, msg)
+        self.sync.arrive(index, msg.tick, stamp_seconds(st), msg)
 
     def _apply_row(self, row: list[Any]) -> None:
         apply = self._apply
@@ -255,7 +268,7 @@ class GaitStateMachineNode(Node):
                 continue
             if apply[i](m):
                 st = m.header.stamp
-                stamps[i] = st.sec + st.nanosec * 1e-9
+                stamps[i] = stamp_seconds(st)
             else:
                 self._drop(i, m)
 
@@ -265,6 +278,8 @@ class GaitStateMachineNode(Node):
         stamp = state.header.stamp
         self._stamp = stamp
         out = self.core.step(self.inputs, now)
+        if self._resume_pending:
+            self._resume_if_fresh(tick)
         self._publish_activation(tick, stamp)
         if out.feed_limited_by != self._feed_limited_by:
             self._feed_limited_by = out.feed_limited_by
@@ -278,21 +293,23 @@ class GaitStateMachineNode(Node):
         elif now >= self._next_status:
             self._publish_status()
 
+    def _resume_if_fresh(self, tick: int) -> None:
+        """A restarted gait's own resume, refused (and tried again next tick) while inputs are stale."""
+        if self.core.state != GaitState.SAFE_HOLD:
+            self._resume_pending = False  # resumed on request meanwhile
+            return
+        ok, message = self.core.resume()
+        if ok:
+            self._resume_pending = False  # in force from the next tick, as a /gait/resume is
+            self.get_logger().info(f"tick {tick}: {message} (restarted, inputs fresh)")
+            self._publish_status()
+
     def _publish_activation(self, tick: int, stamp: Any) -> None:
         out = self.core.output
         act = self._act
         if stamp is not None:
             act.header.stamp = stamp
-        act.tick = max(tick, 0)
-        act.state = int(out.state)
-        act.cycle = out.cycle
-        act.dpm = out.dpm
-        act.fam = out.fam
-        act.bpm = out.bpm
-        act.bam = out.bam
-        act.drill_on = out.drill_on
-        act.propulsion_enabled = out.propulsion_enabled
-        act.feed_rate = out.feed_rate
+        fill_activation(act, out, max(tick, 0))
         self._act_pub.publish(act)
 
     def _publish_status(self) -> None:

@@ -10,7 +10,7 @@
   protocol and "Faults").
 - :class:`FrozenStateWatch`: the stuck-sensor watchdog.
 
-Used by ``bore_control._node_common.LockstepController`` (every controller node, in processes or
+Used by ``bore_control.node_common.LockstepController`` (every controller node, in processes or
 composed) and by ``bore_sim.mission.inprocess``.
 """
 
@@ -28,6 +28,7 @@ ANCHOR_MODULES = ("fam", "bam")
 PROPULSION_MODULES = ("dpm", "bpm")
 DRILL_MODULES = ("ehm",)
 _DRILLING = int(GaitState.DRILLING)
+_SAFE_HOLD = int(GaitState.SAFE_HOLD)
 #: States in which the DPM's speed is limited to Activation.feed_rate: the feed while drilling, and
 #: the contraction that follows the BPM (x_DPM + x_BPM held) while it elongates.
 _DPM_LIMITED_STATES = (_DRILLING, int(GaitState.ELONGATING_BPM))
@@ -51,6 +52,8 @@ class ActivationView:
     drill_on: bool
     propulsion_enabled: bool
     feed_rate: float
+    fam_force: float = 0.0  # N per pad, anchoring force targets (0: the controller's own)
+    bam_force: float = 0.0
 
 
 def safe_hold_activation() -> ActivationView:
@@ -95,6 +98,9 @@ class AnchorController(ModuleController):
         self.dt = dt
         self._pos = [0.0, 0.0]
         self._force = [0.0, 0.0]
+        self.own_force = self.law.anchoring_force
+        self._target_field = f"{module}_force"
+        self._gait_target = 0.0  # the last target the gait sent (0: none, the paper's gait)
 
     def update(self, state: Any, activation: Any) -> tuple[list[float], list[float]]:
         act = 0 if activation is None else getattr(activation, self.module)
@@ -102,6 +108,17 @@ class AnchorController(ModuleController):
         pos[0], pos[1] = float(state.pad_position[0]), float(state.pad_position[1])
         force[0], force[1] = float(state.normal_force[0]), float(state.normal_force[1])
         law = self.law
+        # The gait's target (load-aware gait) within the pads' force range, else the own anchoring force.
+        # On the SAFE_HOLD fallback of a lost gait (no target in it) the last target the gait sent is
+        # kept: the pads go on holding the load they held, without a step in force.
+        target = 0.0 if activation is None else float(getattr(activation, self._target_field, 0.0))
+        if target > 0.0:
+            self._gait_target = min(target, law.max_force)
+            law.anchoring_force = self._gait_target
+        elif self._gait_target > 0.0 and activation is not None and activation.state == _SAFE_HOLD:
+            law.anchoring_force = self._gait_target
+        else:
+            law.anchoring_force = self.own_force
         law.update(act, pos, force, self.dt)
         return list(law.joint_velocity), list(law.motor_velocity)
 
@@ -243,6 +260,12 @@ class ActivationInbox:
     def must_wait(self, state_tick: int) -> bool:
         """Lockstep: the state of ``state_tick`` waits until the activation of tick >= k-1 arrives."""
         return self.lockstep and state_tick > 0 and self.newest_tick + 1 < state_tick and not self.gait_lost
+
+    def lost_wait(self, state_tick: int) -> bool:
+        """Lockstep, the gait lost: the state of ``state_tick`` waits (the short per-tick wait of a
+        lost gait) for an activation of tick >= k-1, so a restarting gait finds the world little
+        advanced; :meth:`must_wait` is the wait of a connected gait."""
+        return self.lockstep and state_tick > 0 and self.newest_tick + 1 < state_tick and self.gait_lost
 
     @staticmethod
     def releases(tick: int, waiting_tick: int) -> bool:

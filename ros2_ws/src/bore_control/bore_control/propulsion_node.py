@@ -14,9 +14,9 @@ from typing import Any
 
 from bore_msgs.msg import PropulsionState
 
-from bore_control._node_common import LockstepController, declare, declare_section, node_name_for, run
 from bore_control.config import GaitParams, with_overrides
 from bore_control.module_controller import PROPULSION_MODULES, PropulsionController
+from bore_control.node_common import LockstepController, declare, declare_section, node_name_for, run
 
 
 class PropulsionControllerNode(LockstepController):

@@ -17,6 +17,10 @@ LOST_COMMAND_WAIT = 0.05
 STARTUP_TIMEOUT = 30.0
 #: controller: wall s to wait for the activation of tick k-1 once it had one
 ACTIVATION_WAIT = 0.5
+#: controller: wall s to wait per tick for the activation while the gait is lost (after a timed-out
+#: wait), until it is back: a restarting gait costs sim time at about dt / this per wall second
+#: (0.1 s of sim per s), not the real-time factor; 0: answer at once (the world runs on at full speed)
+LOST_ACTIVATION_WAIT = 0.1
 #: gait: wall s without any module state, once ticks are flowing, before a running gait enters SAFE_HOLD
 INPUT_WALL_TIMEOUT = 2.0
 #: simulator: ticks a module's last command is applied again when its command is missing (lost on the

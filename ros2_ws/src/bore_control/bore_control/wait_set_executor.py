@@ -9,6 +9,12 @@ the same callbacks with the same semantics for this project's nodes (plain calla
 futures created with :meth:`create_task`, service clients' futures and coroutine callbacks are
 still run through rclpy's ``Task``), so nodes need no change to use it.
 
+Service servers (every node's parameter services, the simulator's and the gait's own) are polled
+at most every :data:`SERVICE_POLL_PERIOD` of wall time, not in every wait: a node of the lockstep
+graph waits several times per tick, and the parameter services would otherwise be added to each of
+those waits. A request is answered within that period; clients (their responses) are waited for
+in every wait.
+
 It is a drop-in for ``SingleThreadedExecutor``: ``add_node``, ``spin``, ``spin_once``,
 ``spin_until_future_complete``, ``shutdown`` come from ``rclpy.executors.Executor``.
 """
@@ -17,6 +23,7 @@ from __future__ import annotations
 
 import inspect
 import threading
+import time
 from contextlib import ExitStack
 from typing import Any
 
@@ -28,6 +35,9 @@ from rclpy.task import Task
 from rclpy.utilities import timeout_sec_to_nsec
 
 _MESSAGE_ONLY = Subscription.CallbackType.MessageOnly
+
+#: s of wall time between two waits that include the service servers.
+SERVICE_POLL_PERIOD = 0.02
 
 
 class WaitSetExecutor(_Executor):
@@ -47,6 +57,7 @@ class WaitSetExecutor(_Executor):
         self._dirty = True  # an entity or node was added or removed: rebuild before the next wait
         self._spin_lock = threading.Lock()
         self._spinning = False  # a thread is inside _spin_once (it owns the wait set then)
+        self._next_service_poll = 0.0
 
     # ------------------------------------------------------------------ entities
     def _entities(self) -> tuple[list, list, list, list, list, list]:
@@ -238,8 +249,16 @@ class WaitSetExecutor(_Executor):
             ws.add_timer(tmr.handle)
         for cli in self._clients:
             ws.add_client(cli.handle)
-        for srv in self._services:
-            ws.add_service(srv.handle)
+        services = self._services
+        if services:
+            now = time.monotonic()
+            left = self._next_service_poll - now
+            if left <= 0.0:
+                self._next_service_poll = now + SERVICE_POLL_PERIOD
+                for srv in services:
+                    ws.add_service(srv.handle)
+            elif timeout_sec is None or timeout_sec < 0 or timeout_sec > left:
+                timeout_sec = left  # wake for the next poll of the services
         for waitable in self._waitables:
             waitable.add_to_wait_set(ws)
         try:

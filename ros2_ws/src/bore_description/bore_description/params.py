@@ -16,12 +16,16 @@ import math
 import os
 import re
 import sys
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import yaml
+
+#: The five modules, front to back (excavation head, drill propulsion, front anchor, body propulsion,
+#: back anchor): the order of every per-module tuple of the project.
+MODULES: tuple[str, ...] = ("ehm", "dpm", "fam", "bpm", "bam")
 
 CONFIG_DIR = Path(__file__).resolve().parent / "config"
 ROBOT_FILE = CONFIG_DIR / "robot.yaml"
@@ -45,35 +49,44 @@ class ParameterError(ValueError):
         super().__init__(f"invalid parameters{where}:\n  " + "\n  ".join(self.problems))
 
 
-def _range(lo: float, hi: float, *, lo_open: bool = False, hi_open: bool = False) -> dict:
+def value_range(lo: float, hi: float, *, lo_open: bool = False, hi_open: bool = False) -> dict:
+    """A valid range, as the field metadata of the parameter files and the nodes' parameters carry it
+    (:func:`describe_range` words it, :func:`in_range` checks it)."""
     return {"lo": lo, "hi": hi, "lo_open": lo_open, "hi_open": hi_open}
 
 
 def positive(hi: float = math.inf) -> Any:
     """A float field that must be > 0 (and <= hi)."""
-    return field(metadata=_range(0.0, hi, lo_open=True))
+    return field(metadata=value_range(0.0, hi, lo_open=True))
 
 
 def nonneg(hi: float = math.inf) -> Any:
     """A float field that must be >= 0 (and <= hi)."""
-    return field(metadata=_range(0.0, hi))
+    return field(metadata=value_range(0.0, hi))
 
 
 def within(lo: float, hi: float) -> Any:
     """A float field in the closed range [lo, hi]."""
-    return field(metadata=_range(lo, hi))
+    return field(metadata=value_range(lo, hi))
 
 
-def _describe(meta: Mapping[str, Any]) -> str:
-    left = "(" if meta["lo_open"] else "["
-    right = ")" if meta["hi_open"] or math.isinf(meta["hi"]) else "]"
-    hi = "inf" if math.isinf(meta["hi"]) else f"{meta['hi']:g}"
-    return f"{left}{meta['lo']:g}, {hi}{right}"
+def choice(*values: str) -> Any:
+    """A string field that must be one of ``values``."""
+    return field(metadata={"choices": tuple(values)})
 
 
-def _in_range(value: float, meta: Mapping[str, Any]) -> bool:
-    lo_ok = value > meta["lo"] if meta["lo_open"] else value >= meta["lo"]
-    hi_ok = value < meta["hi"] if meta["hi_open"] else value <= meta["hi"]
+def describe_range(meta: Mapping[str, Any]) -> str:
+    """``[lo, hi]``, ``(lo, hi]``, ... (an infinite bound is open), or the choices of a string field."""
+    if "choices" in meta:
+        return "one of " + ", ".join(meta["choices"])
+    left = "(" if meta.get("lo_open") else "["
+    right = ")" if meta.get("hi_open") or math.isinf(meta["hi"]) else "]"
+    return f"{left}{meta['lo']:g}, {meta['hi']:g}{right}"
+
+
+def in_range(value: float, meta: Mapping[str, Any]) -> bool:
+    lo_ok = value > meta["lo"] if meta.get("lo_open") else value >= meta["lo"]
+    hi_ok = value < meta["hi"] if meta.get("hi_open") else value <= meta["hi"]
     return lo_ok and hi_ok
 
 
@@ -134,7 +147,7 @@ class Drill:
     """The drill's operating point: the bit's nominal speed and its entering angle."""
 
     drilling_speed: float = positive(1e3)
-    entering_angle: float = field(metadata=_range(0.0, math.pi / 2, lo_open=True))
+    entering_angle: float = field(metadata=value_range(0.0, math.pi / 2, lo_open=True))
 
 
 @dataclass(frozen=True)
@@ -167,7 +180,7 @@ class RobotParams:
 # --------------------------------------------------------------------------- loading
 
 
-def _build(cls: type, data: Any, path: str, problems: list[str]) -> Any:
+def build_params(cls: type, data: Any, path: str, problems: list[str]) -> Any:
     """Build dataclass ``cls`` from ``data``, appending every problem found to ``problems``."""
     if not isinstance(data, Mapping):
         problems.append(f"{path or '<root>'}: expected a mapping, got {type(data).__name__} {data!r}")
@@ -186,14 +199,15 @@ def _build(cls: type, data: Any, path: str, problems: list[str]) -> Any:
             if dataclasses.is_dataclass(namespace.get(ftype)):
                 expected = f"a mapping of {ftype} keys"
             else:
-                expected = f"{'an integer' if ftype == 'int' else 'a number'} in {_describe(f.metadata)}"
+                kind = {"int": "an integer", "str": "a string"}.get(ftype, "a number")
+                expected = f"{kind} {'' if ftype == 'str' else 'in '}{describe_range(f.metadata)}"
             problems.append(f"{dotted}: missing (expected {expected})")
             continue
         raw = data[name]
         if dataclasses.is_dataclass(namespace.get(ftype)):
-            values[name] = _build(namespace[ftype], raw, dotted + ".", problems)
+            values[name] = build_params(namespace[ftype], raw, dotted + ".", problems)
             continue
-        value = _check_value(f, raw, dotted, problems)
+        value = check_value(f, raw, dotted, problems)
         if value is not None:
             values[name] = value
     if len(values) != len(fields) or any(v is None for v in values.values()):
@@ -201,24 +215,29 @@ def _build(cls: type, data: Any, path: str, problems: list[str]) -> Any:
     return cls(**values)
 
 
-def _check_value(f: dataclasses.Field, raw: Any, dotted: str, problems: list[str]) -> int | float | None:
+def check_value(f: dataclasses.Field, raw: Any, dotted: str, problems: list[str]) -> int | float | str | None:
     """The value of scalar field ``f``, or None after appending what is wrong with ``raw``."""
     meta = f.metadata
     ftype = f.type if isinstance(f.type, str) else f.type.__name__
+    if ftype == "str":
+        if not isinstance(raw, str) or raw not in meta["choices"]:
+            problems.append(f"{dotted} = {raw!r}: expected {describe_range(meta)}")
+            return None
+        return raw
     if ftype == "int":
         if isinstance(raw, bool) or not isinstance(raw, int):
-            problems.append(f"{dotted} = {raw!r}: expected an integer in {_describe(meta)}")
+            problems.append(f"{dotted} = {raw!r}: expected an integer in {describe_range(meta)}")
             return None
     elif isinstance(raw, bool) or not isinstance(raw, (int, float)):
-        problems.append(f"{dotted} = {raw!r}: expected a number in {_describe(meta)}")
+        problems.append(f"{dotted} = {raw!r}: expected a number in {describe_range(meta)}")
         return None
     if not math.isfinite(raw):
         problems.append(
-            f"{dotted} = {raw!r}: out of range (not a finite number), valid range {_describe(meta)}"
+            f"{dotted} = {raw!r}: out of range (not a finite number), valid range {describe_range(meta)}"
         )
         return None
-    if not _in_range(raw, meta):
-        problems.append(f"{dotted} = {raw!r}: out of range, valid range {_describe(meta)}")
+    if not in_range(raw, meta):
+        problems.append(f"{dotted} = {raw!r}: out of range, valid range {describe_range(meta)}")
         return None
     return int(raw) if ftype == "int" else float(raw)
 
@@ -256,7 +275,7 @@ _Yaml12FloatLoader.add_implicit_resolver(
 )
 
 
-def _read_yaml(path: Path) -> Any:
+def read_yaml(path: Path) -> Any:
     try:
         text = Path(path).read_text()
     except OSError as exc:
@@ -273,21 +292,29 @@ def _read_yaml(path: Path) -> Any:
         raise ParameterError([f"not valid YAML: {what}{where}"], str(path)) from exc
 
 
-def robot_params_from_dict(data: Mapping[str, Any], source: str = "") -> RobotParams:
-    """Validate ``data`` (the content of robot.yaml) and return the parameters."""
+def validated(
+    cls: type, data: Any, source: str, cross_checks: Callable[[Any, list[str]], None] | None = None
+) -> Any:
+    """``cls`` built from ``data`` and cross-checked (``cross_checks`` appends its problems); raises
+    :class:`ParameterError` naming every problem. The one loader of every parameter file."""
     problems: list[str] = []
-    params = _build(RobotParams, data, "", problems)
-    if params is not None:
-        _cross_checks_robot(params, problems)
+    params = build_params(cls, data, "", problems)
+    if params is not None and cross_checks is not None:
+        cross_checks(params, problems)
     if problems:
         raise ParameterError(problems, source)
     return params
 
 
+def robot_params_from_dict(data: Mapping[str, Any], source: str = "") -> RobotParams:
+    """Validate ``data`` (the content of robot.yaml) and return the parameters."""
+    return validated(RobotParams, data, source, _cross_checks_robot)
+
+
 def load_robot_params(path: str | Path | None = None) -> RobotParams:
     """Load robot.yaml (:func:`robot_file` unless ``path`` is given) and validate it."""
     path = Path(path) if path is not None else robot_file()
-    return robot_params_from_dict(_read_yaml(path), str(path))
+    return robot_params_from_dict(read_yaml(path), str(path))
 
 
 # Validators of every parameter dataclass with cross checks, by type: with_overrides re-validates
@@ -323,7 +350,7 @@ def with_overrides(params: Any, **changes: Any) -> Any:
     if validate is not None:
         return validate(data, "overrides")
     problems: list[str] = []
-    result = _build(type(params), data, "", problems)
+    result = build_params(type(params), data, "", problems)
     if problems:
         raise ParameterError(problems, "overrides")
     return result

@@ -52,6 +52,7 @@ def installed_urdf_path() -> Path:
     except PackageNotFoundError:
         return PACKAGE_URDF
 
+
 JOINT_NAMES: tuple[str, ...] = (
     "drill_joint",
     "dpm_joint",
@@ -139,56 +140,20 @@ class RobotLayout:
 def _links(p: RobotParams, lay: RobotLayout) -> list[LinkGeometry]:
     r = lay.module_radius
     h = lay.half_lengths
+
+    def hull(name: str, mass: float) -> LinkGeometry:
+        # A body link: a solid cylinder of the module's radius along x.
+        length = 2 * h[name]
+        return LinkGeometry(name, mass, _cylinder_inertia(mass, r, length), length, r)
+
     links = [
-        LinkGeometry(
-            "bam_link",
-            p.bam.body_mass,
-            _cylinder_inertia(p.bam.body_mass, r, 2 * h["bam_link"]),
-            2 * h["bam_link"],
-            r,
-        ),
-        LinkGeometry(
-            "bpm_link",
-            p.bpm.body_mass,
-            _cylinder_inertia(p.bpm.body_mass, r, 2 * h["bpm_link"]),
-            2 * h["bpm_link"],
-            r,
-        ),
-        LinkGeometry(
-            "bpm_slider_link",
-            p.bpm.slider_mass,
-            _cylinder_inertia(p.bpm.slider_mass, r, 2 * h["bpm_slider_link"]),
-            2 * h["bpm_slider_link"],
-            r,
-        ),
-        LinkGeometry(
-            "fam_link",
-            p.fam.body_mass,
-            _cylinder_inertia(p.fam.body_mass, r, 2 * h["fam_link"]),
-            2 * h["fam_link"],
-            r,
-        ),
-        LinkGeometry(
-            "dpm_link",
-            p.dpm.body_mass,
-            _cylinder_inertia(p.dpm.body_mass, r, 2 * h["dpm_link"]),
-            2 * h["dpm_link"],
-            r,
-        ),
-        LinkGeometry(
-            "dpm_slider_link",
-            p.dpm.slider_mass,
-            _cylinder_inertia(p.dpm.slider_mass, r, 2 * h["dpm_slider_link"]),
-            2 * h["dpm_slider_link"],
-            r,
-        ),
-        LinkGeometry(
-            "ehm_link",
-            p.ehm.body_mass,
-            _cylinder_inertia(p.ehm.body_mass, r, 2 * h["ehm_link"]),
-            2 * h["ehm_link"],
-            r,
-        ),
+        hull("bam_link", p.bam.body_mass),
+        hull("bpm_link", p.bpm.body_mass),
+        hull("bpm_slider_link", p.bpm.slider_mass),
+        hull("fam_link", p.fam.body_mass),
+        hull("dpm_link", p.dpm.body_mass),
+        hull("dpm_slider_link", p.dpm.slider_mass),
+        hull("ehm_link", p.ehm.body_mass),
     ]
     bit_r = lay.bore_radius
     m_bit = p.ehm.drill_mass
@@ -288,6 +253,23 @@ def generate_urdf(params: RobotParams | None = None) -> str:
     jx = lay.joint_x
     pm_speed = t.propulsion_motor_max_speed * t.propulsion_ratio
     pad_speed = t.anchor_motor_max_speed * t.anchor_ratio
+
+    def pm_joint(module: str) -> None:
+        # A propulsion module's slider: along x from its body, within its stroke.
+        section = p.propulsion(module)
+        joint(
+            f"{module}_joint",
+            "prismatic",
+            f"{module}_link",
+            f"{module}_slider_link",
+            (jx[f"{module}_joint"], 0.0, 0.0),
+            (1.0, 0.0, 0.0),
+            section.stroke_min,
+            section.stroke_max,
+            t.propulsion_max_force,
+            pm_speed,
+        )
+
     for module, parent in (("bam", "bam_link"), ("fam", "fam_link")):
         a = p.anchor(module)
         for side, sign in (("right", -1.0), ("left", 1.0)):
@@ -304,32 +286,10 @@ def generate_urdf(params: RobotParams | None = None) -> str:
                 pad_speed,
             )
     joint("bpm_fixed_joint", "fixed", "bam_link", "bpm_link", (jx["bpm_fixed_joint"], 0.0, 0.0))
-    joint(
-        "bpm_joint",
-        "prismatic",
-        "bpm_link",
-        "bpm_slider_link",
-        (jx["bpm_joint"], 0.0, 0.0),
-        (1.0, 0.0, 0.0),
-        p.bpm.stroke_min,
-        p.bpm.stroke_max,
-        t.propulsion_max_force,
-        pm_speed,
-    )
+    pm_joint("bpm")
     joint("fam_fixed_joint", "fixed", "bpm_slider_link", "fam_link", (jx["fam_fixed_joint"], 0.0, 0.0))
     joint("dpm_fixed_joint", "fixed", "fam_link", "dpm_link", (jx["dpm_fixed_joint"], 0.0, 0.0))
-    joint(
-        "dpm_joint",
-        "prismatic",
-        "dpm_link",
-        "dpm_slider_link",
-        (jx["dpm_joint"], 0.0, 0.0),
-        (1.0, 0.0, 0.0),
-        p.dpm.stroke_min,
-        p.dpm.stroke_max,
-        t.propulsion_max_force,
-        pm_speed,
-    )
+    pm_joint("dpm")
     joint("ehm_fixed_joint", "fixed", "dpm_slider_link", "ehm_link", (jx["ehm_fixed_joint"], 0.0, 0.0))
     joint(
         "drill_joint",

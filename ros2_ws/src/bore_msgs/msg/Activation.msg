@@ -29,3 +29,5 @@ int8 bam                    # back anchoring module activation
 bool drill_on               # true while the drill is to turn at the drilling speed
 bool propulsion_enabled     # interlock: false while an anchor being released still grips the wall
 float64 feed_rate           # m/s, DPM speed limit: the (load-aware) feed in Drilling, the contraction holding x_DPM + x_BPM in Elongating BPM; 0 otherwise
+float64 fam_force           # N per pad, FAM anchoring force target (load-aware gait); 0: the controller's own anchoring_force
+float64 bam_force           # N per pad, BAM anchoring force target (load-aware gait); 0: the controller's own anchoring_force

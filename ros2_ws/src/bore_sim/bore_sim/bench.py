@@ -20,13 +20,14 @@ bringup in the graph and composed modes (kill faults need the graph: in composed
 refused by bringup). The in-process loop has no messages to lose and no node to kill: with
 faults it is skipped and says so. ``--fault-matrix`` runs the fault-free mission and then each
 fault of :data:`FAULT_MATRIX` alone (graph mode, ``--cycles 1`` unless given) and prints the
-table of issue 7: the invariants (all must be 0) and the advancement against the fault-free run.
+table: the invariants (all must be 0) and the advancement against the fault-free run.
 
-``--soak N`` (issue 16): one mission (graph mode) long enough for N SIGKILLs of randomly chosen
+``--soak N``: one mission (graph mode) long enough for N SIGKILLs of randomly chosen
 nodes (the five controllers and the gait, never the simulator) at random sim times, drawn from
 ``--soak-seed``; every node is restarted and the gait resumed each time. It ends with one JSON
 line: ``violations`` (ticks without a held anchor + missing ticks + non-finite joint states),
-``restarts``, ``max_rejoin_wall_s`` (restart to resumed gait, wall), ``leaked_processes`` (node
+``restarts``, ``max_rejoin_wall_s`` (restart to resumed gait, wall), ``max_outage_sim_s`` (kill to
+resumed mission, sim time), ``leaked_processes`` (node
 processes alive after bringup exited), ``leaked_shm`` (Fast DDS files in /dev/shm a node mapped whose
 owner is gone, after the run), ``rss_growth`` (the largest ratio, over the nodes, of a node's peak RSS
 at the last restart to that at the first).
@@ -69,7 +70,7 @@ FAULT_MATRIX = (
 def mode_command(mode: str, out: Path, extra: list[str]) -> list[str]:
     if mode == "inprocess":
         return [sys.executable, "-m", "bore_sim.mission.inprocess", "--out", str(out), "--quiet", *extra]
-    cmd = resolve_executable("bore_sim", "bringup", "bore_sim.bringup")
+    cmd = resolve_executable("bore_bringup", "bringup", "bore_bringup.bringup")
     cmd += ["--out", str(out), "--quiet", "--no-plots", *extra]
     if mode == "composed":
         cmd.append("--composed")
@@ -140,13 +141,8 @@ def fault_matrix(out: Path, cycles: list[str], timeout: float, domain: int) -> i
         f = s.get("faults", {})
         inv = f.get("invariants", {})
         events = f.get("events", [])
-        # sim seconds from each kill to the resumed gait (the world went on meanwhile)
-        killed_at = {e["node"]: e["sim_time_s"] for e in events if e["event"] == "killed"}
-        outage = [
-            round(e["sim_time_s"] - killed_at[e["node"]], 3)
-            for e in events
-            if e["event"] == "restarted" and e["node"] in killed_at
-        ]
+        # sim seconds from each kill to the resumed mission (bringup's summary, from the record)
+        outage = [o["outage_sim_s"] for o in f.get("outages", [])]
         rows.append(
             {
                 "fault": name,
@@ -248,6 +244,8 @@ def soak_report(summary: dict[str, Any]) -> dict[str, Any]:
         "violations": _invariant_violations(summary) if summary else None,
         "restarts": sum(faults.get("restarts", {}).values()),
         "max_rejoin_wall_s": max(rejoin) if rejoin else None,
+        # kill to resumed mission, sim s (bringup's summary, from the record)
+        "max_outage_sim_s": max((o["outage_sim_s"] for o in faults.get("outages", [])), default=None),
         "leaked_processes": sum(1 for pid in pids if _pid_alive(pid)),
         "leaked_shm": len(zombies(set(shm_seen) | set(faults.get("leaked_shm", [])))),
         "rss_growth": max(growth.values()) if growth else None,
@@ -283,12 +281,15 @@ def soak(out: Path, kills: int, seed: int, cycles: int | None, timeout: float, d
 
 
 def main(argv: list[str] | None = None) -> int:
+    from bore_sim.mission.inprocess import add_gait_option
+
     p = argparse.ArgumentParser(prog="bench", description=__doc__.split("\n\n")[0])
     p.add_argument("--out", type=Path, help="folder for the runs (default runs/bench-<timestamp>)")
     p.add_argument(
         "--modes", default=",".join(MODES), help="comma-separated subset of graph,composed,inprocess"
     )
-    p.add_argument("--cycles", type=int, help="gait cycles (default: the paper's 3)")
+    p.add_argument("--cycles", type=int, help="gait cycles (default and range: gains.yaml gait.cycles)")
+    add_gait_option(p)
     p.add_argument("--timeout", type=float, default=3600.0, help="wall seconds per mode")
     p.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID of the runs (default: picked from the pid)")
     p.add_argument("--fault", action="append", default=[], metavar="SPEC", help="fault, as bringup's")
@@ -298,7 +299,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--fault-matrix",
         action="store_true",
-        help="the fault-free mission, then each fault of the issue-7 table alone (graph mode); "
+        help="the fault-free mission, then each fault of the fault table alone (graph mode); "
         "prints the table",
     )
     p.add_argument(
@@ -329,6 +330,8 @@ def main(argv: list[str] | None = None) -> int:
         os.environ.update(env)
     out.mkdir(parents=True, exist_ok=True)
     extra = ["--cycles", str(args.cycles)] if args.cycles is not None else []
+    if args.gait is not None:
+        extra += ["--gait", args.gait]  # every mode sets gains.yaml gait.mode from it
     fault_args: list[str] = []
     for spec in args.fault:
         fault_args += ["--fault", spec]

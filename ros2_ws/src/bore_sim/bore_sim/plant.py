@@ -20,14 +20,14 @@ from typing import Any
 from bore_description.params import (
     ParameterError,
     RobotParams,
-    _build,
-    _check_value,
-    _range,
-    _read_yaml,
+    check_value,
     load_robot_params,
     nonneg,
     positive,
+    read_yaml,
     register_validator,
+    validated,
+    value_range,
     within,
 )
 
@@ -47,7 +47,7 @@ def plant_file() -> Path:
 
 def within_open(lo: float, hi: float) -> Any:
     """A float field in the open range (lo, hi)."""
-    return field(metadata=_range(lo, hi, lo_open=True, hi_open=True))
+    return field(metadata=value_range(lo, hi, lo_open=True, hi_open=True))
 
 
 @dataclass(frozen=True)
@@ -130,13 +130,9 @@ def plant_params_from_dict(
     data: Mapping[str, Any], source: str = "", robot: RobotParams | None = None
 ) -> PlantParams:
     """Validate ``data`` (the content of plant.yaml), against ``robot`` if given, and return it."""
-    problems: list[str] = []
-    params = _build(PlantParams, data, "", problems)
-    if params is not None and robot is not None:
-        problems.extend(plant_problems(params, robot))
-    if problems:
-        raise ParameterError(problems, source)
-    return params
+    if robot is None:
+        return validated(PlantParams, data, source)
+    return validated(PlantParams, data, source, lambda p, problems: problems.extend(plant_problems(p, robot)))
 
 
 register_validator(PlantParams, plant_params_from_dict)
@@ -147,7 +143,7 @@ def load_plant_params(path: str | Path | None = None, robot: RobotParams | None 
     (default: :func:`bore_description.params.load_robot_params`)."""
     path = Path(path) if path is not None else plant_file()
     robot = robot if robot is not None else load_robot_params()
-    return plant_params_from_dict(_read_yaml(path), str(path), robot)
+    return plant_params_from_dict(read_yaml(path), str(path), robot)
 
 
 def soil_overlay_from_dict(data: Any, source: str = "") -> dict[str, dict[str, float]]:
@@ -182,7 +178,7 @@ def soil_overlay_from_dict(data: Any, source: str = "") -> dict[str, dict[str, f
             if key not in fields:
                 problems.append(f"{name}.{key}: unknown key (valid keys: {', '.join(fields)})")
                 continue
-            value = _check_value(fields[key], raw, f"{name}.{key}", problems)
+            value = check_value(fields[key], raw, f"{name}.{key}", problems)
             if value is not None:
                 values[key] = value
         overlay[name] = values
@@ -193,7 +189,7 @@ def soil_overlay_from_dict(data: Any, source: str = "") -> dict[str, dict[str, f
 
 def load_soil_overlay(path: str | Path) -> dict[str, dict[str, float]]:
     """Load and validate a soil file (see :func:`soil_overlay_from_dict`)."""
-    return soil_overlay_from_dict(_read_yaml(Path(path)), str(path))
+    return soil_overlay_from_dict(read_yaml(Path(path)), str(path))
 
 
 def apply_soil_overlay(plant_data: Mapping[str, Any], overlay: Mapping[str, Mapping[str, Any]]) -> dict:

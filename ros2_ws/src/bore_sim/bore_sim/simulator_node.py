@@ -12,8 +12,10 @@ wait is event-driven: each command callback checks completion; a one-shot wall-c
 gives every module that did not answer its last command (for up to ``command_repeat_ticks`` ticks
 in a row, counted in /sim/status.repeated_commands) or else its hold command (zero velocity),
 counts it and reports it in /sim/status. Before tick 0 the node waits (wall timer, startup only)
-until every command topic has a publisher and every state topic a subscriber, so tick 0 is the
-first state every controller sees. Real time: a wall timer at the control rate steps with the
+until every command subscription has matched a publisher and every state publisher a subscriber,
+and the graph has stayed so for ``GRAPH_SETTLE_S`` (the controllers' writers match this node's readers
+a moment later on their side), so tick 0 is the first state every controller sees and its commands
+arrive. Real time: a wall timer at the control rate steps with the
 latest command of each module (older than ``command_timeout``: hold).
 
 Watchdogs (docs/DESIGN.md, "Faults"): a module that missed the lockstep wait is *lost*; later
@@ -29,6 +31,16 @@ are clamped (:func:`bore_sim.world.check_command`), counted in /sim/status and w
 (throttled); a rejected command counts as that module's answer with its hold command, so a bad
 controller does not stall lockstep, and nothing non-finite reaches the physics.
 
+Parameters (each declared with its description and valid range; ``ros2 param describe``):
+``clock_mode`` (lockstep | realtime), ``physics_rate``, ``control_rate`` (gains.yaml's by default),
+``command_timeout``, ``first_command_timeout``, ``command_repeat_ticks``, ``lost_command_wait``,
+``command_max_age`` (real time), ``faults``, ``fault_seed``, ``robot_file``, ``plant_file`` (empty:
+the environment's or packaged files), ``youngs_modulus`` (0) and ``friction_coefficient`` (< 0:
+the plant file's soil), ``max_sim_time`` (0: never), ``initial_pad_travel`` (< 0: at
+``initial_pad_force``), ``initial_pad_force`` (< 0: gains.yaml's anchoring force), ``face_gap``,
+``disturbance``, ``tf_rate``, ``wait_for_controllers``, ``autostart`` (false: wait for /sim/start)
+and ``startup_timeout`` (0: wait for the graph forever).
+
 Hot path: messages are built once and refilled in place; no per-tick logging. ``main`` spins the
 project's WaitSetExecutor (one wait set over the command subscriptions, the services, the parameter
 services and the timeout timers, callbacks called directly) until ``max_sim_time`` (a future).
@@ -42,21 +54,21 @@ import time
 from typing import Any
 
 import rclpy
-from bore_control._node_common import (
-    LATCHED_QOS,
-    STATE_QOS,
+from bore_control.config import load_gains, load_robot_params, with_overrides
+from bore_control.node_common import (
     WARN_THROTTLE,
     ConfigurationError,
     declare,
-    freeze_startup_objects,
     lean_node,
-    make_executor,
     no_pub_events,
     no_sub_events,
+    run,
     steady_clock,
 )
-from bore_control.config import ParameterError, load_gains, load_robot_params, with_overrides
+from bore_control.qos import CLOCK_QOS, LATCHED_QOS, STATE_QOS
+from bore_control.stamps import stamp_seconds, to_stamp
 from bore_control.timeouts import COMMAND_REPEAT_TICKS, COMMAND_TIMEOUT, LOST_COMMAND_WAIT, STARTUP_TIMEOUT
+from bore_description.params import MODULES, value_range
 from bore_msgs.msg import (
     AnchorState,
     DrillState,
@@ -68,7 +80,6 @@ from bore_msgs.msg import (
 from geometry_msgs.msg import TransformStamped
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -88,14 +99,11 @@ from visualization_msgs.msg import Marker, MarkerArray
 from bore_sim.lockstep_barrier import COMPLETE, LOST_ONLY, STARTUP, LockstepBarrier
 from bore_sim.plant import load_plant_params
 from bore_sim.robot_tf import TUNNEL_FRAME, RobotTf
-from bore_sim.world import MODULE_JOINTS, MODULES, BoreWorld, check_command, joint_speed_limits
+from bore_sim.world import MODULE_JOINTS, BoreWorld, check_command, joint_speed_limits
 
-CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
 INF = math.inf
-
-
-def _rng(lo: float, hi: float, lo_open: bool = False) -> dict:
-    return {"lo": lo, "hi": hi, "lo_open": lo_open, "hi_open": False}
+#: wall s the graph must stay complete (every command and state matched here) before tick 0.
+GRAPH_SETTLE_S = 0.3
 
 
 class SimulatorNode(Node):
@@ -108,23 +116,23 @@ class SimulatorNode(Node):
         self.clock_mode = declare(
             self, "clock_mode", "lockstep", "lockstep or realtime", choices=("lockstep", "realtime")
         )
-        physics_rate = declare(self, "physics_rate", 1000.0, "physics rate, Hz", _rng(1.0, 100000.0))
+        physics_rate = declare(self, "physics_rate", 1000.0, "physics rate, Hz", value_range(1.0, 100000.0))
         control_rate = declare(
-            self, "control_rate", gains.control_rate, "control rate, Hz", _rng(1.0, 10000.0)
+            self, "control_rate", gains.control_rate, "control rate, Hz", value_range(1.0, 10000.0)
         )
         self.command_timeout = declare(
             self,
             "command_timeout",
             COMMAND_TIMEOUT,
             "lockstep: wall s to wait for a module's command of one tick",
-            _rng(0.0, 3600.0, True),
+            value_range(0.0, 3600.0, lo_open=True),
         )
         self.first_command_timeout = declare(
             self,
             "first_command_timeout",
             STARTUP_TIMEOUT,
             "lockstep: wall s to wait for a module's first command (discovery at start-up)",
-            _rng(0.0, 3600.0, True),
+            value_range(0.0, 3600.0, lo_open=True),
         )
         repeat_ticks = declare(
             self,
@@ -132,52 +140,63 @@ class SimulatorNode(Node):
             COMMAND_REPEAT_TICKS,
             "ticks a module's last command is applied again when its command is missing, before the "
             "hold command (counted in /sim/status.repeated_commands; 0: hold at once)",
-            {"lo": 0, "hi": 1000},
+            value_range(0, 1000),
         )
         self.lost_wait = declare(
             self,
             "lost_command_wait",
             LOST_COMMAND_WAIT,
             "lockstep: wall s to wait for a module that missed a wait (lost), until it answers again",
-            _rng(0.0, 3600.0, True),
+            value_range(0.0, 3600.0, lo_open=True),
         )
         self.command_max_age = declare(
             self,
             "command_max_age",
             0.1,
             "real time: sim s after which a module's latest command is stale (hold)",
-            _rng(0.0, 3600.0, True),
+            value_range(0.0, 3600.0, lo_open=True),
         )
         fault_text = declare(self, "faults", "", "injected faults, ';'-separated (bore_control.faults)")
         fault_seed = declare(
-            self, "fault_seed", 0, "seed of the dropped-message choice", {"lo": 0, "hi": 2**31 - 1}
+            self, "fault_seed", 0, "seed of the dropped-message choice", value_range(0, 2**31 - 1)
         )
         robot_file = declare(self, "robot_file", "", "robot parameter file (empty: the packaged robot.yaml)")
         plant_file = declare(
             self, "plant_file", "", "soil and plant parameter file (empty: $BORE_PLANT_CONFIG or plant.yaml)"
         )
-        youngs = declare(self, "youngs_modulus", 0.0, "soil E*, Pa (0: from the file)", _rng(0.0, 1e12))
+        youngs = declare(
+            self, "youngs_modulus", 0.0, "soil E*, Pa (0: from the file)", value_range(0.0, 1e12)
+        )
         friction = declare(
-            self, "friction_coefficient", -1.0, "pad friction mu (<0: from the file)", _rng(-1.0, 2.0)
+            self, "friction_coefficient", -1.0, "pad friction mu (<0: from the file)", value_range(-1.0, 2.0)
         )
         self.max_sim_time = declare(
-            self, "max_sim_time", 0.0, "stop after this sim time, s (0: never)", _rng(0.0, 1e9)
+            self, "max_sim_time", 0.0, "stop after this sim time, s (0: never)", value_range(0.0, 1e9)
         )
         travel = declare(
             self,
             "initial_pad_travel",
             -1.0,
             "initial pad travel, m (<0: at the anchoring force)",
-            _rng(-1.0, 0.025),
+            value_range(-1.0, 0.025),
         )
-        face_gap = declare(self, "face_gap", 0.0, "initial gap between bit and soil face, m", _rng(0.0, 10.0))
+        pad_force = declare(
+            self,
+            "initial_pad_force",
+            -1.0,
+            "initial normal force per pad, N, when initial_pad_travel < 0 (<0: the gait's anchoring force)",
+            value_range(-1.0, 1e4),
+        )
+        face_gap = declare(
+            self, "face_gap", 0.0, "initial gap between bit and soil face, m", value_range(0.0, 10.0)
+        )
         disturbance = declare(self, "disturbance", True, "rotating lateral drilling disturbance on/off")
         tf_rate = declare(
             self,
             "tf_rate",
             50.0,
             "/tf rate, Hz of sim time (decimated from the control rate; 0: no /tf)",
-            _rng(0.0, 10000.0),
+            value_range(0.0, 10000.0),
         )
         self.wait_for_graph = declare(
             self, "wait_for_controllers", True, "lockstep: publish tick 0 once all command publishers exist"
@@ -194,7 +213,7 @@ class SimulatorNode(Node):
             "startup_timeout",
             0.0,
             "wall s to wait for the graph before starting anyway (0: forever)",
-            _rng(0.0, 3600.0),
+            value_range(0.0, 3600.0),
         )
         robot = load_robot_params(robot_file) if robot_file else load_robot_params()
         plant = load_plant_params(plant_file or None, robot)
@@ -206,7 +225,9 @@ class SimulatorNode(Node):
             physics_rate=physics_rate,
             control_rate=control_rate,
             youngs_modulus=youngs if youngs > 0.0 else None,
-            initial_pad_force=gains.gait.anchoring_force if travel < 0.0 else None,
+            initial_pad_force=(pad_force if pad_force >= 0.0 else gains.gait.anchoring_force)
+            if travel < 0.0
+            else None,
             initial_pad_travel=travel if travel >= 0.0 else None,
             face_gap=face_gap,
             disturbance=disturbance,
@@ -276,8 +297,9 @@ class SimulatorNode(Node):
         self.barrier = LockstepBarrier(MODULES, self.hold, repeat_ticks)
         self.answers = self.barrier.answers  # real time fills it directly
         self.latest: dict[str, tuple[tuple[float, ...], float, int]] = {}  # velocities, wall s, tick
+        self.sub_cmd: dict[str, Any] = {}
         for m in MODULES:
-            self.create_subscription(
+            self.sub_cmd[m] = self.create_subscription(
                 VelocityCommand,
                 f"/{m}/command",
                 lambda msg, m=m: self._on_command(m, msg),
@@ -428,6 +450,7 @@ class SimulatorNode(Node):
         self._start_requested = True
         if self.clock_mode == "lockstep":
             self._startup_t0 = time.monotonic()
+            self._complete_since: float | None = None
             if self.wait_for_graph:
                 self._startup = self.create_timer(0.05, self._check_graph, clock=self._clock)
                 # Until the graph is complete, tick 0 as it stands (nobody is waited for), so a
@@ -455,11 +478,20 @@ class SimulatorNode(Node):
         return response
 
     def _check_graph(self) -> None:
-        missing = [m for m in MODULES if self.count_publishers(f"/{m}/command") == 0]
+        # Matched on this side (the readers' and writers' own counts, not the graph cache). The other
+        # side may match a moment later, and what a controller sends before its writer knows this
+        # reader is never delivered (volatile): the graph must stay complete GRAPH_SETTLE_S first.
+        missing = [m for m in MODULES if self.sub_cmd[m].get_publisher_count() == 0]
         missing += [m for m in MODULES if self.pub_state[m].get_subscription_count() == 0]
         now = time.monotonic()
         waited = now - self._startup_t0
-        if missing and not (self.startup_timeout > 0.0 and waited >= self.startup_timeout):
+        timed_out = self.startup_timeout > 0.0 and waited >= self.startup_timeout
+        if missing:
+            self._complete_since = None
+        elif self._complete_since is None:
+            self._complete_since = now
+        settling = not missing and now - self._complete_since < GRAPH_SETTLE_S
+        if (missing or settling) and not timed_out:
             if self._preview and now - self._preview_mark >= 0.5:  # late subscribers (topic echo) too
                 self._preview_mark = now
                 self._publish([], arm=False)
@@ -641,7 +673,7 @@ class SimulatorNode(Node):
         link = self.links[module]
         if not link.enabled:
             return self._checked(module, msg)
-        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        t = stamp_seconds(msg.header.stamp)
         if link.drop(msg.tick, t):
             return None
         velocities = self._checked(module, msg)
@@ -745,10 +777,7 @@ class SimulatorNode(Node):
         the module states (they trigger the controllers and the gait, which answer a tick once)."""
         w = self.world
         s = w.module_states()
-        sec = int(s.time)
-        nsec = int(round((s.time - sec) * 1e9))
-        if nsec >= 1_000_000_000:
-            sec, nsec = sec + 1, nsec - 1_000_000_000
+        sec, nsec = to_stamp(s.time)
         tick = s.tick
         c = self.msg_clock
         c.clock.sec, c.clock.nanosec = sec, nsec
@@ -841,40 +870,24 @@ class SimulatorNode(Node):
                 self._timeout.reset()
 
 
-def main(args: list[str] | None = None) -> int:
-    rclpy.init(args=args)
+def _spin_until_done(executor: Any, node: SimulatorNode) -> None:
     try:
-        try:
-            node = SimulatorNode()
-        except (ParameterError, ConfigurationError, ValueError) as exc:
-            rclpy.logging.get_logger("simulator").error(f"bad parameter: {exc}")
-            print(f"[simulator] bad parameter: {exc}", file=sys.stderr, flush=True)
-            return 2
-        executor = make_executor()
-        executor.add_node(node)
-        freeze_startup_objects()
-        try:
-            executor.spin_until_future_complete(node.done)
-            if node.quitting:
-                node.get_logger().info(f"quitting (SetSimulationState) at tick {node.world.tick}")
-            elif node.finished:
-                node.get_logger().info(
-                    f"max_sim_time {node.max_sim_time:g} s reached at tick {node.world.tick}"
-                )
-        except (KeyboardInterrupt, ExternalShutdownException):
-            pass
-        except Exception:
-            # SIGTERM shuts the context down under a running callback, whose next publish then
-            # fails; that is a normal stop, not an error to report.
-            if rclpy.ok():
-                raise
-        finally:
-            executor.shutdown()
-            node.world.close()
-            node.destroy_node()
-        return 0
-    finally:
-        rclpy.try_shutdown()
+        executor.spin_until_future_complete(node.done)
+        if node.quitting:
+            node.get_logger().info(f"quitting (SetSimulationState) at tick {node.world.tick}")
+        elif node.finished:
+            node.get_logger().info(f"max_sim_time {node.max_sim_time:g} s reached at tick {node.world.tick}")
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception:
+        # SIGTERM shuts the context down under a running callback, whose next publish then
+        # fails; that is a normal stop, not an error to report.
+        if rclpy.ok():
+            raise
+
+
+def main(args: list[str] | None = None) -> int:
+    return run(SimulatorNode, "simulator", args, spin=_spin_until_done, close=lambda node: node.world.close())
 
 
 if __name__ == "__main__":

@@ -50,6 +50,7 @@ from typing import Any
 
 import yaml
 
+from bore_sim.mission.inprocess import add_gait_option
 from bore_sim.mission.study import Point, Study, StudyError, load_study, plot_columns, valid_sections
 
 EXIT_OK, EXIT_ERROR, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
@@ -228,7 +229,7 @@ def _domain(lo: int, hi: int, wait: float = 3600.0) -> Any:
 
 
 def _run_graph(spec: dict[str, Any]) -> dict[str, Any]:
-    """The point as the whole graph: ``ros2 run bore_sim bringup`` with the point's files."""
+    """The point as the whole graph: ``ros2 run bore_bringup bringup`` with the point's files."""
     tmp = Path(tempfile.mkdtemp(prefix=f"bore-sweep-{spec['key']}-"))
     try:
         (tmp / "robot.yaml").write_text(yaml.safe_dump(spec["robot"], sort_keys=False))
@@ -240,7 +241,7 @@ def _run_graph(spec: dict[str, Any]) -> dict[str, Any]:
             cmd = [
                 "ros2",
                 "run",
-                "bore_sim",
+                "bore_bringup",
                 "bringup",
                 "--quiet",
                 "--no-plots",
@@ -784,6 +785,7 @@ def parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--no-dashboard", action="store_true", help="do not print the dashboard link")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_gait_option(p)
     return p
 
 
@@ -799,7 +801,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.out.exists() and not args.out.is_dir():
         problems.append(f"--out {args.out}: exists and is not a folder")
     try:
-        study = load_study(args.study, args.robot_config, args.gains_config, args.plant_config)
+        study = load_study(args.study, args.robot_config, args.gains_config, args.plant_config, args.gait)
     except StudyError as exc:
         problems.extend(exc.problems)
         study = None

@@ -6,7 +6,8 @@ the BAM base's start position. Every number comes from robot.yaml (bore_descript
 plant.yaml (:mod:`bore_sim.plant`: soil, cutting law, damping bound); the caller gives the initial
 pad force (the gait's anchoring force), so the plant reads no controller parameter.
 
-What is modelled, per physics substep (all forces explicit, ``applyExternalForce``):
+What is modelled, per physics substep (all forces explicit, ``applyExternalForce``; the laws are
+:mod:`bore_sim.dynamics.substep`'s kernels, this module steps PyBullet and applies what they return):
 
 * **Pads on the wall.** Each pad is two contact points at +-pad_length/4 along the axis (the
   centroids of its two halves), each a :class:`PadContact` of half the pad's length and half its
@@ -74,14 +75,57 @@ from bore_sim.dynamics.contact import PadContact
 from bore_sim.dynamics.contact_kernels import (
     _max,
     _min,
-    friction_point,
-    impact_point,
-    normal_force_point,
 )
-from bore_sim.dynamics.drilling import DrillingModel, cutting_load_point
+from bore_sim.dynamics.drilling import DrillingModel
+from bore_sim.dynamics.substep import (
+    G_EXTRA,
+    G_EXTRA_IN,
+    G_N0Y,
+    G_N0Z,
+    G_OX,
+    G_OY,
+    G_STIFFNESS,
+    P_BIT_HALF,
+    P_BIT_INERTIA,
+    P_BODY_MU,
+    P_BORE_RADIUS,
+    P_DAMPING_FACTOR,
+    P_DAMPING_LIMIT,
+    P_DISTURBANCE,
+    P_DT,
+    P_EXPONENT,
+    P_FACE_MASS,
+    P_FACE_SLIDING_FORCE,
+    P_FACE_STIFFNESS,
+    P_FORCE_PER_FEED,
+    P_FRICTION_C,
+    P_FRICTION_K,
+    P_FRICTION_MU,
+    P_FRICTION_V_SCALE,
+    P_IMPACT_FLOOR,
+    P_MOMENT_PER_FORCE,
+    P_REGULARISATION_SPEED,
+    P_WIDTH,
+    ROW_WIDTH,
+    S_FN,
+    S_FT0,
+    S_FT1,
+    S_FZ,
+    S_SLIP,
+    S_WIDTH,
+    W_BIT_SPEED,
+    W_BODY,
+    W_CUT,
+    W_FACE,
+    W_FEED,
+    W_LATERAL,
+    W_MOMENT,
+    W_WIDTH,
+    substep_forces,
+    substep_kinematics,
+)
 from bore_sim.plant import PlantParams, load_plant_params
 
-MODULES: tuple[str, ...] = ("ehm", "dpm", "fam", "bpm", "bam")
 MODULE_JOINTS: dict[str, tuple[str, ...]] = {
     "ehm": ("drill_joint",),
     "dpm": ("dpm_joint",),
@@ -111,287 +155,6 @@ PAD_LINKS: tuple[str, ...] = (
     "bam_pad_right_link",
     "bam_pad_left_link",
 )
-
-
-# Columns of the substep kernel's arrays (plain float arrays: one argument each, no per-field
-# dispatch). Link-state rows: position, xyzw quaternion, linear and angular velocity (world).
-_ROW_WIDTH = 13
-# Per contact point, constant: link-frame offset (x, y), the radial distance from the point to the
-# touching surface, that minus the bore radius, Pereira stiffness K for the point's length, the
-# pad's nominal outward (y, z) direction (pads only).
-_G_OX, _G_OY, _G_EXTRA, _G_EXTRA_IN, _G_STIFFNESS, _G_N0Y, _G_N0Z = range(7)
-# Per contact point, state: impact memory (in contact, impact velocity), touching at the last
-# substep, normal force, friction (axial, circumferential), its world z part, slipping, bristle
-# anchor (2), has an anchor.
-(_S_IMPACT_IN, _S_IMPACT_V, _S_TOUCH, _S_FN, _S_FT0, _S_FT1, _S_FZ, _S_SLIP, _S_ANCHOR,
- _S_ANCHOR1, _S_HAS_ANCHOR) = range(11)  # fmt: skip
-_S_WIDTH = 11
-# Constant parameters.
-(_P_EXPONENT, _P_DAMPING_FACTOR, _P_IMPACT_FLOOR, _P_DAMPING_LIMIT, _P_FRICTION_K, _P_FRICTION_C,
- _P_FRICTION_MU, _P_FRICTION_V_SCALE, _P_BORE_RADIUS, _P_DT, _P_FACE_STIFFNESS, _P_BIT_HALF,
- _P_DISTURBANCE, _P_FORCE_PER_FEED, _P_MOMENT_PER_FORCE, _P_REGULARISATION_SPEED, _P_BIT_INERTIA,
- _P_BODY_MU, _P_FACE_MASS, _P_FACE_SLIDING_FORCE) = range(20)  # fmt: skip
-_P_WIDTH = 20
-# World scalars: face position, feed force, cut rate, cutting moment, lateral offset, any point
-# touched at the last substep, a body touched during this tick, the bit's speed over the soil, the
-# face's own speed (sliding-mass face only).
-_W_FACE, _W_FEED, _W_CUT, _W_MOMENT, _W_LATERAL, _W_ANY, _W_BODY, _W_BIT_SPEED, _W_FACE_SPEED = range(9)
-_W_WIDTH = 9
-
-
-@njit(cache=True)
-def _substep_kinematics(
-    a: np.ndarray,
-    link: np.ndarray,
-    geo: np.ndarray,
-    ws: np.ndarray,
-    n_pad: int,
-    n_body: int,
-    last: bool,
-    kin: np.ndarray,
-    depth: np.ndarray,
-    arc_y: np.ndarray,
-    arc_x: np.ndarray,
-) -> bool:
-    """Every contact point on its link from the link states ``a``: position p, velocity
-    v + w x (p - c), radial distance r (``kin`` columns px py pz vx vy vz r), penetration
-    ``depth`` and the arc-tangent arguments of the pads and bodies. Returns whether the wall contacts are due
-    (a point touches now or did at the last substep)."""
-    n = link.shape[0]
-    rows = a.shape[0]
-    rot = np.empty((rows, 6))  # rotation columns R00 R10 R20 R01 R11 R21 of every link
-    for j in range(rows):
-        x, y, z, w = a[j, 3], a[j, 4], a[j, 5], a[j, 6]
-        rot[j, 0] = ((y * y) * -2.0 + (z * z) * -2.0) + 1.0
-        rot[j, 1] = ((x * y) * 2.0 + (z * w) * 2.0) + 0.0
-        rot[j, 2] = ((x * z) * 2.0 + (y * w) * -2.0) + 0.0
-        rot[j, 3] = ((x * y) * 2.0 + (z * w) * -2.0) + 0.0
-        rot[j, 4] = ((x * x) * -2.0 + (z * z) * -2.0) + 1.0
-        rot[j, 5] = ((y * z) * 2.0 + (x * w) * 2.0) + 0.0
-    any_hit = False
-    lateral = -np.inf
-    for i in range(n):
-        g = link[i]
-        ox, oy = geo[i, _G_OX], geo[i, _G_OY]
-        rox = rot[g, 0] * ox + rot[g, 3] * oy
-        roy = rot[g, 1] * ox + rot[g, 4] * oy
-        roz = rot[g, 2] * ox + rot[g, 5] * oy
-        wx, wy, wz = a[g, 10], a[g, 11], a[g, 12]
-        py = a[g, 1] + roy
-        pz = a[g, 2] + roz
-        kin[i, 0] = a[g, 0] + rox
-        kin[i, 1] = py
-        kin[i, 2] = pz
-        kin[i, 3] = a[g, 7] + (wy * roz - wz * roy)
-        kin[i, 4] = a[g, 8] + (wz * rox - wx * roz)
-        kin[i, 5] = a[g, 9] + (wx * roy - wy * rox)
-        r = math.hypot(py, pz)
-        kin[i, 6] = r
-        d = r + geo[i, _G_EXTRA_IN]
-        depth[i] = d
-        if d > 0.0:
-            any_hit = True
-        if i >= n_pad:
-            lateral = _max(lateral, r)
-        if i < n_pad + n_body:
-            n0y, n0z = geo[i, _G_N0Y], geo[i, _G_N0Z]
-            arc_y[i] = n0y * pz - n0z * py
-            arc_x[i] = n0y * py + n0z * pz
-    if last:
-        ws[_W_LATERAL] = lateral
-    return any_hit or ws[_W_ANY] != 0.0
-
-
-@njit(cache=True)
-def _substep_forces(
-    a: np.ndarray,
-    kin: np.ndarray,
-    depth: np.ndarray,
-    powered: np.ndarray,
-    arc_angle: np.ndarray,
-    contacts: bool,
-    link: np.ndarray,
-    geo: np.ndarray,
-    prm: np.ndarray,
-    ps: np.ndarray,
-    ws: np.ndarray,
-    n_pad: int,
-    n_body: int,
-    drill_row: int,
-    drive_torque: float,
-    point_link: np.ndarray,
-    out_force: np.ndarray,
-    out_point: np.ndarray,
-    out_link: np.ndarray,
-) -> tuple[int, int, int]:
-    """Soil face and (if ``contacts``) wall contacts of one substep (see the module doc).
-
-    ``kin``, ``depth`` from :func:`_substep_kinematics`; ``powered`` = max(depth, 0)^n and
-    ``arc_angle`` = the pads' and bodies' arc tangents, by numpy (as the former implementation, bit
-    for bit). ``drive_torque``: the drill motor's torque of the last substep.
-    Updates the contact states ``ps`` and world scalars ``ws`` in place. Writes the forces to
-    apply (world frame): row 0 the face force at the bit tip, row 1 the cutting torque, rows 2..
-    the wall forces at their points on ``out_link`` (PyBullet link indices from ``point_link``).
-    Returns (face force?, torque?, wall count). The arithmetic is the former numpy pass's,
-    operation by operation.
-    """
-    n = link.shape[0]
-    dt = prm[_P_DT]
-    # ---- soil face and drilling (on the bit, every substep)
-    dx_, dy_, dz_, dw_ = a[drill_row, 3], a[drill_row, 4], a[drill_row, 5], a[drill_row, 6]
-    ax0 = 1.0 - 2.0 * (dy_ * dy_ + dz_ * dz_)
-    ax1 = 2.0 * (dx_ * dy_ + dz_ * dw_)
-    ax2 = 2.0 * (dx_ * dz_ - dy_ * dw_)
-    h = prm[_P_BIT_HALF]
-    tip0 = a[drill_row, 0] + h * ax0
-    tip1 = a[drill_row, 1] + h * ax1
-    tip2 = a[drill_row, 2] + h * ax2
-    indent = tip0 - ws[_W_FACE]
-    force = prm[_P_FACE_STIFFNESS] * indent if indent > 0.0 else 0.0
-    # The bit's spin relative to the soil (the tunnel frame): its angular velocity about its axis.
-    bit_speed = a[drill_row, 10] * ax0 + a[drill_row, 11] * ax1 + a[drill_row, 12] * ax2
-    cut, moment, engaged = cutting_load_point(
-        prm[_P_FORCE_PER_FEED],
-        prm[_P_MOMENT_PER_FORCE],
-        prm[_P_REGULARISATION_SPEED],
-        prm[_P_BIT_INERTIA],
-        dt,
-        force,
-        bit_speed,
-        drive_torque,
-    )
-    mass = prm[_P_FACE_MASS]
-    if mass > 0.0:
-        # The paper's Unity scene: the bit pushes a heavy block that slides on the tunnel floor
-        # (Coulomb, only forward: the bit cannot pull it) and cuts nothing.
-        cut = 0.0
-        moment = 0.0
-        v = ws[_W_FACE_SPEED]
-        drive = force - prm[_P_FACE_SLIDING_FORCE]
-        v = v + dt * drive / mass if (v > 0.0 or drive > 0.0) else 0.0
-        v = max(v, 0.0)
-        ws[_W_FACE_SPEED] = v
-        ws[_W_FACE] += v * dt
-    ws[_W_FEED] = force
-    ws[_W_CUT] = cut
-    ws[_W_MOMENT] = moment
-    ws[_W_BIT_SPEED] = bit_speed
-    ws[_W_FACE] += cut * dt
-    face = 0
-    torque = 0
-    if force > 0.0:
-        fx, fy, fz = -force * ax0, -force * ax1, -force * ax2
-        lat = prm[_P_DISTURBANCE] * force * engaged
-        if lat > 0.0:
-            # Lateral load of the cutting bit, rotating with it: along the bit's own y axis.
-            ux = 2.0 * (dx_ * dy_ - dz_ * dw_)
-            uy = 1.0 - 2.0 * (dx_ * dx_ + dz_ * dz_)
-            uz = 2.0 * (dy_ * dz_ + dx_ * dw_)
-            fx, fy, fz = fx + lat * ux, fy + lat * uy, fz + lat * uz
-        out_force[0, 0], out_force[0, 1], out_force[0, 2] = fx, fy, fz
-        out_point[0, 0], out_point[0, 1], out_point[0, 2] = tip0, tip1, tip2
-        face = 1
-        if moment > 0.0:
-            out_force[1, 0], out_force[1, 1], out_force[1, 2] = -moment * ax0, -moment * ax1, -moment * ax2
-            torque = 1
-    # ---- wall contacts: points touching now or at the last substep (the untouched ones come out
-    # with zero force and unchanged state)
-    if not contacts:
-        return face, torque, 0
-    any_hit = False
-    limit_c = prm[_P_DAMPING_LIMIT]
-    nrm = np.empty((n, 3))  # n_y, n_z, wall force x (pads: friction), filled below
-    n_rub = n_pad + n_body  # points with wall friction: pads and bodies (the bit's rim has none)
-    any_rub = False
-    for i in range(n):
-        r = kin[i, 6]
-        rr = _max(r, 1e-12)
-        ny = kin[i, 1] / rr
-        nz = kin[i, 2] / rr
-        rate = kin[i, 4] * ny + kin[i, 5] * nz
-        touching, impact = impact_point(ps[i, _S_IMPACT_IN] != 0.0, ps[i, _S_IMPACT_V], depth[i], rate)
-        any_hit |= touching
-        ps[i, _S_IMPACT_IN] = 1.0 if touching else 0.0
-        ps[i, _S_IMPACT_V] = impact
-        elastic, damping = normal_force_point(
-            geo[i, _G_STIFFNESS],
-            powered[i],
-            prm[_P_DAMPING_FACTOR],
-            prm[_P_IMPACT_FLOOR],
-            rate,
-            impact,
-        )
-        damping = damping - elastic
-        limit = limit_c * abs(rate)
-        ps[i, _S_FN] = _max(elastic + _min(_max(damping, -limit), limit), 0.0)
-        nrm[i, 0] = ny
-        nrm[i, 1] = nz
-        nrm[i, 2] = 0.0
-        if i < n_rub and (touching or ps[i, _S_TOUCH] != 0.0):
-            any_rub = True
-    if any_rub:
-        # Pads and bodies: friction on the wall, tangent t = e_x x n, arc from the point's nominal
-        # direction (a body's points down: the angle wraps at the top, where a hull never rests).
-        bore = prm[_P_BORE_RADIUS]
-        scale = prm[_P_FRICTION_V_SCALE]
-        for i in range(n_rub):
-            touching = depth[i] > 0.0
-            before = ps[i, _S_TOUCH] != 0.0
-            if touching and not before:
-                # A point that touches again starts a fresh bristle at its new position: the
-                # anchor left where it last lost contact would otherwise kick the pad back.
-                ps[i, _S_HAS_ANCHOR] = 0.0
-            arc = bore * arc_angle[i]
-            t0 = nrm[i, 1] * -1.0
-            t1 = nrm[i, 0] * 1.0
-            v_t0 = kin[i, 3] * scale
-            v_t1 = (kin[i, 4] * t0 + kin[i, 5] * t1) * scale
-            f0, f1, slip, has = friction_point(
-                prm[_P_FRICTION_K],
-                prm[_P_FRICTION_C],
-                prm[_P_FRICTION_MU] if i < n_pad else prm[_P_BODY_MU],
-                kin[i, 0],
-                arc * (1.0 if touching else 0.0),
-                v_t0,
-                v_t1,
-                ps[i, _S_FN],
-                ps[i, _S_ANCHOR : _S_ANCHOR + 2],
-                ps[i, _S_HAS_ANCHOR] != 0.0,
-                touching or before,
-            )
-            ps[i, _S_HAS_ANCHOR] = 1.0 if has else 0.0
-            nrm[i, 2] = f0
-            ps[i, _S_FT0] = f0
-            ps[i, _S_FT1] = f1
-            ps[i, _S_FZ] = f1 * t1
-            ps[i, _S_SLIP] = 1.0 if (slip and touching) else 0.0
-    m = 2
-    for i in range(n):
-        touching = depth[i] > 0.0
-        ps[i, _S_TOUCH] = 1.0 if touching else 0.0
-        if not touching:
-            continue
-        if n_pad <= i < n_pad + n_body:
-            ws[_W_BODY] = 1.0
-        fn = ps[i, _S_FN]
-        ny, nz = nrm[i, 0], nrm[i, 1]
-        fy = ny * -fn
-        fz = nz * -fn
-        if i < n_rub:
-            f1 = ps[i, _S_FT1]
-            fy += f1 * (nrm[i, 1] * -1.0)
-            fz += f1 * (nrm[i, 0] * 1.0)
-        out_force[m, 0] = nrm[i, 2]
-        out_force[m, 1] = fy
-        out_force[m, 2] = fz
-        e = geo[i, _G_EXTRA]
-        out_point[m, 0] = kin[i, 0]
-        out_point[m, 1] = kin[i, 1] + e * ny  # on the surface that touches the wall
-        out_point[m, 2] = kin[i, 2] + e * nz
-        out_link[m] = point_link[i]
-        m += 1
-    ws[_W_ANY] = 1.0 if any_hit else 0.0
-    return face, torque, m - 2
 
 
 @njit(cache=True)
@@ -763,42 +526,42 @@ class BoreWorld:
         self._li = self._pts.link.tolist()
         n_rub = self.n_pad_points + self.n_body_points
         self._drill_row = rows["drill_link"]
-        # The substep kernel's constant arrays (see the column names at the top of the module).
+        # The substep kernels' constant arrays (their columns: bore_sim.dynamics.substep).
         # Every point's model is self.contact with its own length (same clearance, E*,
         # restitution, floor), so one kernel serves them all.
         geo = np.zeros((len(kinds), 7))
-        geo[:, _G_OX] = self._pts.offset[:, 0]
-        geo[:, _G_OY] = self._pts.offset[:, 1]
-        geo[:, _G_EXTRA] = self._pts.extra
-        geo[:, _G_EXTRA_IN] = self._pts.extra - lay.bore_radius
-        geo[:, _G_STIFFNESS] = self.contact.point_stiffness(self._pts.length)
-        geo[:n_rub, _G_N0Y] = self._pts.nominal[:n_rub, 0]
-        geo[:n_rub, _G_N0Z] = self._pts.nominal[:n_rub, 1]
+        geo[:, G_OX] = self._pts.offset[:, 0]
+        geo[:, G_OY] = self._pts.offset[:, 1]
+        geo[:, G_EXTRA] = self._pts.extra
+        geo[:, G_EXTRA_IN] = self._pts.extra - lay.bore_radius
+        geo[:, G_STIFFNESS] = self.contact.point_stiffness(self._pts.length)
+        geo[:n_rub, G_N0Y] = self._pts.nominal[:n_rub, 0]
+        geo[:n_rub, G_N0Z] = self._pts.nominal[:n_rub, 1]
         self._geo = geo
         half = half_pad
-        prm = np.zeros(_P_WIDTH)
-        prm[_P_EXPONENT] = self.contact.exponent
-        prm[_P_DAMPING_FACTOR] = self.contact.damping_factor
-        prm[_P_IMPACT_FLOOR] = self.contact.impact_velocity_floor
-        prm[_P_DAMPING_LIMIT] = self.contact_damping_limit
-        prm[_P_FRICTION_K] = half.friction_stiffness
-        prm[_P_FRICTION_C] = half.friction_damping
-        prm[_P_FRICTION_MU] = half.friction_coefficient
-        prm[_P_FRICTION_V_SCALE] = self._friction_velocity_scale
-        prm[_P_BORE_RADIUS] = lay.bore_radius
-        prm[_P_DT] = self.dt
-        prm[_P_FACE_STIFFNESS] = self.face_stiffness
-        prm[_P_BIT_HALF] = lay.half_lengths["drill_link"]
-        prm[_P_DISTURBANCE] = self.disturbance_ratio
-        prm[_P_FORCE_PER_FEED] = self.drilling.force_per_feed
-        prm[_P_MOMENT_PER_FORCE] = self.drilling.moment_per_force
-        prm[_P_REGULARISATION_SPEED] = self.plant.drilling.moment_regularisation_speed
-        prm[_P_BIT_INERTIA] = self.robot.ehm.drill_mass * self.robot.ehm.drill_radius_of_gyration**2
-        prm[_P_BODY_MU] = self.plant.soil.body_friction_coefficient
+        prm = np.zeros(P_WIDTH)
+        prm[P_EXPONENT] = self.contact.exponent
+        prm[P_DAMPING_FACTOR] = self.contact.damping_factor
+        prm[P_IMPACT_FLOOR] = self.contact.impact_velocity_floor
+        prm[P_DAMPING_LIMIT] = self.contact_damping_limit
+        prm[P_FRICTION_K] = half.friction_stiffness
+        prm[P_FRICTION_C] = half.friction_damping
+        prm[P_FRICTION_MU] = half.friction_coefficient
+        prm[P_FRICTION_V_SCALE] = self._friction_velocity_scale
+        prm[P_BORE_RADIUS] = lay.bore_radius
+        prm[P_DT] = self.dt
+        prm[P_FACE_STIFFNESS] = self.face_stiffness
+        prm[P_BIT_HALF] = lay.half_lengths["drill_link"]
+        prm[P_DISTURBANCE] = self.disturbance_ratio
+        prm[P_FORCE_PER_FEED] = self.drilling.force_per_feed
+        prm[P_MOMENT_PER_FORCE] = self.drilling.moment_per_force
+        prm[P_REGULARISATION_SPEED] = self.plant.drilling.moment_regularisation_speed
+        prm[P_BIT_INERTIA] = self.robot.ehm.drill_mass * self.robot.ehm.drill_radius_of_gyration**2
+        prm[P_BODY_MU] = self.plant.soil.body_friction_coefficient
         block = self.plant.drilling
-        prm[_P_FACE_MASS] = block.face_sliding_mass
+        prm[P_FACE_MASS] = block.face_sliding_mass
         gravity = self.robot.gravity
-        prm[_P_FACE_SLIDING_FORCE] = block.face_sliding_friction * block.face_sliding_mass * gravity
+        prm[P_FACE_SLIDING_FORCE] = block.face_sliding_friction * block.face_sliding_mass * gravity
         self._prm = prm
 
     def _damping_report(self, pad_force: float) -> list[str]:
@@ -887,8 +650,8 @@ class BoreWorld:
         self._apply_servos(force=True)
         # Contact memories and world scalars of the substep kernel.
         n = len(self._pts.kind)
-        self._ps = np.zeros((n, _S_WIDTH))
-        self._ws = np.zeros(_W_WIDTH)
+        self._ps = np.zeros((n, S_WIDTH))
+        self._ws = np.zeros(W_WIDTH)
         self._out_force = np.zeros((n + 2, 3))
         self._out_point = np.zeros((n + 2, 3))
         self._out_link = np.zeros(n + 2, dtype=np.int64)
@@ -917,32 +680,32 @@ class BoreWorld:
     @property
     def face_position(self) -> float:
         """Axial position (m) of the soil face."""
-        return float(self._ws[_W_FACE])
+        return float(self._ws[W_FACE])
 
     @face_position.setter
     def face_position(self, value: float) -> None:
-        self._ws[_W_FACE] = value
+        self._ws[W_FACE] = value
 
     @property
     def _fn(self) -> np.ndarray:  # normal force per contact point
-        return self._ps[:, _S_FN]
+        return self._ps[:, S_FN]
 
     @property
     def _ft(self) -> np.ndarray:  # (axial, circumferential) friction per contact point
-        return self._ps[:, _S_FT0 : _S_FT1 + 1]
+        return self._ps[:, S_FT0 : S_FT1 + 1]
 
     @property
     def _fz(self) -> np.ndarray:  # world z component of the friction force
-        return self._ps[:, _S_FZ]
+        return self._ps[:, S_FZ]
 
     @property
     def _slip(self) -> np.ndarray:
-        return self._ps[:, _S_SLIP] != 0.0
+        return self._ps[:, S_SLIP] != 0.0
 
     @property
     def bit_speed(self) -> float:
         """The bit's spin relative to the soil at the last substep (rad/s, forward > 0)."""
-        return float(self._ws[_W_BIT_SPEED])
+        return float(self._ws[W_BIT_SPEED])
 
     @property
     def body_wall_normal_force(self) -> float:
@@ -1012,7 +775,7 @@ class BoreWorld:
             flat += s[1]
             flat += s[6]
             flat += s[7]
-        self._a = np.array(flat).reshape(-1, _ROW_WIDTH)
+        self._a = np.array(flat).reshape(-1, ROW_WIDTH)
 
     def _joint_tuples(self) -> tuple:
         if self._joints is None:
@@ -1063,7 +826,7 @@ class BoreWorld:
             force=self._drill_torque,
             physicsClientId=c,
         )
-        self._ws[_W_BODY] = 0.0
+        self._ws[W_BODY] = 0.0
         last = self.substeps - 1
         send = self._send_servos
         forces_of = self._apply_contact_forces
@@ -1073,7 +836,7 @@ class BoreWorld:
             forces_of(k == last)
             step(physicsClientId=c)
         self._joints = None  # joint states: read on demand, once per tick
-        self._body_contact_now = bool(self._ws[_W_BODY])
+        self._body_contact_now = bool(self._ws[W_BODY])
         if self._body_contact_now:
             self._body_contact_ticks += 1
         self.tick += 1
@@ -1106,7 +869,7 @@ class BoreWorld:
         self._read_state()
         a = self._a
         kin, depth = self._kin, self._depth
-        contacts = _substep_kinematics(
+        contacts = substep_kinematics(
             a,
             self._pts.link,
             self._geo,
@@ -1123,7 +886,7 @@ class BoreWorld:
             arc = np.arctan2(*self._arc_args)
         else:
             powered = arc = depth
-        face, torque, m = _substep_forces(
+        face, torque, m = substep_forces(
             a,
             kin,
             depth,
@@ -1163,6 +926,17 @@ class BoreWorld:
     def base_pose(self) -> tuple[tuple[float, float, float], tuple[float, float, float, float]]:
         """Position and orientation (x, y, z, w) of the free-floating base link in the tunnel frame."""
         return pb.getBasePositionAndOrientation(self._body, physicsClientId=self._client)
+
+    def module_pitch(self) -> dict[str, float]:
+        """Pitch (rad, rotation about the tunnel frame's y axis, nose down +) of each module's body,
+        from the links as stepped: the attitude the cantilevered modules take under load."""
+        c, b = self._client, self._body
+        orns = [s[1] for s in pb.getLinkStates(b, self._module_link_indices, physicsClientId=c)]
+        orns.append(pb.getBasePositionAndOrientation(b, physicsClientId=c)[1])
+        out = {}
+        for m, (x, y, z, w) in zip(("ehm", "dpm", "fam", "bpm", "bam"), orns, strict=True):
+            out[m] = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
+        return out
 
     def joint_states(self) -> JointStateData:
         states = self._joint_tuples()
@@ -1212,13 +986,11 @@ class BoreWorld:
             return PropulsionStateData(module, jp[j], jv[j], je[j], x[module])
 
         ws = self._ws.tolist()
-        face = ws[_W_FACE]
+        face = ws[W_FACE]
         ehm = DrillStateData(
-            jv["drill_joint"], ws[_W_MOMENT], je["drill_joint"], ws[_W_FEED], face, ws[_W_CUT], x["ehm"]
+            jv["drill_joint"], ws[W_MOMENT], je["drill_joint"], ws[W_FEED], face, ws[W_CUT], x["ehm"]
         )
-        positions = ModulePositionsData(
-            x["ehm"], x["dpm"], x["fam"], x["bpm"], x["bam"], face, ws[_W_LATERAL]
-        )
+        positions = ModulePositionsData(x["ehm"], x["dpm"], x["fam"], x["bpm"], x["bam"], face, ws[W_LATERAL])
         return WorldState(
             self.tick,
             self.time,

@@ -96,3 +96,26 @@ gait:
   # stays at the face. The DPM's speed limit in ELONGATING_BPM = the BPM's measured speed + this gain x
   # (x_DPM + x_BPM - its value at the phase start).
   head_hold_gain: 10.0        # 1/s (chosen: gain x dt = 0.1 at 100 Hz, well inside the one-tick-delay bound of 1)
+  # The gait (bringup/inprocess/bench/sweep --gait): paper = the paper's gait (a constant
+  # anchoring_force, the PMs stop pm_safety_threshold short of their limits); load-aware = the
+  # anchoring force follows the axial load and the strokes go to load_aware_stroke_margin.
+  mode: paper
+  # Load-aware anchoring. Target per pad = margin x load / (2 pads x mu), within [force_min,
+  # force_max]; load = the largest of the measured feed force and the DPM and BPM actuator forces
+  # (in the single-anchor phases one anchor carries all of it). mu is the control side's assumed
+  # pad friction (the plant's soil stays unknown here); each slip of a gripping anchor lowers it.
+  load_aware_friction: 0.5       # mu assumed at the start (the nominal pad on soil of the design, chosen)
+  load_aware_friction_min: 0.2   # mu is never assumed below this (chosen: the low end of the acceptance range)
+  load_aware_slip_fraction: 0.8  # a gripping anchor slipping load_aware_slip_ticks in a row multiplies the assumed mu by this (chosen)
+  load_aware_slip_ticks: 3       # ticks (chosen: the default mission's BAM slips 1-2 ticks as the FAM lets go, the
+                                 # load moving over faster than the force loop; that is no sign of a lower mu)
+  load_aware_margin: 1.7         # the friction capacity is this many times the load (mu 0.5 -> 0.29 used; the
+                                 # two pads of an anchor share the load unevenly, up to 65 / 35 in the default mission)
+  load_aware_force_min: 220.0    # N: >= holding_force + engage_hysteresis + force_tolerance = 217.5 N, so an
+                                 # anchor at its target always counts as held, engaged and anchored
+  load_aware_force_max: 400.0    # N: the pads' force limit of this gait (transmission.anchor_max_force is 800 N)
+  load_aware_force_fall_tau: 1.0 # s: the target falls with this time constant (rises at once)
+  # Stroke completion: the PM position loop drives to this short of the stroke limits (the actuator's
+  # position limit, the material margin); the gait moves on within position_tolerance of it, so a
+  # stroke ends 0.1 to 0.2 mm short of its limit (the paper's gait: pm_safety_threshold, 1 mm).
+  load_aware_stroke_margin: 1.0e-4 # m

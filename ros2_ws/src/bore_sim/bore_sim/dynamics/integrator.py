@@ -20,6 +20,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from scipy.linalg import lapack
 
 from .model import ModuleModel, SimulationError, Terms
@@ -32,6 +33,36 @@ def _solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     if info != 0:
         raise np.linalg.LinAlgError(f"singular implicit-step matrix (LAPACK gesv info = {info})")
     return x
+
+
+@njit(cache=True)
+def _implicit_system(
+    mass: np.ndarray,
+    damping: np.ndarray,
+    stiffness: np.ndarray,
+    tau: np.ndarray,
+    bias: np.ndarray,
+    nu0: np.ndarray,
+    rotation: np.ndarray,
+    gravity: float,
+    dt: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """M + dt D + dt^2 K and tau + G - h - dt K nu in one pass (G = M [0; g_body; 0]), the
+    module sim's hot path: about ten numpy calls of a few hundred ns overhead each otherwise."""
+    n = mass.shape[0]
+    g_body = -gravity * rotation[1]
+    lhs = np.empty((n, n))
+    rhs = np.empty(n)
+    dt2 = dt * dt
+    for i in range(n):
+        grav = mass[i, 3] * g_body[0] + mass[i, 4] * g_body[1] + mass[i, 5] * g_body[2]
+        acc = tau[i] + grav - bias[i]
+        k_nu = 0.0
+        for j in range(n):
+            lhs[i, j] = mass[i, j] + dt * damping[i, j] + dt2 * stiffness[i, j]
+            k_nu += stiffness[i, j] * nu0[j]
+        rhs[i] = acc - dt * k_nu
+    return lhs, rhs
 
 
 @dataclass
@@ -98,16 +129,21 @@ class ImplicitEulerStepper:
         if rotation is None:
             rotation = quat_to_rotation(state.quat)
         # G = M [0; g_body; 0] (model.gravity_force), with the rotation computed once per step.
-        gravity = terms.mass_matrix[:, 3:6] @ (-model.gravity * rotation[1])
-        rhs = tau + gravity - bias
-        lhs = terms.mass_matrix
-        if damping is not None:
-            lhs = lhs + dt * damping
-        if stiffness is not None:
-            lhs = lhs + (dt * dt) * stiffness
-            rhs = rhs - dt * (stiffness @ nu0)
-        elif damping is None:
-            lhs = lhs.copy()
+        if stiffness is not None and damping is not None:
+            lhs, rhs = _implicit_system(
+                terms.mass_matrix, damping, stiffness, tau, bias, nu0, rotation, model.gravity, dt
+            )
+        else:
+            gravity = terms.mass_matrix[:, 3:6] @ (-model.gravity * rotation[1])
+            rhs = tau + gravity - bias
+            lhs = terms.mass_matrix
+            if damping is not None:
+                lhs = lhs + dt * damping
+            if stiffness is not None:
+                lhs = lhs + (dt * dt) * stiffness
+                rhs = rhs - dt * (stiffness @ nu0)
+            elif damping is None:
+                lhs = lhs.copy()
         dnu = np.zeros(model.nv)
         if self.fixed_base:
             nfree = model.nv - 6
@@ -136,8 +172,9 @@ class ImplicitEulerStepper:
         state.q = q
         state.nu = nu
         state.time += dt
-        # One sum: any nan or inf in the state makes it non-finite (inf - inf = nan).
-        if not math.isfinite(float(nu.sum()) + float(q.sum()) + float(state.position.sum())):
+        # nu . nu is inf or nan for any non-finite velocity (a sum of squares never cancels); a
+        # non-finite q shows in the sum of its values; the position only integrates those.
+        if not math.isfinite(float(nu @ nu) + sum(q_values) + sum(state.position.tolist())):
             raise SimulationError(
                 f"{model.name}: non-finite state at t = {state.time:.6f} s: "
                 f"position {state.position.tolist()}, "

@@ -121,9 +121,14 @@ def box_inertia(mass: float, size_x: float, size_y: float, size_z: float) -> Arr
 # ---------------------------------------------------------------------------- quaternions (x, y, z, w)
 
 
+def _floats(values: Array) -> list[float]:
+    # Once per physics step on the hot path: tolist() is several times cheaper than float() per item.
+    return values.tolist() if isinstance(values, np.ndarray) else [float(v) for v in values]
+
+
 def quat_to_rotation(quat: Array) -> Array:
     """Rotation matrix of a unit quaternion in scalar-last order (x, y, z, w), as scipy and Pinocchio."""
-    x, y, z, w = (float(v) for v in quat)
+    x, y, z, w = _floats(quat)
     return np.array(
         [
             [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
@@ -149,8 +154,8 @@ def quat_derivative(quat: Array, omega_body: Array) -> Array:
 
 def quat_integrate(quat: Array, omega_body: Array, dt: float) -> Array:
     """Exact update for a body-frame angular velocity held over ``dt``, renormalised."""
-    x1, y1, z1, w1 = (float(v) for v in quat)
-    wx, wy, wz = (float(v) for v in omega_body)
+    x1, y1, z1, w1 = _floats(quat)
+    wx, wy, wz = _floats(omega_body)
     rate = math.sqrt(wx * wx + wy * wy + wz * wz)
     angle = rate * dt
     if angle < 1e-12:

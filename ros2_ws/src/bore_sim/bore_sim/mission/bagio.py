@@ -83,28 +83,19 @@ def read_record(bag: str | Path, dt: float) -> MissionRecord:
             m = store.deserialize_cdr(raw, conn.msgtype)
             topic = conn.topic
             if topic == "/sim/module_positions":
-                b.add_positions(m.tick, m.ehm, m.dpm, m.fam, m.bpm, m.bam, m.face, m.lateral_offset)
+                b.add_positions_msg(m.tick, m)
             elif topic == "/gait/activation":
-                b.add_activation(m.tick, m.state, m.cycle, m.dpm, m.fam, m.bpm, m.bam, m.feed_rate)
+                b.add_activation_msg(m.tick, m)
             elif topic == "/sim/status":
                 b.add_status(m.tick, m.body_wall_contact_ticks, m.command_timeouts)
             elif topic == "/ehm/state":
-                b.add_drill(m.tick, m.speed, m.feed_force, m.cutting_torque, m.face_position)
+                b.add_drill_msg(m.tick, m)
             elif topic.endswith("/state"):
                 mod = topic.split("/")[1]
                 if mod in ANCHORS:
-                    b.add_anchor(
-                        mod,
-                        m.tick,
-                        m.pad_position,
-                        m.pad_velocity,
-                        m.normal_force,
-                        m.axial_friction,
-                        m.slipping,
-                        m.axial_position,
-                    )
+                    b.add_anchor_msg(mod, m.tick, m)
                 elif mod in PROPULSION:
-                    b.add_propulsion(mod, m.tick, m.position, m.velocity, m.axial_position)
+                    b.add_propulsion_msg(mod, m.tick, m)
             elif topic.endswith("/command"):
                 b.add_command(topic.split("/")[1], m.tick, m.joint_velocity)
     return b.build()

@@ -26,6 +26,57 @@ from bore_sim import plant as plant_config
 
 CONFIG_SUBDIR = "config"
 
+#: The mission options (bringup, bench, the in-process loop) that change an entry of a parameter file:
+#: option -> (file, entry as ``with_overrides`` key, type). Their valid ranges are the files' own.
+FILE_OPTIONS: dict[str, tuple[str, str, type]] = {
+    "cycles": ("gains", "gait__cycles", int),
+    "anchoring_force": ("gains", "gait__anchoring_force", float),
+    "feed_rate": ("gains", "gait__mission_feed_rate", float),
+    "control_rate": ("gains", "control_rate", float),
+    "friction": ("plant", "soil__friction_coefficient", float),
+    "youngs_modulus": ("plant", "soil__youngs_modulus_composite", float),
+    "gait": ("gains", "gait__mode", str),
+}
+
+
+def option_overrides(file: str, **options: Any) -> dict[str, Any]:
+    """The ``with_overrides`` changes of ``file`` ("gains" or "plant") that the given options make
+    (None: the file's value)."""
+    changes = {}
+    for name, value in options.items():
+        where, key, kind = FILE_OPTIONS[name]
+        if where == file and value is not None:
+            changes[key] = kind(value)
+    return changes
+
+
+def option_problems(gains: Any, plant: Any, **options: Any) -> list[str]:
+    """Each option checked against the range of the file entry it sets, named as the option."""
+    problems = []
+    for name, value in options.items():
+        if value is None:
+            continue
+        where, key, kind = FILE_OPTIONS[name]
+        flag = "--" + name.replace("_", "-")
+        if kind is str:
+            if not isinstance(value, str):
+                problems.append(f"{flag} {value!r}: expected a string")
+                continue
+        elif not isinstance(value, (int, float)) or isinstance(value, bool):
+            problems.append(f"{flag} {value!r}: expected a number")
+            continue
+        try:
+            config.with_overrides(gains if where == "gains" else plant, **{key: kind(value)})
+        except (config.ParameterError, ValueError, OverflowError) as exc:
+            found = getattr(exc, "problems", None) or [str(exc)]
+            problems.extend(f"{flag} {value!r}: {p}" for p in found)
+    return problems
+
+
+def _listed(overrides: dict[str, Any]) -> str:
+    """``gait__cycles=1`` as ``gait.cycles = 1`` (the header line of an effective file)."""
+    return ", ".join(f"{key.replace('__', '.')} = {value!r}" for key, value in overrides.items())
+
 
 def _named(path: Path, problem: str) -> str:
     """``problem`` prefixed with the file it is about (read errors name it already)."""
@@ -35,7 +86,7 @@ def _named(path: Path, problem: str) -> str:
 def _read(path: Path, problems: list[str]) -> Any:
     """The parsed content of ``path``, or None after appending why it cannot be read."""
     try:
-        return config._read_yaml(path)
+        return config.read_yaml(path)
     except config.ParameterError as exc:
         problems.extend(_named(path, p) for p in exc.problems)
         return None
@@ -59,7 +110,13 @@ def _validated(path: Path, data: Any, from_dict: Any, problems: list[str]) -> An
 
 
 def prepare_config(
-    robot: Path | None, gains: Path | None, soil: Path | None, out_dir: Path, plant: Path | None = None
+    robot: Path | None,
+    gains: Path | None,
+    soil: Path | None,
+    out_dir: Path,
+    plant: Path | None = None,
+    gains_overrides: dict[str, Any] | None = None,
+    plant_overrides: dict[str, Any] | None = None,
 ) -> tuple[dict[str, str], list[str]]:
     """Validate the given files (None: the effective default, ``$BORE_ROBOT_CONFIG`` /
     ``$BORE_GAINS_CONFIG`` / ``$BORE_PLANT_CONFIG`` or the packaged file; no soil file: plant.yaml's
@@ -68,6 +125,9 @@ def prepare_config(
     Returns ``(env, problems)``: with problems, ``env`` is empty and nothing is written; else
     ``env`` maps :data:`bore_description.params.ROBOT_ENV`, ``GAINS_ENV`` and
     :data:`bore_sim.plant.PLANT_ENV` to the files written into ``out_dir/config/``.
+    ``gains_overrides``: :func:`bore_control.config.with_overrides` changes applied to the gains
+    before they are checked and written (a command-line option such as ``--gait``);
+    ``plant_overrides`` the same for the plant, after the soil file.
     """
     problems: list[str] = []
     robot_path = Path(robot) if robot is not None else config.robot_file()
@@ -78,6 +138,12 @@ def prepare_config(
         robot_path, _read(robot_path, problems), config.robot_params_from_dict, problems
     )
     gains_params = _validated(gains_path, _read(gains_path, problems), config.gains_from_dict, problems)
+    if gains_params is not None and gains_overrides:
+        try:
+            gains_params = config.with_overrides(gains_params, **gains_overrides)
+        except config.ParameterError as exc:
+            problems.extend(_named(gains_path, p) for p in exc.problems)
+            gains_params = None
     plant_data = _read(plant_path, problems)
     plant_params = _validated(plant_path, plant_data, plant_config.plant_params_from_dict, problems)
     if soil is not None:
@@ -91,6 +157,12 @@ def prepare_config(
                 plant_params = plant_config.plant_params_from_dict(merged, str(soil_path))
             except config.ParameterError as exc:
                 problems.extend(f"{soil_path}: {p} (applied to {plant_path})" for p in exc.problems)
+    if plant_params is not None and plant_overrides and not problems:
+        try:
+            plant_params = config.with_overrides(plant_params, **plant_overrides)
+        except config.ParameterError as exc:
+            problems.extend(_named(plant_path, p) for p in exc.problems)
+            plant_params = None
     if robot_params is not None and plant_params is not None:
         # The plant's cross checks need the robot (the soil's clearance is the robot's geometry).
         where = f"{soil} applied to {plant_path}" if soil is not None else str(plant_path)
@@ -113,10 +185,15 @@ def prepare_config(
     robot_out, gains_out = config_dir / "robot.yaml", config_dir / "gains.yaml"
     plant_out = config_dir / "plant.yaml"
     _dump(robot_out, [f"Effective robot parameters of this run, from {robot_path.resolve()}"], robot_params)
-    _dump(gains_out, [f"Effective gains of this run, from {gains_path.resolve()}"], gains_params)
+    gains_header = [f"Effective gains of this run, from {gains_path.resolve()}"]
+    if gains_overrides:
+        gains_header.append("with " + _listed(gains_overrides))
+    _dump(gains_out, gains_header, gains_params)
     plant_header = [f"Effective soil and plant parameters of this run, from {plant_path.resolve()}"]
     if soil is not None:
         plant_header.append(f"with the soil file {Path(soil).resolve()} applied")
+    if plant_overrides:
+        plant_header.append("with " + _listed(plant_overrides))
     _dump(plant_out, plant_header, plant_params)
     return {
         config.ROBOT_ENV: str(robot_out.resolve()),

@@ -1,4 +1,4 @@
-"""The invariants a run must keep whatever fails (issue 7), read back from its bag.
+"""The invariants a run must keep whatever fails, read back from its bag.
 
 - ``missing_ticks``: ticks of the simulation absent from the bag between its first and last
   (the bag must cover the whole run, outages included);
@@ -8,6 +8,8 @@
 
 And what the simulator counted: commands rejected (NaN/inf or wrong names), lost to an injected
 drop, ticks with a timed-out module.
+
+:func:`outages`: how long each killed node kept the mission from going on, in sim time.
 """
 
 from __future__ import annotations
@@ -45,4 +47,33 @@ def fault_invariants(bag: str | Path, rec: Any) -> dict[str, Any]:
     out["recorded_ticks"] = int(ticks.size)
     out["first_tick"] = int(ticks[0]) if ticks.size else None
     out["last_tick"] = int(ticks[-1]) if ticks.size else None
+    return out
+
+
+def resumed_tick(rec: Any, killed_tick: int, restarted_tick: int, safe_hold: int) -> int:
+    """The tick at which the mission went on after a kill: bringup's ``restarted`` tick, or earlier
+    where the state in force leaves the SAFE_HOLD that followed the kill (a restarted gait resumes
+    itself at its first fresh tick, often before bringup reports the restart)."""
+    tick = np.asarray(rec.tick)
+    state = np.asarray(rec.state)
+    window = (tick > killed_tick) & (tick <= restarted_tick)
+    held = np.nonzero(window & (state == safe_hold))[0]
+    if not held.size:
+        return restarted_tick
+    left = np.nonzero(window & (tick > tick[held[0]]) & (state != safe_hold))[0]
+    return int(tick[left[0]]) if left.size else restarted_tick
+
+
+def outages(rec: Any, events: list[dict[str, Any]], dt: float, safe_hold: int) -> list[dict[str, Any]]:
+    """Per restart of a killed node: its name and the sim seconds from the kill to the resumed
+    mission (:func:`resumed_tick`)."""
+    killed: dict[str, int] = {}
+    out = []
+    for e in events:
+        if e["event"] == "killed":
+            killed[e["node"]] = int(e["tick"])
+        elif e["event"] == "restarted" and e["node"] in killed:
+            k = killed.pop(e["node"])
+            back = resumed_tick(rec, k, int(e["tick"]), safe_hold)
+            out.append({"node": e["node"], "outage_sim_s": round((back - k) * dt, 3)})
     return out

@@ -26,6 +26,8 @@ def drilling_problems(robot: RobotParams, gains: Gains, drilling: Any) -> list[s
     gait never scales lower, so the bit would be overloaded), or one at which the stroke takes
     longer than ``gait.drilling_time_limit`` (the mission could only stop on it).
     """
+    from bore_control.config import pm_threshold
+
     g = gains.gait
     tx = robot.transmission
     speed = robot.drilling.drilling_speed
@@ -55,9 +57,7 @@ def drilling_problems(robot: RobotParams, gains: Gains, drilling: Any) -> list[s
             f"gait.feed_scale_min = {g.feed_scale_min:g} ({load})"
         )
         return problems
-    travel = (
-        (robot.dpm.stroke_max - robot.dpm.stroke_min) - 2.0 * g.pm_safety_threshold - g.position_tolerance
-    )
+    travel = (robot.dpm.stroke_max - robot.dpm.stroke_min) - 2.0 * pm_threshold(g) - g.position_tolerance
     steady = feed * scale
     need = travel / steady
     if need > g.drilling_time_limit:

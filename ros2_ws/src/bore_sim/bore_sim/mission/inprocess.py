@@ -26,27 +26,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from bore_control.stamps import rounded_seconds
+
 from bore_sim.mission.record import MissionRecord, RecordBuilder
 
 if TYPE_CHECKING:
     from bore_control.config import Gains, RobotParams
 
     from bore_sim.plant import PlantParams
-
-STATE_DONE = 7
-
-
-def stamp_seconds(time_s: float) -> float:
-    """Sim time as the gait node reads it from the simulator's header stamp (sec + nanosec * 1e-9).
-
-    The simulator stamps ``sec = int(t)``, ``nanosec = round((t - sec) 1e9)``; the gait's dwell
-    comparisons see that rounded value, so the loop must too.
-    """
-    sec = int(time_s)
-    nsec = int(round((time_s - sec) * 1e9))
-    if nsec >= 1_000_000_000:
-        sec, nsec = sec + 1, nsec - 1_000_000_000
-    return sec + nsec * 1e-9
 
 
 EXIT_DONE, EXIT_NOT_DONE, EXIT_BAD_PARAMETERS, EXIT_STOPPED, EXIT_ANCHORAGE = 0, 1, 2, 6, 7
@@ -67,6 +54,8 @@ class InProcessResult:
     repeated_commands: int = 0
     #: the (robot, gains) the mission ran with, overrides applied
     parameters: tuple[Any, Any] | None = None
+    #: with ``attitude=True``: module -> pitch (rad) per recorded tick (BoreWorld.module_pitch)
+    pitch: dict[str, list[float]] | None = None
 
 
 def exit_code(reached_done: bool, stopped: bool, summary: dict[str, Any]) -> int:
@@ -90,6 +79,8 @@ def build(
     feed_rate: float | None = None,
     control_rate: float | None = None,
     physics_rate: float | None = None,
+    gait_mode: str | None = None,
+    initial_pad_force: float | None = None,
     robot: RobotParams | None = None,
     gains: Gains | None = None,
     plant: PlantParams | None = None,
@@ -98,12 +89,15 @@ def build(
 
     ``robot``/``gains``/``plant``: validated parameters that stand in for the files
     (``load_robot_params()``/``load_gains()``/``load_plant_params()``), e.g. a sweep point's; the
-    named overrides apply on top of them.
+    named overrides apply on top of them, as bringup writes them into the run's files.
+    ``initial_pad_force``: the pads' force at the start, N (None: the anchoring force), as the
+    simulator's parameter of that name.
     """
     from bore_control.config import ParameterError, load_gains, load_robot_params, with_overrides
     from bore_control.gait import MODULES, GaitStateMachine
     from bore_control.module_controller import make_module_controller
 
+    from bore_sim.mission.config_files import option_overrides, option_problems
     from bore_sim.mission.feasibility import drilling_problems
     from bore_sim.plant import load_plant_params
     from bore_sim.world import BoreWorld
@@ -111,24 +105,30 @@ def build(
     robot = robot if robot is not None else load_robot_params()
     file_gains = gains if gains is not None else load_gains()
     gains = file_gains
-    g: dict[str, Any] = {}
-    if cycles is not None:
-        g["gait__cycles"] = int(cycles)
-    if anchoring_force is not None:
-        g["gait__anchoring_force"] = float(anchoring_force)
-    if feed_rate is not None:
-        g["gait__mission_feed_rate"] = float(feed_rate)
-    if control_rate is not None:
-        g["control_rate"] = float(control_rate)
+    plant = plant if plant is not None else load_plant_params(robot=robot)
+    # Every option with the range of the file entry it stands for, as bringup checks them.
+    options = dict(
+        cycles=cycles,
+        anchoring_force=anchoring_force,
+        feed_rate=feed_rate,
+        control_rate=control_rate,
+        friction=friction,
+        youngs_modulus=youngs_modulus,
+        gait=gait_mode,
+    )
+    problems = option_problems(file_gains, plant, **options)
+    if problems:
+        raise ParameterError(problems, "options")
+    g = option_overrides("gains", **options)
     if g:
         gains = with_overrides(gains, **g)
-    plant = plant if plant is not None else load_plant_params(robot=robot)
-    if friction is not None:
-        plant = with_overrides(plant, soil__friction_coefficient=float(friction))
+    p = option_overrides("plant", friction=friction)  # the modulus is the world's (as the simulator's)
+    if p:
+        plant = with_overrides(plant, **p)
     rate = gains.control_rate
-    # The simulator node starts its pads at the files' anchoring force (its own parameters aside):
-    # the initial pad travel does not follow the gait overrides.
-    kwargs: dict[str, Any] = {"control_rate": rate, "initial_pad_force": file_gains.gait.anchoring_force}
+    # The simulator node starts its pads at the anchoring force of the run's files, the options in them.
+    pad_force = gains.gait.anchoring_force if initial_pad_force is None else float(initial_pad_force)
+    kwargs: dict[str, Any] = {"control_rate": rate, "initial_pad_force": pad_force}
     if physics_rate is not None:
         kwargs["physics_rate"] = float(physics_rate)
     if youngs_modulus is not None:
@@ -154,19 +154,21 @@ def run_mission(
     faults: str = "",
     fault_seed: int = 0,
     command_repeat_ticks: int | None = None,
+    attitude: bool = False,
     **overrides: Any,
 ) -> InProcessResult:
     """Run the mission to DONE (or ``max_sim_time``); ``robot``/``gains``/``plant`` as in :func:`build`.
 
     ``faults``: drop faults on /<module>/command (``;``-separated, :mod:`bore_control.faults`), applied
     as the simulator node applies them, through its :class:`~bore_sim.lockstep_barrier.LockstepBarrier`
-    (a lost command: the module's last one for up to ``command_repeat_ticks`` ticks, then hold)."""
+    (a lost command: the module's last one for up to ``command_repeat_ticks`` ticks, then hold).
+    ``attitude``: also record each module body's pitch per tick (``InProcessResult.pitch``)."""
+    from bore_control.conversions import activation_view
     from bore_control.faults import LinkFaults, parse_faults
     from bore_control.gait import MODULES, GaitInputs, GaitState, is_time_limit_stop
     from bore_control.module_controller import (
         FROZEN_STATE_TICKS,
         ActivationInbox,
-        ActivationView,
         FrozenStateWatch,
         safe_hold_activation,
     )
@@ -175,9 +177,7 @@ def run_mission(
     from bore_sim.lockstep_barrier import LockstepBarrier
     from bore_sim.world import MODULE_JOINTS, check_command, joint_speed_limits
 
-    world, gait, (robot, gains), controllers, rate = build(
-        robot=robot, gains=gains, plant=plant, **overrides
-    )
+    world, gait, (robot, gains), controllers, rate = build(robot=robot, gains=gains, plant=plant, **overrides)
     dt = 1.0 / rate
     limits = joint_speed_limits(robot)
     parsed, problems = parse_faults(t for t in faults.split(";") if t.strip())
@@ -189,6 +189,7 @@ def run_mission(
     repeat = COMMAND_REPEAT_TICKS if command_repeat_ticks is None else command_repeat_ticks
     barrier = LockstepBarrier(MODULES, hold, repeat)
     builder = RecordBuilder(dt)
+    pitch: dict[str, list[float]] | None = {m: [] for m in MODULES} if attitude and record else None
     inputs = GaitInputs()
     ok, message = gait.start()
     if not ok:
@@ -211,7 +212,7 @@ def run_mission(
     try:
         while k <= max_ticks:
             st = world.module_states()
-            now = stamp_seconds(st.time)
+            now = rounded_seconds(st.time)
             states = {"ehm": st.ehm, "dpm": st.dpm, "fam": st.fam, "bpm": st.bpm, "bam": st.bam}
             # --- gait (gait_node._on_*: inputs, then one step when all five states of tick k are in)
             inputs.drill_speed = st.ehm.speed
@@ -221,6 +222,8 @@ def run_mission(
             inputs.bam_slipping = bool(st.bam.slipping[0] or st.bam.slipping[1])
             inputs.dpm_position = st.dpm.position
             inputs.bpm_position = st.bpm.position
+            inputs.dpm_force = st.dpm.actuator_force
+            inputs.bpm_force = st.bpm.actuator_force
             inputs.fam_force[0], inputs.fam_force[1] = (
                 float(st.fam.normal_force[0]),
                 float(st.fam.normal_force[1]),
@@ -232,18 +235,7 @@ def run_mission(
             for i in range(5):
                 inputs.stamps[i] = now
             out = gait.step(inputs, now)
-            act = ActivationView(
-                k,
-                int(out.state),
-                int(out.cycle),
-                int(out.dpm),
-                int(out.fam),
-                int(out.bpm),
-                int(out.bam),
-                bool(out.drill_on),
-                bool(out.propulsion_enabled),
-                float(out.feed_rate),
-            )
+            act = activation_view(k, out)
             # --- controllers (LockstepController._answer): the activation of tick k-1, HOLD at k = 0
             raw: dict[str, list[float]] = {}
             for m in MODULES:
@@ -264,32 +256,20 @@ def run_mission(
                 barrier.answer(m, check.velocities if check.velocities is not None else hold[m])
             commands = barrier.take()
             if record:
-                p = st.positions
-                builder.add_positions(k, p.ehm, p.dpm, p.fam, p.bpm, p.bam, p.face, p.lateral_offset)
-                builder.add_activation(
-                    k, act.state, act.cycle, act.dpm, act.fam, act.bpm, act.bam, act.feed_rate
-                )
+                builder.add_positions_msg(k, st.positions)
+                builder.add_activation_msg(k, act)
                 for m in ("fam", "bam"):
-                    s = getattr(st, m)
-                    builder.add_anchor(
-                        m,
-                        k,
-                        s.pad_position,
-                        s.pad_velocity,
-                        s.normal_force,
-                        s.axial_friction,
-                        s.slipping,
-                        s.axial_position,
-                    )
+                    builder.add_anchor_msg(m, k, getattr(st, m))
                     builder.add_command(m, k, raw[m])
                 for m in ("dpm", "bpm"):
-                    s = getattr(st, m)
-                    builder.add_propulsion(m, k, s.position, s.velocity, s.axial_position)
+                    builder.add_propulsion_msg(m, k, getattr(st, m))
                     builder.add_command(m, k, raw[m])
-                e = st.ehm
-                builder.add_drill(k, e.speed, e.feed_force, e.cutting_torque, e.face_position)
+                builder.add_drill_msg(k, st.ehm)
                 builder.add_status(k, st.body_wall_contact_ticks, 0)
-            if last is not None and last.state == STATE_DONE:
+                if pitch is not None:
+                    for m, value in world.module_pitch().items():
+                        pitch[m].append(value)
+            if last is not None and last.state == GaitState.DONE:
                 reached = True  # tick k is the first with DONE in force: the summary's window ends here
                 break
             if is_time_limit_stop(act.state, gait.reason):
@@ -316,6 +296,18 @@ def run_mission(
         dropped_commands=dropped,
         repeated_commands=barrier.repeated,
         parameters=(robot, gains),
+        pitch=pitch,
+    )
+
+
+def add_gait_option(parser: argparse.ArgumentParser) -> None:
+    """``--gait paper|load-aware``: sets gains.yaml ``gait.mode`` (default: the file's, paper)."""
+    parser.add_argument(
+        "--gait",
+        choices=("paper", "load-aware"),
+        help="gait: paper (constant anchoring force, 1 mm stroke thresholds) or load-aware (anchoring "
+        "force following the axial load, strokes to 0.2 mm of the limits); sets gains.yaml gait.mode "
+        "(default: the file's, paper)",
     )
 
 
@@ -331,6 +323,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--friction", type=float)
     p.add_argument("--feed-rate", type=float)
     p.add_argument(
+        "--initial-pad-force",
+        type=float,
+        help="N per pad at the start (default: the anchoring force), as the simulator's initial_pad_force",
+    )
+    p.add_argument(
         "--face-sliding-mass",
         type=float,
         help="kg: the face is a block of this mass the bit pushes (the paper's Unity scene; plant.yaml "
@@ -338,6 +335,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     p.add_argument("--plots", action="store_true", help="mission figures and slip_mechanism.png (cycle 1)")
     p.add_argument("--quiet", action="store_true")
+    add_gait_option(p)
     args = p.parse_args(argv)
     from bore_control.config import ParameterError, load_robot_params, with_overrides
 
@@ -356,6 +354,9 @@ def main(argv: list[str] | None = None) -> int:
             youngs_modulus=args.youngs_modulus,
             friction=args.friction,
             feed_rate=args.feed_rate,
+            initial_pad_force=args.initial_pad_force,
+            gait_mode=args.gait,
+            attitude=args.plots,
         )
     except ParameterError as exc:
         print(f"inprocess: refusing to start, bad configuration: {exc}", file=sys.stderr)
@@ -375,7 +376,7 @@ def main(argv: list[str] | None = None) -> int:
 
         plot_all(res.record, args.out)
         mu = args.friction if args.friction is not None else plant.soil.friction_coefficient
-        plot_slip_mechanism(res.record, args.out / "slip_mechanism.png", mu, cycle=0)
+        plot_slip_mechanism(res.record, args.out / "slip_mechanism.png", mu, cycle=0, pitch=res.pitch)
     if not args.quiet:
         print(format_table(summary))
     print(f"output: {args.out.resolve()}")

@@ -57,6 +57,14 @@ def _legend_states(fig: plt.Figure, rec: MissionRecord) -> None:
         fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=7, frameon=False)
 
 
+def _save_with_states(fig: plt.Figure, rec: MissionRecord, path: Path, legend_height: float) -> None:
+    """The states' legend in the bottom ``legend_height`` (figure fraction), then save and close."""
+    _legend_states(fig, rec)
+    fig.tight_layout(rect=(0, legend_height, 1, 1))
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
 def plot_module_positions(rec: MissionRecord, path: Path) -> None:
     t = rec.time
     fig, ax = plt.subplots(figsize=(9, 5))
@@ -76,10 +84,7 @@ def plot_module_positions(rec: MissionRecord, path: Path) -> None:
     )
     ax.legend(loc="upper left", fontsize=8)
     ax.grid(alpha=0.3)
-    _legend_states(fig, rec)
-    fig.tight_layout(rect=(0, 0.05, 1, 1))
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    _save_with_states(fig, rec, path, 0.05)
 
 
 def plot_anchors(rec: MissionRecord, path: Path) -> None:
@@ -108,10 +113,7 @@ def plot_anchors(rec: MissionRecord, path: Path) -> None:
     axes[0].legend(loc="upper right", fontsize=7, ncol=4)
     for ax in axes:
         ax.grid(alpha=0.3)
-    _legend_states(fig, rec)
-    fig.tight_layout(rect=(0, 0.04, 1, 1))
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    _save_with_states(fig, rec, path, 0.04)
 
 
 def plot_propulsion(rec: MissionRecord, path: Path) -> None:
@@ -130,10 +132,7 @@ def plot_propulsion(rec: MissionRecord, path: Path) -> None:
     axes[0].legend(loc="upper right", fontsize=8)
     for ax in axes:
         ax.grid(alpha=0.3)
-    _legend_states(fig, rec)
-    fig.tight_layout(rect=(0, 0.05, 1, 1))
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    _save_with_states(fig, rec, path, 0.05)
 
 
 def plot_all(rec: MissionRecord, out_dir: str | Path) -> list[Path]:
@@ -147,17 +146,25 @@ def plot_all(rec: MissionRecord, out_dir: str | Path) -> list[Path]:
     return paths
 
 
-def plot_slip_mechanism(rec: MissionRecord, path: Path, friction_coefficient: float, cycle: int = 0) -> None:
+def plot_slip_mechanism(
+    rec: MissionRecord,
+    path: Path,
+    friction_coefficient: float,
+    cycle: int = 0,
+    pitch: dict[str, list[float]] | None = None,
+) -> None:
     """One cycle's ELONGATING_BPM and CONTRACTING_BPM, where the gripping anchor slips: the two
     propulsion strokes (the DPM retracts while the BPM elongates, so the head stays at the face),
-    the face force, the friction use |F_t| / (mu F_n) of each pad of the gripping anchor, and the
-    anchor base's axial motion."""
+    the face force, the pad normal forces and the friction use |F_t| / (mu F_n) of each pad of the
+    gripping anchor, the modules' pitch (``pitch``: module -> rad per tick of ``rec``, if given)
+    and the anchor base's axial motion."""
     sel = np.flatnonzero((rec.cycle == cycle) & np.isin(rec.state, (3, 4, 5)))
     if sel.size == 0:
         return
     sel = np.arange(sel[0], sel[-1] + 1)
     t = rec.time[sel] - rec.time[sel[0]]
-    fig, axes = plt.subplots(4, 1, figsize=(8.0, 9.0), sharex=True)
+    rows = 6 if pitch else 5
+    fig, axes = plt.subplots(rows, 1, figsize=(8.0, 2.2 * rows + 1.0), sharex=True)
     ax = axes[0]
     ax.plot(t, rec.propulsion["bpm"].position[sel] * 1e3, label="BPM stroke")
     ax.plot(t, rec.propulsion["dpm"].position[sel] * 1e3, label="DPM stroke")
@@ -167,6 +174,14 @@ def plot_slip_mechanism(rec: MissionRecord, path: Path, friction_coefficient: fl
     ax.plot(t, rec.drill.feed_force[sel], color="k")
     ax.set_ylabel("face force, N")
     ax = axes[2]
+    for anchor in ("bam", "fam"):
+        fn = rec.anchors[anchor].normal_force[sel]
+        grip = (rec.activation[anchor][sel] > 0)[:, None] & np.ones((1, 2), bool)
+        for i, pad in enumerate(("right", "left")):
+            ax.plot(t, np.where(grip, fn, np.nan)[:, i], label=f"{anchor.upper()} {pad} pad")
+    ax.set_ylabel("pad normal force, N")
+    ax.legend(fontsize=8, ncol=2)
+    ax = axes[3]
     for anchor, state in (("bam", 3), ("fam", 5)):
         track = rec.anchors[anchor]
         fn = np.maximum(track.normal_force[sel], 1e-9)
@@ -179,7 +194,15 @@ def plot_slip_mechanism(rec: MissionRecord, path: Path, friction_coefficient: fl
     ax.set_ylabel("friction use |F_t|/(mu F_n)")
     ax.set_ylim(0.0, 1.1)
     ax.legend(fontsize=8, ncol=2)
-    ax = axes[3]
+    if pitch:
+        ax = axes[4]
+        for m in ("ehm", "dpm", "fam", "bpm", "bam"):
+            p = np.asarray(pitch[m], dtype=float)
+            if p.size >= sel[-1] + 1:
+                ax.plot(t, p[sel] * 1e3, label=m.upper())
+        ax.set_ylabel("body pitch, mrad")
+        ax.legend(fontsize=8, ncol=5)
+    ax = axes[-1]
     for anchor in ("bam", "fam"):
         x = rec.anchors[anchor].axial_position[sel]
         ax.plot(t, (x - x[0]) * 1e3, label=f"{anchor.upper()} base")
@@ -192,7 +215,7 @@ def plot_slip_mechanism(rec: MissionRecord, path: Path, friction_coefficient: fl
         colour = STATE_COLOURS.get(STATE_NAMES.get(int(state[a]), ""))
         for axis in axes:
             axis.axvspan(t[a], t[b], color=colour, lw=0, zorder=0)
-    fig.suptitle("Where the gripping anchor slips: propulsion strokes, face force, friction use")
+    fig.suptitle("Where the gripping anchor slips: strokes, face force, pad forces, friction use, attitude")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

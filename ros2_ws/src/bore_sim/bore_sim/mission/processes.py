@@ -13,16 +13,18 @@ from __future__ import annotations
 
 import ctypes
 import os
+import re
 import signal
 import subprocess
 import sys
 import time
 from collections import deque
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+_LOG_STAMP = re.compile(r"^\[\w+\] \[(\d+\.\d+)\]")  # ``[INFO] [<epoch s>] [node]: ...``
 LOCALHOST_ENV = {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
 
 
@@ -204,6 +206,7 @@ class Child:
             preexec_fn=_set_parent_death_signal,  # noqa: PLW1509 - only calls prctl, async-signal safe
         )
         self.started = time.monotonic()
+        self.started_epoch = time.time()  # the clock of the ROS log lines
         self.peak_kb: dict[int, int] = {}
         self.cpu_s: dict[int, float] = {}
         self.shm_files: set[str] = set()  # Fast DDS files in /dev/shm its processes mapped
@@ -243,6 +246,20 @@ class Child:
         except (ProcessLookupError, PermissionError):
             pass
 
+    def ready_after_s(self) -> float | None:
+        """Wall seconds from its start to the first log line saying ``ready`` (None: none yet):
+        the process's own start-up, apart from the graph's discovery of it."""
+        self._err.flush()
+        try:
+            with open(self.stderr_path, errors="replace") as f:
+                for line in f:
+                    m = _LOG_STAMP.match(line)
+                    if m and " ready" in line:
+                        return round(float(m.group(1)) - self.started_epoch, 3)
+        except OSError:
+            pass
+        return None
+
     def stderr_tail(self, lines: int = 15) -> list[str]:
         self._err.flush()
         return tail(self.stderr_path, lines)
@@ -274,6 +291,10 @@ class Supervisor:
         self.children: list[Child] = []
         self.retired: list[Child] = []  # children that died and were restarted (kept for accounting)
         self.removed_shm: list[str] = []  # zombie Fast DDS files of dead children, removed
+        from bore_sim.mission.shm import PortHold
+
+        self.port_hold = PortHold()  # the ports of killed children, kept from reuse until the end
+        self.held_ports: list[str] = []
 
     def start(self, spec: NodeSpec, extra_args: Sequence[str] = (), instance: int = 0) -> Child:
         if spec.command is not None:
@@ -296,6 +317,7 @@ class Supervisor:
         self.children.remove(child)
         self.retired.append(child)
         self.removed_shm += child.remove_shm_zombies(ports=False)
+        self.held_ports += self.port_hold.hold(child.shm_files)
         return self.start(spec if spec is not None else child.spec, instance=child.instance + 1)
 
     def dead(self) -> list[tuple[Child, int]]:
@@ -343,9 +365,20 @@ class Supervisor:
             except subprocess.TimeoutExpired:
                 pass
             c.close_logs()
+        self.port_hold.release()  # no node runs any more: the held ports can go with the rest
         for c in self.children + self.retired:
             self.removed_shm += c.remove_shm_zombies()
         return {c.name: c.poll() for c in self.children}
+
+    def remove_leftovers(self, names: Iterable[str] = ()) -> list[str]:
+        """After the supervising process's own participant is gone: remove the zombies among the
+        files any child mapped and ``names`` (that process's own). Its ports outlive it when a
+        SIGKILLed child had them open (the count of their users never drops to zero)."""
+        from bore_sim.mission.shm import remove_zombies
+
+        removed = remove_zombies(set(self.shm_files()) | set(names))
+        self.removed_shm += removed
+        return removed
 
     def shm_files(self) -> list[str]:
         """Every Fast DDS file in /dev/shm any child mapped."""

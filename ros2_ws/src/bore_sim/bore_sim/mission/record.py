@@ -15,26 +15,17 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
+from bore_control.gait import GaitState
+from bore_description.params import MODULES
 
-# Activation.STATE_* of bore_msgs (duplicated here so this module needs no ROS import).
-STATE_NAMES: dict[int, str] = {
-    0: "IDLE",
-    1: "ENGAGING",
-    2: "DRILLING",
-    3: "ELONGATING_BPM",
-    4: "LOCKING_FAM",
-    5: "CONTRACTING_BPM",
-    6: "LOCKING_BAM",
-    7: "DONE",
-    8: "SAFE_HOLD",
-}
-STATE_IDLE = 0
-STATE_DONE = 7
-STATE_SAFE_HOLD = 8
-
-MODULES = ("ehm", "dpm", "fam", "bpm", "bam")
+# The gait's state numbers (GaitState, = Activation.STATE_*), as plain ints for the record's arrays.
+STATE_NAMES: dict[int, str] = {int(s): s.name for s in GaitState}
+STATE_IDLE = int(GaitState.IDLE)
+STATE_DONE = int(GaitState.DONE)
+STATE_SAFE_HOLD = int(GaitState.SAFE_HOLD)
 ANCHORS = ("fam", "bam")
 PROPULSION = ("dpm", "bpm")
 PAD_NAMES = ("right", "left")  # pad index 0, 1
@@ -212,6 +203,38 @@ class RecordBuilder:
 
     def add_status(self, tick: int, body_wall_contact_ticks: int, command_timeouts: int) -> None:
         self._status[int(tick)] = (int(body_wall_contact_ticks), int(command_timeouts))
+
+    # ------------------------------------------------------------------ samples from messages
+    # Any object with the message's fields: a decoded bag message (bagio), the world's state
+    # dataclasses, which mirror the messages, or an ActivationView (the in-process loop).
+    def add_positions_msg(self, tick: int, p: Any) -> None:
+        """A bore_msgs/ModulePositions."""
+        self.add_positions(tick, p.ehm, p.dpm, p.fam, p.bpm, p.bam, p.face, p.lateral_offset)
+
+    def add_activation_msg(self, tick: int, a: Any) -> None:
+        """A bore_msgs/Activation."""
+        self.add_activation(tick, a.state, a.cycle, a.dpm, a.fam, a.bpm, a.bam, a.feed_rate)
+
+    def add_anchor_msg(self, module: str, tick: int, s: Any) -> None:
+        """A bore_msgs/AnchorState."""
+        self.add_anchor(
+            module,
+            tick,
+            s.pad_position,
+            s.pad_velocity,
+            s.normal_force,
+            s.axial_friction,
+            s.slipping,
+            s.axial_position,
+        )
+
+    def add_propulsion_msg(self, module: str, tick: int, s: Any) -> None:
+        """A bore_msgs/PropulsionState."""
+        self.add_propulsion(module, tick, s.position, s.velocity, s.axial_position)
+
+    def add_drill_msg(self, tick: int, s: Any) -> None:
+        """A bore_msgs/DrillState."""
+        self.add_drill(tick, s.speed, s.feed_force, s.cutting_torque, s.face_position)
 
     # ------------------------------------------------------------------ alignment
     def ticks(self) -> np.ndarray:

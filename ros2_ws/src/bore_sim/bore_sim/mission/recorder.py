@@ -21,6 +21,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from bore_control.qos import ACTIVATION_QOS, CLOCK_QOS, LATCHED_QOS, STATE_QOS
+from bore_control.stamps import stamp_ns
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import (
@@ -42,42 +44,29 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 
 from bore_sim.mission.bagio import make_typestore
 
-RELIABLE_LOCKSTEP = QoSProfile(
-    depth=1000, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE
-)
-LATCHED_1 = QoSProfile(
-    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
-)
-LATCHED_LOCKSTEP = QoSProfile(
-    depth=1000, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
-)
-CLOCK_QOS = QoSProfile(
-    depth=1, reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE
-)
-
 # The topics of docs/DESIGN.md, with the QoS the table gives (the subscriptions take RECORD_DEPTH).
 KNOWN_TOPICS: dict[str, tuple[str, QoSProfile]] = {
     "/clock": ("rosgraph_msgs/msg/Clock", CLOCK_QOS),
-    "/joint_states": ("sensor_msgs/msg/JointState", RELIABLE_LOCKSTEP),
-    "/ehm/state": ("bore_msgs/msg/DrillState", RELIABLE_LOCKSTEP),
-    "/dpm/state": ("bore_msgs/msg/PropulsionState", RELIABLE_LOCKSTEP),
-    "/bpm/state": ("bore_msgs/msg/PropulsionState", RELIABLE_LOCKSTEP),
-    "/fam/state": ("bore_msgs/msg/AnchorState", RELIABLE_LOCKSTEP),
-    "/bam/state": ("bore_msgs/msg/AnchorState", RELIABLE_LOCKSTEP),
-    "/sim/module_positions": ("bore_msgs/msg/ModulePositions", RELIABLE_LOCKSTEP),
-    "/sim/status": ("bore_msgs/msg/SimStatus", RELIABLE_LOCKSTEP),
-    "/ehm/command": ("bore_msgs/msg/VelocityCommand", RELIABLE_LOCKSTEP),
-    "/dpm/command": ("bore_msgs/msg/VelocityCommand", RELIABLE_LOCKSTEP),
-    "/fam/command": ("bore_msgs/msg/VelocityCommand", RELIABLE_LOCKSTEP),
-    "/bpm/command": ("bore_msgs/msg/VelocityCommand", RELIABLE_LOCKSTEP),
-    "/bam/command": ("bore_msgs/msg/VelocityCommand", RELIABLE_LOCKSTEP),
-    "/gait/activation": ("bore_msgs/msg/Activation", LATCHED_LOCKSTEP),
-    "/gait/status": ("bore_msgs/msg/GaitStatus", LATCHED_1),
+    "/joint_states": ("sensor_msgs/msg/JointState", STATE_QOS),
+    "/ehm/state": ("bore_msgs/msg/DrillState", STATE_QOS),
+    "/dpm/state": ("bore_msgs/msg/PropulsionState", STATE_QOS),
+    "/bpm/state": ("bore_msgs/msg/PropulsionState", STATE_QOS),
+    "/fam/state": ("bore_msgs/msg/AnchorState", STATE_QOS),
+    "/bam/state": ("bore_msgs/msg/AnchorState", STATE_QOS),
+    "/sim/module_positions": ("bore_msgs/msg/ModulePositions", STATE_QOS),
+    "/sim/status": ("bore_msgs/msg/SimStatus", STATE_QOS),
+    "/ehm/command": ("bore_msgs/msg/VelocityCommand", STATE_QOS),
+    "/dpm/command": ("bore_msgs/msg/VelocityCommand", STATE_QOS),
+    "/fam/command": ("bore_msgs/msg/VelocityCommand", STATE_QOS),
+    "/bpm/command": ("bore_msgs/msg/VelocityCommand", STATE_QOS),
+    "/bam/command": ("bore_msgs/msg/VelocityCommand", STATE_QOS),
+    "/gait/activation": ("bore_msgs/msg/Activation", ACTIVATION_QOS),
+    "/gait/status": ("bore_msgs/msg/GaitStatus", LATCHED_QOS),
     # The robot model, so a bag opened in Foxglove shows the robot in its tunnel.
-    "/robot_description": ("std_msgs/msg/String", LATCHED_1),
-    "/tf_static": ("tf2_msgs/msg/TFMessage", LATCHED_1),
-    "/tf": ("tf2_msgs/msg/TFMessage", RELIABLE_LOCKSTEP),
-    "/sim/markers": ("visualization_msgs/msg/MarkerArray", LATCHED_1),
+    "/robot_description": ("std_msgs/msg/String", LATCHED_QOS),
+    "/tf_static": ("tf2_msgs/msg/TFMessage", LATCHED_QOS),
+    "/tf": ("tf2_msgs/msg/TFMessage", STATE_QOS),
+    "/sim/markers": ("visualization_msgs/msg/MarkerArray", LATCHED_QOS),
 }
 RECORD_DEPTH = 1000
 
@@ -137,7 +126,7 @@ class BagRecorder(Node):
     ) -> None:
         kwargs.setdefault("start_parameter_services", False)
         super().__init__(node_name, **kwargs)
-        from bore_control._node_common import lean_node
+        from bore_control.node_common import lean_node
 
         lean_node(self)
         self.bag_dir = Path(bag_dir)
@@ -241,7 +230,7 @@ class BagRecorder(Node):
         listeners = self._listeners.get(topic)
         if is_clock:
             msg = deserialize_message(data, self._clock_cls)
-            self.stamp_ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
+            self.stamp_ns = stamp_ns(msg.clock)
         elif listeners:
             msg = deserialize_message(data, listeners[0][0])
         if listeners:

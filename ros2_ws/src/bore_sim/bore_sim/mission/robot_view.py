@@ -15,6 +15,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from bore_control.stamps import stamp_seconds
+
+from bore_sim.dynamics.spatial import quat_to_rotation
 
 
 def _visuals(urdf: str) -> dict[str, tuple[float, float]]:
@@ -33,15 +36,8 @@ def _visuals(urdf: str) -> dict[str, tuple[float, float]]:
     return out
 
 
-def _quat_matrix(q: Any) -> np.ndarray:
-    x, y, z, w = q.x, q.y, q.z, q.w
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
-    )
+def _xyzw(q: Any) -> tuple[float, float, float, float]:
+    return q.x, q.y, q.z, q.w
 
 
 def link_positions(static: list[Any], dynamic: list[Any]) -> dict[str, np.ndarray]:
@@ -54,7 +50,10 @@ def link_positions(static: list[Any], dynamic: list[Any]) -> dict[str, np.ndarra
             t = edges[frame]
             r, p = pose(t.header.frame_id)
             tr = t.transform.translation
-            poses[frame] = (r @ _quat_matrix(t.transform.rotation), p + r @ np.array([tr.x, tr.y, tr.z]))
+            poses[frame] = (
+                r @ quat_to_rotation(_xyzw(t.transform.rotation)),
+                p + r @ np.array([tr.x, tr.y, tr.z]),
+            )
         return poses[frame]
 
     return {f: pose(f)[1] for f in edges}
@@ -85,13 +84,9 @@ def render(bag: Path, out: Path, instants: int = 3) -> Path:
     fig, axes = plt.subplots(instants, 1, figsize=(11, 2.1 * instants), sharex=True)
     for ax, m in zip(np.atleast_1d(axes), picks, strict=True):
         stamp = m.transforms[0].header.stamp
-        t = stamp.sec + stamp.nanosec * 1e-9
+        t = stamp_seconds(stamp)
         # the markers as they stood at this instant
-        current = [
-            a
-            for a in markers
-            if a.markers[0].header.stamp.sec + a.markers[0].header.stamp.nanosec * 1e-9 <= t
-        ]
+        current = [a for a in markers if stamp_seconds(a.markers[0].header.stamp) <= t]
         for mk in (current[-1] if current else markers[0]).markers:
             x0 = mk.pose.position.x - 0.5 * mk.scale.z
             c = (mk.color.r, mk.color.g, mk.color.b)

@@ -62,17 +62,78 @@ def _family(name: str) -> tuple[list[str], list[str]] | None:
 
 
 def zombies(names: Iterable[str], shm_dir: Path = SHM_DIR) -> list[str]:
-    """The segments and ports among ``names`` that still exist and whose owner is gone."""
+    """The segments and ports among ``names`` of which a file is left and whose owner is gone.
+
+    A lock file or a semaphore left without its segment counts too: Fast DDS leaves them so when a
+    port's segment is gone with its participants stopped."""
     out = []
     for name in sorted(set(names)):
         family = _family(name)
-        if family is None or not (shm_dir / name).exists():
+        if family is None:
             continue
-        locks, _files = family
+        locks, files = family
+        if not any((shm_dir / f).exists() for f in files):
+            continue
         present = [lock for lock in locks if (shm_dir / lock).exists()]
         if not present or not any(_locked(shm_dir / lock) for lock in present):
             out.append(name)
     return out
+
+
+class PortHold:
+    """Holds the lock files of dead participants' ports, so no new participant takes those ports.
+
+    A participant opens the lowest port number whose lock nobody holds (the ``fastrtps_port7000+``
+    metatraffic ports are shared by every domain on the machine), so the process that replaces a
+    SIGKILLed one would open the dead one's ports. The others still have the dead participant
+    (for its lease) and its ports open, and go on writing its traffic into them; a port whose file
+    was removed is never reached again by them. Holding the flock (as a live owner does) makes
+    Fast DDS skip those ports (it logs ``open_and_lock_file failed`` once per port): the replacement
+    gets ports no one has stale state for, and is discovered as a new participant. The ports are
+    released (and then removed, once zombies) only when the whole graph is stopped."""
+
+    def __init__(self, shm_dir: Path = SHM_DIR) -> None:
+        self.shm_dir = shm_dir
+        self._fds: dict[str, int] = {}  # lock file name -> open descriptor holding its flock
+
+    def hold(self, names: Iterable[str]) -> list[str]:
+        """Take the flock of every zombie port among ``names``; returns the ports now held."""
+        held = []
+        for name in zombies(names, self.shm_dir):
+            if not _PORT.match(name):
+                continue
+            family = _family(name)
+            assert family is not None
+            locks = [lock for lock in family[0] if (self.shm_dir / lock).exists()]
+            for lock in locks or [f"{name}_el"]:  # no lock file left: create the exclusive one
+                if lock in self._fds:
+                    continue
+                try:
+                    fd = os.open(self.shm_dir / lock, os.O_RDONLY | os.O_CREAT, 0o644)
+                except OSError:
+                    continue
+                try:
+                    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                except OSError:  # taken meanwhile by a live participant: it is no zombie any more
+                    os.close(fd)
+                    continue
+                self._fds[lock] = fd
+                if name not in held:
+                    held.append(name)
+        return held
+
+    def held(self) -> list[str]:
+        """The lock files held."""
+        return sorted(self._fds)
+
+    def release(self) -> None:
+        """Let go of every lock (the ports become zombies again, to be removed)."""
+        for fd in self._fds.values():
+            try:
+                os.close(fd)
+            except OSError:
+                pass
+        self._fds.clear()
 
 
 def remove_zombies(names: Iterable[str], shm_dir: Path = SHM_DIR, ports: bool = True) -> list[str]:
@@ -80,11 +141,11 @@ def remove_zombies(names: Iterable[str], shm_dir: Path = SHM_DIR, ports: bool = 
     names removed.
 
     A zombie *port* must stay while other participants of the graph run: they keep the port they
-    opened for the dead participant by its number, and the process that replaces it gets the same
-    participant id, hence the same port number. Removed, the new process creates a new port file
-    and the others go on writing into the old one: it is never reached (seen in a kill -9 and
-    restart experiment: a restarted publisher not discovered in 40 s). A zombie *segment* (the dead
-    participant's own outgoing data) is never opened again and can go at once."""
+    opened for the dead participant by its number. Removed, a new process that takes that number
+    creates a new port file and the others go on writing into the old one, which it never reads (a
+    restarted publisher then stays undiscovered, 40 s in a kill -9 and restart experiment);
+    :class:`PortHold` keeps the numbers taken until the graph is stopped. A zombie *segment* (the
+    dead participant's own outgoing data) is never opened again and can go at once."""
     removed = []
     for name in zombies(names, shm_dir):
         if not ports and _PORT.match(name):

@@ -41,14 +41,21 @@ def read_rows(sweep_dir: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(fh))
 
 
+SHORT = {"youngs_modulus_composite": "E* Pa", "friction_coefficient": "mu"}
+
+
 def group_key(row: dict[str, str], others: list[str]) -> str:
-    return ", ".join(f"{k.split('.')[-1]} {row[k]}" for k in others)
+    def value(text: str) -> str:
+        return f"{_float(text):g}" if math.isfinite(_float(text)) else text
+
+    return ", ".join(f"{SHORT.get(k.split('.')[-1], k.split('.')[-1])} {value(row[k])}" for k in others)
 
 
 def plot(rows: list[dict[str, str]], out: Path) -> Path:
     if not rows or FORCE not in rows[0]:
         raise ValueError(f"the sweep has no column {FORCE!r}: it must sweep the anchoring force")
-    others = [k for k in rows[0] if "." in k and k != FORCE]
+    # The keys that vary besides the force (a key with one value is the same for every line).
+    others = [k for k in rows[0] if "." in k and k != FORCE and len({r[k] for r in rows}) > 1]
     fig, axes = plt.subplots(1, len(PANELS), figsize=(4.2 * len(PANELS), 4.2), sharey=True)
     series: dict[str, list[tuple[float, dict[str, str]]]] = defaultdict(list)
     for row in rows:
@@ -70,7 +77,7 @@ def plot(rows: list[dict[str, str]], out: Path) -> Path:
     axes[0].set_ylabel("advancement lost over the mission, mm")
     handles, labels = axes[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="lower center", ncol=min(4, len(labels)), fontsize=7, frameon=False)
-    fig.tight_layout(rect=(0, 0.08 + 0.025 * (len(labels) // 4), 1, 1))
+    fig.tight_layout(rect=(0, 0.04 + 0.03 * math.ceil(len(labels) / 4), 1, 1))
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=110)
     plt.close(fig)

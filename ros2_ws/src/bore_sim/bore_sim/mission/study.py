@@ -212,10 +212,13 @@ def load_study(
     robot_file: str | Path | None = None,
     gains_file: str | Path | None = None,
     plant_file: str | Path | None = None,
+    gait: str | None = None,
 ) -> Study:
     """Read, validate and expand a study file against the base files (default: the effective
     robot.yaml, gains.yaml and plant.yaml, ``$BORE_ROBOT_CONFIG``/``$BORE_GAINS_CONFIG``/
     ``$BORE_PLANT_CONFIG`` or the packaged ones).
+
+    ``gait``: the gains' ``gait.mode`` of every point (sweep ``--gait``; default: the base file's).
 
     Raises :class:`StudyError` naming every problem, each with its key and the valid range or type.
     """
@@ -233,10 +236,13 @@ def load_study(
         except config.ParameterError as exc:
             problems.extend(p if str(file) in p else f"{file}: {p}" for p in exc.problems)
     try:
-        data = config._read_yaml(path)
+        data = config.read_yaml(path)
     except config.ParameterError as exc:
         problems.extend(p if str(path) in p else f"{path}: {p}" for p in exc.problems)
         raise StudyError(problems) from None
+    if gait is not None and "gains" in bases:
+        bases["gains"] = _set(bases["gains"], ("gait", "mode"), gait)
+        problems.extend(f"--gait {gait}: {p}" for p in _validate("gains", bases["gains"]))
     if problems:
         raise StudyError(problems)
 
@@ -306,6 +312,13 @@ def load_study(
         bad(f"{kind}: empty design (no keys)")
     elif kinds:
         seen: dict[tuple[str, tuple[str, ...]], str] = {}
+        # A grid key with a single value is part of every point: the other keys' values are checked
+        # against the base files with it applied (e.g. a holding force below the smallest anchoring force).
+        check_bases = dict(bases)
+        for key, values in spec.items() if kind == "grid" else ():
+            p, _ = resolve_key(key)
+            if p is not None and isinstance(values, list) and len(values) == 1:
+                check_bases[p.file] = _set(check_bases[p.file], p.path, values[0])
         for key, values in spec.items():
             p, why = resolve_key(key)
             if p is None:
@@ -324,7 +337,8 @@ def load_study(
             # Each value alone against the base files: the config names key, value and range.
             value_problems = []
             for v in vals:
-                value_problems += [_shown(p, q) for q in _validate(p.file, _set(bases[p.file], p.path, v))]
+                checked = _validate(p.file, _set(check_bases[p.file], p.path, v))
+                value_problems += [_shown(p, q) for q in checked]
             for q in dict.fromkeys(value_problems):  # one line per distinct problem
                 bad(f"{kind}: {q}")
             params.append(p)

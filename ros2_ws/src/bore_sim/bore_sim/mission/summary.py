@@ -141,8 +141,10 @@ def compute_summary(
     stroke_max: float | None = None,
     pad_tangential_stiffness: float | None = None,
     feed_limits: Mapping[str, float] | None = None,
+    gait: str | None = None,
 ) -> dict[str, Any]:
-    """Summary of a mission; wall-clock figures are added by the caller. ``stopped_reason``: why the
+    """Summary of a mission; wall-clock figures are added by the caller. ``gait``: gains.yaml
+    ``gait.mode`` of the run (the summary's ``gait``). ``stopped_reason``: why the
     run ended short of DONE, as the runner knows it ("" when DONE). With ``stroke_max`` (the BPM's
     stroke limit, m) and ``pad_tangential_stiffness`` (N/m per pad) it also holds the advancement
     budget (:mod:`bore_sim.mission.slip_budget`) under ``budget``. ``feed_limits``
@@ -226,6 +228,16 @@ def compute_summary(
             col = f[:, i] if n_win else np.zeros(0)
             peak[f"{a}_{pad}"] = _r(np.nanmax(col), 2) if col.size and np.isfinite(col).any() else None
     out["peak_pad_force_n"] = peak
+    # The anchoring force the gait spends: the pads of the anchors commanded to grip (activation 1),
+    # mean over those pad-ticks, and the peak of any pad.
+    gripping = [rec.anchors[a].normal_force[win][rec.activation[a][win] > 0] for a in ANCHORS]
+    held_forces = np.concatenate([g.ravel() for g in gripping]) if n_win else np.zeros(0)
+    held_forces = held_forces[np.isfinite(held_forces)]
+    peaks = [v for v in peak.values() if v is not None]
+    out["anchoring_force_n"] = {
+        "mean": _r(np.mean(held_forces), 2) if held_forces.size else None,
+        "peak": max(peaks) if peaks else None,
+    }
 
     # --- time in state
     tis: dict[str, float] = {}
@@ -277,6 +289,8 @@ def compute_summary(
         ).as_dict()
     if feed_limits is not None:
         out["feed"] = feed_summary(rec, win, feed_limits)
+    if gait is not None:
+        out["gait"] = gait
     out["definitions"] = {
         "advancement": "BAM base axial displacement from gait start to DONE; "
         "per cycle between cycle-counter increments",
@@ -316,6 +330,7 @@ def mission_summary(
         stroke_max=robot.bpm.stroke_max,
         pad_tangential_stiffness=plant.soil.friction_stiffness,
         feed_limits=feed_limits(robot, gains),
+        gait=gains.gait.mode,
     )
 
 
@@ -375,6 +390,12 @@ def format_table(summary: dict[str, Any]) -> str:
     row("command timeouts", summary.get("command_timeouts"))
     peak = summary.get("peak_pad_force_n", {})
     row("peak pad force", ", ".join(f"{k} {v} N" for k, v in peak.items()))
+    anchoring = summary.get("anchoring_force_n")
+    if anchoring:
+        row(
+            f"anchoring force ({summary.get('gait', 'paper')} gait)",
+            f"mean {anchoring['mean']} N over the gripping pads, peak {anchoring['peak']} N",
+        )
     faults = summary.get("faults") or {}
     if faults.get("injected") or faults.get("events"):
         inv = faults.get("invariants", {})

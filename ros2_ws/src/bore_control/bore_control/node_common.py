@@ -1,6 +1,8 @@
-"""Shared pieces of the bore_control nodes: QoS profiles, validated parameters, main(), lockstep base.
+"""The node toolkit of the project's nodes: validated parameters, main(), the lockstep controller base,
+lean entities, the executor choice.
 
-Imported only by the ``*_node.py`` modules (it imports rclpy).
+For the ``*_node.py`` modules of bore_control and bore_sim and the recorder (it imports rclpy); the
+pure cores never import it. The QoS profiles are in :mod:`bore_control.qos`.
 """
 
 from __future__ import annotations
@@ -14,54 +16,18 @@ from typing import Any
 
 import rclpy
 import rclpy.executors
+from bore_description.params import describe_range, in_range, value_range
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from bore_control.config import ParameterError
 from bore_control.module_controller import ACTIVATION_TIMEOUT, FROZEN_STATE_TICKS
-from bore_control.timeouts import ACTIVATION_WAIT, STARTUP_TIMEOUT
-
-#: /<module>/state, /<module>/command, /joint_states: reliable, keep last 1000 (DESIGN.md). The writer's
-#: history is what a slow reader can still get: with 100, a recorder starved under a load of 8 on 2
-#: cores lost 43 ticks of /sim/module_positions; 1000 covers a stall of several wall seconds.
-STATE_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=1000,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
-)
-#: /gait/activation: reliable, transient local, keep last 1000. A late joiner gets the current activation
-#: (and the ones before it, up to its reader's depth); the writer's history is what a slow reader (the
-#: recorder) can still get: with keep-last-1 a recorder starved for a moment lost activations.
-ACTIVATION_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=1000,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.TRANSIENT_LOCAL,
-)
-#: /gait/status: reliable, transient local, keep last 1 (a late joiner gets the current status only).
-LATCHED_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=1,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.TRANSIENT_LOCAL,
-)
-
-#: The controllers' /gait/activation subscription: the topic's QoS (reliable, transient local: a late
-#: joiner gets the current activation) with a reader queue of 10 instead of 1. With keep-last-1 on the
-#: reader, activations k-1 and k arriving before the controller takes either leave only k, and state k
-#: would then be answered with k-2 (seen in the multi-process graph). Reader depth is not part of QoS
-#: matching, so this stays compatible with the keep-last-1 publisher of DESIGN.md.
-ACTIVATION_SUB_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=10,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.TRANSIENT_LOCAL,
-)
+from bore_control.qos import ACTIVATION_SUB_QOS, LATCHED_QOS, STATE_QOS
+from bore_control.stamps import stamp_seconds
+from bore_control.timeouts import ACTIVATION_WAIT, LOST_ACTIVATION_WAIT, STARTUP_TIMEOUT
 
 #: Seconds between two warnings of the same kind (NaN inputs, activation timeouts).
 WARN_THROTTLE = 5.0
@@ -98,21 +64,11 @@ def lean_node(node: Node) -> None:
 
 def seconds_range(hi: float = 3600.0) -> dict:
     """Parameter range (0, hi] of a timeout or a wait, in seconds."""
-    return {"lo": 0.0, "hi": hi, "lo_open": True, "hi_open": False}
+    return value_range(0.0, hi, lo_open=True)
 
 
 class ConfigurationError(ValueError):
     """A node parameter is of the wrong type or out of range (the message names both)."""
-
-
-def _fmt(x: float) -> str:
-    return "inf" if math.isinf(x) else f"{x:g}"
-
-
-def describe_range(meta: dict) -> str:
-    left = "(" if meta.get("lo_open") else "["
-    right = ")" if meta.get("hi_open") or math.isinf(meta["hi"]) else "]"
-    return f"{left}{_fmt(meta['lo'])}, {_fmt(meta['hi'])}{right}"
 
 
 def declare(
@@ -157,9 +113,7 @@ def declare(
             f"parameter {name} = {given!r}: invalid ({type(exc).__name__}); expected {kind}, {hint}"
         ) from None
     if meta is not None and not isinstance(value, bool):
-        lo_ok = value > meta["lo"] if meta.get("lo_open") else value >= meta["lo"]
-        hi_ok = value < meta["hi"] if meta.get("hi_open") else value <= meta["hi"]
-        if not (isinstance(value, (int, float)) and math.isfinite(value) and lo_ok and hi_ok):
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and in_range(value, meta)):
             raise ConfigurationError(
                 f"parameter {name} = {value!r}: out of range, valid range {describe_range(meta)}"
             )
@@ -188,12 +142,15 @@ def declare_section(node: Node, section: Any, prefix: str = "", skip: tuple[str,
         if f.name in skip:
             continue
         default = getattr(section, f.name)
+        meta = dict(f.metadata) if f.metadata else None
+        choices = meta.pop("choices", None) if meta else None
         value = declare(
             node,
             prefix + f.name,
             default,
             f"{type(section).__name__}.{f.name} (default from the file)",
-            meta=dict(f.metadata) if f.metadata else None,
+            meta=meta or None,
+            choices=choices,
         )
         if value != default:
             changes[f.name] = float(value) if isinstance(default, float) else value
@@ -227,11 +184,26 @@ def activation_problem(msg: Any) -> str:
             return f"{name} = {getattr(msg, name)} not in -1, 0, 1"
     if not (math.isfinite(msg.feed_rate) and msg.feed_rate >= 0.0):
         return f"feed_rate {msg.feed_rate!r} not finite and >= 0"
+    for name in ("fam_force", "bam_force"):
+        value = getattr(msg, name, 0.0)
+        if not (math.isfinite(value) and value >= 0.0):
+            return f"{name} {value!r} not finite and >= 0"
     return ""
 
 
-def run(node_factory: Callable[[], Node], name: str, args: list[str] | None = None) -> int:
-    """Spin one node alone; a bad parameter is logged and gives exit code 2."""
+def run(
+    node_factory: Callable[[], Node],
+    name: str,
+    args: list[str] | None = None,
+    *,
+    spin: Callable[[Any, Any], None] | None = None,
+    close: Callable[[Any], None] | None = None,
+) -> int:
+    """Spin one node alone; a bad parameter is logged and gives exit code 2.
+
+    ``spin(executor, node)`` replaces ``executor.spin()`` (e.g. until the node is done);
+    ``close(node)`` runs before the node is destroyed.
+    """
     rclpy.init(args=args)
     try:
         try:
@@ -244,11 +216,16 @@ def run(node_factory: Callable[[], Node], name: str, args: list[str] | None = No
         executor.add_node(node)
         freeze_startup_objects()
         try:
-            executor.spin()
+            if spin is None:
+                executor.spin()
+            else:
+                spin(executor, node)
         except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
             pass
         finally:
             executor.shutdown()
+            if close is not None:
+                close(node)
             node.destroy_node()
         return 0
     finally:
@@ -305,11 +282,12 @@ class LockstepController(Node):
     arrived, the state waits (event-driven: the activation's arrival processes it) for at most
     ``activation_wait`` wall seconds (``first_activation_wait`` before the first activation since the
     start: the gait may not be discovered yet), after which the last known activation (or HOLD) is used and
-    the wait counted; after such a timeout the controller does not wait again until an activation
-    arrives, so a missing gait costs one wait, not one per tick. With ``lockstep`` false (the
-    simulator's real-time mode) it never waits. States holding NaN or inf are dropped, counted,
-    warned about (throttled), and answered with the module's hold command so lockstep does not
-    stall.
+    the wait counted; after such a timeout the gait counts as lost and each state waits only
+    ``lost_activation_wait`` (short, not counted) until an activation arrives, so a missing gait
+    costs one long wait, and the world runs on slowly (not at full speed) while it restarts. With
+    ``lockstep`` false (the simulator's real-time mode) it never waits. States holding NaN or inf
+    are dropped, counted, warned about (throttled), and answered with the module's hold command so
+    lockstep does not stall.
 
     Watchdogs (docs/DESIGN.md, "Faults"): the gait counts as lost after a lockstep wait timed out
     (wall time, ``activation_wait``) or when the activation in use is older than
@@ -319,6 +297,11 @@ class LockstepController(Node):
     wall seconds (the simulator is gone) it sends its hold command once. Fault injection
     (:mod:`bore_control.faults`, parameter ``faults``): drop and delay of /gait/activation, NaN in
     its own command, a frozen /<module>/state.
+
+    Parameters of every controller: ``module``, ``control_rate`` (gains.yaml's by default),
+    ``activation_wait``, ``first_activation_wait``, ``lockstep``, ``activation_timeout``,
+    ``state_timeout``, ``frozen_state_ticks``, ``faults``, ``fault_seed``; each subclass adds its
+    gains section (``declare_section``) and its own.
     """
 
     #: subclasses set these
@@ -363,6 +346,13 @@ class LockstepController(Node):
             "wall seconds to wait for the first activation after a (re)start (discovery of the gait)",
             meta=seconds_range(3600.0),
         )
+        self.lost_activation_wait = declare(
+            self,
+            "lost_activation_wait",
+            LOST_ACTIVATION_WAIT,
+            "wall seconds to wait per tick for an activation while the gait is lost (0: none)",
+            meta={"lo": 0.0, "hi": 60.0},
+        )
         self.lockstep = declare(self, "lockstep", True, "lockstep protocol (false: simulator real-time mode)")
         self.activation_timeout = declare(
             self,
@@ -384,11 +374,11 @@ class LockstepController(Node):
             FROZEN_STATE_TICKS,
             "ticks of a bit-identical state while commanding motion before the state counts as frozen "
             "(a stuck sensor: hold until it changes; 0: off)",
-            meta={"lo": 0, "hi": 1000000},
+            meta=value_range(0, 1000000),
         )
         fault_text = declare(self, "faults", "", "injected faults, ';'-separated (bore_control.faults)")
         seed = declare(
-            self, "fault_seed", 0, "seed of the dropped-message choice", meta={"lo": 0, "hi": 2**31 - 1}
+            self, "fault_seed", 0, "seed of the dropped-message choice", meta=value_range(0, 2**31 - 1)
         )
         self.configure()  # subclass: parameters and control law
         self._setup_faults(fault_text, seed)
@@ -417,6 +407,12 @@ class LockstepController(Node):
         )
         self._first_wait_timer = self.create_timer(
             self.first_activation_wait, self._on_wait_timeout, clock=steady_clock(), autostart=False
+        )
+        self._lost_wait_timer = self.create_timer(
+            max(self.lost_activation_wait, 1e-3),
+            self._on_lost_wait_timeout,
+            clock=steady_clock(),
+            autostart=False,
         )
         self.create_subscription(
             Activation,
@@ -447,15 +443,10 @@ class LockstepController(Node):
     @staticmethod
     def _safe_activation(activation_type: Any) -> Any:
         """The SAFE_HOLD activation of the gait's table: both anchors engage, nothing else moves."""
-        from bore_control.gait import ACTIVATION_TABLE, GaitState
+        from bore_control.conversions import fill_activation
+        from bore_control.module_controller import safe_hold_activation
 
-        dpm, fam, bpm, bam, drill_on = ACTIVATION_TABLE[GaitState.SAFE_HOLD]
-        a = activation_type()
-        a.state = int(GaitState.SAFE_HOLD)
-        a.dpm, a.fam, a.bpm, a.bam, a.drill_on = dpm, fam, bpm, bam, drill_on
-        a.propulsion_enabled = False
-        a.feed_rate = 0.0
-        return a
+        return fill_activation(activation_type(), safe_hold_activation(), 0)
 
     def _setup_faults(self, text: str, seed: int) -> None:
         from bore_control.faults import (
@@ -477,9 +468,7 @@ class LockstepController(Node):
             if f.target in (ACTIVATION_TOPIC, f"/{self.module}/command", f"/{self.module}/state")
         ]
         self._act_link = LinkFaults(self.faults, ACTIVATION_TOPIC, self.dt, seed)
-        self._act_delay = (
-            DelayLine(max_delay_ticks(self.faults, self.dt)) if self._act_link.delays else None
-        )
+        self._act_delay = DelayLine(max_delay_ticks(self.faults, self.dt)) if self._act_link.delays else None
         self._nan = CommandFaults(self.faults, f"/{self.module}/command")
         self._freeze = SensorFreeze(self.faults, f"/{self.module}/state")
 
@@ -566,7 +555,7 @@ class LockstepController(Node):
         if tick < inbox.newest_tick:
             return
         st = msg.header.stamp
-        stamp = st.sec + st.nanosec * 1e-9
+        stamp = stamp_seconds(st)
         link = self._act_link
         if link.enabled and tick > inbox.newest_tick:
             if link.drop(tick, stamp):
@@ -624,17 +613,29 @@ class LockstepController(Node):
         self._last_state_wall = time.monotonic()
         if self._freeze.enabled:
             st = msg.header.stamp
-            msg = self._freeze.apply(msg, st.sec + st.nanosec * 1e-9)
+            msg = self._freeze.apply(msg, stamp_seconds(st))
         if self.inbox.must_wait(tick):
             self._pending = msg
             # before any activation arrived the gait may not be discovered yet: the start-up wait
             (self._wait_timer if self.inbox.has_activation else self._first_wait_timer).reset()
+            return
+        if self.lost_activation_wait > 0.0 and self.inbox.lost_wait(tick):
+            self._pending = msg
+            self._lost_wait_timer.reset()
             return
         self._answer(msg)
 
     def _cancel_waits(self) -> None:
         self._wait_timer.cancel()
         self._first_wait_timer.cancel()
+        self._lost_wait_timer.cancel()
+
+    def _on_lost_wait_timeout(self) -> None:
+        """The gait is still lost: answer on SAFE_HOLD (expected while it restarts, not counted)."""
+        self._cancel_waits()
+        pending, self._pending = self._pending, None
+        if pending is not None:
+            self._answer(pending)
 
     def _on_wait_timeout(self) -> None:
         first = not self._first_wait_timer.is_canceled()
@@ -655,7 +656,7 @@ class LockstepController(Node):
         """The activation to act on at ``msg``'s tick (None: HOLD; the SAFE_HOLD one: gait lost)."""
         tick = msg.tick
         st = msg.header.stamp
-        now = st.sec + st.nanosec * 1e-9
+        now = stamp_seconds(st)
         chosen: Any = False
         if self._act_delay is not None:
             late = self._act_link.delay_ticks(now)
@@ -664,7 +665,7 @@ class LockstepController(Node):
                 chosen = None
             else:
                 at = act.header.stamp
-                chosen = (act.tick, at.sec + at.nanosec * 1e-9, act)
+                chosen = (act.tick, stamp_seconds(at), act)
         activation, event = self.inbox.select(tick, now, chosen)
         if event == "lost":
             self.get_logger().warn(
@@ -702,7 +703,7 @@ class LockstepController(Node):
         cmd.tick = msg.tick
         if self._nan.enabled:
             st = msg.header.stamp
-            if self._nan.corrupt(st.sec + st.nanosec * 1e-9):
+            if self._nan.corrupt(stamp_seconds(st)):
                 n = len(cmd.joint_names)
                 cmd.joint_velocity = [math.nan] * n
                 cmd.motor_velocity = [math.nan] * n

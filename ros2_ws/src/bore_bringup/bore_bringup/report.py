@@ -1,0 +1,157 @@
+"""The report of a mission: summary.json from the bag, the table, the figures and the video."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from bore_sim.mission.processes import cpu_seconds, vm_hwm_kb
+
+from bore_bringup.exit_codes import EXIT_ANCHORAGE, EXIT_OK, EXIT_STOPPED
+
+if TYPE_CHECKING:
+    from bore_bringup.supervisor import NodeDied
+
+
+class Report:
+    """The reporting half of :class:`bore_bringup.runner.Bringup` (its state lives there)."""
+
+    def cpu_ms_per_tick(self, ticks: int) -> dict[str, float] | None:
+        """CPU milliseconds per lockstep tick of every process, over the mission (start to DONE)."""
+        start, end = getattr(self, "cpu_at_start", None), getattr(self, "cpu_at_end", None)
+        if not start or not end or ticks <= 0:
+            return None
+        rows = {n: round(1000.0 * (end[n] - start[n]) / ticks, 3) for n in end if n in start}
+        rows["total"] = round(sum(rows.values()), 3)
+        return rows
+
+    def finish(
+        self, code: int, died: NodeDied | None, exit_codes: dict[str, int | None], write_plots: bool = True
+    ) -> int:
+        """summary.json (from the bag), the table, the figures; returns the exit code: ``code``, or
+        EXIT_ANCHORAGE if a mission that ended (DONE or stopped) had a tick with no held anchor."""
+        bag = self.out / "bag"
+        if not (bag / "metadata.yaml").exists():
+            return code
+        from bore_sim.mission.bagio import read_record, topic_counts
+        from bore_sim.mission.summary import anchorage_broken, compute_summary, format_table
+
+        resolved = self.cfg.resolved()
+        dt = 1.0 / resolved["control_rate_hz"]
+        try:
+            rec = read_record(bag, dt)
+            summary = compute_summary(
+                rec,
+                holding_force=resolved["holding_force_n"],
+                cycles_target=resolved["cycles"],
+                stroke_max=resolved["bpm_stroke_max_m"],
+                pad_tangential_stiffness=resolved["pad_tangential_stiffness_n_m"],
+                stopped_reason=self.stopped_reason
+                if code == EXIT_STOPPED
+                else ("" if code == EXIT_OK else f"bringup exit code {code}"),
+                feed_limits=self.cfg.feed_limits(),
+                gait=resolved["gait"],
+            )
+        except Exception as exc:  # noqa: BLE001 - a summary of a broken run must not hide the cause
+            self.error(f"could not summarise the bag: {type(exc).__name__}: {exc}")
+            return code
+        if code in (EXIT_OK, EXIT_STOPPED) and anchorage_broken(summary):
+            self.error(
+                f"anchorage invariant broken: {summary.get('ticks_without_held_anchor')} ticks without a "
+                f"held anchor (exit {EXIT_ANCHORAGE})"
+            )
+            code = EXIT_ANCHORAGE
+        now = time.monotonic()
+        t0 = self.t_mission_start or now
+        t1 = self.t_mission_end or now
+        summary["mission_wall_time_s"] = round(t1 - t0, 3)
+        summary["wall_time_s"] = round(t1 - t0, 3)
+        summary["startup_wall_time_s"] = round(t0 - self.t_start, 3)
+        sim_t = summary.get("sim_time_s") or 0.0
+        summary["real_time_factor"] = round(sim_t / (t1 - t0), 3) if t1 > t0 else None
+        peak = getattr(self, "own_peak_kb", vm_hwm_kb())
+        if self.supervisor is not None:
+            peak += self.supervisor.peak_rss_kb()
+        summary["peak_rss_mb"] = round(peak / 1024.0, 1)
+        summary["run"] = {
+            "exit_code": code,
+            "mode": "composed" if self.composed else "processes",
+            "executor": self.executor_kind,
+            "mission": resolved,
+            "nodes": {
+                s.name: {"executable": f"{s.package}/{s.executable}", "parameters": s.parameters}
+                for s in self.specs
+            },
+            "node_exit_codes": exit_codes,
+            "cpu_s": {
+                "bringup": round(getattr(self, "own_cpu_s", cpu_seconds()), 2),
+                **(self.supervisor.cpu_seconds() if self.supervisor is not None else {}),
+            },
+            "cpu_ms_per_tick": self.cpu_ms_per_tick(int(round(sim_t / dt))),
+            "died": None
+            if died is None
+            else {"node": died.name, "exit_code": died.code, "stderr": died.stderr},
+            "topic_counts": topic_counts(bag),
+            "bag": str(bag),
+        }
+        summary["faults"] = self._fault_summary(bag, rec, summary)
+        (self.out / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=False) + "\n")
+        if write_plots:
+            try:
+                from bore_sim.mission.plots import plot_all
+
+                plot_all(
+                    rec.slice(min(rec.n, (summary["mission_end_tick"] or rec.n) + 1 - int(rec.tick[0])))
+                    if rec.n
+                    else rec,
+                    self.out,
+                )
+            except Exception as exc:  # noqa: BLE001
+                self.error(f"could not plot: {type(exc).__name__}: {exc}")
+        if write_plots and self.video and rec.n:
+            try:
+                from bore_sim.mission.video import render_video
+
+                end = min(rec.n, (summary["mission_end_tick"] or rec.n) + 1 - int(rec.tick[0]))
+                render_video(rec.slice(end), self.out)
+            except Exception as exc:  # noqa: BLE001
+                self.error(f"could not render the video: {type(exc).__name__}: {exc}")
+        if not self.quiet:
+            print(format_table(summary), file=self.stream, flush=True)
+        print(f"output: {self.out.resolve()}", file=self.stream, flush=True)
+        return code
+
+    def _all_pids(self) -> list[int]:
+        """Every node process started (restarted ones included), for a leak check after the run."""
+        if self.supervisor is None:
+            return []
+        return sorted(c.pid for c in self.supervisor.children + self.supervisor.retired)
+
+    def _fault_summary(self, bag: Path, rec: Any, summary: dict[str, Any]) -> dict[str, Any]:
+        """What was injected, what happened, and the invariants (all must be 0)."""
+        from bore_control.gait import GaitState
+        from bore_sim.mission.faultcheck import fault_invariants, outages
+
+        try:
+            invariants = fault_invariants(bag, rec)
+        except Exception as exc:  # noqa: BLE001 - reported, the rest of the summary stands
+            invariants = {"error": f"{type(exc).__name__}: {exc}"}
+        lost = outages(rec, self.events, rec.dt, int(GaitState.SAFE_HOLD)) if rec.n else []
+        invariants["ticks_without_held_anchor"] = summary.get("ticks_without_held_anchor")
+        return {
+            "injected": list(self.cfg.faults),
+            "seed": self.cfg.fault_seed,
+            "restart_policy": self.restart_policy,
+            "restarts": dict(self.restarts),
+            "node_pids": self._all_pids(),
+            "removed_shm": list(self.supervisor.removed_shm) if self.supervisor is not None else [],
+            "leaked_shm": self.supervisor.leaked_shm() if self.supervisor is not None else [],
+            "shm_files": self.supervisor.shm_files() if self.supervisor is not None else [],
+            "kills_not_reached": [f.text for f in self.pending_kills],
+            "events": self.events,
+            # kill to resumed mission, sim s
+            "outages": lost,
+            "invariants": invariants,
+        }

@@ -1,0 +1,236 @@
+"""The process supervisor of a mission: start the nodes (processes or composed), notice a dead one,
+inject kill faults, and restart a dead node (policy ``on-failure``), then resume the gait."""
+
+from __future__ import annotations
+
+import dataclasses
+import inspect
+import signal
+import time
+from typing import Any
+
+from bore_sim.mission.processes import NodeSpec, describe_exit
+
+from bore_bringup.graph import GAIT, MODULES, NODE_CLASSES, controller_name
+
+
+class NodeDied(RuntimeError):
+    def __init__(self, name: str, code: int | None, stderr: list[str], pid: int | None = None) -> None:
+        self.name, self.code, self.stderr, self.pid = name, code, stderr, pid
+        what = describe_exit(code) if code is not None else "raised an exception"
+        super().__init__(f"node {name}" + (f" (pid {pid})" if pid else "") + f" died: {what}")
+
+
+class Supervision:
+    """The supervising half of :class:`bore_bringup.runner.Bringup` (its state lives there)."""
+
+    def _start_nodes(self, names: list[str]) -> None:
+        for spec in self.specs:
+            if spec.name not in names:
+                continue
+            if self.composed:
+                self._compose(spec)
+            else:
+                assert self.supervisor is not None
+                child = self.supervisor.start(spec)
+                self.say(f"started {spec.name:<20} pid {child.pid}: {' '.join(child.command[:1])} ...")
+
+    def _compose(self, spec: NodeSpec) -> None:
+        import importlib
+
+        from rclpy.parameter import Parameter
+
+        module = importlib.import_module(spec.module)
+        cls = getattr(module, NODE_CLASSES[spec.module])
+        params = [Parameter(k, value=v) for k, v in spec.parameters.items()]
+        kwargs: dict[str, Any] = {"context": self.context, "parameter_overrides": params}
+        if "node_name" in inspect.signature(cls.__init__).parameters:
+            node = cls(spec.name, **kwargs)
+        else:
+            node = cls(cli_args=["--ros-args", "-r", f"__node:={spec.name}"], **kwargs)
+        self.composed_nodes[spec.name] = node
+        self.executor.add_node(node)
+        self.say(f"composed {spec.name}")
+
+    def _check_nodes(self) -> None:
+        if self._spin_error is not None:
+            import traceback
+
+            lines = traceback.format_exception(self._spin_error)
+            raise NodeDied("(composed executor)", None, "".join(lines).splitlines()[-15:])
+        if self.supervisor is None:
+            return
+        for child, code in self.supervisor.dead():
+            raise NodeDied(child.name, code, child.stderr_tail(), child.pid)
+
+    # ------------------------------------------------------------------ faults and recovery
+    def _event(self, kind: str, node: str, **details: Any) -> dict[str, Any]:
+        from bore_msgs.msg import ModulePositions
+
+        pos = self.recorder.latest("/sim/module_positions", ModulePositions)
+        status, _ = self._status()
+        event = {
+            "event": kind,
+            "node": node,
+            "sim_time_s": round(self.recorder.stamp_ns * 1e-9, 3),
+            "tick": int(pos.tick) if pos is not None else None,
+            "gait_state": status.state_name if status is not None else None,
+            "cycle": int(status.cycle) if status is not None else None,
+            "wall_s": round(time.monotonic() - (self.t_mission_start or self.t_start), 3),
+            **details,
+        }
+        self.events.append(event)
+        return event
+
+    def _inject_kills(self, status: Any) -> None:
+        """SIGKILL the nodes whose kill fault is due (at a sim time, or in a gait state)."""
+        if not self.pending_kills or self.supervisor is None:
+            return
+        sim_t = self.recorder.stamp_ns * 1e-9
+        waiting: set[tuple[str, int]] = set()  # phases with an earlier-listed kill still pending
+        for f in list(self.pending_kills):
+            if f.phase:
+                # Kills of one phase come in the order given, whatever the offsets: which one the
+                # status is first seen past must not decide it (the loop looks every 0.1 s wall).
+                key = (f.phase, f.phase_cycle)
+                if key in waiting:
+                    continue
+                waiting.add(key)
+                due = (
+                    status is not None
+                    and status.state_name == f.phase
+                    and (f.phase_cycle < 0 or status.cycle == f.phase_cycle)
+                    and status.time_in_state >= f.start
+                )
+            else:
+                due = sim_t >= f.start
+            if not due:
+                continue
+            self.pending_kills.remove(f)
+            child = next((c for c in self.supervisor.children if c.name == f.target), None)
+            if child is None or child.poll() is not None:
+                continue
+            self._killed.add(child.pid)
+            child.signal_group(signal.SIGKILL)
+            self._event("killed", f.target, fault=f.text, pid=child.pid)
+            self.say(f"fault: killed {f.target} (pid {child.pid}) at t_sim {sim_t:.2f} s ({f.text})")
+            # One kill per look at the status: a second one due in the same state is judged again
+            # after this one's recovery (its resume re-enters the state). Two at once made the first
+            # recovery find the second node dead and end the mission (exit 3).
+            return
+
+    def _supervise(self) -> None:
+        """A dead node: restart it (policy on-failure, within --max-restarts) or end the mission."""
+        if self.supervisor is None or self.restart_policy == "never":
+            self._check_nodes()
+            return
+        if self._spin_error is not None:
+            self._check_nodes()
+        for child, code in self.supervisor.dead():
+            count = self.restarts.get(child.name, 0)
+            if count >= self.cfg.max_restarts:
+                raise NodeDied(child.name, code, child.stderr_tail(), child.pid)
+            self._recover(child, code)
+
+    def _recover(self, child: Any, code: int) -> None:
+        """Restart a dead node, wait until it rejoins, and resume the gait where it stopped."""
+        from bore_control.gait import RUNNING_STATES
+
+        name = child.name
+        self.restarts[name] = self.restarts.get(name, 0) + 1
+        injected = child.pid in self._killed
+        assert self.supervisor is not None
+        self.supervisor.sample_memory()
+        self._event(
+            "died",
+            name,
+            exit_code=code,
+            injected=injected,
+            stderr=[] if injected else child.stderr_tail(5),
+            # the peak RSS of every node process at this moment: RSS growth over many restarts
+            peak_rss_kb={c.name: sum(c.peak_kb.values()) for c in self.supervisor.children},
+        )
+        self.error(
+            f"{name} (pid {child.pid}) died: {describe_exit(code)}; restarting it "
+            f"({self.restarts[name]}/{self.cfg.max_restarts})"
+        )
+        if name != GAIT:
+            self.error(self.pause_gait())
+        spec = child.spec
+        if name == GAIT:
+            status, _ = self._status()
+            if status is not None:
+                state = status.resume_state_name if status.state_name == "SAFE_HOLD" else status.state_name
+                if state in {s.name for s in RUNNING_STATES}:
+                    params = {
+                        **spec.parameters,
+                        "resume_state": state,
+                        "resume_cycle": int(status.cycle),
+                        # no wait for this process to discover the new gait's /gait/resume service
+                        "resume_when_fresh": True,
+                    }
+                    spec = dataclasses.replace(spec, parameters=params)
+        assert self.supervisor is not None
+        died_tick = self.events[-1]["tick"] or 0
+        new = self.supervisor.restart(child, spec)
+        self.say(f"restarted {name:<20} pid {new.pid}")
+        t0 = time.monotonic()
+        self._wait_connected("all", {s.name for s in self.specs})
+        t_connected = time.monotonic() - t0
+        self.supervisor.sample_memory()  # its Fast DDS files, to remove them should it be killed too
+        if name != GAIT:
+            module = next(m for m in MODULES if controller_name(m) == name)
+            self._await_rejoined(module, died_tick)
+        t_rejoined = time.monotonic() - t0
+        # Generous: rejoins take 0.3-2.2 s (README, soak), but a loaded machine stretches start-up and
+        # discovery; a restarted gait that stays unhealthy past its limit is replaced again.
+        ok, message = self._resume_gait(25.0 if name == GAIT else 20.0)
+        self._event(
+            "restarted",
+            name,
+            pid=new.pid,
+            rejoin_wall_s=round(time.monotonic() - t0, 3),
+            # where the rejoin's wall time went: the process's start-up, bringup seeing every
+            # connection, the simulator taking its commands, the gait resumed
+            rejoin_phases_wall_s={
+                "ready": new.ready_after_s(),
+                "connected": round(t_connected, 3),
+                "rejoined": round(t_rejoined, 3),
+            },
+            resumed=ok,
+            resume_message=message,
+        )
+        if not ok and name == GAIT and self.restarts[name] < self.cfg.max_restarts:
+            # A restarted gait that stays unhealthy (its inputs never become fresh) is replaced again.
+            self.error(f"restarted {name} did not resume within 25 s ({message}): restarting it again")
+            new.signal_group(signal.SIGKILL)
+            self._killed.add(new.pid)
+            try:
+                new.proc.wait(timeout=5.0)
+            except Exception:  # noqa: BLE001, S110 - reaped by the next restart anyway
+                pass
+            self._recover(new, new.poll() if new.poll() is not None else -9)
+            return
+        if not ok:
+            raise RuntimeError(f"gait did not resume after restarting {name}: {message}")
+        self.say(f"{name} rejoined; gait {message}")
+
+    def _await_rejoined(self, module: str, died_tick: int, timeout: float = 30.0) -> None:
+        """Until the simulator has taken the restarted controller's commands: a few ticks past the
+        death in which the module was answered in time (the dead process cannot answer any more)."""
+        from bore_msgs.msg import SimStatus
+
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            self._check_stop()
+            self._check_nodes()
+            st = self.recorder.latest("/sim/status", SimStatus)
+            if (
+                st is not None
+                and st.tick >= died_tick + 3
+                and module not in st.lost_modules
+                and module not in st.timed_out_modules
+            ):
+                return
+            self._wake.wait(0.05)
+        raise TimeoutError(f"/{module}/command did not rejoin the lockstep within {timeout:g} s")

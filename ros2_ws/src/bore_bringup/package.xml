@@ -1,0 +1,24 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>bore_bringup</name>
+  <version>0.1.0</version>
+  <description>Launch-less bringup of the bore propagator graph: the graph as data, the process supervisor, the mission runner and its report.</description>
+  <maintainer email="maintainers@bore-propagator.org">Bore propagator maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
+  <exec_depend>simulation_interfaces</exec_depend>
+  <exec_depend>bore_msgs</exec_depend>
+  <exec_depend>bore_description</exec_depend>
+  <exec_depend>bore_control</exec_depend>
+  <exec_depend>bore_sim</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,100 @@
+"""Kill faults of one gait state come in the order given (bore_bringup.supervisor.Supervision).
+
+The mission loop looks at the gait status every 0.1 s of wall time, so which offset it first sees
+passed depends on the scheduling; the order of the kills must not.
+"""
+
+from __future__ import annotations
+
+import signal
+from dataclasses import dataclass, field
+
+import pytest
+from bore_bringup.supervisor import Supervision
+from bore_control.faults import parse_faults
+
+pytestmark = pytest.mark.unit
+
+
+@dataclass
+class _Child:
+    name: str
+    pid: int
+    signals: list[int] = field(default_factory=list)
+
+    def poll(self) -> None:
+        return None
+
+    def signal_group(self, sig: int) -> None:
+        self.signals.append(sig)
+
+
+@dataclass
+class _Status:
+    state_name: str
+    time_in_state: float
+    cycle: int = 0
+
+
+class _Pool:
+    def __init__(self, names: list[str]) -> None:
+        self.children = [_Child(n, 100 + i) for i, n in enumerate(names)]
+
+
+class _Recorder:
+    stamp_ns = 0
+
+
+class _Mission(Supervision):
+    """Just the state :meth:`Supervision._inject_kills` reads and writes."""
+
+    def __init__(self, faults: list[str]) -> None:
+        self.pending_kills = parse_faults(faults)[0]
+        self.supervisor = _Pool(["bam_controller", "bpm_controller", "fam_controller"])
+        self.recorder = _Recorder()
+        self._killed: set[int] = set()
+        self.events: list[str] = []
+
+    def _event(self, kind: str, node: str, **_: object) -> None:
+        self.events.append(f"{kind} {node}")
+
+    def say(self, text: str) -> None:
+        pass
+
+
+def test_an_earlier_listed_kill_of_a_state_goes_first_even_when_a_later_one_is_due_sooner() -> None:
+    m = _Mission(["kill:bam_controller@ELONGATING_BPM+0.5", "kill:bpm_controller@ELONGATING_BPM+0.3"])
+    m._inject_kills(_Status("ELONGATING_BPM", 0.35))  # only the second one's offset has passed
+    assert m.events == []
+    m._inject_kills(_Status("ELONGATING_BPM", 0.52))
+    assert m.events == ["killed bam_controller"]
+    bam = m.supervisor.children[0]
+    assert bam.signals == [signal.SIGKILL] and m._killed == {bam.pid}
+    # The resume re-enters the state: the next kill counts its offset from there.
+    m._inject_kills(_Status("ELONGATING_BPM", 0.1))
+    assert m.events == ["killed bam_controller"]
+    m._inject_kills(_Status("ELONGATING_BPM", 0.31))
+    assert m.events == ["killed bam_controller", "killed bpm_controller"]
+    assert m.pending_kills == []
+
+
+def test_kills_of_other_states_or_cycles_do_not_wait_for_each_other() -> None:
+    m = _Mission(
+        [
+            "kill:bam_controller@ELONGATING_BPM/1+0.5",
+            "kill:bpm_controller@ELONGATING_BPM/0+0.3",
+            "kill:fam_controller@CONTRACTING_BPM+0.5",
+        ]
+    )
+    m._inject_kills(_Status("ELONGATING_BPM", 0.4, cycle=0))
+    assert m.events == ["killed bpm_controller"]
+    m._inject_kills(_Status("CONTRACTING_BPM", 0.6, cycle=0))
+    assert m.events == ["killed bpm_controller", "killed fam_controller"]
+    assert [f.target for f in m.pending_kills] == ["bam_controller"]
+
+
+def test_one_kill_per_look_at_the_status() -> None:
+    m = _Mission(["kill:bam_controller@ELONGATING_BPM+0.1", "kill:fam_controller@CONTRACTING_BPM+0.1"])
+    m._inject_kills(_Status("ELONGATING_BPM", 0.2))
+    m._inject_kills(_Status("ELONGATING_BPM", 0.3))
+    assert m.events == ["killed bam_controller"]
