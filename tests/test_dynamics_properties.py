@@ -52,14 +52,14 @@ def test_coriolis_factorisation(params, module):
         np.testing.assert_allclose(skew, -skew.T, atol=1e-12)
 
 
-def _integrate(model, y0, duration, bias_form="default"):
+def _integrate(model, y0, duration, bias_form="default", rtol=1e-11, atol=1e-13):
     return solve_ivp(
         lambda t, y: model.state_derivative(t, y, bias_form=bias_form),
         (0.0, duration),
         y0,
         method="DOP853",
-        rtol=1e-11,
-        atol=1e-13,
+        rtol=rtol,
+        atol=atol,
         dense_output=False,
         t_eval=np.linspace(0.0, duration, 21),
     )
@@ -81,7 +81,9 @@ def test_energy_conserved_without_actuation(params, module):
     if module == "ehm":
         nu0[6] = 5.0  # the drill spins
     y0 = model.pack([0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0], q0, nu0)
-    sol = _integrate(model, y0, 10.0)
+    # The drift is the integrator's: it falls with the tolerance (pm: 2.2e-5, 1.4e-6, 4.2e-7, 2.7e-8
+    # at rtol 1e-9, 1e-11, 1e-12, 1e-13), where a non-conservative term would leave a floor.
+    sol = _integrate(model, y0, 10.0, rtol=1e-12, atol=1e-14)
     assert sol.success
     energies = np.array([_energy(model, y) for y in sol.y.T])
     kinetic0 = model.kinetic_energy(q0, nu0)

@@ -93,7 +93,8 @@ def test_every_module_and_the_gait_killed_in_turn_the_mission_completes(
     assert proc.returncode == 0, proc.stderr[-4000:]
     assert s["reached_done"] and s["cycles_completed"] == 1
     faults = s["faults"]
-    assert faults["kills_not_reached"] == [], faults["events"]
+    timeline = "\n".join(json.dumps(e) for e in faults["events"])
+    assert faults["kills_not_reached"] == [], f"{timeline}\nstderr:\n{proc.stderr[-3000:]}"
     killed = set(_events(s, "killed"))
     assert killed == {f.split(":")[1].split("@")[0] for f in KILLS}
     # one restart each; a restarted gait that never got discovered may be replaced once more

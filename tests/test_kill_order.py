@@ -1,12 +1,13 @@
 """Kill faults of one gait state come in the order given (bore_bringup.supervisor.Supervision).
 
-The mission loop looks at the gait status every 0.1 s of wall time, so which offset it first sees
-passed depends on the scheduling; the order of the kills must not.
+Kills are judged on every /gait/status and one at a time: the next only after the killed node is
+back and the gait resumed, on statuses newer than that resume (which re-enters the state).
 """
 
 from __future__ import annotations
 
 import signal
+import threading
 from dataclasses import dataclass, field
 
 import pytest
@@ -34,6 +35,12 @@ class _Status:
     state_name: str
     time_in_state: float
     cycle: int = 0
+    tick: int = 0
+
+
+@dataclass
+class _Positions:
+    tick: int
 
 
 class _Pool:
@@ -43,6 +50,10 @@ class _Pool:
 
 class _Recorder:
     stamp_ns = 0
+    tick = 0
+
+    def latest(self, _topic: str, _cls: object) -> _Positions:
+        return _Positions(self.tick)
 
 
 class _Mission(Supervision):
@@ -53,6 +64,9 @@ class _Mission(Supervision):
         self.supervisor = _Pool(["bam_controller", "bpm_controller", "fam_controller"])
         self.recorder = _Recorder()
         self._killed: set[int] = set()
+        self._kill_lock = threading.Lock()
+        self._kill_outstanding = False
+        self._kills_after_tick = -1
         self.events: list[str] = []
 
     def _event(self, kind: str, node: str, **_: object) -> None:
@@ -64,16 +78,18 @@ class _Mission(Supervision):
 
 def test_an_earlier_listed_kill_of_a_state_goes_first_even_when_a_later_one_is_due_sooner() -> None:
     m = _Mission(["kill:bam_controller@ELONGATING_BPM+0.5", "kill:bpm_controller@ELONGATING_BPM+0.3"])
-    m._inject_kills(_Status("ELONGATING_BPM", 0.35))  # only the second one's offset has passed
+    m._inject_kills(_Status("ELONGATING_BPM", 0.35, tick=35))  # only the second one's offset has passed
     assert m.events == []
-    m._inject_kills(_Status("ELONGATING_BPM", 0.52))
+    m._inject_kills(_Status("ELONGATING_BPM", 0.52, tick=52))
     assert m.events == ["killed bam_controller"]
     bam = m.supervisor.children[0]
     assert bam.signals == [signal.SIGKILL] and m._killed == {bam.pid}
+    m.recorder.tick = 80
+    m._kill_recovered()
     # The resume re-enters the state: the next kill counts its offset from there.
-    m._inject_kills(_Status("ELONGATING_BPM", 0.1))
+    m._inject_kills(_Status("ELONGATING_BPM", 0.1, tick=90))
     assert m.events == ["killed bam_controller"]
-    m._inject_kills(_Status("ELONGATING_BPM", 0.31))
+    m._inject_kills(_Status("ELONGATING_BPM", 0.31, tick=111))
     assert m.events == ["killed bam_controller", "killed bpm_controller"]
     assert m.pending_kills == []
 
@@ -86,15 +102,32 @@ def test_kills_of_other_states_or_cycles_do_not_wait_for_each_other() -> None:
             "kill:fam_controller@CONTRACTING_BPM+0.5",
         ]
     )
-    m._inject_kills(_Status("ELONGATING_BPM", 0.4, cycle=0))
+    m._inject_kills(_Status("ELONGATING_BPM", 0.4, cycle=0, tick=40))
     assert m.events == ["killed bpm_controller"]
-    m._inject_kills(_Status("CONTRACTING_BPM", 0.6, cycle=0))
+    m.recorder.tick = 60
+    m._kill_recovered()
+    m._inject_kills(_Status("CONTRACTING_BPM", 0.6, cycle=0, tick=70))
     assert m.events == ["killed bpm_controller", "killed fam_controller"]
     assert [f.target for f in m.pending_kills] == ["bam_controller"]
 
 
 def test_one_kill_per_look_at_the_status() -> None:
     m = _Mission(["kill:bam_controller@ELONGATING_BPM+0.1", "kill:fam_controller@CONTRACTING_BPM+0.1"])
-    m._inject_kills(_Status("ELONGATING_BPM", 0.2))
-    m._inject_kills(_Status("ELONGATING_BPM", 0.3))
+    m._inject_kills(_Status("ELONGATING_BPM", 0.2, tick=20))
+    m._inject_kills(_Status("ELONGATING_BPM", 0.3, tick=30))
     assert m.events == ["killed bam_controller"]
+
+
+def test_no_kill_until_the_last_killed_node_is_back() -> None:
+    m = _Mission(["kill:bam_controller@ELONGATING_BPM+0.5", "kill:fam_controller@CONTRACTING_BPM+0.1"])
+    m._inject_kills(_Status("ELONGATING_BPM", 0.5, tick=50))
+    # The BAM's restart is still going on: a kill due meanwhile waits.
+    m._inject_kills(_Status("CONTRACTING_BPM", 0.2, tick=300))
+    assert m.events == ["killed bam_controller"]
+    m.recorder.tick = 320
+    m._kill_recovered()
+    # A status from before the resume (the recorder's latest may lag it) is not judged.
+    m._inject_kills(_Status("CONTRACTING_BPM", 0.4, tick=310))
+    assert m.events == ["killed bam_controller"]
+    m._inject_kills(_Status("CONTRACTING_BPM", 0.15, tick=330))
+    assert m.events == ["killed bam_controller", "killed fam_controller"]

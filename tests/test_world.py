@@ -297,47 +297,49 @@ def test_vectorised_contact_laws_match_the_scalar_ones() -> None:
 # scalar per-point implementation this file's BoreWorld replaced (commit cd123e5), re-recorded when
 # re-contacting pads got a fresh friction anchor (max change 4.8e-8 m) and when the cutting load
 # became the regularised, implicit law of the bit's speed over the soil with the disturbance only
-# while cutting (max change 7.5e-7 m). Any later change that is meant to be a pure refactoring must
-# reproduce these to float round-off.
+# while cutting (max change 7.5e-7 m), and re-recorded on an AVX2-only CPU (max change 1.6e-7 m, none
+# at tick 29: the earlier values came from an AVX-512 machine, on which numpy's SIMD pow and atan2
+# differ in the last bit; the kernel now takes both from libm). Any later change that is meant to be
+# a pure refactoring must reproduce these to float round-off.
 GOLDEN_POSITIONS = [
     [
         0.48505033845479234,
         0.3499903764869837,
         0.2499903767659349,
         0.09999037718436174,
-        -9.652516639916032e-06,
+        -9.652516639916276e-06,
         0.6050039604521321,
     ],
     [
-        0.48495743145167386,
-        0.3498781842508249,
-        0.2498787406625498,
-        0.09987957569840863,
-        -0.00012155946129090491,
+        0.48495738130983984,
+        0.3498781343025792,
+        0.2498786907868203,
+        0.09987952551318195,
+        -0.00012161218320727124,
         0.6050069676093264,
     ],
     [
-        0.48495237160208887,
-        0.34997703406984404,
-        0.24999525176100423,
-        0.09982302780514896,
-        -0.00015926397779053418,
+        0.4849522507237305,
+        0.3499769132204477,
+        0.24999513093306175,
+        0.09982290700942846,
+        -0.0001593847520595241,
         0.6050069676093264,
     ],
     [
-        0.4847981611185973,
-        0.3498237288662712,
-        0.2498426679386223,
-        0.09957153596938517,
-        -0.0004095229516071966,
+        0.4847980403934503,
+        0.3498236081682064,
+        0.24984254726061836,
+        0.09957141532801476,
+        -0.0004096435729148566,
         0.6050069676093264,
     ],
     [
-        0.4848733882927344,
-        0.34989906767203255,
-        0.24991808943447563,
-        0.09964607051060223,
-        -0.0003349252586427904,
+        0.48487322992965687,
+        0.349898907510635,
+        0.24991792794098922,
+        0.09964590688040802,
+        -0.000335076075541674,
         0.6050069676093264,
     ],
 ]

@@ -106,6 +106,11 @@ class Bringup(Supervision, Report):
         self.stopped_reason = ""  # the gait's reason when it stopped the mission (EXIT_STOPPED)
         self.restarts: dict[str, int] = {}
         self._killed: set[int] = set()  # pids bringup killed on purpose
+        # Kills are injected from the recorder's thread, at the first /gait/status past their
+        # offset, and one at a time: the next waits until the last one's node is back.
+        self._kill_lock = threading.Lock()
+        self._kill_outstanding = False
+        self._kills_after_tick = -1  # statuses up to this tick predate the last recovery's resume
 
     # ------------------------------------------------------------------ output
     def say(self, text: str) -> None:
@@ -151,6 +156,8 @@ class Bringup(Supervision, Report):
         self.recorder.keep_latest("/gait/status")
         self.recorder.keep_latest("/sim/module_positions")
         self.recorder.keep_latest("/sim/status")
+        if any(f.phase for f in self.pending_kills):
+            self.recorder.listen("/gait/status", "bore_msgs/msg/GaitStatus", self._on_gait_status)
         if self.foxglove_port is not None:
             from bore_sim.mission.liveview import LiveView
 

@@ -82,42 +82,60 @@ class Supervision:
         self.events.append(event)
         return event
 
+    def _on_gait_status(self, status: Any) -> None:
+        """Every /gait/status (the recorder's thread): a kill due in a gait state goes at once, so
+        it does not depend on how often the mission loop looks (a phase can be shorter than that
+        loop's stalls on a loaded machine)."""
+        self._inject_kills(status)
+
     def _inject_kills(self, status: Any) -> None:
-        """SIGKILL the nodes whose kill fault is due (at a sim time, or in a gait state)."""
-        if not self.pending_kills or self.supervisor is None:
-            return
-        sim_t = self.recorder.stamp_ns * 1e-9
-        waiting: set[tuple[str, int]] = set()  # phases with an earlier-listed kill still pending
-        for f in list(self.pending_kills):
-            if f.phase:
-                # Kills of one phase come in the order given, whatever the offsets: which one the
-                # status is first seen past must not decide it (the loop looks every 0.1 s wall).
-                key = (f.phase, f.phase_cycle)
-                if key in waiting:
+        """SIGKILL the node whose kill fault is due (at a sim time, or in a gait state).
+
+        One kill at a time: the next is judged only after the killed node has been restarted and
+        the gait resumed (:meth:`_kill_recovered`), on statuses newer than that resume, because the
+        resume re-enters the state and a phase kill counts its offset from there. Kills of one
+        state and cycle come in the order given, whatever their offsets."""
+        with self._kill_lock:
+            if not self.pending_kills or self.supervisor is None or self._kill_outstanding:
+                return
+            sim_t = self.recorder.stamp_ns * 1e-9
+            fresh = status is not None and status.tick > self._kills_after_tick
+            waiting: set[tuple[str, int]] = set()  # phases with an earlier-listed kill still pending
+            for f in list(self.pending_kills):
+                if f.phase:
+                    key = (f.phase, f.phase_cycle)
+                    if key in waiting:
+                        continue
+                    waiting.add(key)
+                    due = (
+                        fresh
+                        and status.state_name == f.phase
+                        and (f.phase_cycle < 0 or status.cycle == f.phase_cycle)
+                        and status.time_in_state >= f.start
+                    )
+                else:
+                    due = sim_t >= f.start
+                if not due:
                     continue
-                waiting.add(key)
-                due = (
-                    status is not None
-                    and status.state_name == f.phase
-                    and (f.phase_cycle < 0 or status.cycle == f.phase_cycle)
-                    and status.time_in_state >= f.start
-                )
-            else:
-                due = sim_t >= f.start
-            if not due:
-                continue
-            self.pending_kills.remove(f)
-            child = next((c for c in self.supervisor.children if c.name == f.target), None)
-            if child is None or child.poll() is not None:
-                continue
-            self._killed.add(child.pid)
-            child.signal_group(signal.SIGKILL)
-            self._event("killed", f.target, fault=f.text, pid=child.pid)
-            self.say(f"fault: killed {f.target} (pid {child.pid}) at t_sim {sim_t:.2f} s ({f.text})")
-            # One kill per look at the status: a second one due in the same state is judged again
-            # after this one's recovery (its resume re-enters the state). Two at once made the first
-            # recovery find the second node dead and end the mission (exit 3).
-            return
+                self.pending_kills.remove(f)
+                child = next((c for c in self.supervisor.children if c.name == f.target), None)
+                if child is None or child.poll() is not None:
+                    continue
+                self._killed.add(child.pid)
+                self._kill_outstanding = True
+                child.signal_group(signal.SIGKILL)
+                self._event("killed", f.target, fault=f.text, pid=child.pid)
+                self.say(f"fault: killed {f.target} (pid {child.pid}) at t_sim {sim_t:.2f} s ({f.text})")
+                return
+
+    def _kill_recovered(self) -> None:
+        """The node of the last kill is back and the gait resumed: the next kill may come."""
+        from bore_msgs.msg import ModulePositions
+
+        pos = self.recorder.latest("/sim/module_positions", ModulePositions)
+        with self._kill_lock:
+            self._kill_outstanding = False
+            self._kills_after_tick = int(pos.tick) if pos is not None else self._kills_after_tick
 
     def _supervise(self) -> None:
         """A dead node: restart it (policy on-failure, within --max-restarts) or end the mission."""
@@ -214,6 +232,8 @@ class Supervision:
         if not ok:
             raise RuntimeError(f"gait did not resume after restarting {name}: {message}")
         self.say(f"{name} rejoined; gait {message}")
+        if injected:
+            self._kill_recovered()
 
     def _await_rejoined(self, module: str, died_tick: int, timeout: float = 30.0) -> None:
         """Until the simulator has taken the restarted controller's commands: a few ticks past the

@@ -659,7 +659,6 @@ class BoreWorld:
         self._depth = np.zeros(n)
         n_rub = self.n_pad_points + self.n_body_points
         self._arc_args = (np.zeros(n_rub), np.zeros(n_rub))  # atan2(y, x)
-        self._exponent = self.contact.exponent
         self._point_link = np.array(self._pt_link, dtype=np.int64)
         self._plan_targets = np.zeros((self.substeps, len(self._servo_names)))
         self._plan_velocities = np.zeros((self.substeps, len(self._servo_names)))
@@ -881,17 +880,11 @@ class BoreWorld:
             depth,
             *self._arc_args,
         )
-        if contacts:
-            powered = np.maximum(depth, 0.0) ** self._exponent
-            arc = np.arctan2(*self._arc_args)
-        else:
-            powered = arc = depth
         face, torque, m = substep_forces(
             a,
             kin,
             depth,
-            powered,
-            arc,
+            *self._arc_args,
             contacts,
             self._pts.link,
             self._geo,

@@ -120,8 +120,8 @@ def substep_forces(
     a: np.ndarray,
     kin: np.ndarray,
     depth: np.ndarray,
-    powered: np.ndarray,
-    arc_angle: np.ndarray,
+    arc_y: np.ndarray,
+    arc_x: np.ndarray,
     contacts: bool,
     link: np.ndarray,
     geo: np.ndarray,
@@ -139,9 +139,10 @@ def substep_forces(
 ) -> tuple[int, int, int]:
     """Soil face and (if ``contacts``) wall contacts of one substep (see the module doc).
 
-    ``kin``, ``depth`` from :func:`substep_kinematics`; ``powered`` = max(depth, 0)^n and
-    ``arc_angle`` = the pads' and bodies' arc tangents, by numpy (as the former implementation, bit
-    for bit). ``drive_torque``: the drill motor's torque of the last substep.
+    ``kin``, ``depth`` and the arc-tangent arguments from :func:`substep_kinematics`; the powers
+    max(depth, 0)^n and the arc tangents are libm's ``pow`` and ``atan2`` here, not numpy's (whose
+    SIMD builds differ by CPU in the last bit, which a contact trajectory amplifies).
+    ``drive_torque``: the drill motor's torque of the last substep.
     Updates the contact states ``ps`` and world scalars ``ws`` in place. Writes the forces to
     apply (world frame): row 0 the face force at the bit tip, row 1 the cutting torque, rows 2..
     the wall forces at their points on ``out_link`` (PyBullet link indices from ``point_link``).
@@ -228,7 +229,7 @@ def substep_forces(
         ps[i, S_IMPACT_V] = impact
         elastic, damping = normal_force_point(
             geo[i, G_STIFFNESS],
-            powered[i],
+            _max(depth[i], 0.0) ** prm[P_EXPONENT],
             prm[P_DAMPING_FACTOR],
             prm[P_IMPACT_FLOOR],
             rate,
@@ -254,7 +255,7 @@ def substep_forces(
                 # A point that touches again starts a fresh bristle at its new position: the
                 # anchor left where it last lost contact would otherwise kick the pad back.
                 ps[i, S_HAS_ANCHOR] = 0.0
-            arc = bore * arc_angle[i]
+            arc = bore * math.atan2(arc_y[i], arc_x[i])
             t0 = nrm[i, 1] * -1.0
             t1 = nrm[i, 0] * 1.0
             v_t0 = kin[i, 3] * scale
