@@ -9,11 +9,13 @@ from __future__ import annotations
 
 from functools import lru_cache
 from pathlib import Path
+from typing import Any
 
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
+from bore_sim.mission.cdr_columns import UnsupportedLayout, decode_columns
 from bore_sim.mission.record import ANCHORS, PROPULSION, MissionRecord, RecordBuilder
 
 BORE_MSGS = "bore_msgs"
@@ -74,28 +76,116 @@ SUMMARY_TOPICS = (
 
 
 def read_record(bag: str | Path, dt: float) -> MissionRecord:
-    """Read the topics the summary and the plots need back into a :class:`MissionRecord`."""
+    """Read the topics the summary and the plots need back into a :class:`MissionRecord`.
+
+    Each topic is read in columns (:mod:`~bore_sim.mission.cdr_columns`); a topic whose arrays
+    change length between messages is deserialized message by message. Both give the same record.
+    """
+    store = make_typestore()
+    b = RecordBuilder(dt)
+    raws: dict[str, list[bytes]] = {t: [] for t in SUMMARY_TOPICS}
+    types: dict[str, str] = {}
+    with Reader(Path(bag)) as reader:
+        conns = [c for c in reader.connections if c.topic in SUMMARY_TOPICS]
+        for conn in conns:
+            types[conn.topic] = conn.msgtype
+        for conn, _t, raw in reader.messages(connections=conns):
+            raws[conn.topic].append(raw)
+    for topic, msgtype in types.items():
+        try:
+            _add_columns(b, store, topic, msgtype, raws[topic])
+        except UnsupportedLayout:
+            for raw in raws[topic]:
+                _add_message(b, topic, store.deserialize_cdr(raw, msgtype))
+    return b.build()
+
+
+def read_record_by_message(bag: str | Path, dt: float) -> MissionRecord:
+    """:func:`read_record` with every message deserialized by rosbags (its reference)."""
     store = make_typestore()
     b = RecordBuilder(dt)
     with Reader(Path(bag)) as reader:
         conns = [c for c in reader.connections if c.topic in SUMMARY_TOPICS]
         for conn, _t, raw in reader.messages(connections=conns):
-            m = store.deserialize_cdr(raw, conn.msgtype)
-            topic = conn.topic
-            if topic == "/sim/module_positions":
-                b.add_positions_msg(m.tick, m)
-            elif topic == "/gait/activation":
-                b.add_activation_msg(m.tick, m)
-            elif topic == "/sim/status":
-                b.add_status(m.tick, m.body_wall_contact_ticks, m.command_timeouts)
-            elif topic == "/ehm/state":
-                b.add_drill_msg(m.tick, m)
-            elif topic.endswith("/state"):
-                mod = topic.split("/")[1]
-                if mod in ANCHORS:
-                    b.add_anchor_msg(mod, m.tick, m)
-                elif mod in PROPULSION:
-                    b.add_propulsion_msg(mod, m.tick, m)
-            elif topic.endswith("/command"):
-                b.add_command(topic.split("/")[1], m.tick, m.joint_velocity)
+            _add_message(b, conn.topic, store.deserialize_cdr(raw, conn.msgtype))
     return b.build()
+
+
+def _kind(topic: str) -> tuple[str, str]:
+    """What a summary topic holds, and its module where it is a module's."""
+    fixed = {
+        "/sim/module_positions": "positions",
+        "/gait/activation": "activation",
+        "/sim/status": "status",
+        "/ehm/state": "drill",
+    }
+    if topic in fixed:
+        return fixed[topic], ""
+    mod = topic.split("/")[1]
+    if topic.endswith("/command"):
+        return "command", mod
+    if mod in ANCHORS:
+        return "anchor", mod
+    if mod in PROPULSION:
+        return "propulsion", mod
+    return "", mod
+
+
+_COLUMNS = {
+    "positions": ("ehm", "dpm", "fam", "bpm", "bam", "face", "lateral_offset"),
+    "activation": ("state", "cycle", "dpm", "fam", "bpm", "bam", "feed_rate"),
+    "status": ("body_wall_contact_ticks", "command_timeouts"),
+    "drill": ("speed", "feed_force", "cutting_torque", "face_position"),
+    "anchor": (
+        "pad_position",
+        "pad_velocity",
+        "normal_force",
+        "axial_friction",
+        "slipping",
+        "axial_position",
+    ),
+    "propulsion": ("position", "velocity", "axial_position"),
+    "command": ("joint_velocity",),
+}
+
+
+def _add_columns(b: RecordBuilder, store: Typestore, topic: str, msgtype: str, raws: list[bytes]) -> None:
+    kind, mod = _kind(topic)
+    if not kind:
+        return
+    names = _COLUMNS[kind]
+    cols = decode_columns(store, msgtype, raws, ("tick", *names))
+    ticks = cols["tick"]
+    columns = [cols[n] for n in names]
+    if kind == "positions":
+        b.add_positions_columns(ticks, columns)
+    elif kind == "activation":
+        b.add_activation_columns(ticks, columns)
+    elif kind == "status":
+        b.add_status_columns(ticks, columns)
+    elif kind == "drill":
+        b.add_drill_columns(ticks, columns)
+    elif kind == "anchor":
+        b.add_anchor_columns(mod, ticks, columns)
+    elif kind == "propulsion":
+        b.add_propulsion_columns(mod, ticks, columns)
+    else:
+        b.add_command_columns(mod, ticks, columns[0])
+
+
+def _add_message(b: RecordBuilder, topic: str, m: Any) -> None:
+    kind, mod = _kind(topic)
+    if kind == "positions":
+        b.add_positions_msg(m.tick, m)
+    elif kind == "activation":
+        b.add_activation_msg(m.tick, m)
+    elif kind == "status":
+        b.add_status(m.tick, m.body_wall_contact_ticks, m.command_timeouts)
+    elif kind == "drill":
+        b.add_drill_msg(m.tick, m)
+    elif kind == "anchor":
+        b.add_anchor_msg(mod, m.tick, m)
+    elif kind == "propulsion":
+        b.add_propulsion_msg(mod, m.tick, m)
+    elif kind == "command":
+        b.add_command(mod, m.tick, m.joint_velocity)

@@ -119,6 +119,11 @@ class MissionRecord:
         )
 
 
+def _rows(columns: Sequence[np.ndarray]) -> Iterable[tuple]:
+    """Row tuples (plain Python numbers) of equally long columns."""
+    return zip(*(c.tolist() for c in columns), strict=True)
+
+
 class RecordBuilder:
     """Collects samples keyed by tick; :meth:`build` aligns them (missing samples carry forward)."""
 
@@ -235,6 +240,43 @@ class RecordBuilder:
     def add_drill_msg(self, tick: int, s: Any) -> None:
         """A bore_msgs/DrillState."""
         self.add_drill(tick, s.speed, s.feed_force, s.cutting_torque, s.face_position)
+
+    # ------------------------------------------------------------------ samples in columns
+    # One topic's messages at once (bagio's columnar read): the same rows as the calls above,
+    # message by message in order (a later sample of a tick replaces an earlier one).
+    def add_positions_columns(self, ticks: np.ndarray, columns: Sequence[np.ndarray]) -> None:
+        """ModulePositions: ``columns`` = ehm, dpm, fam, bpm, bam, face, lateral_offset."""
+        self._positions.update(zip(ticks.tolist(), _rows(columns), strict=True))
+
+    def add_activation_columns(self, ticks: np.ndarray, columns: Sequence[np.ndarray]) -> None:
+        """Activation: ``columns`` = state, cycle, dpm, fam, bpm, bam, feed_rate."""
+        keys = ticks.tolist()
+        ints = _rows(columns[:6])
+        self._activation.update(zip(keys, ints, strict=True))
+        self._feed.update(zip(keys, ((v,) for v in columns[6].tolist()), strict=True))
+
+    def add_anchor_columns(self, module: str, ticks: np.ndarray, columns: Sequence[np.ndarray]) -> None:
+        """AnchorState: ``columns`` = pad_position, pad_velocity, normal_force, axial_friction
+        (N x 2 each), slipping (N x 2 bool), axial_position."""
+        pairs = [map(tuple, c.tolist()) for c in columns[:5]]
+        rows = zip(*pairs, columns[5].tolist(), strict=True)
+        self._anchor[module].update(zip(ticks.tolist(), rows, strict=True))
+
+    def add_propulsion_columns(self, module: str, ticks: np.ndarray, columns: Sequence[np.ndarray]) -> None:
+        """PropulsionState: ``columns`` = position, velocity, axial_position."""
+        self._prop[module].update(zip(ticks.tolist(), _rows(columns), strict=True))
+
+    def add_drill_columns(self, ticks: np.ndarray, columns: Sequence[np.ndarray]) -> None:
+        """DrillState: ``columns`` = speed, feed_force, cutting_torque, face_position."""
+        self._drill.update(zip(ticks.tolist(), _rows(columns), strict=True))
+
+    def add_command_columns(self, module: str, ticks: np.ndarray, joint_velocity: np.ndarray) -> None:
+        """VelocityCommand: ``joint_velocity`` N x k."""
+        self._command[module].update(zip(ticks.tolist(), map(tuple, joint_velocity.tolist()), strict=True))
+
+    def add_status_columns(self, ticks: np.ndarray, columns: Sequence[np.ndarray]) -> None:
+        """SimStatus: ``columns`` = body_wall_contact_ticks, command_timeouts."""
+        self._status.update(zip(ticks.tolist(), _rows(columns), strict=True))
 
     # ------------------------------------------------------------------ alignment
     def ticks(self) -> np.ndarray:
