@@ -86,7 +86,10 @@ class Supervision:
         """Every /gait/status (the recorder's thread): a kill due in a gait state goes at once, so
         it does not depend on how often the mission loop looks (a phase can be shorter than that
         loop's stalls on a loaded machine)."""
-        self._inject_kills(status)
+        try:
+            self._inject_kills(status)
+        except Exception as exc:  # noqa: BLE001 - must not end the recorder's thread (the bag)
+            self.error(f"kill injection failed: {type(exc).__name__}: {exc}")
 
     def _inject_kills(self, status: Any) -> None:
         """SIGKILL the node whose kill fault is due (at a sim time, or in a gait state).
@@ -159,7 +162,7 @@ class Supervision:
         injected = child.pid in self._killed
         assert self.supervisor is not None
         self.supervisor.sample_memory()
-        self._event(
+        died = self._event(
             "died",
             name,
             exit_code=code,
@@ -189,7 +192,7 @@ class Supervision:
                     }
                     spec = dataclasses.replace(spec, parameters=params)
         assert self.supervisor is not None
-        died_tick = self.events[-1]["tick"] or 0
+        died_tick = died["tick"] or 0
         new = self.supervisor.restart(child, spec)
         self.say(f"restarted {name:<20} pid {new.pid}")
         t0 = time.monotonic()
