@@ -43,6 +43,7 @@ from pathlib import Path
 import numpy as np
 from bore_control.config import Gains, RobotParams, load_gains, load_robot_params
 from bore_control.control_laws import BACKWARD, FORWARD, AnchorControl, DrillControl, PropulsionControl
+from numba import njit
 
 from .dynamics.actuator import VelocityServo
 from .dynamics.connection import ConnectionSupport
@@ -108,6 +109,34 @@ class BandLimitedNoise:
         return self.value if active else np.zeros_like(self.value)
 
 
+@njit(cache=True)
+def _add_forces(
+    tau: np.ndarray,
+    stiffness: np.ndarray,
+    damping: np.ndarray,
+    joint_tau: np.ndarray,
+    joint_stiffness: np.ndarray,
+    joint_damping: np.ndarray,
+    extra_tau: np.ndarray,
+    extra_stiffness: np.ndarray,
+    extra_damping: np.ndarray,
+) -> None:
+    """In place: the joint servos' force and diagonal K, D on the joint rows, and a full
+    (force, K, D) on everything (one call instead of six numpy operations per physics step)."""
+    nv = tau.shape[0]
+    first = nv - joint_tau.shape[0]
+    for i in range(joint_tau.shape[0]):
+        j = first + i
+        tau[j] += joint_tau[i]
+        stiffness[j, j] += joint_stiffness[i]
+        damping[j, j] += joint_damping[i]
+    for i in range(nv):
+        tau[i] += extra_tau[i]
+        for j in range(nv):
+            stiffness[i, j] += extra_stiffness[i, j]
+            damping[i, j] += extra_damping[i, j]
+
+
 def _rates(gains: Gains, physics_rate: float) -> tuple[float, int]:
     substeps = int(round(physics_rate / gains.control_rate))
     if substeps < 1 or abs(substeps * gains.control_rate - physics_rate) > 1e-9 * physics_rate:
@@ -162,10 +191,12 @@ def simulate_am(
         "noise_right_m", "noise_left_m", "slipping_right", "slipping_left",
     ]  # fmt: skip
     rows = np.zeros((steps + 1, len(columns)))
+    # Per step, for the columns computed once at the end (the CoM, the connecting force).
+    positions, quats = np.zeros((steps + 1, 3)), np.zeros((steps + 1, 4))
+    connecting_forces = np.zeros((steps + 1, 2, 3))
     command = np.zeros(model.nj)
     activation = FORWARD
     offset = np.zeros(model.nj)
-    joint_diag = (np.arange(6, model.nv), np.arange(6, model.nv))
     for k in range(steps + 1):
         t = k * dt
         terms = stepper.terms(state)
@@ -179,25 +210,24 @@ def simulate_am(
             offset = noise(t, activation == FORWARD and t - since >= NOISE_SETTLE_TIME)
         tau, stiffness, damping = tunnel.evaluate(state.position, rotation, terms, dt, offset)
         servo_tau, servo_k, servo_d = servo.update(state.q, state.nu[6:], command, dt)
-        effort = servo.effort
-        tau[6:] += servo_tau
-        stiffness[joint_diag] += servo_k
-        damping[joint_diag] += servo_d
         tau_s, stiffness_s, damping_s = support.evaluate(state.position, rotation, terms)
-        tau += tau_s
-        stiffness += stiffness_s
-        damping += damping_s
+        _add_forces(tau, stiffness, damping, servo_tau, servo_k, servo_d, tau_s, stiffness_s, damping_s)
+        effort = servo.effort
         report = tunnel.report
-        module_force = support.wrenches_world[:, 3:].sum(axis=0)
-        com = state.position + rotation @ model.com_reference(state.q) - com0
-        rows[k] = (
-            t, activation, state.q[0], state.q[1], command[0], command[1], report.normal_force[0],
-            report.normal_force[1], effort[0], effort[1], module_force[1], module_force[2],
-            com[0], com[1], com[2],
-            state.position[2], offset[0], offset[1], report.slipping[0], report.slipping[1],
+        positions[k], quats[k] = state.position, state.quat
+        connecting_forces[k] = support.wrenches_world[:, 3:]
+        q = state.q
+        normal, slipping = report.normal_force, report.slipping
+        rows[k, :10] = (
+            t, activation, q[0], q[1], command[0], command[1], normal[0], normal[1], effort[0], effort[1],
         )  # fmt: skip
+        rows[k, 16:] = (offset[0], offset[1], slipping[0], slipping[1])
         if k < steps:
             stepper.step(state, terms, dt, tau, stiffness, damping, rotation)
+    module_force = connecting_forces.sum(axis=1)
+    rows[:, 10], rows[:, 11] = module_force[:, 1], module_force[:, 2]
+    rows[:, 12:15] = model.com_world_many(positions, quats, rows[:, 2:4]) - com0
+    rows[:, 15] = positions[:, 2]
     result = SimResult("am", columns, rows)
     _summarise_am(result, gains)
     return result

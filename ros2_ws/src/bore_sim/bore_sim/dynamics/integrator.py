@@ -24,7 +24,7 @@ from numba import njit
 from scipy.linalg import lapack
 
 from .model import ModuleModel, SimulationError, Terms
-from .spatial import quat_integrate, quat_to_rotation
+from .spatial import quat_integrate_values, quat_to_rotation
 
 
 def _solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -65,6 +65,68 @@ def _implicit_system(
     return lhs, rhs
 
 
+@njit(cache=True)
+def _advance(
+    position: np.ndarray,
+    quat: np.ndarray,
+    q: np.ndarray,
+    nu: np.ndarray,
+    rotation: np.ndarray,
+    dt: float,
+    lower: np.ndarray,
+    upper: np.ndarray,
+) -> tuple:
+    """The pose and joints advanced with the step's new velocity ``nu`` (semi-implicit Euler, the
+    quaternion by the exact exponential), joint stops applied to ``nu`` in place. Returns
+    (position, quat, q, nu, finite)."""
+    new_position = np.empty(3)
+    for r in range(3):
+        new_position[r] = position[r] + dt * (
+            rotation[r, 0] * nu[3] + rotation[r, 1] * nu[4] + rotation[r, 2] * nu[5]
+        )
+    x, y, z, w = quat_integrate_values(quat[0], quat[1], quat[2], quat[3], nu[0], nu[1], nu[2], dt)
+    new_quat = np.array([x, y, z, w])
+    new_q = q + dt * nu[6:]
+    total = 0.0
+    for i in range(new_q.shape[0]):
+        value = new_q[i]
+        total += value
+        if value < lower[i]:
+            new_q[i] = lower[i]
+            nu[6 + i] = max(nu[6 + i], 0.0)
+        elif value > upper[i]:
+            new_q[i] = upper[i]
+            nu[6 + i] = min(nu[6 + i], 0.0)
+    # nu . nu is inf or nan for any non-finite velocity (a sum of squares never cancels); a
+    # non-finite q shows in the sum of its values; the position only integrates those.
+    finite = math.isfinite(np.dot(nu, nu) + total + new_position[0] + new_position[1] + new_position[2])
+    return new_position, new_quat, new_q, nu, finite
+
+
+@njit(cache=True)
+def _free_step(
+    mass: np.ndarray,
+    damping: np.ndarray,
+    stiffness: np.ndarray,
+    tau: np.ndarray,
+    bias: np.ndarray,
+    nu0: np.ndarray,
+    rotation: np.ndarray,
+    gravity: float,
+    dt: float,
+    position: np.ndarray,
+    quat: np.ndarray,
+    q: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+) -> tuple:
+    """A free base's step with K and D in one call: the implicit system, its solve (LAPACK gesv,
+    as ``_solve``) and :func:`_advance`."""
+    lhs, rhs = _implicit_system(mass, damping, stiffness, tau, bias, nu0, rotation, gravity, dt)
+    nu = nu0 + np.linalg.solve(lhs, dt * rhs)
+    return _advance(position, quat, q, nu, rotation, dt, lower, upper)
+
+
 @dataclass
 class ModuleState:
     """Base pose in the world (paper axes), joint positions, generalized velocity, time."""
@@ -102,8 +164,8 @@ class ImplicitEulerStepper:
         self.fixed_base = fixed_base
         self.bias_form = bias_form
         self.free = np.arange(6 if fixed_base else 0, model.nv)
-        self._lower = model.lower.tolist()
-        self._upper = model.upper.tolist()
+        self._lower = np.ascontiguousarray(model.lower, dtype=float)
+        self._upper = np.ascontiguousarray(model.upper, dtype=float)
         self.support_wrench = np.zeros(6)  # reference-body wrench the support applies (fixed base)
 
     def terms(self, state: ModuleState) -> Terms:
@@ -128,6 +190,11 @@ class ImplicitEulerStepper:
         bias = terms.bias if self.bias_form == "default" else model.paper_bias(state.q, nu0)
         if rotation is None:
             rotation = quat_to_rotation(state.quat)
+        if stiffness is not None and damping is not None and not self.fixed_base:
+            return self._finish(state, dt, *_free_step(
+                terms.mass_matrix, damping, stiffness, tau, bias, nu0, rotation, model.gravity, dt,
+                state.position, state.quat, state.q, self._lower, self._upper,
+            ))  # fmt: skip
         # G = M [0; g_body; 0] (model.gravity_force), with the rotation computed once per step.
         if stiffness is not None and damping is not None:
             lhs, rhs = _implicit_system(
@@ -157,27 +224,23 @@ class ImplicitEulerStepper:
             nu[:6] = 0.0
         else:
             nu = nu0 + _solve(lhs, dt * rhs)
-        state.position = state.position + dt * (rotation @ nu[3:6])
-        state.quat = quat_integrate(state.quat, nu[:3], dt)
-        q = state.q + dt * nu[6:]
-        q_values = q.tolist()
-        lower, upper = self._lower, self._upper
-        for i, value in enumerate(q_values):
-            if value < lower[i]:
-                q[i] = lower[i]
-                nu[6 + i] = max(nu[6 + i], 0.0)
-            elif value > upper[i]:
-                q[i] = upper[i]
-                nu[6 + i] = min(nu[6 + i], 0.0)
-        state.q = q
-        state.nu = nu
+        return self._finish(state, dt, *_advance(
+            state.position, state.quat, state.q, nu, rotation, dt, self._lower, self._upper
+        ))  # fmt: skip
+
+    def _finish(
+        self, state: ModuleState, dt: float, position: np.ndarray, quat: np.ndarray, q: np.ndarray,
+        nu: np.ndarray, finite: bool,
+    ) -> ModuleState:  # fmt: skip
+        state.position, state.quat, state.q, state.nu = position, quat, q, nu
         state.time += dt
-        # nu . nu is inf or nan for any non-finite velocity (a sum of squares never cancels); a
-        # non-finite q shows in the sum of its values; the position only integrates those.
-        if not math.isfinite(float(nu @ nu) + sum(q_values) + sum(state.position.tolist())):
-            raise SimulationError(
-                f"{model.name}: non-finite state at t = {state.time:.6f} s: "
-                f"position {state.position.tolist()}, "
-                f"quat {state.quat.tolist()}, q {state.q.tolist()}, nu {state.nu.tolist()}"
-            )
+        if not finite:
+            self._non_finite(state)
         return state
+
+    def _non_finite(self, state: ModuleState) -> None:
+        raise SimulationError(
+            f"{self.model.name}: non-finite state at t = {state.time:.6f} s: "
+            f"position {state.position.tolist()}, "
+            f"quat {state.quat.tolist()}, q {state.q.tolist()}, nu {state.nu.tolist()}"
+        )

@@ -110,6 +110,92 @@ def _bias_parts(vel: np.ndarray, momentum: np.ndarray, qdot: np.ndarray, subspac
     return acc, force
 
 
+@njit(cache=True)
+def _terms_kernel(
+    q: np.ndarray,
+    nu: np.ndarray,
+    jac_template: np.ndarray,
+    prismatic: np.ndarray,
+    blocks: np.ndarray,
+    inertias: np.ndarray,
+    subspaces: np.ndarray,
+    with_bias: bool,
+) -> tuple:
+    """Stacked body Jacobian J, twists v = J nu, M = J^T I J and (``with_bias``) h, see
+    :meth:`ModuleModel.terms`. ``blocks[i]``: a prismatic joint's (A, B) with the rows 3:6, 0:3
+    block of its transform A + q_i B; a revolute one's (R0, R1, R2, S0, S1, S2) with the R^T
+    blocks R0 + s R1 + c R2 and the lower-left block S0 + s S1 + c S2 (s = sin q_i, c = 1 - cos q_i).
+    The inertia is block diagonal, so I J and J^T (I J) are summed block by block."""
+    nb = inertias.shape[0]
+    nv = nu.shape[0]
+    jac = jac_template.copy()
+    for i in range(q.shape[0]):
+        row = 6 * (i + 1)
+        qi = q[i]
+        if prismatic[i]:
+            for r in range(3):
+                for c in range(3):
+                    jac[row + 3 + r, c] = blocks[i, 0, r, c] + qi * blocks[i, 1, r, c]
+        else:
+            s, co = math.sin(qi), 1.0 - math.cos(qi)
+            for r in range(3):
+                for c in range(3):
+                    rt = blocks[i, 0, r, c] + s * blocks[i, 1, r, c] + co * blocks[i, 2, r, c]
+                    jac[row + r, c] = rt
+                    jac[row + 3 + r, 3 + c] = rt
+                    lower_left = blocks[i, 3, r, c] + s * blocks[i, 4, r, c] + co * blocks[i, 5, r, c]
+                    jac[row + 3 + r, c] = lower_left
+    vel = np.zeros(6 * nb)
+    inertia_jac = np.zeros((6 * nb, nv))
+    for b in range(nb):
+        o = 6 * b
+        for r in range(6):
+            acc = 0.0
+            for c in range(nv):
+                acc += jac[o + r, c] * nu[c]
+            vel[o + r] = acc
+        for r in range(6):
+            for c in range(nv):
+                acc = 0.0
+                for k in range(6):
+                    acc += inertias[b, r, k] * jac[o + k, c]
+                inertia_jac[o + r, c] = acc
+    mass = np.empty((nv, nv))
+    for r in range(nv):
+        for c in range(r, nv):
+            acc = 0.0
+            for k in range(6 * nb):
+                acc += jac[k, r] * inertia_jac[k, c]
+            mass[r, c] = acc
+            mass[c, r] = acc
+    bias = np.zeros(0)
+    if with_bias:
+        momentum = np.zeros(6 * nb)
+        for k in range(6 * nb):
+            acc = 0.0
+            for c in range(nv):
+                acc += inertia_jac[k, c] * nu[c]
+            momentum[k] = acc
+        qdot = np.zeros(nb)
+        qdot[1:] = nu[6:]
+        body_acc, body_force = _bias_parts(vel, momentum, qdot, subspaces)
+        per_body = np.empty(6 * nb)
+        for b in range(nb):
+            o = 6 * b
+            for r in range(6):
+                acc = body_force[o + r]
+                for k in range(6):
+                    acc += inertias[b, r, k] * body_acc[o + k]
+                per_body[o + r] = acc
+        bias = np.empty(nv)
+        for c in range(nv):
+            acc = 0.0
+            for k in range(6 * nb):
+                acc += jac[k, c] * per_body[k]
+            bias[c] = acc
+    return jac, vel, mass, bias
+
+
 def _axis_rotation(axis: np.ndarray, angle: float) -> np.ndarray:
     k = skew(axis)
     return np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * (k @ k)
@@ -121,12 +207,19 @@ class Terms:
 
     q: np.ndarray
     nu: np.ndarray
-    rotations: list  # body orientation in the reference frame
-    translations: list  # body origin in the reference frame
-    jacobians: list  # 6 x nv, body coordinates
-    velocities: list  # body twists, body coordinates
+    jacobian: np.ndarray  # stacked body Jacobians [J_0; J_1; ...], 6 nb x nv, body coordinates
+    velocity: np.ndarray  # stacked body twists J nu, body coordinates
     mass_matrix: np.ndarray
     bias: np.ndarray = field(default=None)
+
+    @property
+    def jacobians(self) -> list[np.ndarray]:
+        """6 x nv Jacobian of each body (views into ``jacobian``)."""
+        return [self.jacobian[row : row + 6] for row in range(0, self.jacobian.shape[0], 6)]
+
+    @property
+    def velocities(self) -> list[np.ndarray]:
+        return [self.velocity[row : row + 6] for row in range(0, self.velocity.shape[0], 6)]
 
 
 class ModuleModel:
@@ -186,7 +279,9 @@ class ModuleModel:
         self.nb = nb
         jac = np.zeros((6 * nb, self.nv))
         jac[:6, :6] = np.eye(6)
-        self._joint_blocks: list[tuple] = []
+        # Per joint, the blocks of its child's transform for _terms_kernel (see its docstring).
+        self._prismatic = np.array([j.kind == "prismatic" for j in self.joints], dtype=np.bool_)
+        blocks = np.zeros((self.nj, 6, 3, 3))
         for i, joint in enumerate(self.joints):
             row = 6 * (i + 1)
             jac[row : row + 6, 6 + i] = self.motion_subspaces[i]
@@ -194,25 +289,21 @@ class ModuleModel:
             if joint.kind == "prismatic":
                 jac[row : row + 3, :3] = rt
                 jac[row + 3 : row + 6, 3:6] = rt
-                moving = joint.rotation @ joint.axis
-                self._joint_blocks.append(
-                    (True, row, -rt @ skew(joint.translation), -rt @ skew(moving), moving)
-                )
+                blocks[i, 0] = -rt @ skew(joint.translation)
+                blocks[i, 1] = -rt @ skew(joint.rotation @ joint.axis)
             else:
                 k = skew(joint.axis)
                 rots = (rt, -k @ rt, k @ k @ rt)
                 shift = -skew(joint.translation)
-                self._joint_blocks.append((False, row, rots, tuple(r @ shift for r in rots), None))
+                blocks[i, :3] = rots
+                blocks[i, 3:] = [r @ shift for r in rots]
         self._jac_template = jac
-        inertia = np.zeros((6 * nb, 6 * nb))
-        for b in range(nb):
-            inertia[6 * b : 6 * b + 6, 6 * b : 6 * b + 6] = self.inertias[b]
-        self._inertia_blocks = inertia
+        self._joint_blocks = blocks
+        self._body_inertias = np.array(self.inertias)
         subspaces = np.zeros((nb, 6))
         for i, s in enumerate(self.motion_subspaces):
             subspaces[i + 1] = s
         self._subspaces = subspaces
-        self._qdot_ext = np.zeros(nb)
         # Frame transforms (constant in their body) and their motion transforms.
         self._frame_x = {name: motion_transform(f.rotation, f.translation) for name, f in self.frames.items()}
         # Placements of frames on the base or on a prismatic child: rotation constant, origin
@@ -258,47 +349,26 @@ class ModuleModel:
         return joint.rotation @ _axis_rotation(joint.axis, qi), joint.translation
 
     def terms(self, q: np.ndarray, nu: np.ndarray, with_bias: bool = True) -> Terms:
-        """Placements, Jacobians, body velocities, M and (optionally) the bias h at (q, nu).
+        """Jacobians, body velocities, M and (optionally) the bias h at (q, nu).
 
-        Vectorized over the bodies on the cached structure (``_build_caches``)::
+        On the cached structure (``_build_caches``), in one compiled call::
 
             J = [J_0; ...; J_n],  v = J nu,  M = J^T (I J),
             h = J^T (I (v x (S qdot)) + v x* (I v))    (per body: Jdot nu = v x (S qdot), 0 for the base)
         """
-        q = np.asarray(q, float)
-        nu = np.asarray(nu, float)
-        jac = self._jac_template.copy()
-        rotations: list = [_EYE3]
-        translations: list = [_ZERO3]
-        q_values = q.tolist()
-        for i, (prismatic, row, a, b, moving) in enumerate(self._joint_blocks):
-            qi = q_values[i]
-            joint = self.joints[i]
-            if prismatic:
-                jac[row + 3 : row + 6, :3] = a + qi * b
-                rotations.append(joint.rotation)
-                translations.append(joint.translation + qi * moving)
-            else:
-                s, c = math.sin(qi), 1.0 - math.cos(qi)
-                rt = a[0] + s * a[1] + c * a[2]
-                jac[row : row + 3, :3] = rt
-                jac[row + 3 : row + 6, 3:6] = rt
-                jac[row + 3 : row + 6, :3] = b[0] + s * b[1] + c * b[2]
-                rotations.append(rt.T)
-                translations.append(joint.translation)
-        nb = self.nb
-        vel = jac @ nu
-        inertia_jac = self._inertia_blocks @ jac
-        mass = jac.T @ inertia_jac
-        bias = None
-        if with_bias:
-            qdot = self._qdot_ext.copy()
-            qdot[1:] = nu[6:]
-            acc, force = _bias_parts(vel, inertia_jac @ nu, qdot, self._subspaces)
-            bias = jac.T @ (self._inertia_blocks @ acc + force)
-        jacobians = [jac[6 * b : 6 * b + 6] for b in range(nb)]
-        velocities = [vel[6 * b : 6 * b + 6] for b in range(nb)]
-        return Terms(q, nu, rotations, translations, jacobians, velocities, mass, bias)
+        q = np.ascontiguousarray(q, dtype=float)
+        nu = np.ascontiguousarray(nu, dtype=float)
+        jac, vel, mass, bias = _terms_kernel(
+            q,
+            nu,
+            self._jac_template,
+            self._prismatic,
+            self._joint_blocks,
+            self._body_inertias,
+            self._subspaces,
+            with_bias,
+        )
+        return Terms(q, nu, jac, vel, mass, bias if with_bias else None)
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         return self.terms(q, np.zeros(self.nv), with_bias=False).mass_matrix
@@ -369,7 +439,8 @@ class ModuleModel:
 
     def frame_jacobian(self, name: str, terms: Terms) -> np.ndarray:
         """6 x nv Jacobian of a named frame's twist in its own coordinates."""
-        return self._frame_x[name] @ terms.jacobians[self.frames[name].body]
+        row = 6 * self.frames[name].body
+        return self._frame_x[name] @ terms.jacobian[row : row + 6]
 
     def wrench_force(self, name: str, wrench: np.ndarray, terms: Terms) -> np.ndarray:
         """Generalized force of a spatial force [n; f] applied at a named frame (frame coordinates)."""
@@ -390,6 +461,24 @@ class ModuleModel:
 
     def com_world(self, position: np.ndarray, quat: np.ndarray, q: np.ndarray) -> np.ndarray:
         return np.asarray(position, float) + quat_to_rotation(quat) @ self.com_reference(q)
+
+    def com_world_many(self, positions: np.ndarray, quats: np.ndarray, qs: np.ndarray) -> np.ndarray:
+        """:meth:`com_world` for n states at once: positions (n, 3), quats (n, 4), qs (n, nj)."""
+        qs = np.asarray(qs, float)
+        if self._revolute_bodies:
+            reference = np.array([self.com_reference(q) for q in qs])
+        else:
+            reference = (self._com_const + qs @ self._com_lin.T) / self.total_mass
+        x, y, z, w = np.asarray(quats, float).T
+        rotations = np.stack(
+            [
+                np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], axis=-1),
+                np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], axis=-1),
+                np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], axis=-1),
+            ],
+            axis=1,
+        )
+        return np.asarray(positions, float) + np.einsum("nij,nj->ni", rotations, reference)
 
     def potential_energy(self, position: np.ndarray, quat: np.ndarray, q: np.ndarray) -> float:
         return self.total_mass * self.gravity * float(self.com_world(position, quat, q)[1])

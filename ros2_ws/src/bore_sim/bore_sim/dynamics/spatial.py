@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 Array = np.ndarray
 
@@ -152,28 +153,30 @@ def quat_derivative(quat: Array, omega_body: Array) -> Array:
     )
 
 
-def quat_integrate(quat: Array, omega_body: Array, dt: float) -> Array:
-    """Exact update for a body-frame angular velocity held over ``dt``, renormalised."""
-    x1, y1, z1, w1 = _floats(quat)
-    wx, wy, wz = _floats(omega_body)
+@njit(cache=True)
+def quat_integrate_values(
+    x1: float, y1: float, z1: float, w1: float, wx: float, wy: float, wz: float, dt: float
+) -> tuple[float, float, float, float]:
+    """:func:`quat_integrate` on plain floats, compiled (the module integrator's step calls it)."""
     rate = math.sqrt(wx * wx + wy * wy + wz * wz)
     angle = rate * dt
     if angle < 1e-12:
         h = 0.5 * dt  # first order: q + dt * quat_derivative(q, omega)
-        out = (
-            x1 + h * (w1 * wx + y1 * wz - z1 * wy),
-            y1 + h * (w1 * wy + z1 * wx - x1 * wz),
-            z1 + h * (w1 * wz + x1 * wy - y1 * wx),
-            w1 + h * (-x1 * wx - y1 * wy - z1 * wz),
-        )
+        x = x1 + h * (w1 * wx + y1 * wz - z1 * wy)
+        y = y1 + h * (w1 * wy + z1 * wx - x1 * wz)
+        z = z1 + h * (w1 * wz + x1 * wy - y1 * wx)
+        w = w1 + h * (-x1 * wx - y1 * wy - z1 * wz)
     else:
         s = math.sin(0.5 * angle) / rate
         x2, y2, z2, w2 = wx * s, wy * s, wz * s, math.cos(0.5 * angle)
-        out = (
-            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
-            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
-        )
-    norm = math.sqrt(out[0] * out[0] + out[1] * out[1] + out[2] * out[2] + out[3] * out[3])
-    return np.array(out) / norm
+        x = w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2
+        y = w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2
+        z = w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2
+        w = w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2
+    norm = math.sqrt(x * x + y * y + z * z + w * w)
+    return x / norm, y / norm, z / norm, w / norm
+
+
+def quat_integrate(quat: Array, omega_body: Array, dt: float) -> Array:
+    """Exact update for a body-frame angular velocity held over ``dt``, renormalised."""
+    return np.array(quat_integrate_values(*_floats(quat), *_floats(omega_body), float(dt)))

@@ -33,7 +33,8 @@ def _evaluate_contacts(
     rotation: np.ndarray,
     pos_ref: np.ndarray,
     proj: np.ndarray,
-    jac_body: np.ndarray,
+    jacobian: np.ndarray,
+    body_rows: np.ndarray,
     nu: np.ndarray,
     disturbance: np.ndarray,
     wall_radius: float,
@@ -52,9 +53,12 @@ def _evaluate_contacts(
     penetration_out: np.ndarray,
     slipping_out: np.ndarray,
     force_world_out: np.ndarray,
-) -> None:
+) -> tuple:
     """Per contact: wall normal, Jacobian rows (n, axis, circumference), penetration, the laws of
-    ``contact_kernels`` and their linearisation (see :meth:`TunnelWallContacts.evaluate`)."""
+    ``contact_kernels`` and their linearisation (see :meth:`TunnelWallContacts.evaluate`).
+
+    Returns the generalized force J^T f and its stiffness and damping J^T diag(k) J, J^T diag(c) J
+    over all contacts' rows."""
     n = pos_ref.shape[0]
     nv = nu.shape[0]
     pts = np.empty((n, 3))  # px, ny, nz
@@ -79,7 +83,7 @@ def _evaluate_contacts(
         basis[2, 1], basis[2, 2] = -nz, ny
         br = basis @ rotation
         pr = br @ proj[i]
-        jac = pr @ jac_body[i]
+        jac = pr @ jacobian[body_rows[i] : body_rows[i] + 6]
         for r in range(3):
             for c in range(nv):
                 rows[3 * i + r, c] = jac[r, c]
@@ -150,6 +154,19 @@ def _evaluate_contacts(
         force_world_out[i, 0] = f0
         force_world_out[i, 1] = -f_n * ny - f1 * nz
         force_world_out[i, 2] = -f_n * nz + f1 * ny
+    tau = np.zeros(nv)
+    stiffness = np.zeros((nv, nv))
+    damping = np.zeros((nv, nv))
+    for k in range(3 * n):
+        f, kk, cc = coeff_force[k], coeff_k[k], coeff_c[k]
+        for a in range(nv):
+            row_a = rows[k, a]
+            tau[a] += row_a * f
+            if kk != 0.0 or cc != 0.0:
+                for b in range(nv):
+                    stiffness[a, b] += row_a * kk * rows[k, b]
+                    damping[a, b] += row_a * cc * rows[k, b]
+    return tau, stiffness, damping
 
 
 @dataclass
@@ -185,11 +202,6 @@ class TunnelWallContacts:
             )
         self.impacts = ImpactMemoryBank(n)
         self.friction = StickSlipFrictionBank(contacts[0], n, dims=2)
-        self._tangential = np.zeros((n, 2))
-        self._tangential_rate = np.zeros((n, 2))
-        self._penetration = np.zeros(n)
-        self._penetration_rate = np.zeros(n)
-        self._normal = np.zeros(n)
         self.report = ContactReport(np.zeros(n), np.zeros(n), np.zeros(n, dtype=bool), np.zeros((n, 3)))
         # Constant per contact frame: its body and the linear rows of its motion transform.
         self._bodies = [model.frames[name].body for name in self.frame_names]
@@ -208,7 +220,7 @@ class TunnelWallContacts:
         for i, const in enumerate(self._proj_const):
             if const is not None:
                 self._proj[i] = const
-        self._jac_body = np.zeros((n, 6, model.nv))
+        self._body_rows = np.array([6 * body for body in self._bodies], dtype=np.int64)
         self._no_disturbance = np.zeros(n)
         self._law = np.array(
             [
@@ -244,19 +256,17 @@ class TunnelWallContacts:
         q = terms.q
         pos_ref = self._pos_ref
         proj = self._proj
-        jac_body = self._jac_body
         for i, name in enumerate(self.frame_names):
             rot_ref, pos_ref[i] = model.frame_placement(name, q)
             if self._proj_const[i] is None:
                 proj[i] = rot_ref @ self._frame_lin[i]
-            jac_body[i] = terms.jacobians[self._bodies[i]]
-        rows = self._rows
-        _evaluate_contacts(
+        tau, stiffness, damping = _evaluate_contacts(
             np.ascontiguousarray(position, dtype=float),
             np.ascontiguousarray(rotation, dtype=float),
             pos_ref,
             proj,
-            jac_body,
+            terms.jacobian,
+            self._body_rows,
             np.ascontiguousarray(terms.nu, dtype=float),
             self._no_disturbance if disturbance is None else np.ascontiguousarray(disturbance, dtype=float),
             self.wall_radius,
@@ -267,7 +277,7 @@ class TunnelWallContacts:
             self.impacts.impact_velocity,
             self.friction.anchor,
             self.friction.has_anchor,
-            rows,
+            self._rows,
             self._coeff_force,
             self._coeff_k,
             self._coeff_c,
@@ -276,11 +286,4 @@ class TunnelWallContacts:
             report.slipping,
             report.force_world,
         )
-        self._normal[:] = report.normal_force
-        coeff_force, coeff_k, coeff_c = self._coeff_force, self._coeff_k, self._coeff_c
-        # Forces, stiffness and damping of all contacts at once: J^T f, J^T diag(k) J, J^T diag(c) J.
-        rows_t = rows.T
-        tau = rows_t @ coeff_force
-        stiffness = (rows_t * coeff_k) @ rows
-        damping = (rows_t * coeff_c) @ rows
         return tau, stiffness, damping
