@@ -69,8 +69,9 @@ class _Mission(Supervision):
         self._kills_after_tick = -1
         self.events: list[str] = []
 
-    def _event(self, kind: str, node: str, **_: object) -> None:
+    def _event(self, kind: str, node: str, **_: object) -> dict[str, float]:
         self.events.append(f"{kind} {node}")
+        return {"sim_time_s": 0.0}
 
     def say(self, text: str) -> None:
         pass
@@ -131,3 +132,43 @@ def test_no_kill_until_the_last_killed_node_is_back() -> None:
     assert m.events == ["killed bam_controller"]
     m._inject_kills(_Status("CONTRACTING_BPM", 0.15, tick=330))
     assert m.events == ["killed bam_controller", "killed fam_controller"]
+
+
+@dataclass
+class _Stamp:
+    sec: int
+    nanosec: int
+
+
+@dataclass
+class _Header:
+    stamp: _Stamp
+
+
+@dataclass
+class _StampedStatus(_Status):
+    header: _Header = field(default_factory=lambda: _Header(_Stamp(0, 0)))
+
+
+class _EventsMission(_Mission):
+    """:meth:`Supervision._event` as it is, on a recorder that lags the graph."""
+
+    _event = Supervision._event
+    t_mission_start = t_start = 0.0
+
+    def _status(self) -> tuple[None, None]:
+        return None, None
+
+
+def test_a_kill_is_stamped_with_the_status_it_was_judged_on() -> None:
+    """The recorder's newest tick may lag the graph by tens of ticks: the killed event carries the
+    tick and sim time of the newest status, on which the kill was judged."""
+    m = _EventsMission(["kill:bam_controller@ELONGATING_BPM+0.5"])
+    m.recorder.tick, m.recorder.stamp_ns = 1110, 11_100_000_000
+    m._inject_kills(_StampedStatus("ELONGATING_BPM", 0.5, tick=1183, header=_Header(_Stamp(11, 830_000_000))))
+    (event,) = m.events
+    assert (event["event"], event["node"], event["tick"], event["sim_time_s"]) == (
+        "killed", "bam_controller", 1183, 11.83,
+    )  # fmt: skip
+    assert event["gait_state"] == "ELONGATING_BPM"
+    assert event["fault"] == "kill:bam_controller@ELONGATING_BPM+0.5"

@@ -156,8 +156,6 @@ class Bringup(Supervision, Report):
         self.recorder.keep_latest("/gait/status")
         self.recorder.keep_latest("/sim/module_positions")
         self.recorder.keep_latest("/sim/status")
-        if any(f.phase for f in self.pending_kills):
-            self.recorder.listen("/gait/status", "bore_msgs/msg/GaitStatus", self._on_gait_status)
         if self.foxglove_port is not None:
             from bore_sim.mission.liveview import LiveView
 
@@ -181,6 +179,13 @@ class Bringup(Supervision, Report):
 
         self._set_sim_state = SetSimulationState
         self.sim_state_client = self.control.create_client(SetSimulationState, "/sim/set_simulation_state")
+        if any(f.phase for f in self.pending_kills):
+            from bore_control.qos import NEWEST_STATUS_QOS
+            from bore_msgs.msg import GaitStatus
+
+            self.control.create_subscription(
+                GaitStatus, "/gait/status", self._on_gait_status, NEWEST_STATUS_QOS
+            )
         self.executor = self._make_executor()
         self.executor.add_node(self.control)
 

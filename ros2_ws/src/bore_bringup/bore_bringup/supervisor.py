@@ -64,16 +64,24 @@ class Supervision:
             raise NodeDied(child.name, code, child.stderr_tail(), child.pid)
 
     # ------------------------------------------------------------------ faults and recovery
-    def _event(self, kind: str, node: str, **details: Any) -> dict[str, Any]:
+    def _event(self, kind: str, node: str, at: Any = None, **details: Any) -> dict[str, Any]:
+        """Append an event at the recorder's newest /sim/module_positions and /clock, or at the gait
+        status ``at`` when the caller has a newer one (the recorder lags the graph when it is busy)."""
         from bore_msgs.msg import ModulePositions
 
         pos = self.recorder.latest("/sim/module_positions", ModulePositions)
         status, _ = self._status()
+        if at is not None:
+            status, tick = at, int(at.tick)
+            stamp_ns = at.header.stamp.sec * 1_000_000_000 + at.header.stamp.nanosec
+        else:
+            tick = int(pos.tick) if pos is not None else None
+            stamp_ns = self.recorder.stamp_ns
         event = {
             "event": kind,
             "node": node,
-            "sim_time_s": round(self.recorder.stamp_ns * 1e-9, 3),
-            "tick": int(pos.tick) if pos is not None else None,
+            "sim_time_s": round(stamp_ns * 1e-9, 3),
+            "tick": tick,
             "gait_state": status.state_name if status is not None else None,
             "cycle": int(status.cycle) if status is not None else None,
             "wall_s": round(time.monotonic() - (self.t_mission_start or self.t_start), 3),
@@ -83,12 +91,12 @@ class Supervision:
         return event
 
     def _on_gait_status(self, status: Any) -> None:
-        """Every /gait/status (the recorder's thread): a kill due in a gait state goes at once, so
-        it does not depend on how often the mission loop looks (a phase can be shorter than that
-        loop's stalls on a loaded machine)."""
+        """The newest /gait/status (bringup's executor thread, a keep-last-1 reader): a kill due in a
+        gait state goes at once, so it depends neither on how often the mission loop looks (a phase
+        can be shorter than that loop's stalls on a loaded machine) nor on the recorder's backlog."""
         try:
             self._inject_kills(status)
-        except Exception as exc:  # noqa: BLE001 - must not end the recorder's thread (the bag)
+        except Exception as exc:  # noqa: BLE001 - must not end the executor's spin (the services)
             self.error(f"kill injection failed: {type(exc).__name__}: {exc}")
 
     def _inject_kills(self, status: Any) -> None:
@@ -127,8 +135,9 @@ class Supervision:
                 self._killed.add(child.pid)
                 self._kill_outstanding = True
                 child.signal_group(signal.SIGKILL)
-                self._event("killed", f.target, fault=f.text, pid=child.pid)
-                self.say(f"fault: killed {f.target} (pid {child.pid}) at t_sim {sim_t:.2f} s ({f.text})")
+                event = self._event("killed", f.target, at=status, fault=f.text, pid=child.pid)
+                at = event["sim_time_s"]
+                self.say(f"fault: killed {f.target} (pid {child.pid}) at t_sim {at:.2f} s ({f.text})")
                 return
 
     def _kill_recovered(self) -> None:

@@ -30,6 +30,16 @@ LATCHED_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
+#: bringup's /gait/status reader for the kill faults: best effort, volatile, keep last 1: only the
+#: newest status, whatever backlog the recorder's reader of the same topic has (a kill judged on a
+#: status read late lands tens of ticks after its phase offset on a loaded machine). Matches the
+#: writer's LATCHED_QOS (a best-effort volatile reader matches a reliable transient-local writer).
+NEWEST_STATUS_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.BEST_EFFORT,
+    durability=DurabilityPolicy.VOLATILE,
+)
 
 #: The controllers' /gait/activation subscription: the topic's QoS (reliable, transient local: a late
 #: joiner gets the current activation) with a reader queue of 10. With keep-last-1 on the reader,
