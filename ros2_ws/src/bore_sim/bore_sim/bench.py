@@ -106,12 +106,30 @@ def run_mode(mode: str, out: Path, extra: list[str], timeout: float, domain_id: 
     return result
 
 
-def format_cpu_table(rows: dict[str, float]) -> str:
-    """CPU ms per tick of each process, one row each, busiest first, the total last."""
-    lines = ["    CPU per tick (ms):"]
+def format_cpu_table(rows: dict[str, float], floor: dict[str, float] | None = None) -> str:
+    """CPU ms per tick of each process, one row each, busiest first, the total last; with ``floor``
+    (bringup's row is the floor's recorder), the middleware floor and what the process spends above it."""
+    if floor is not None:
+        floor = {("bringup" if k == "recorder" else k): v for k, v in floor.items()}
+        floor.setdefault("total", round(sum(floor.values()), 3))
+    lines = ["    CPU per tick (ms):" + ("" if floor is None else f"{'':13}mission   floor   above")]
     for name, ms in sorted(rows.items(), key=lambda kv: (kv[0] == "total", -kv[1])):
-        lines.append(f"      {name:<22} {ms:7.3f}")
+        row = f"      {name:<22} {ms:7.3f}"
+        if floor is not None and name in floor:
+            row += f" {floor[name]:7.3f} {ms - floor[name]:7.3f}"
+        lines.append(row)
     return "\n".join(lines)
+
+
+def _floor(ticks: int, domain: int) -> dict[str, Any] | None:
+    """The graph's middleware floor on ``domain`` (None, reported, if it fails: the bench goes on)."""
+    from bore_sim.lockstep_floor import run_floor
+
+    try:
+        return run_floor(ticks, recorder=True, domain_id=domain)
+    except (RuntimeError, OSError, ValueError, subprocess.SubprocessError) as exc:
+        print(f"  floor      failed: {exc}", flush=True)
+        return None
 
 
 def _invariant_violations(summary: dict[str, Any]) -> int:
@@ -309,10 +327,21 @@ def main(argv: list[str] | None = None) -> int:
         help="one mission with N SIGKILLs of random nodes at random times (seeded); ends with its JSON line",
     )
     p.add_argument("--soak-seed", type=int, default=0, help="seed of the soak's kills (default 0)")
+    p.add_argument(
+        "--floor-ticks",
+        type=int,
+        default=3000,
+        metavar="N",
+        help="after the graph mode, N ticks of its middleware floor (bore_sim.lockstep_floor) beside its "
+        "CPU table (default 3000; 0: none)",
+    )
     for name, what in (("robot", "robot and soil"), ("gains", "gains"), ("soil", "soil")):
         p.add_argument(f"--{name}-config", type=Path, metavar="FILE", help=f"{what} file, as bringup's")
     args = p.parse_args(argv)
     modes = [m for m in args.modes.split(",") if m]
+    if args.floor_ticks < 0:
+        print(f"bench: --floor-ticks {args.floor_ticks}: out of range, valid range [0, inf)", file=sys.stderr)
+        return 2
     bad = [m for m in modes if m not in MODES]
     if bad:
         print(f"bench: unknown mode(s) {bad}; valid: {', '.join(MODES)}", file=sys.stderr)
@@ -373,8 +402,18 @@ def main(argv: list[str] | None = None) -> int:
                 f"{'ok' if ok else 'MISSED'}",
                 flush=True,
             )
+            if mode == "graph" and args.floor_ticks and r.get("cpu_ms_per_tick"):
+                floor = _floor(args.floor_ticks, domain)
+                if floor is not None:
+                    results["floor"] = floor
+                    print(
+                        f"  floor      {floor['wall_ms_per_tick']:.3f} ms per tick wall, rtf "
+                        f"{floor['real_time_factor']:.2f}x ({args.floor_ticks} ticks, lockstep_floor)",
+                        flush=True,
+                    )
             if r.get("cpu_ms_per_tick"):
-                print(format_cpu_table(r["cpu_ms_per_tick"]), flush=True)
+                floor_cpu = results.get("floor", {}).get("cpu_ms_per_tick") if mode == "graph" else None
+                print(format_cpu_table(r["cpu_ms_per_tick"], floor_cpu), flush=True)
         else:
             print(f"  {mode:<10} failed (exit {r['exit_code']}): {r.get('error', '')[-500:]}", flush=True)
 
@@ -382,6 +421,7 @@ def main(argv: list[str] | None = None) -> int:
         return results.get(mode, {}).get("rtf")
 
     g, c, i = rtf("graph"), rtf("composed"), rtf("inprocess")
+    floor = results.pop("floor", None)
     rss = [r.get("rss_mb") for r in results.values() if r.get("rss_mb") is not None]
     line = {
         "rtf_graph": g,
@@ -394,9 +434,13 @@ def main(argv: list[str] | None = None) -> int:
         "advancement_mm_by_mode": {m: r.get("advancement_mm") for m, r in results.items()},
         "cpu_ms_per_tick_graph": results.get("graph", {}).get("cpu_ms_per_tick"),
         "cpu_ms_per_tick_composed": results.get("composed", {}).get("cpu_ms_per_tick"),
+        "rtf_floor": floor["real_time_factor"] if floor else None,
+        "cpu_ms_per_tick_floor": floor["cpu_ms_per_tick"] if floor else None,
         "out": str(out.resolve()),
     }
-    (out / "bench.json").write_text(json.dumps({"results": results, "line": line}, indent=2) + "\n")
+    (out / "bench.json").write_text(
+        json.dumps({"results": results, "floor": floor, "line": line}, indent=2) + "\n"
+    )
     print(json.dumps(line), flush=True)
     return 0 if all(r.get("reached_done") for r in results.values()) else 1
 
