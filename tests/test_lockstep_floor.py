@@ -4,7 +4,6 @@ eight processes and reports every process's CPU; bad input is refused by name.""
 from __future__ import annotations
 
 import subprocess
-import sys
 
 import pytest
 from bore_sim.lockstep_floor import MODULES, run_floor
@@ -32,7 +31,7 @@ def test_without_the_recorder_seven_processes() -> None:
 
 def test_a_tick_count_below_one_is_refused() -> None:
     proc = subprocess.run(
-        [sys.executable, "-m", "bore_sim.lockstep_floor", "--ticks", "0"],
+        ["ros2", "run", "bore_sim", "lockstep_floor", "--ticks", "0"],
         capture_output=True,
         text=True,
         timeout=60,

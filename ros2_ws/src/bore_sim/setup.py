@@ -23,6 +23,7 @@ setup(
             # Alias of `ros2 run bore_bringup bringup` for one release.
             "bringup = bore_sim.bringup:main",
             "bench = bore_sim.bench:main",
+            "lockstep_floor = bore_sim.lockstep_floor:main",
             "module_sim = bore_sim.module_sim:main",
             "dynamics_bench = bore_sim.dyn_bench:main",
             "simulator = bore_sim.simulator_node:main",

@@ -1,4 +1,4 @@
-"""The middleware floor of the lockstep graph: ``python -m bore_sim.lockstep_floor [--ticks N]``.
+"""The middleware floor of the lockstep graph: ``ros2 run bore_sim lockstep_floor [--ticks N]``.
 
 The graph's protocol with nothing else in it: one process per node of the graph (the simulator,
 the gait, the five controllers and, with ``--recorder``, a raw recorder), the real bore_msgs types
