@@ -409,3 +409,22 @@ def test_outage_ends_where_the_mission_goes_on_again() -> None:
         {"node": "gait_state_machine", "outage_sim_s": 0.06},
         {"node": "fam_controller", "outage_sim_s": 0.04},
     ]
+
+
+def test_a_restarted_gait_that_never_held_resumes_at_its_first_activation() -> None:
+    """A restarted gait whose inputs are fresh at its first tick resumes at once and publishes no
+    SAFE_HOLD: the mission goes on where its first activation after the killed gait's last is in force."""
+    from types import SimpleNamespace
+
+    from bore_sim.mission.faultcheck import resumed_tick
+
+    hold, drill = int(GaitState.SAFE_HOLD), int(GaitState.DRILLING)
+    tick = list(range(100, 140))
+    recorded = [True] * 40
+    recorded[103 - 100 : 118 - 100] = [False] * 15  # killed after its activation of 102, back at 118
+    rec = SimpleNamespace(tick=tick, state=[drill] * 40, activation_recorded=recorded)
+    assert resumed_tick(rec, 101, 130, hold, gait_killed=True) == 119
+    assert resumed_tick(rec, 101, 130, hold) == 130  # a controller's kill: bringup's tick
+    assert resumed_tick(rec, 101, 110, hold, gait_killed=True) == 110  # not back before bringup's tick
+    del rec.activation_recorded  # a record without the mask: bringup's tick
+    assert resumed_tick(rec, 101, 130, hold, gait_killed=True) == 130

@@ -161,12 +161,11 @@ def test_controllers_hold_while_the_gait_is_dead(fault_run: tuple, fault_record:
     rec = fault_record
     # The restarted gait starts in SAFE_HOLD and resumes by itself at its first fresh tick
     # (resume_when_fresh), which can be long before bringup reports the restart: the outage ends
-    # where the state in force leaves that SAFE_HOLD.
+    # where the state in force leaves that SAFE_HOLD, or, when its inputs were fresh at its first
+    # tick (no SAFE_HOLD published), where its first activation is in force.
     window = (rec.tick > died) & (rec.tick <= back)
-    assert np.any(window & (rec.state == int(GaitState.SAFE_HOLD))), (
-        "the gait's SAFE_HOLD is not in the record"
-    )
-    back = resumed_tick(rec, died, back, int(GaitState.SAFE_HOLD)) - 1
+    assert not rec.activation_recorded[window].all(), "no gap in the gait's activations"
+    back = resumed_tick(rec, died, back, int(GaitState.SAFE_HOLD), gait_killed=True) - 1
     gait_outage = next(o for o in s["faults"]["outages"] if o["node"] == "gait_state_machine")
     assert gait_outage["outage_sim_s"] == pytest.approx((back + 1 - died) * DT)
     window = (rec.tick >= died) & (rec.tick <= back)

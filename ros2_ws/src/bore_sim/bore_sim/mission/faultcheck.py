@@ -50,18 +50,31 @@ def fault_invariants(bag: str | Path, rec: Any) -> dict[str, Any]:
     return out
 
 
-def resumed_tick(rec: Any, killed_tick: int, restarted_tick: int, safe_hold: int) -> int:
+def resumed_tick(
+    rec: Any, killed_tick: int, restarted_tick: int, safe_hold: int, gait_killed: bool = False
+) -> int:
     """The tick at which the mission went on after a kill: bringup's ``restarted`` tick, or earlier
     where the state in force leaves the SAFE_HOLD that followed the kill (a restarted gait resumes
-    itself at its first fresh tick, often before bringup reports the restart)."""
+    itself at its first fresh tick, often before bringup reports the restart). ``gait_killed``: a
+    restarted gait whose inputs were fresh at its first tick resumed at once and never published a
+    SAFE_HOLD; its first activation after the killed gait's last is then in force from the next tick
+    (``MissionRecord.activation_recorded``)."""
     tick = np.asarray(rec.tick)
     state = np.asarray(rec.state)
     window = (tick > killed_tick) & (tick <= restarted_tick)
     held = np.nonzero(window & (state == safe_hold))[0]
-    if not held.size:
-        return restarted_tick
-    left = np.nonzero(window & (tick > tick[held[0]]) & (state != safe_hold))[0]
-    return int(tick[left[0]]) if left.size else restarted_tick
+    if held.size:
+        left = np.nonzero(window & (tick > tick[held[0]]) & (state != safe_hold))[0]
+        return int(tick[left[0]]) if left.size else restarted_tick
+    recorded = getattr(rec, "activation_recorded", None)
+    if gait_killed and recorded is not None:
+        recorded = np.asarray(recorded)
+        gap = np.nonzero(window & ~recorded)[0]  # the killed gait's last activation is before this
+        if gap.size:
+            back = np.nonzero(window & recorded & (tick > tick[gap[0]]))[0]
+            if back.size:
+                return min(int(tick[back[0]]) + 1, restarted_tick)
+    return restarted_tick
 
 
 def outages(rec: Any, events: list[dict[str, Any]], dt: float, safe_hold: int) -> list[dict[str, Any]]:
@@ -74,6 +87,6 @@ def outages(rec: Any, events: list[dict[str, Any]], dt: float, safe_hold: int) -
             killed[e["node"]] = int(e["tick"])
         elif e["event"] == "restarted" and e["node"] in killed:
             k = killed.pop(e["node"])
-            back = resumed_tick(rec, k, int(e["tick"]), safe_hold)
+            back = resumed_tick(rec, k, int(e["tick"]), safe_hold, e["node"] == "gait_state_machine")
             out.append({"node": e["node"], "outage_sim_s": round((back - k) * dt, 3)})
     return out

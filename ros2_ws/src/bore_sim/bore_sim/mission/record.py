@@ -80,6 +80,9 @@ class MissionRecord:
     meta: dict = field(default_factory=dict)
     #: the gait's Activation.feed_rate in force (m/s, the DPM's speed limit; NaN where not recorded)
     feed_rate: np.ndarray | None = None
+    #: per tick, whether the gait's activation of that tick is in the record (the fields above carry
+    #: the last one forward where it is not)
+    activation_recorded: np.ndarray | None = None
 
     @property
     def n(self) -> int:
@@ -116,6 +119,7 @@ class MissionRecord:
             lateral_offset=cut(self.lateral_offset),
             meta=dict(self.meta),
             feed_rate=None if self.feed_rate is None else cut(self.feed_rate),
+            activation_recorded=None if self.activation_recorded is None else cut(self.activation_recorded),
         )
 
 
@@ -349,4 +353,5 @@ class RecordBuilder:
             lateral_offset=pos[:, 6],
             meta=dict(self.meta),
             feed_rate=feed,
+            activation_recorded=np.isin(ticks, np.array(list(self._activation), dtype=np.int64)),
         )
