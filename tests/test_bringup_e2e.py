@@ -20,6 +20,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 from bore_sim.mission.bagio import read_record, topic_counts
 from bore_sim.mission.recorder import KNOWN_TOPICS
@@ -51,7 +52,7 @@ def test_default_mission_reaches_done(default_run: tuple) -> None:
     assert set(s["peak_pad_force_n"]) == {"fam_right", "fam_left", "bam_right", "bam_left"}
     # The table and the folder are printed; the figures are written.
     assert "Mission summary" in proc.stdout and str(out.resolve()) in proc.stdout
-    for png in ("module_positions.png", "anchors.png", "propulsion.png"):
+    for png in ("module_positions.png", "anchors.png", "propulsion.png", "drill.png"):
         assert (out / png).stat().st_size > 10_000
     # The mission video (GIF where imageio-ffmpeg is not installed), one frame per 2.5 s of sim time.
     videos = [p for p in (out / "mission.mp4", out / "mission.gif") if p.exists()]
@@ -80,6 +81,7 @@ def test_default_mission_bag(default_run: tuple) -> None:
         assert counts[topic] == n, (topic, counts[topic], n)
     for m in ("ehm", "dpm", "fam", "bpm", "bam"):
         assert counts[f"/{m}/command"] == n, (m, counts[f"/{m}/command"], n)
+    assert np.isfinite(rec.drill.command_velocity).all()  # /ehm/command in the record, every tick
     # The gait steps once per tick (plus nothing else on /gait/activation but a pause).
     assert n - 2 <= counts["/gait/activation"] <= n + 1
     # Best effort by design: a recorder starved by other load loses some (98.7 % kept at a load of 8

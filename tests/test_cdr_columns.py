@@ -110,6 +110,7 @@ def test_read_record_equals_the_message_by_message_read(tmp_path) -> None:
         "/sim/status": "bore_msgs/msg/SimStatus",
         "/fam/state": "bore_msgs/msg/AnchorState",
         "/fam/command": "bore_msgs/msg/VelocityCommand",
+        "/ehm/command": "bore_msgs/msg/VelocityCommand",
     }
     with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
         conns = {t: writer.add_connection(t, ty, typestore=STORE) for t, ty in topics.items()}
@@ -124,7 +125,10 @@ def test_read_record_equals_the_message_by_message_read(tmp_path) -> None:
                 "/fam/state": _anchor(k),
                 # a repeated tick (a restarted controller's answer) and one command of the wrong width
                 "/fam/command": _command(k - 1 if k == 30 else k, 3 if k == 44 else 2),
+                "/ehm/command": _command(k, 1),
             }
             for t, m in msgs.items():
                 writer.write(conns[t], stamp, bytes(STORE.serialize_cdr(m, topics[t])))
-    _record_equal(read_record(bag, 0.01), read_record_by_message(bag, 0.01))
+    rec = read_record(bag, 0.01)
+    _record_equal(rec, read_record_by_message(bag, 0.01))
+    assert np.array_equal(rec.drill.command_velocity, np.arange(60) * 1e-3)  # the drill's command

@@ -69,6 +69,7 @@ def synthetic(
             b.add_propulsion("bpm", tick, bpm, 0.0, bam_x + 0.15)
             b.add_propulsion("dpm", tick, 0.0, 0.0, fam_x + 0.1)
             b.add_drill(tick, 6.28 if state == 2 else 0.0, 150.0 if state == 2 else 0.0, 14.0, fam_x + 0.3)
+            b.add_command("ehm", tick, [6.28 if state == 2 else 0.0])
             b.add_command("fam", tick, [0.0, 0.0])
             b.add_command("bam", tick, [0.0, 0.0])
             b.add_status(tick, 0, 0)
@@ -141,4 +142,19 @@ def test_plots(tmp_path: Path) -> None:
     from bore_sim.mission.plots import plot_all
 
     paths = plot_all(synthetic().build(), tmp_path)
+    assert [p.name for p in paths] == ["module_positions.png", "anchors.png", "propulsion.png", "drill.png"]
     assert all(p.stat().st_size > 10_000 for p in paths)
+
+
+def test_drill_command_is_in_the_record() -> None:
+    """/ehm/command as the drill track's column: its value where sent, carried forward where a tick
+    has none, NaN before the first."""
+    b = RecordBuilder(0.01)
+    for tick in range(6):
+        b.add_positions(tick, 0.5, 0.4, 0.3, 0.2, 0.1, 0.6)
+        b.add_drill(tick, 1.0, 2.0, 3.0, 0.6)
+        if tick in (1, 2, 4):
+            b.add_command("ehm", tick, [10.0 * tick])
+    rec = b.build()
+    assert np.array_equal(rec.drill.command_velocity, [np.nan, 10.0, 20.0, 20.0, 40.0, 40.0], equal_nan=True)
+    assert np.array_equal(rec.slice(3).drill.command_velocity, [np.nan, 10.0, 20.0], equal_nan=True)

@@ -8,7 +8,8 @@ connected, starts the gait, runs the mission until DONE and writes into the outp
 - ``bag/``: a rosbag2 (MCAP) of every topic, written with rosbags by a recorder node;
 - ``summary.json``: the mission summary computed from the bag (:mod:`bore_sim.mission.summary`),
   also printed as a table;
-- ``module_positions.png``, ``anchors.png``, ``propulsion.png``: the paper's Unity figures;
+- ``module_positions.png``, ``anchors.png``, ``propulsion.png``: the paper's Unity figures, and
+  ``drill.png``: the excavation head's speed (with its command), face force and cutting torque;
 - ``logs/``: stdout and stderr of every node process;
 - ``config/``: the effective ``robot.yaml``, ``gains.yaml`` and ``plant.yaml`` (``--soil-config``
   merged in) every node of the run loaded (``--robot-config``, ``--gains-config``, ``--plant-config``;

@@ -68,6 +68,7 @@ SUMMARY_TOPICS = (
     "/bam/state",
     "/dpm/state",
     "/bpm/state",
+    "/ehm/command",
     "/fam/command",
     "/bam/command",
     "/dpm/command",

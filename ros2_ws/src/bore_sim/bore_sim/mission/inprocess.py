@@ -265,6 +265,7 @@ def run_mission(
                     builder.add_propulsion_msg(m, k, getattr(st, m))
                     builder.add_command(m, k, raw[m])
                 builder.add_drill_msg(k, st.ehm)
+                builder.add_command("ehm", k, raw["ehm"])
                 builder.add_status(k, st.body_wall_contact_ticks, 0)
                 if pitch is not None:
                     for m, value in world.module_pitch().items():

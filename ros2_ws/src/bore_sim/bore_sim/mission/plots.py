@@ -4,7 +4,9 @@
   the modules are replaced by a fixed 5 mm offset, so the propagation itself is visible;
 - ``anchors.png``: pad displacement, reference (commanded) velocity and normal force of both
   anchors (FAM, BAM; right and left pad);
-- ``propulsion.png``: PM displacement and velocity (DPM, BPM).
+- ``propulsion.png``: PM displacement and velocity (DPM, BPM);
+- ``drill.png`` (beyond the paper's figures): the bit's speed and its commanded speed, the face
+  (feed) force and the cutting torque of the excavation head.
 
 Every figure shades the gait states in the background.
 """
@@ -135,14 +137,42 @@ def plot_propulsion(rec: MissionRecord, path: Path) -> None:
     _save_with_states(fig, rec, path, 0.05)
 
 
+def plot_drill(rec: MissionRecord, path: Path) -> None:
+    t = rec.time
+    d = rec.drill
+    fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
+    for ax in axes:
+        _shade_states(ax, rec)
+    axes[0].plot(t, d.command_velocity, "k--", lw=0.8, label="commanded")
+    axes[0].plot(t, d.speed, "C4-", lw=1.0, label="bit")
+    axes[1].plot(t, d.feed_force, "C4-", lw=1.0)
+    axes[2].plot(t, d.cutting_torque, "C4-", lw=1.0)
+    axes[0].set_ylabel("bit speed [rad/s]")
+    axes[1].set_ylabel("face force [N]")
+    axes[2].set_ylabel("cutting torque [N m]")
+    axes[2].set_xlabel("time [s]")
+    axes[0].set_title(
+        "Excavation head: bit speed (and the EHM controller's command), face force, cutting torque",
+        fontsize=9,
+    )
+    axes[0].legend(loc="upper right", fontsize=8)
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    _save_with_states(fig, rec, path, 0.04)
+
+
+#: The figures of :func:`plot_all`, in order.
+FIGURES = ("module_positions.png", "anchors.png", "propulsion.png", "drill.png")
+
+
 def plot_all(rec: MissionRecord, out_dir: str | Path) -> list[Path]:
-    """Write the three figures into ``out_dir``; returns their paths."""
+    """Write the figures of :data:`FIGURES` into ``out_dir``; returns their paths."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    paths = [out / "module_positions.png", out / "anchors.png", out / "propulsion.png"]
-    plot_module_positions(rec, paths[0])
-    plot_anchors(rec, paths[1])
-    plot_propulsion(rec, paths[2])
+    paths = [out / name for name in FIGURES]
+    plots = (plot_module_positions, plot_anchors, plot_propulsion, plot_drill)
+    for plot, path in zip(plots, paths, strict=True):
+        plot(rec, path)
     return paths
 
 

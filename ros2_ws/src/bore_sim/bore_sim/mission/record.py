@@ -59,6 +59,7 @@ class DrillTrack:
     feed_force: np.ndarray
     cutting_torque: np.ndarray
     face_position: np.ndarray
+    command_velocity: np.ndarray  # drill joint speed commanded at that tick, rad/s (NaN before the first)
 
 
 @dataclass
@@ -337,6 +338,7 @@ class RecordBuilder:
             cmd = np.array(self._aligned(self._command[m], ticks, 1, (np.nan,)), dtype=float).reshape(n)
             propulsion[m] = PropulsionTrack(rows[:, 0], rows[:, 1], rows[:, 2], cmd)
         drill = np.array(self._aligned(self._drill, ticks, 4, (np.nan,) * 4), dtype=float).reshape(n, 4)
+        drill_cmd = np.array(self._aligned(self._command["ehm"], ticks, 1, (np.nan,)), dtype=float).reshape(n)
         status = np.array(self._aligned(self._status, ticks, 2, (0, 0)), dtype=np.int64).reshape(n, 2)
         return MissionRecord(
             dt=self.dt,
@@ -347,7 +349,7 @@ class RecordBuilder:
             activation={"dpm": act[:, 2], "fam": act[:, 3], "bpm": act[:, 4], "bam": act[:, 5]},
             anchors=anchors,
             propulsion=propulsion,
-            drill=DrillTrack(drill[:, 0], drill[:, 1], drill[:, 2], drill[:, 3]),
+            drill=DrillTrack(drill[:, 0], drill[:, 1], drill[:, 2], drill[:, 3], drill_cmd),
             body_wall_contact_ticks=status[:, 0],
             command_timeouts=status[:, 1],
             lateral_offset=pos[:, 6],
