@@ -69,6 +69,14 @@ def render_video(
     axf.legend(fontsize=7, loc="upper right")
     cursor = axf.axvline(t[0], color="k", lw=0.8)
     fig.tight_layout()
+    # Blitting: the axes, ticks, legend and force curves are drawn once; each frame restores that
+    # background and draws only what moves (a full redraw per frame cost ~0.1 s, mostly tick text).
+    moving = [*bars.values(), *labels.values(), *(bar for m in ANCHORS for bar in pads[m]), face_line]
+    moving += [cursor, title]
+    for artist in moving:
+        artist.set_animated(True)
+    fig.canvas.draw()
+    background = fig.canvas.copy_from_bbox(fig.bbox)
     frames = []
     for i in idx:
         for m in MODULE_ORDER:
@@ -83,7 +91,9 @@ def render_video(
         cursor.set_xdata([t[i]] * 2)
         state = STATE_NAMES.get(int(record.state[i]), str(int(record.state[i])))
         title.set_text(f"t = {t[i]:6.1f} s   gait {state}   cycle {int(record.cycle[i])}")
-        fig.canvas.draw()
+        fig.canvas.restore_region(background)
+        for artist in moving:
+            artist.axes.draw_artist(artist)
         frames.append(np.asarray(fig.canvas.buffer_rgba())[..., :3].copy())
     plt.close(fig)
     out_dir.mkdir(parents=True, exist_ok=True)
