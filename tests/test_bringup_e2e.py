@@ -82,6 +82,10 @@ def test_default_mission_bag(default_run: tuple) -> None:
     for m in ("ehm", "dpm", "fam", "bpm", "bam"):
         assert counts[f"/{m}/command"] == n, (m, counts[f"/{m}/command"], n)
     assert np.isfinite(rec.drill.command_velocity).all()  # /ehm/command in the record, every tick
+    # every command the simulator acted on is in the bag
+    assert s["faults"]["invariants"]["unrecorded_commands"] == dict.fromkeys(
+        ("ehm", "dpm", "fam", "bpm", "bam"), 0
+    )
     # The gait steps once per tick (plus nothing else on /gait/activation but a pause).
     assert n - 2 <= counts["/gait/activation"] <= n + 1
     # Best effort by design: a recorder starved by other load loses some (98.7 % kept at a load of 8

@@ -428,3 +428,48 @@ def test_a_restarted_gait_that_never_held_resumes_at_its_first_activation() -> N
     assert resumed_tick(rec, 101, 110, hold, gait_killed=True) == 110  # not back before bringup's tick
     del rec.activation_recorded  # a record without the mask: bringup's tick
     assert resumed_tick(rec, 101, 130, hold, gait_killed=True) == 130
+
+
+def test_commands_the_simulator_had_but_the_bag_has_not_are_counted(tmp_path: Any) -> None:
+    """``unrecorded_commands``: a tick whose command the simulator waited for and got, but which the
+    bag lacks, counts for its module; a tick in which the module timed out does not."""
+    import numpy as np
+    from bore_sim.mission.bagio import make_typestore
+    from bore_sim.mission.faultcheck import fault_invariants, unrecorded_commands
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    store = make_typestore()
+    T = store.types
+    modules = ("ehm", "dpm", "fam", "bpm", "bam")
+    lost = range(20, 26)  # the DPM timed out in the waits of ticks 20-25 (it was dead)
+    unrecorded = {("dpm", 26), ("dpm", 27), ("fam", 9)}  # the sim had these; the bag lost them
+
+    def header(k: int) -> Any:
+        return T["std_msgs/msg/Header"](
+            T["builtin_interfaces/msg/Time"](k // 100, (k % 100) * 10_000_000), ""
+        )
+
+    bag = tmp_path / "bag"
+    with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        status = writer.add_connection("/sim/status", "bore_msgs/msg/SimStatus", typestore=store)
+        cmd = {
+            m: writer.add_connection(f"/{m}/command", "bore_msgs/msg/VelocityCommand", typestore=store)
+            for m in modules
+        }
+        for k in range(40):
+            late = ["dpm"] if k - 1 in lost else []
+            st = T["bore_msgs/msg/SimStatus"](header(k), k, 0, 0, 0, 0, 0, late, 1.0, [], 0, 0)
+            writer.write(status, k, bytes(store.serialize_cdr(st, "bore_msgs/msg/SimStatus")))
+            for m in modules:
+                if (m == "dpm" and k in lost) or (m, k) in unrecorded:
+                    continue
+                c = T["bore_msgs/msg/VelocityCommand"](header(k), k, m, ["j"], np.zeros(1), np.zeros(1))
+                writer.write(cmd[m], k, bytes(store.serialize_cdr(c, "bore_msgs/msg/VelocityCommand")))
+    rec = type("Rec", (), {"n": 40, "tick": np.arange(40)})()
+    inv = fault_invariants(bag, rec)
+    # the last tick's commands (39) have no status after them: the wait of 39 is not in the bag
+    assert inv["unrecorded_commands"] == {"ehm": 0, "dpm": 2, "fam": 1, "bpm": 0, "bam": 0}
+    # tick 6's commands are not recorded: every module that did not time out in its wait counts
+    assert unrecorded_commands({5: set(), 6: {"bam"}}, {m: {5} for m in modules}) == dict(
+        ehm=1, dpm=1, fam=1, bpm=1, bam=0
+    )

@@ -4,6 +4,10 @@
   (the bag must cover the whole run, outages included);
 - ``nonfinite_joint_states``: /joint_states messages holding NaN or inf (nothing non-finite may
   reach the physics; the simulator rejects such commands, so its state stays finite);
+- ``unrecorded_commands``: per module, the ticks whose command the simulator had (lockstep: the
+  module is not among the status's timed-out modules of that wait) but the bag has not. A recorder
+  that fell behind, or a controller killed before the recorder took its last commands, leaves such
+  a gap: the bag then understates what the robot was told to do;
 - ``ticks_without_held_anchor``: added by the caller from the summary.
 
 And what the simulator counted: commands rejected (NaN/inf or wrong names), lost to an injected
@@ -18,9 +22,23 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from bore_description.params import MODULES
 from rosbags.rosbag2 import Reader
 
 from bore_sim.mission.bagio import make_typestore
+from bore_sim.mission.cdr_columns import decode_columns
+
+COMMAND_TOPICS = {f"/{m}/command": m for m in MODULES}
+MODE_LOCKSTEP = 0  # SimStatus.MODE_LOCKSTEP
+
+
+def unrecorded_commands(waits: dict[int, set[str]], commanded: dict[str, set[int]]) -> dict[str, int]:
+    """Per module, the lockstep ticks whose command the simulator had but the bag has not.
+
+    ``waits``: tick k -> the modules that timed out in the wait for the commands of tick k (the
+    status of tick k+1 reports them); ``commanded``: module -> the ticks of its recorded commands.
+    """
+    return {m: sum(1 for k, out in waits.items() if m not in out and k not in commanded[m]) for m in MODULES}
 
 
 def fault_invariants(bag: str | Path, rec: Any) -> dict[str, Any]:
@@ -29,16 +47,33 @@ def fault_invariants(bag: str | Path, rec: Any) -> dict[str, Any]:
     store = make_typestore()
     nonfinite = 0
     last_status: Any = None
+    waits: dict[int, set[str]] = {}
+    commands: dict[str, list[bytes]] = {m: [] for m in MODULES}
+    command_type = ""
     with Reader(Path(bag)) as reader:
-        conns = [c for c in reader.connections if c.topic in ("/joint_states", "/sim/status")]
+        topics = ("/joint_states", "/sim/status", *COMMAND_TOPICS)
+        conns = [c for c in reader.connections if c.topic in topics]
         for conn, _t, raw in reader.messages(connections=conns):
+            module = COMMAND_TOPICS.get(conn.topic)
+            if module is not None:
+                commands[module].append(raw)
+                command_type = conn.msgtype
+                continue
             m = store.deserialize_cdr(raw, conn.msgtype)
             if conn.topic == "/joint_states":
                 if not (np.all(np.isfinite(m.position)) and np.all(np.isfinite(m.velocity))):
                     nonfinite += 1
-            elif last_status is None or m.tick >= last_status.tick:
+                continue
+            if m.clock_mode == MODE_LOCKSTEP and m.tick > 0:
+                waits[int(m.tick) - 1] = set(m.timed_out_modules)
+            if last_status is None or m.tick >= last_status.tick:
                 last_status = m
+    commanded = {
+        m: set(decode_columns(store, command_type, raws, ("tick",))["tick"].tolist()) if raws else set()
+        for m, raws in commands.items()
+    }
     out: dict[str, Any] = {"missing_ticks": missing, "nonfinite_joint_states": nonfinite}
+    out["unrecorded_commands"] = unrecorded_commands(waits, commanded)
     if last_status is not None:
         out["rejected_commands"] = int(last_status.rejected_commands)
         out["dropped_commands"] = int(getattr(last_status, "dropped_commands", 0))
