@@ -5,8 +5,10 @@ PYTEST_ARGS ?=
 # Per-test limit (s): a hung ROS process fails its test instead of the run.
 TEST_TIMEOUT ?= 600
 # pytest-xdist workers, each on a ROS domain of its own (tests/conftest.py); 0: one process. Each file
-# runs on one worker; the files go out longest first (conftest.LONG_FILES), not by test count. Two on
-# this 2-core machine: the graph missions leave a core partly idle in their lockstep waits (README, Tests).
+# runs on one worker, and the whole-mission files (conftest.MISSION_FILES) run one after the other on
+# one worker, first (conftest.pytest_xdist_make_scheduler): two graph missions side by side cost more
+# than in turn. Two on this 2-core machine:
+# the graph missions leave a core partly idle in their lockstep waits (README, Tests).
 TEST_WORKERS ?= 2
 # No worker restarts: a worker the test watchdog ends (a hung test) would otherwise be replaced and
 # handed the same file again, up to 4 x workers times.

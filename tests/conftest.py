@@ -11,6 +11,7 @@ import threading
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -63,23 +64,40 @@ def pytest_configure(config: pytest.Config) -> None:
         config.addinivalue_line("markers", f"{name}: {text}")
 
 
-#: Test files in the order pytest-xdist hands them out (``make test``: ``--dist loadfile``, each file
-#: on one worker, so its module-scoped fixtures run once): the longest first, so that no worker
-#: starts one of them near the end (the 3-cycle mission ~150 s, the fault mission and the 1-cycle
-#: missions ~80 s each on the idle machine); the others follow in file order.
-LONG_FILES = ("test_bringup_e2e.py", "test_faults_e2e.py", "test_bringup_one_cycle_e2e.py")
+#: The whole-mission test files (bringup missions through the graph, each ~1.5 cores while it runs),
+#: in the order they run. Under ``make test`` (``--dist loadfile``, :func:`pytest_xdist_make_scheduler`)
+#: they are one work unit, handed out first: one worker runs the missions one after the other while
+#: the other worker takes the remaining files, each file on one worker (its module fixtures run once).
+#: Two graph missions at once on this 2-core machine cost far more than in turn: the two fault
+#: missions took 192 s of wall and 369 s of CPU side by side, 153 s and 238 s one after the other.
+MISSION_FILES = ("test_bringup_e2e.py", "test_faults_e2e.py", "test_bringup_one_cycle_e2e.py")
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     """Refuse a test without a kind (`make test-fast` would silently leave it out or take it in),
-    and put the long files first."""
+    and put the mission files first, in their order."""
     unmarked = [i.nodeid for i in items if not any(i.get_closest_marker(name) for name in TEST_KINDS)]
     if unmarked:
         raise pytest.UsageError(
             "tests without a kind marker (" + ", ".join(TEST_KINDS) + "):\n  " + "\n  ".join(unmarked)
         )
-    rank = {name: i for i, name in enumerate(LONG_FILES)}
+    rank = {name: i for i, name in enumerate(MISSION_FILES)}
     items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable: file order otherwise
+
+
+def pytest_xdist_make_scheduler(config: pytest.Config, log: Any) -> Any:
+    """``--dist loadfile`` with the :data:`MISSION_FILES` as one work unit (pytest-xdist's own
+    ``loadgroup`` would do it with marks, but it does not group under pytest 9.2: xdist issue 1386)."""
+    if config.getvalue("dist") != "loadfile":
+        return None
+    from xdist.scheduler import LoadScopeScheduling
+
+    class MissionsInTurn(LoadScopeScheduling):
+        def _split_scope(self, nodeid: str) -> str:
+            path = nodeid.split("::", 1)[0]
+            return "graph-missions" if Path(path).name in MISSION_FILES else path
+
+    return MissionsInTurn(config, log)
 
 
 def run_once(tmp_path_factory: pytest.TempPathFactory, name: str, produce: Callable[[Path], dict]) -> dict:

@@ -1,10 +1,9 @@
 """End to end: the bringup runs the whole graph (every node its own process, lockstep): the paper's
 default mission, and a graph stopped by SIGTERM or by a killed node.
 
-The missions (``default_run``, ``short_run``: conftest.py, bringup_missions.py) run once per session;
-the 1-cycle missions' own tests are in test_bringup_one_cycle_e2e.py. Determinism: lockstep makes
-every run the same computation, so the first cycle of the default mission must equal the short
-mission's only cycle.
+The default mission (``default_run``: conftest.py, bringup_missions.py) runs once per session; the
+1-cycle missions' tests are in test_bringup_one_cycle_e2e.py, with the determinism check that the
+first cycle of the default mission equals the short mission's only cycle.
 
 Body-wall contacts: the default mission must have none (bound 0): the robot hangs on its pads
 and at least one anchor holds at every tick.
@@ -146,8 +145,3 @@ def test_killed_node_is_named_and_exit_is_non_zero(spawn: Any, tmp_path: Path) -
     assert _wait_gone(list(pids.values())) == []
     s = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert s["run"]["died"]["node"] == "fam_controller"
-
-
-# Last: by then the 1-cycle file (another pytest-xdist worker) has likely run the short mission.
-def test_first_cycle_of_default_mission_equals_short_mission(default_run: tuple, short_run: tuple) -> None:
-    assert default_run[2]["advancement_per_cycle_mm"][0] == short_run[2]["advancement_per_cycle_mm"][0]

@@ -186,3 +186,8 @@ def test_mission_video_frames_match_the_mission(short_run: tuple, tmp_path: Path
         assert gif.n_frames == frames
         # 10 sim s per frame at 10 frames per s: the video lasts the mission / 100
         assert abs(frames * 0.1 - rec.n * rec.dt / 100.0) <= 0.2
+
+
+def test_first_cycle_of_default_mission_equals_short_mission(default_run: tuple, short_run: tuple) -> None:
+    """The number of cycles asked for does not change the first one."""
+    assert default_run[2]["advancement_per_cycle_mm"][0] == short_run[2]["advancement_per_cycle_mm"][0]
