@@ -246,3 +246,89 @@ def test_simulation_interfaces_step_pause_play_reset(ros) -> None:
         sim.world.close()
         for n in (sim, responder, node):
             n.destroy_node()
+
+
+def test_services_without_controllers_and_under_a_gait(ros) -> None:
+    """On a simulator without controllers a step answers at once and says why; a reset is refused
+    while a gait publishes activations (its mission and the controllers' ticks would not go back);
+    /sim/simulation_state (latched) follows pause and play."""
+    from bore_control.node_common import SIMULATION_STATE_TOPIC, make_executor
+    from bore_control.qos import ACTIVATION_QOS, LATCHED_QOS
+    from bore_msgs.msg import Activation
+    from bore_sim.sim_bench import make_responder
+    from bore_sim.simulator_node import SimulatorNode
+    from simulation_interfaces.msg import Result, SimulationState
+    from simulation_interfaces.srv import ResetSimulation, SetSimulationState, StepSimulation
+    from std_srvs.srv import Trigger
+
+    sim = SimulatorNode(
+        parameter_overrides=[Parameter("autostart", value=False), Parameter("command_timeout", value=5.0)]
+    )
+    node = rclpy.create_node("sim_client_alone")
+    announced: list[int] = []
+    node.create_subscription(
+        SimulationState, SIMULATION_STATE_TOPIC, lambda m: announced.append(m.state), LATCHED_QOS
+    )
+    step = node.create_client(StepSimulation, "/sim/step_simulation")
+    set_state = node.create_client(SetSimulationState, "/sim/set_simulation_state")
+    reset = node.create_client(ResetSimulation, "/sim/reset_simulation")
+    trigger_reset = node.create_client(Trigger, "/sim/reset")
+    executor = make_executor()
+    for n in (sim, node):
+        executor.add_node(n)
+    responder = None
+
+    def spin_until(check, timeout: float = 30.0) -> bool:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline and not check():
+            executor.spin_once(timeout_sec=0.02)
+        return check()
+
+    def call(client, request):
+        assert spin_until(client.service_is_ready)
+        future = client.call_async(request)
+        assert spin_until(future.done), client.srv_name
+        return future.result()
+
+    def state(s: int) -> SetSimulationState.Request:
+        return SetSimulationState.Request(state=SimulationState(state=s))
+
+    try:
+        # No controller: the step is refused at once (it would wait for commands that never come).
+        alone = call(step, StepSimulation.Request(steps=100))
+        assert alone.result.result == Result.OPERATION_FAILED
+        assert "no controller is connected" in alone.result.error_message
+        assert sim.world.tick == 0 and not sim.started
+        # With the responder the graph is complete: pause, then steps go through.
+        responder = make_responder()
+        executor.add_node(responder)
+        assert call(set_state, state(SimulationState.STATE_PAUSED)).result.result == Result.OK
+        assert spin_until(lambda: sim.started)
+        assert spin_until(lambda: announced and announced[-1] == SimulationState.STATE_PAUSED)
+        assert call(step, StepSimulation.Request(steps=5)).result.result == Result.OK
+        assert sim.world.tick == 5
+        assert call(set_state, state(SimulationState.STATE_PLAYING)).result.result == Result.OK
+        assert spin_until(lambda: announced[-1] == SimulationState.STATE_PLAYING)
+        # A gait on the graph: every kind of reset is refused with the reason, nothing is reset.
+        gait = node.create_publisher(Activation, "/gait/activation", ACTIVATION_QOS)
+        assert spin_until(lambda: sim.count_publishers("/gait/activation") > 0)
+        tick = sim.world.tick
+        refused = call(reset, ResetSimulation.Request())
+        assert refused.result.result == Result.OPERATION_FAILED
+        assert "a gait is running on this graph" in refused.result.error_message
+        assert not call(trigger_reset, Trigger.Request()).success
+        stop = call(set_state, state(SimulationState.STATE_STOPPED))
+        assert (
+            stop.result.result == Result.OPERATION_FAILED and "a gait is running" in stop.result.error_message
+        )
+        assert sim.world.tick >= tick
+        node.destroy_publisher(gait)
+        assert spin_until(lambda: sim.count_publishers("/gait/activation") == 0)
+        assert call(reset, ResetSimulation.Request()).result.result == Result.OK
+        assert sim.world.tick <= 1
+    finally:
+        executor.shutdown()
+        sim.world.close()
+        for n in (sim, node, responder):
+            if n is not None:
+                n.destroy_node()

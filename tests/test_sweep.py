@@ -125,6 +125,15 @@ def test_local_cluster_four_points_then_rerun_runs_none(tmp_path: Path, spawn) -
         for key in ("gait.anchoring_force", "soil.friction_coefficient"):
             assert (out / f"{fig}_vs_{key}.png").stat().st_size > 0
     stamps = {r["key"]: (out / r["run_dir"] / "summary.json").stat().st_mtime_ns for r in rows}
+    # results.parquet (pyarrow is a dependency) holds the CSV's rows, the numbers as numbers.
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(out / "results.parquet").to_pylist()
+    assert [t["key"] for t in table] == [r["key"] for r in rows]
+    for t, r in zip(table, rows, strict=True):
+        assert t["advancement_mm"] == pytest.approx(float(r["advancement_mm"]))
+        assert t["gait.anchoring_force"] == float(r["gait.anchoring_force"])
+    assert "dashboard http://127.0.0.1:" in proc.output()
 
     again = _sweep(spawn, str(study), "--out", str(out), name="rerun")
     assert again.wait(timeout=SWEEP_TIMEOUT) == 0, again.output()
@@ -194,8 +203,9 @@ def test_ctrl_c_keeps_finished_points_and_a_rerun_completes(tmp_path: Path, spaw
     _check_complete(out, 4)
 
 
-def test_point_timeout_is_recorded() -> None:
-    """The worker function stops a point that runs past its wall-time limit and says so."""
+def test_point_timeout_is_recorded(capfd: pytest.CaptureFixture[str]) -> None:
+    """The worker function stops a point that runs past its wall-time limit and says so; the
+    mission loop stops itself between ticks, so nothing lands in a library's code (a GC callback)."""
     import dataclasses
 
     from bore_control.config import load_gains, load_robot_params
@@ -210,7 +220,78 @@ def test_point_timeout_is_recorded() -> None:
     t0 = time.monotonic()
     result = run_point(spec)
     assert result["status"] == "error" and result["error"].startswith("timeout"), result
+    assert "wall-time deadline reached at tick" in result["error"], result
     assert time.monotonic() - t0 < 30.0
+    err = capfd.readouterr().err
+    assert "Exception ignored" not in err and "Traceback" not in err, err
+
+
+DASHBOARD_PROBE = """
+import urllib.request
+from distributed import Client
+from bore_sim.sweep import _dashboard_link, _local_cluster
+with _local_cluster(1) as cluster, Client(cluster) as client:
+    link = _dashboard_link(client, local=True)
+    print("link", link, flush=True)
+    with urllib.request.urlopen(link, timeout=60) as page:
+        body = page.read().decode(errors="replace").lower()
+    print("status", page.status, "bokeh page" if "bokeh" in body and "needs bokeh" not in body else "no page")
+"""
+
+
+def test_dashboard_is_served(spawn) -> None:
+    """bokeh is a dependency: the local cluster's dashboard link serves its status page (in a
+    process of its own: the cluster's worker processes and resource tracker end with it)."""
+    probe = spawn(sys.executable, "-c", DASHBOARD_PROBE, name="dashboard")
+    assert probe.wait(timeout=SWEEP_TIMEOUT) == 0, probe.output()
+    assert "link http://127.0.0.1:" in probe.output()
+    assert "status 200 bokeh page" in probe.output(), probe.output()
+
+
+@pytest.mark.e2e
+def test_lost_scheduler_fails_the_sweep_and_leaves_running_points_unfinished(tmp_path: Path, spawn) -> None:
+    """A ``dask scheduler`` process killed while a point runs: the sweep exits 3 with a one-line
+    reason, records no error for the points in flight, and a plain rerun runs them."""
+    from distributed import Client
+
+    port = _free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    scheduler = spawn(
+        "dask", "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard", name="scheduler"
+    )
+    spawn(
+        "dask", "worker", address, "--host", "127.0.0.1", "--nthreads", "1", "--no-nanny",
+        "--no-dashboard", name="worker",
+    )  # fmt: skip
+    out = tmp_path / "out"
+    # Points long enough (15 s of sim time each, several wall seconds) to be caught running.
+    study = _study(tmp_path, "cycles: 1\nmax_sim_time: 15\ngrid:\n  gait.anchoring_force: [240, 260]\n")
+    with Client(address, timeout=60) as client:
+        client.wait_for_workers(1, timeout=120)
+        proc = _sweep(spawn, str(study), "--out", str(out), "--scheduler", address)
+        running, deadline = None, time.monotonic() + SWEEP_TIMEOUT
+        while running is None and time.monotonic() < deadline and proc.proc.poll() is None:
+            keys = [str(k) for tasks in client.call_stack().values() for k in tasks]
+            running = next((k.split("-")[2] for k in keys if k.startswith("bore-point-")), None)
+            if running is None:
+                time.sleep(0.05)
+        assert running is not None, "no point was seen running: " + proc.output()
+        scheduler.signal(signal.SIGKILL)
+        code = proc.wait(timeout=SWEEP_TIMEOUT)
+    output = proc.output()
+    assert code == 3, output
+    reason = [line for line in output.splitlines() if line.startswith("sweep: stopped, the engine failed")]
+    assert len(reason) == 1 and "lost the Dask scheduler" in reason[0], output
+    assert "left unfinished (a rerun of the same command runs them)" in reason[0]
+    points = out / "points"
+    assert not list(points.glob("*/error.json")), "a lost engine is no point's error"
+    assert not (points / running / "summary.json").exists()
+    finished = len(list(points.glob("*/summary.json")))
+    assert finished < 2
+    again = _sweep(spawn, str(study), "--out", str(out), "--workers", "1", name="rerun")
+    assert again.wait(timeout=SWEEP_TIMEOUT) == 0, again.output()
+    assert f"2 points, {finished} finished already, {2 - finished} to run" in again.output()
+    assert (points / running / "summary.json").exists()
 
 
 @pytest.mark.e2e

@@ -40,6 +40,7 @@ from bore_control.gait import MODULES, RUNNING_STATES, GaitInputs, GaitState, Ga
 from bore_control.node_common import (
     WARN_THROTTLE,
     ConfigurationError,
+    SimulationHold,
     declare,
     declare_section,
     lean_node,
@@ -148,6 +149,7 @@ class GaitStateMachineNode(Node):
         self.create_service(Trigger, "/gait/resume", self._srv_resume)
         self._stamp = None  # header stamp of the newest state
         self._last_input_wall = time.monotonic()
+        self._sim_hold = SimulationHold(self)
         self.create_timer(
             min(0.5, self.input_wall_timeout / 2.0), self._on_input_watchdog, clock=steady_clock()
         )
@@ -239,6 +241,9 @@ class GaitStateMachineNode(Node):
         check of the core cannot fire without states."""
         if not self.sync.started:
             return  # no state yet: the simulator has not started (bringup starts the gait first)
+        if self._sim_hold.held:  # paused on purpose (simulation_interfaces): the silence counts from the play
+            self._last_input_wall = time.monotonic()
+            return
         silent = time.monotonic() - self._last_input_wall
         limit = self.input_wall_timeout if self.last_tick >= 1 else self.first_tick_wall_timeout
         if silent < limit or not self.core.running:

@@ -157,6 +157,40 @@ def declare_section(node: Node, section: Any, prefix: str = "", skip: tuple[str,
     return changes
 
 
+#: The simulator's simulation_interfaces state, latched and published on every change.
+SIMULATION_STATE_TOPIC = "/sim/simulation_state"
+
+
+class SimulationHold:
+    """Whether the simulator holds the world (paused or stopped by its simulation_interfaces
+    services): then no state for a while is expected, and the wall-time watchdogs must not fire.
+
+    A simulator that dies while paused leaves no publisher behind: the hold ends with it, so the
+    watchdogs see a lost simulator again."""
+
+    def __init__(self, node: Node) -> None:
+        from simulation_interfaces.msg import SimulationState
+
+        self._held_states = (SimulationState.STATE_PAUSED, SimulationState.STATE_STOPPED)
+        self._held = False
+        self._sub = node.create_subscription(
+            SimulationState,
+            SIMULATION_STATE_TOPIC,
+            self._on_state,
+            LATCHED_QOS,
+            event_callbacks=no_sub_events(),
+        )
+
+    def _on_state(self, msg: Any) -> None:
+        self._held = msg.state in self._held_states
+
+    @property
+    def held(self) -> bool:
+        if self._held and self._sub.get_publisher_count() == 0:
+            self._held = False
+        return self._held
+
+
 def steady_clock() -> Clock:
     """A wall clock for timeouts that must run while sim time stands still."""
     return Clock(clock_type=ClockType.STEADY_TIME)
@@ -424,6 +458,7 @@ class LockstepController(Node):
         self.create_subscription(
             self.STATE_TYPE, f"/{module}/state", self._on_state, STATE_QOS, event_callbacks=no_sub_events()
         )
+        self._sim_hold = SimulationHold(self)
         self._state_watchdog = self.create_timer(
             self.state_timeout / 2.0, self._on_state_watchdog, clock=steady_clock()
         )
@@ -492,6 +527,9 @@ class LockstepController(Node):
 
     def _on_state_watchdog(self) -> None:
         if self._last_state_tick < 0 or self._pending is not None:
+            return
+        if self._sim_hold.held:  # paused on purpose: the silence counts from the play
+            self._last_state_wall = time.monotonic()
             return
         silent = time.monotonic() - self._last_state_wall
         if silent < self.state_timeout or self.commands_sent == 0:

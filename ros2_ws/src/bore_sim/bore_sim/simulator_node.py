@@ -56,6 +56,7 @@ from typing import Any
 import rclpy
 from bore_control.config import load_gains, load_robot_params, with_overrides
 from bore_control.node_common import (
+    SIMULATION_STATE_TOPIC,
     WARN_THROTTLE,
     ConfigurationError,
     declare,
@@ -320,6 +321,12 @@ class SimulatorNode(Node):
         self.create_service(SetSimulationState, "/sim/set_simulation_state", self._on_set_state)
         self.create_service(ResetSimulation, "/sim/reset_simulation", self._on_reset_simulation)
         self.create_service(GetSimulatorFeatures, "/sim/get_simulator_features", self._on_get_features)
+        # The state, latched, on every change: the gait and the controllers hold their wall-time
+        # watchdogs while it is paused or stopped (no state then is not a lost simulator).
+        self.pub_sim_state = self.create_publisher(
+            SimulationState, SIMULATION_STATE_TOPIC, LATCHED_QOS, event_callbacks=no_pub_events()
+        )
+        self._announced_state = -1
         self._clock = steady_clock()
         self._control_rate = control_rate
         self.started = False
@@ -504,14 +511,37 @@ class SimulatorNode(Node):
 
     def _start(self) -> None:
         self.started = True
+        self._announce_state()
         self._rtf_mark = (time.monotonic(), self.world.time)
         self._publish([])
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        refused = self._reset_refused()
+        if refused:
+            response.success, response.message = False, refused
+            return response
         self._reset()
         response.success = True
         response.message = "simulation reset to tick 0"
         return response
+
+    def _reset_refused(self) -> str:
+        """Why a reset to tick 0 is refused now ("": it is not). The gait and the controllers keep
+        their mission (gait state, cycles, ticks answered) and do not go back with the world, so a
+        reset under a gait would contradict them: refused while a gait publishes activations."""
+        if self.count_publishers("/gait/activation") == 0:
+            return ""
+        return (
+            "refused: a gait is running on this graph (/gait/activation has a publisher); the gait and "
+            "the controllers keep their mission and ticks, a world reset would contradict them; start a "
+            "new mission instead (bringup), or reset a simulator without a gait"
+        )
+
+    def _announce_state(self) -> None:
+        state = self.sim_state()
+        if state != self._announced_state:
+            self._announced_state = state
+            self.pub_sim_state.publish(SimulationState(state=state))
 
     def _reset(self) -> None:
         self._held = None
@@ -559,6 +589,9 @@ class SimulatorNode(Node):
         elif target == SimulationState.STATE_PAUSED:
             self.stopped = False
             self._resume(pause=True)
+        elif target == SimulationState.STATE_STOPPED and self._reset_refused():
+            r.result = Result.OPERATION_FAILED
+            r.error_message = "stopped = reset to tick 0, " + self._reset_refused()
         elif target == SimulationState.STATE_STOPPED:
             # stopped = paused at tick 0 (the initial state, published again)
             self.paused = True
@@ -572,6 +605,7 @@ class SimulatorNode(Node):
         else:
             r.result = Result.FEATURE_UNSUPPORTED
             r.error_message = f"unknown state {target}"
+        self._announce_state()
         return response
 
     def _resume(self, pause: bool) -> None:
@@ -601,10 +635,16 @@ class SimulatorNode(Node):
         if n == 0:
             r.result = Result.OK
             return response
+        missing = self._step_missing()
+        if missing:
+            r.result = Result.OPERATION_FAILED
+            r.error_message = missing
+            return response
         if not self._start_requested:  # stopped: start paused, then step
             self.paused = True
             self._begin()
         self.stopped = False
+        self._announce_state()
         self._steps_left += n
         waiter = Future()
         self._step_waiters.append((self.world.tick + self._steps_left, waiter))
@@ -616,12 +656,34 @@ class SimulatorNode(Node):
         r.error_message = "" if ok else "reset or stopped before the steps were done"
         return response
 
+    def _step_missing(self) -> str:
+        """Why a step cannot be made here ("": it can). In lockstep a tick is made by the five
+        controllers' commands: with none of them there, a step would never end, so it is refused at
+        once; before the start the graph must be complete (the start waits for it)."""
+        if self.clock_mode != "lockstep":
+            return ""
+        absent = [m for m in MODULES if self.sub_cmd[m].get_publisher_count() == 0]
+        if len(absent) == len(MODULES):
+            return (
+                "no controller is connected (no publisher on /<module>/command): in lockstep each tick is "
+                "made by their commands; start them, or run the simulator with clock_mode:=realtime"
+            )
+        if absent and not self.started and self.wait_for_graph:
+            return f"not started: waiting for the controllers of {absent} (in lockstep each tick needs them)"
+        return ""
+
     def _on_reset_simulation(
         self, request: ResetSimulation.Request, response: ResetSimulation.Response
     ) -> ResetSimulation.Response:
         # Every scope resets the whole world (time and state); nothing is ever spawned.
+        refused = self._reset_refused()
+        if refused:
+            response.result.result = Result.OPERATION_FAILED
+            response.result.error_message = refused
+            return response
         self._reset()
         response.result.result = Result.OK
+        self._announce_state()
         return response
 
     def _on_get_features(

@@ -29,7 +29,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import csv
-import ctypes
 import json
 import logging
 import math
@@ -40,7 +39,6 @@ import socket
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 import traceback
 import uuid
@@ -57,6 +55,9 @@ EXIT_OK, EXIT_ERROR, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 POINTS_SUBDIR = "points"
 RESULT_FILES = ("summary.json", "error.json")
 DEFAULT_DOMAINS = (80, 101)  # graph mode: ROS domain ids valid everywhere, above the usual ones
+EXIT_ENGINE_LOST = 3
+DEFAULT_NO_WORKER_TIMEOUT = 60.0  # wall s with no worker before the cluster counts as lost
+POLL_S, WORKER_CHECK_S = 0.5, 2.0  # the client's look at finished points, and at the worker count
 
 
 # --------------------------------------------------------------------------- files
@@ -120,59 +121,20 @@ class SweepError(RuntimeError):
     """The sweep cannot go on (e.g. no scheduler); finished points are kept."""
 
 
-class PointTimeout(BaseException):
-    """Raised into a point's thread when it runs past ``--point-timeout``. A BaseException, like
-    KeyboardInterrupt: library code that catches Exception (numba's cache loader does, while a
-    world is built) must not swallow it."""
+class EngineLost(SweepError):
+    """The Dask engine failed (scheduler lost, no worker left, a task the workers cannot run): the
+    sweep stops as a whole and leaves the points it was running unfinished, for a plain rerun."""
 
 
-def _with_deadline(fn: Any, timeout: float | None) -> Any:
-    """``fn()``, interrupted with :class:`PointTimeout` after ``timeout`` wall seconds.
-
-    Dask runs a task in a worker thread, which cannot be killed; the mission loop is Python, so an
-    exception set asynchronously into the thread stops it within a tick (the world it built is
-    closed by its finaliser).
-    """
-    if not timeout:
-        return fn()
-    target = threading.get_ident()
-    lock = threading.Lock()
-    done = [False]
-
-    timers: list[threading.Timer] = []
-
-    def fire() -> None:
-        with lock:
-            if done[0]:
-                return
-            ctypes.pythonapi.PyThreadState_SetAsyncExc(ctypes.c_ulong(target), ctypes.py_object(PointTimeout))
-            # again in a second, should something on the way have caught it
-            again = threading.Timer(1.0, fire)
-            again.daemon = True
-            timers.append(again)
-            again.start()
-
-    timer = threading.Timer(timeout, fire)
-    timer.daemon = True
-    timers.append(timer)
-    timer.start()
-    try:
-        result = fn()
-        with lock:
-            done[0] = True
-        return result
-    finally:
-        with lock:
-            done[0] = True
-            for t in timers:
-                t.cancel()
+class PointTimeout(Exception):
+    """A point ran past ``--point-timeout``; raised by the point's own thread, between two ticks."""
 
 
 def _stopped_reason(summary: dict[str, Any], why: str) -> str:
     return "" if summary.get("reached_done") else why
 
 
-def _run_inprocess(spec: dict[str, Any]) -> dict[str, Any]:
+def _run_inprocess(spec: dict[str, Any], deadline: float | None = None) -> dict[str, Any]:
     from bore_control import config
 
     from bore_sim.mission.inprocess import run_mission
@@ -183,7 +145,11 @@ def _run_inprocess(spec: dict[str, Any]) -> dict[str, Any]:
     robot = config.robot_params_from_dict(spec["robot"], "sweep point robot.yaml")
     gains = config.gains_from_dict(spec["gains"], "sweep point gains.yaml")
     plant = plant_params_from_dict(spec["plant"], "sweep point plant.yaml", robot)
-    res = run_mission(max_sim_time=spec["max_sim_time"], robot=robot, gains=gains, plant=plant)
+    res = run_mission(
+        max_sim_time=spec["max_sim_time"], robot=robot, gains=gains, plant=plant, wall_deadline=deadline
+    )
+    if res.wall_deadline_reached:
+        raise PointTimeout(res.stopped_reason)
     summary = mission_summary(res.record, robot, gains, plant)
     last = STATE_NAMES.get(int(res.record.state[-1]), "?") if res.record.n else "?"
     # The gait's own reason when it stopped the mission (a state's time limit), else max_sim_time.
@@ -322,10 +288,12 @@ def run_point(spec: dict[str, Any]) -> dict[str, Any]:
         if spec["mode"] == "graph":
             out["summary"] = _run_graph(spec)
         else:
-            out["summary"] = _with_deadline(lambda: _run_inprocess(spec), timeout)
+            # The mission loop looks at the deadline between ticks (no asynchronous exception, which
+            # could land in whatever library code the thread is in, e.g. a GC callback).
+            out["summary"] = _run_inprocess(spec, None if not timeout else t0 + timeout)
         out["status"] = "ok"
-    except PointTimeout:
-        out.update(status="error", error=f"timeout: the point ran past --point-timeout {timeout:g} s")
+    except PointTimeout as exc:
+        out.update(status="error", error=f"timeout: the point ran past --point-timeout {timeout:g} s ({exc})")
     except Exception as exc:  # the point's own failure is its result; the sweep goes on
         out.update(
             status="error", error=f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc(limit=8)
@@ -566,6 +534,7 @@ def run_sweep(
     dashboard: bool = True,
     progress: bool = True,
     domains: tuple[int, int] = DEFAULT_DOMAINS,
+    no_worker_timeout: float = DEFAULT_NO_WORKER_TIMEOUT,
 ) -> int:
     """Run every unfinished point of ``study`` into ``out``; results and figures at the end."""
     out.mkdir(parents=True, exist_ok=True)
@@ -582,23 +551,28 @@ def run_sweep(
         f"sweep: {len(keyed)} points, {done_before} finished already, {len(todo)} to run ({mode})", flush=True
     )
     interrupted = False
+    lost: EngineLost | None = None
     if todo:
         for point, key in todo:
             write_point_inputs(point_dir(out, key), point, key, study, mode)
-        interrupted = _run_points(
-            todo,
-            out,
-            study,
-            mode=mode,
-            scheduler=scheduler,
-            workers=workers,
-            point_timeout=point_timeout,
-            bags=bags,
-            dashboard=dashboard,
-            progress=progress,
-            domains=domains,
-            done_before=done_before,
-        )
+        try:
+            interrupted = _run_points(
+                todo,
+                out,
+                study,
+                mode=mode,
+                scheduler=scheduler,
+                workers=workers,
+                point_timeout=point_timeout,
+                bags=bags,
+                dashboard=dashboard,
+                progress=progress,
+                domains=domains,
+                done_before=done_before,
+                no_worker_timeout=no_worker_timeout,
+            )
+        except EngineLost as exc:
+            lost = exc
     rows = collect_rows(out, study, keyed)
     files = write_results(out, rows, study.keys)
     if rows:
@@ -609,6 +583,15 @@ def run_sweep(
         f"{'interrupted, finished points kept; ' if interrupted else ''}results: {out / 'results.csv'}",
         flush=True,
     )
+    if lost is not None:
+        unfinished = len(keyed) - len(rows)
+        print(
+            f"sweep: stopped, the engine failed: {lost}; {unfinished} point{'s' if unfinished != 1 else ''} "
+            "left unfinished (a rerun of the same command runs them)",
+            file=sys.stderr,
+            flush=True,
+        )
+        return EXIT_ENGINE_LOST
     return EXIT_INTERRUPTED if interrupted else EXIT_OK
 
 
@@ -626,9 +609,10 @@ def _run_points(
     progress: bool,
     domains: tuple[int, int],
     done_before: int,
+    no_worker_timeout: float = DEFAULT_NO_WORKER_TIMEOUT,
 ) -> bool:
     """Submit the points and record each result as it arrives; True when interrupted (Ctrl-C)."""
-    from distributed import Client, as_completed
+    from distributed import Client
     from tqdm import tqdm
 
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")  # local workers inherit it
@@ -636,6 +620,9 @@ def _run_points(
     client = None
     bar = None
     try:
+        # The sweep reports a lost scheduler itself, in one line: the client's own log of its
+        # reconnection attempts (a traceback per attempt) would bury it.
+        logging.getLogger("distributed.client").setLevel(logging.CRITICAL)
         if scheduler:
             try:
                 client = Client(scheduler, timeout=30)
@@ -678,17 +665,7 @@ def _run_points(
             dynamic_ncols=True,
             mininterval=0.5,
         )
-        for fut in as_completed(futures):
-            key = futures[fut]
-            try:
-                result = fut.result()
-            except Exception as exc:  # e.g. KilledWorker: the task killed every worker it was tried on
-                result = {"key": key, "status": "error", "error": f"{type(exc).__name__}: {exc}"}
-            record_result(out, key, result)
-            bar.update(1)
-            if result.get("status") != "ok":
-                first = str(result.get("error", "")).strip().splitlines()[:1]
-                bar.write(f"sweep: point {key} {point_values(todo, key)}: {first[0] if first else '?'}")
+        _collect(client, futures, out, todo, bar, where, no_worker_timeout)
         return False
     except KeyboardInterrupt:
         return True
@@ -702,6 +679,80 @@ def _run_points(
         if cluster is not None:
             with contextlib.suppress(Exception):
                 cluster.close(timeout=20)
+
+
+def _collect(
+    client: Any,
+    futures: dict[Any, str],
+    out: Path,
+    todo: list[tuple[Point, str]],
+    bar: Any,
+    where: str,
+    no_worker_timeout: float,
+) -> None:
+    """Record each point's result as it arrives; raise :class:`EngineLost` when the engine fails.
+
+    A point's own failure (its result says error, or :class:`~distributed.KilledWorker`: the task
+    killed every worker it was tried on) is recorded as that point's error. Everything else ends the
+    sweep as a whole, recording nothing for the points in flight (a plain rerun runs them): the
+    scheduler lost (the client cancels every future and leaves ``running``), no worker for
+    ``no_worker_timeout`` wall seconds, or a task that raised in Dask rather than in the point
+    (``run_point`` never raises for what its point does, e.g. the project missing on a worker).
+    """
+    from asyncio import CancelledError
+
+    from distributed import KilledWorker, wait
+    from distributed.client import FuturesCancelledError
+
+    pending = set(futures)
+    no_worker_since: float | None = None
+    next_check = 0.0
+    while pending:
+        try:
+            done, pending = wait(pending, timeout=POLL_S, return_when="FIRST_COMPLETED")
+        except TimeoutError:
+            done = set()
+        except (FuturesCancelledError, CancelledError) as exc:
+            # The client cancels every future when it loses the scheduler (scheduler-connection-lost).
+            why = "its tasks were cancelled"
+            reasons = [line.strip() for line in str(exc).splitlines() if "for reason:" in line]
+            if reasons:
+                why += f" ({reasons[0].split('for reason:', 1)[1].strip().rstrip('.')})"
+            raise EngineLost(f"lost the Dask scheduler ({where}): {why}") from None
+        for fut in done:
+            key = futures[fut]
+            if fut.status == "cancelled":
+                raise EngineLost(f"lost the Dask scheduler ({where}): its tasks were cancelled")
+            if fut.status == "error":
+                exc = fut.exception()
+                if not isinstance(exc, KilledWorker):
+                    raise EngineLost(f"Dask could not run point {key}: {type(exc).__name__}: {exc}")
+                result = {"key": key, "status": "error", "error": f"{type(exc).__name__}: {exc}"}
+            else:
+                result = fut.result()
+            record_result(out, key, result)
+            bar.update(1)
+            if result.get("status") != "ok":
+                first = str(result.get("error", "")).strip().splitlines()[:1]
+                bar.write(f"sweep: point {key} {point_values(todo, key)}: {first[0] if first else '?'}")
+        if not pending:
+            break
+        if client.status != "running":
+            raise EngineLost(f"lost the Dask scheduler ({where}): client {client.status}")
+        now = time.monotonic()
+        if now < next_check:
+            continue
+        next_check = now + WORKER_CHECK_S
+        try:
+            workers = len(client.nthreads())
+        except Exception:  # the scheduler went away between two looks: the status says so next
+            continue
+        if workers:
+            no_worker_since = None
+        elif no_worker_since is None:
+            no_worker_since = now
+        elif now - no_worker_since > no_worker_timeout:
+            raise EngineLost(f"no Dask worker for {no_worker_timeout:g} s ({where})")
 
 
 def point_values(todo: Iterable[tuple[Point, str]], key: str) -> dict[str, Any]:
@@ -783,6 +834,14 @@ def parser() -> argparse.ArgumentParser:
         metavar="LO-HI",
         help="graph mode: ROS domain ids the points may use, one per running point (default 80-101)",
     )
+    p.add_argument(
+        "--no-worker-timeout",
+        type=_positive,
+        default=DEFAULT_NO_WORKER_TIMEOUT,
+        metavar="S",
+        help="wall seconds with no Dask worker after which the sweep stops as failed, exit 3 "
+        f"(default {DEFAULT_NO_WORKER_TIMEOUT:g})",
+    )
     p.add_argument("--no-dashboard", action="store_true", help="do not print the dashboard link")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_gait_option(p)
@@ -828,6 +887,7 @@ def _run_cli(args: argparse.Namespace, study: Study) -> int:
         dashboard=not args.no_dashboard,
         progress=not args.no_progress,
         domains=args.domain_ids,
+        no_worker_timeout=args.no_worker_timeout,
     )
 
 

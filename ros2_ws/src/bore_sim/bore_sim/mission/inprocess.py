@@ -56,6 +56,8 @@ class InProcessResult:
     parameters: tuple[Any, Any] | None = None
     #: with ``attitude=True``: module -> pitch (rad) per recorded tick (BoreWorld.module_pitch)
     pitch: dict[str, list[float]] | None = None
+    #: true when the mission stopped at its ``wall_deadline`` (a sweep's ``--point-timeout``)
+    wall_deadline_reached: bool = False
 
 
 def exit_code(reached_done: bool, stopped: bool, summary: dict[str, Any]) -> int:
@@ -155,6 +157,7 @@ def run_mission(
     fault_seed: int = 0,
     command_repeat_ticks: int | None = None,
     attitude: bool = False,
+    wall_deadline: float | None = None,
     **overrides: Any,
 ) -> InProcessResult:
     """Run the mission to DONE (or ``max_sim_time``); ``robot``/``gains``/``plant`` as in :func:`build`.
@@ -162,7 +165,9 @@ def run_mission(
     ``faults``: drop faults on /<module>/command (``;``-separated, :mod:`bore_control.faults`), applied
     as the simulator node applies them, through its :class:`~bore_sim.lockstep_barrier.LockstepBarrier`
     (a lost command: the module's last one for up to ``command_repeat_ticks`` ticks, then hold).
-    ``attitude``: also record each module body's pitch per tick (``InProcessResult.pitch``)."""
+    ``attitude``: also record each module body's pitch per tick (``InProcessResult.pitch``).
+    ``wall_deadline``: a ``time.perf_counter()`` instant; the loop stops at the first tick past it
+    (checked between ticks, in this thread: nothing is raised into library code)."""
     from bore_control.conversions import activation_view
     from bore_control.faults import LinkFaults, parse_faults
     from bore_control.gait import MODULES, GaitInputs, GaitState, is_time_limit_stop
@@ -209,8 +214,13 @@ def run_mission(
     reached = False
     stopped = False
     reason = ""
+    late = False
     try:
         while k <= max_ticks:
+            if wall_deadline is not None and time.perf_counter() > wall_deadline:
+                late, stopped = True, True
+                reason = f"wall-time deadline reached at tick {k} in state {GaitState(gait.state).name}"
+                break
             st = world.module_states()
             now = rounded_seconds(st.time)
             states = {"ehm": st.ehm, "dpm": st.dpm, "fam": st.fam, "bpm": st.bpm, "bam": st.bam}
@@ -298,6 +308,7 @@ def run_mission(
         repeated_commands=barrier.repeated,
         parameters=(robot, gains),
         pitch=pitch,
+        wall_deadline_reached=late,
     )
 
 

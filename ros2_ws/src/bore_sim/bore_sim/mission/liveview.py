@@ -12,6 +12,14 @@ SDK's native channel log, which returns at once when no client subscribed to the
 
 Latched topics (``/robot_description``, ``/tf_static``) are published once, before a client connects:
 their newest bytes are kept and sent again whenever a client subscribes to them.
+
+Both names of the Foxglove WebSocket protocol are accepted: ``foxglove.sdk.v1`` (what foxglove-sdk
+speaks) and ``foxglove.websocket.v1`` (the older name of the same protocol: Lichtblick, older
+Foxglove releases, ros-foxglove-bridge 0.x clients). The SDK's handshake takes only the new name, so
+the SDK server listens on a free loopback port of its own and :class:`SubprotocolBridge` (the
+``websockets`` library) serves the public port: it accepts either name and relays every frame
+unchanged to the SDK server, which it reaches as ``foxglove.sdk.v1``. It costs nothing per message
+while no client is connected.
 """
 
 from __future__ import annotations
@@ -21,6 +29,9 @@ import time
 from typing import Any
 
 import foxglove
+from websockets.exceptions import ConnectionClosed
+from websockets.sync.client import connect
+from websockets.sync.server import Server, ServerConnection, serve
 
 from bore_sim.mission.bagio import make_typestore
 
@@ -40,6 +51,9 @@ LIVE_TOPICS: dict[str, str] = {
 }
 LATCHED = ("/robot_description", "/tf_static", "/gait/status")
 DEFAULT_PORT = 8765
+#: What foxglove-sdk's server accepts, and the names a client may offer (the same protocol).
+SDK_SUBPROTOCOL = "foxglove.sdk.v1"
+SUBPROTOCOLS = (SDK_SUBPROTOCOL, "foxglove.websocket.v1")
 
 
 def ros2msg_definition(type_name: str) -> str:
@@ -68,9 +82,10 @@ class LiveView:
         # bytes): about 0.1 us instead of 1 us per message when no client subscribed.
         self._log = {topic: ch.base.log for topic, ch in self.channels.items()}
         self.server = foxglove.start_server(
-            name="bore_propagator bringup", host=host, port=port, server_listener=_Listener(self)
+            name="bore_propagator bringup", host="127.0.0.1", port=0, server_listener=_Listener(self)
         )
-        self.port: int = self.server.port
+        self.bridge = SubprotocolBridge(host, port, f"ws://127.0.0.1:{self.server.port}")
+        self.port: int = self.bridge.port
 
     def log(self, topic: str, data: bytes, stamp_ns: int) -> None:
         """One raw CDR message (the recorder's thread). ``stamp_ns``: sim time, the bag's log time."""
@@ -105,9 +120,63 @@ class LiveView:
             server, self.server = self.server, None
         if server is None:
             return
+        self.bridge.stop()
         server.stop()
         for ch in self.channels.values():
             ch.close()
+
+
+class SubprotocolBridge:
+    """A WebSocket server on ``host:port`` that accepts both names of the Foxglove protocol and
+    relays each client's frames, as they are, to and from ``upstream`` (the SDK's server).
+
+    One thread per direction and client (a viewer or two, not a fan-out); the frames keep their
+    kind (text: JSON control messages, binary: message data) and are never decoded."""
+
+    def __init__(self, host: str, port: int, upstream: str) -> None:
+        self.upstream = upstream
+        self._server: Server = serve(
+            self._relay, host, port, subprotocols=list(SUBPROTOCOLS), compression=None, max_size=None
+        )
+        self.port: int = self._server.socket.getsockname()[1]
+        self._thread = threading.Thread(
+            target=self._server.serve_forever, name="liveview-bridge", daemon=True
+        )
+        self._thread.start()
+
+    def _relay(self, client: ServerConnection) -> None:
+        try:
+            upstream = connect(
+                self.upstream,
+                subprotocols=[SDK_SUBPROTOCOL],
+                compression=None,
+                max_size=None,
+                open_timeout=10,
+            )
+        except (OSError, TimeoutError, ConnectionClosed):
+            client.close(1011, "live view server not reachable")
+            return
+        with upstream:
+            back = threading.Thread(target=_pump, args=(upstream, client), daemon=True)
+            back.start()
+            _pump(client, upstream)
+            upstream.close()
+            back.join(timeout=5.0)
+
+    def stop(self) -> None:
+        self._server.shutdown()
+        self._thread.join(timeout=5.0)
+
+
+def _pump(source: Any, sink: Any) -> None:
+    """Frames from ``source`` to ``sink`` until either side closes; then closes the other."""
+    try:
+        for frame in source:
+            sink.send(frame)
+    except (ConnectionClosed, OSError):
+        pass
+    finally:
+        sink.close()
 
 
 class _Listener(foxglove.ServerListener):
