@@ -154,6 +154,7 @@ def test_external_scheduler_and_workers(tmp_path: Path, spawn) -> None:
         proc = _sweep(spawn, str(study), "--out", str(out), "--scheduler", address)
         assert proc.wait(timeout=SWEEP_TIMEOUT) == 0, proc.output()
         assert f"cluster {address}" in proc.output()
+        assert "dashboard http" not in proc.output()  # started with --no-dashboard: no dead link printed
         rows = _check_complete(out, 4)
         # Every point ran in one of the separately started worker processes.
         assert {int(r["worker"].rsplit(":", 1)[1]) for r in rows} <= pids

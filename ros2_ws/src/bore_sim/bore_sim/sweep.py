@@ -39,6 +39,7 @@ import socket
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 import traceback
 import uuid
@@ -510,14 +511,31 @@ def _local_cluster(workers: int) -> Any:
 
 
 def _dashboard_link(client: Any, local: bool) -> str | None:
-    """The dashboard's address, when the cluster has one (locally: when bokeh can draw it)."""
-    if local and not _has_bokeh():
-        return None
+    """The dashboard's address, when the cluster has one: locally when bokeh can draw it; on an
+    existing cluster a thread prints the link once its page is seen served (the scheduler's HTTP
+    server runs also without a dashboard, ``--no-dashboard`` or no bokeh where it runs, and the first
+    page of a dashboard can take seconds on a loaded machine: the sweep does not wait for it)."""
     try:
-        if "dashboard" in client.scheduler_info().get("services", {}):
-            return client.dashboard_link
+        if "dashboard" not in client.scheduler_info().get("services", {}):
+            return None
+        link = client.dashboard_link
     except Exception:  # no link is only a missing convenience
         return None
+    if local:
+        return link if _has_bokeh() else None
+
+    def confirm() -> None:
+        import urllib.request
+
+        try:
+            with urllib.request.urlopen(link, timeout=60) as page:
+                body = page.read(65536).decode(errors="replace").lower()
+        except Exception:  # no page: no link
+            return
+        if page.status == 200 and "needs bokeh" not in body:
+            print(f"sweep: dashboard {link}", flush=True)
+
+    threading.Thread(target=confirm, name="dashboard-check", daemon=True).start()
     return None
 
 
