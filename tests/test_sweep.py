@@ -445,3 +445,38 @@ def test_graph_mode_point_on_its_own_domain(tmp_path: Path, spawn) -> None:
     assert summary["run"]["mode"] == "graph" and summary["run"]["domain_id"] == int(domain)
     assert summary["run"]["mission"]["anchoring_force_n"] == 250.0
     assert (out / row["run_dir"] / "bag" / "metadata.yaml").exists()
+
+
+@pytest.mark.e2e
+def test_lost_cluster_of_workers_fails_the_sweep(tmp_path: Path, spawn) -> None:
+    """The only ``dask worker`` killed while a point runs, the scheduler alive: after
+    ``--no-worker-timeout`` without a worker the sweep stops with exit 3, no point error recorded."""
+    from distributed import Client
+
+    port = _free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    spawn("dask", "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard", name="scheduler")
+    worker = spawn(
+        "dask", "worker", address, "--host", "127.0.0.1", "--nthreads", "1", "--no-nanny",
+        "--no-dashboard", name="worker",
+    )  # fmt: skip
+    out = tmp_path / "out"
+    study = _study(tmp_path, "cycles: 1\nmax_sim_time: 15\ngrid:\n  gait.anchoring_force: [240, 260]\n")
+    with Client(address, timeout=60) as client:
+        client.wait_for_workers(1, timeout=120)
+        proc = _sweep(
+            spawn, str(study), "--out", str(out), "--scheduler", address, "--no-worker-timeout", "5"
+        )
+        deadline = time.monotonic() + SWEEP_TIMEOUT
+        while time.monotonic() < deadline and proc.proc.poll() is None:
+            keys = [str(k) for tasks in client.call_stack().values() for k in tasks]
+            if any(k.startswith("bore-point-") for k in keys):
+                break
+            time.sleep(0.05)
+        worker.signal(signal.SIGKILL)
+        code = proc.wait(timeout=SWEEP_TIMEOUT)
+        _shutdown(client)
+    output = proc.output()
+    assert code == 3, output
+    assert "sweep: stopped, the engine failed: no Dask worker for 5 s" in output, output
+    assert not list((out / "points").glob("*/error.json"))
