@@ -1,4 +1,5 @@
-"""``ros2 interface show|package``: the files in ``share/<package>/msg|srv``, as ros2interface shows them."""
+"""``ros2 interface show|package``: the files in ``share/<package>/msg|srv|action``, as ros2interface
+shows them (nested types expanded, also in the parts of a service or an action)."""
 
 from __future__ import annotations
 
@@ -61,8 +62,14 @@ def _nested_type(token: str, package: str) -> str | None:
 
 
 def _show_lines(path: Path, package: str, depth: int, comments: bool) -> list[str]:
+    return _section_lines(path.read_text().splitlines(), package, depth, comments)
+
+
+def _section_lines(lines: list[str], package: str, depth: int, comments: bool) -> list[str]:
+    """One message (or one part of a service or action): each field, nested types expanded below
+    it one tab deeper, without their comments (as ros2interface prints them)."""
     out: list[str] = []
-    for raw in path.read_text().splitlines():
+    for raw in lines:
         line = raw.rstrip()
         stripped = line.split("#", 1)[0].strip()
         if not comments:
@@ -85,19 +92,19 @@ def cmd_interface_show(args: argparse.Namespace) -> int | str:
     if isinstance(path, str):
         return path
     package = args.type.split("/")[0]
-    if path.suffix != ".msg":  # services and actions: sections separated by ---
-        print(
-            path.read_text().rstrip("\n")
-            if not args.no_comments
-            else "\n".join(
-                ln.split("#", 1)[0].rstrip()
-                for ln in path.read_text().splitlines()
-                if ln.split("#", 1)[0].strip() or ln.strip() == "---"
-            )
-        )
-        return 0
-    for line in _show_lines(path, package, 0, not args.no_comments):
-        print(line)
+    # A service has two parts (request, response), an action three (goal, result, feedback),
+    # separated by "---"; each part is shown as a message is, its nested types expanded.
+    parts: list[list[str]] = [[]]
+    for line in path.read_text().splitlines():
+        if line.strip() == "---" and path.suffix != ".msg":
+            parts.append([])
+        else:
+            parts[-1].append(line)
+    for i, part in enumerate(parts):
+        if i:
+            print("---")
+        for line in _section_lines(part, package, 0, not args.no_comments):
+            print(line)
     return 0
 
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 from typing import Any
 
 # rcl_interfaces/msg/ParameterType values, and the names ros2param prints for them.
@@ -242,10 +243,13 @@ def cmd_param_set(args: argparse.Namespace) -> int | str:
     if isinstance(response, str):
         return response
     result = response.results[0]
-    if result.successful:
-        print("Set parameter successful")
-        return 0
-    return f"Setting parameter failed: {result.reason}" if result.reason else "Setting parameter failed"
+    # As ros2param: the outcome with the node's reason; a refusal goes to stderr, and the exit
+    # code is 0 either way (the call itself worked).
+    text = "Set parameter successful" if result.successful else "Setting parameter failed"
+    if result.reason:
+        text += ": " + result.reason
+    print(text, file=sys.stdout if result.successful else sys.stderr)
+    return 0
 
 
 def add_parser(commands: Any, add_strategy_args: Any) -> tuple[Any, Any]:

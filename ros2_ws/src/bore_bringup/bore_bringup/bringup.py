@@ -54,6 +54,8 @@ def parser() -> argparse.ArgumentParser:
         prog="bringup",
         description="Start the whole bore propagator graph (simulator, gait, five controllers), run the "
         "mission until DONE, record an MCAP bag, write summary.json and the figures.",
+        epilog=node_command_help(),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--cycles", type=int, help="gait cycles (default and range: gains.yaml gait.cycles)")
     p.add_argument(
@@ -128,8 +130,8 @@ def parser() -> argparse.ArgumentParser:
         action="append",
         default=[],
         metavar="NODE=COMMAND",
-        help="start NODE with COMMAND instead of its executable (ROS arguments are appended; "
-        "for wrappers and fault injection)",
+        help="start NODE with COMMAND instead of its executable (your own node, a wrapper; the ROS "
+        "arguments listed below are appended; docs/own_controller.md)",
     )
     p.add_argument(
         "--fault",
@@ -185,6 +187,39 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
+def node_command_help() -> str:
+    """The --help epilog: the node names --node-command takes and the arguments appended to COMMAND."""
+    from bore_bringup.graph import NODE_NAMES
+
+    return (
+        "--node-command NODE=COMMAND: NODE is one of " + ", ".join(NODE_NAMES) + ". COMMAND (split\n"
+        "like a shell line) is started with these arguments appended:\n"
+        "  --ros-args -r __node:=NODE -p NAME:=VALUE ...\n"
+        "with the parameters bringup gives that node (e.g. module:=fam lockstep:=true for a\n"
+        "controller, and those of -p NODE:NAME:=VALUE); the run's files are in the environment\n"
+        "(BORE_ROBOT_CONFIG, BORE_GAINS_CONFIG, BORE_PLANT_CONFIG). summary.json, run.nodes, records\n"
+        "the command that ran for each node. The protocol a node must keep: docs/own_controller.md."
+    )
+
+
+def node_command_problems(items: list[str]) -> tuple[dict[str, list[str]], list[str]]:
+    """``--node-command`` items as {node: command}, and what is wrong with them (unknown node names,
+    the valid ones listed; a missing command)."""
+    from bore_bringup.graph import NODE_NAMES
+
+    commands: dict[str, list[str]] = {}
+    problems: list[str] = []
+    for item in items:
+        node, sep, command = item.partition("=")
+        if not sep or not command.strip():
+            problems.append(f"--node-command {item!r}: expected NODE=COMMAND")
+        elif node not in NODE_NAMES:
+            problems.append(f"--node-command {item!r}: unknown node {node!r}, valid: {', '.join(NODE_NAMES)}")
+        else:
+            commands[node] = shlex.split(command)
+    return commands, problems
+
+
 def _parse_extra(items: list[str]) -> dict[str, dict[str, Any]]:
     import yaml
 
@@ -210,13 +245,12 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         print(f"bringup: {exc}", file=sys.stderr)
         return EXIT_BAD_PARAMETERS
-    commands: dict[str, list[str]] = {}
-    for item in args.node_command:
-        node, sep, command = item.partition("=")
-        if not sep or not command.strip():
-            print(f"bringup: --node-command {item!r}: expected NODE=COMMAND", file=sys.stderr)
-            return EXIT_BAD_PARAMETERS
-        commands[node] = shlex.split(command)
+    commands, problems = node_command_problems(args.node_command)
+    if args.composed and commands:
+        problems.append("--node-command: needs the nodes in processes (drop --composed)")
+    if problems:
+        print("bringup: " + "\nbringup: ".join(problems), file=sys.stderr)
+        return EXIT_BAD_PARAMETERS
     cfg = MissionConfig(
         cycles=args.cycles,
         anchoring_force=args.anchoring_force,

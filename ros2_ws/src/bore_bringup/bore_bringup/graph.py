@@ -31,6 +31,8 @@ NODE_CLASSES = {
 }
 SIMULATOR = "simulator"
 GAIT = "gait_state_machine"
+#: The node names of the graph (what ``--node-command`` and ``-p NODE:...`` take), in start order.
+NODE_NAMES = (SIMULATOR, GAIT, *(f"{m}_controller" for m in MODULES))
 
 
 def controller_name(module: str) -> str:

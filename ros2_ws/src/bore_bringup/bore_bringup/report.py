@@ -35,7 +35,7 @@ class Report:
         bag = self.out / "bag"
         if not (bag / "metadata.yaml").exists():
             return code
-        from bore_sim.mission.bagio import read_record, topic_counts
+        from bore_sim.mission.bagio import parameter_changes, read_record, topic_counts
         from bore_sim.mission.summary import anchorage_broken, compute_summary, format_table
 
         resolved = self.cfg.resolved()
@@ -80,10 +80,7 @@ class Report:
             "mode": "composed" if self.composed else "processes",
             "executor": self.executor_kind,
             "mission": resolved,
-            "nodes": {
-                s.name: {"executable": f"{s.package}/{s.executable}", "parameters": s.parameters}
-                for s in self.specs
-            },
+            "nodes": self._node_records(),
             "node_exit_codes": exit_codes,
             "cpu_s": {
                 "bringup": round(getattr(self, "own_cpu_s", cpu_seconds()), 2),
@@ -97,6 +94,10 @@ class Report:
             "bag": str(bag),
         }
         summary["faults"] = self._fault_summary(bag, rec, summary)
+        try:
+            summary["parameter_changes"] = parameter_changes(bag, dt)
+        except Exception as exc:  # noqa: BLE001 - reported, the rest of the summary stands
+            summary["parameter_changes"] = {"error": f"{type(exc).__name__}: {exc}"}
         (self.out / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=False) + "\n")
         if write_plots:
             try:
@@ -122,6 +123,23 @@ class Report:
             print(format_table(summary), file=self.stream, flush=True)
         print(f"output: {self.out.resolve()}", file=self.stream, flush=True)
         return code
+
+    def _node_records(self) -> dict[str, dict[str, Any]]:
+        """Per node: its executable (``package/executable``, or ``--node-command`` when another
+        program ran), its parameters, and the command lines that ran (one per start; composed: none)."""
+        ran: dict[str, list[list[str]]] = {}
+        if self.supervisor is not None:
+            children = sorted(self.supervisor.retired + self.supervisor.children, key=lambda c: c.instance)
+            for c in children:
+                ran.setdefault(c.name, []).append(list(c.command))
+        records: dict[str, dict[str, Any]] = {}
+        for s in self.specs:
+            records[s.name] = {
+                "executable": "--node-command" if s.command is not None else f"{s.package}/{s.executable}",
+                "parameters": s.parameters,
+                "commands": ran.get(s.name, []),
+            }
+        return records
 
     def _all_pids(self) -> list[int]:
         """Every node process started (restarted ones included), for a leak check after the run."""

@@ -10,11 +10,12 @@ docs/DESIGN.md). Parameters: ``module``, the anchor gains (``kp``, ``ki``, ``kd`
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 from bore_msgs.msg import AnchorState
 
-from bore_control.config import GaitParams, with_overrides
+from bore_control.config import Gains, GaitParams, with_overrides
 from bore_control.module_controller import ANCHOR_MODULES, AnchorController
 from bore_control.node_common import LockstepController, declare, declare_section, node_name_for, run
 
@@ -29,6 +30,9 @@ class AnchorControllerNode(LockstepController):
     def __init__(self, node_name: str = "anchor_controller", **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
 
+    LIVE_SECTION = "anchor"
+    LIVE_EXTRA = {"anchoring_force": "gait__anchoring_force"}
+
     def configure(self) -> None:
         changes = declare_section(self, self.gains.anchor)
         gains = with_overrides(self.gains, **{f"anchor__{k}": v for k, v in changes.items()})
@@ -38,9 +42,15 @@ class AnchorControllerNode(LockstepController):
         force = declare(
             self, "anchoring_force", gains.gait.anchoring_force, "pad normal force target (N)", meta=meta
         )
-        self.gains = gains
-        self.controller = AnchorController(self.robot, gains, self.module, self.dt, anchoring_force=force)
+        # The node's force in the gains it runs with (unchecked against the gait's entries, as at
+        # start-up: a live change is checked with them).
+        self.gains = dataclasses.replace(gains, gait=dataclasses.replace(gains.gait, anchoring_force=force))
+        self.controller = self.build_controller(self.gains)
         self.law = self.controller.law
+
+    def build_controller(self, gains: Gains) -> AnchorController:
+        force = gains.gait.anchoring_force
+        return AnchorController(self.robot, gains, self.module, self.dt, anchoring_force=force)
 
 
 def main(args: list[str] | None = None) -> int:

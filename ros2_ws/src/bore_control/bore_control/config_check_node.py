@@ -79,6 +79,10 @@ class ConfigCheckNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
+    from bore_control.node_common import help_requested, print_node_help
+
+    if help_requested(sys.argv[1:] if args is None else args):
+        return print_node_help(ConfigCheckNode, "config_check")
     rclpy.init(args=args)
     node: ConfigCheckNode | None = None
     try:

@@ -272,6 +272,10 @@ class DrillControl:
         self.joint_velocity = 0.0
         self.reset()
 
+    def parameters_changed(self) -> None:
+        """The lag's time constant may have changed (live parameters): recompute its gain."""
+        self._filter_dt = -1.0
+
     def reset(self, speed: float = 0.0) -> None:
         """Restart bumpless at drill speed ``speed`` (rad/s at the joint): command = that speed."""
         motor = min(max(float(speed) / self.ratio, -self.max_motor_speed), self.max_motor_speed)

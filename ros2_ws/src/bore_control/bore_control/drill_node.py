@@ -16,7 +16,7 @@ from typing import Any
 
 from bore_msgs.msg import DrillState
 
-from bore_control.config import with_overrides
+from bore_control.config import Gains, with_overrides
 from bore_control.module_controller import DrillController
 from bore_control.node_common import LockstepController, declare_section, run
 
@@ -35,8 +35,13 @@ class DrillControllerNode(LockstepController):
         changes = declare_section(self, self.gains.drill)
         if changes:
             self.gains = with_overrides(self.gains, **{f"drill__{k}": v for k, v in changes.items()})
-        self.controller = DrillController(self.robot, self.gains, self.dt)
+        self.controller = self.build_controller(self.gains)
         self.law = self.controller.law
+
+    LIVE_SECTION = "drill"
+
+    def build_controller(self, gains: Gains) -> DrillController:
+        return DrillController(self.robot, gains, self.dt)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -37,6 +37,7 @@ from std_srvs.srv import Trigger
 from bore_control.config import load_gains, load_robot_params, with_overrides
 from bore_control.conversions import fill_activation
 from bore_control.gait import MODULES, RUNNING_STATES, GaitInputs, GaitState, GaitStateMachine
+from bore_control.live_params import LiveGains
 from bore_control.node_common import (
     WARN_THROTTLE,
     ConfigurationError,
@@ -124,6 +125,7 @@ class GaitStateMachineNode(Node):
         )
         self.dropped_inputs = 0
         self._next_status = 0.0
+        self.live = self._live_gains(robot, gains)
 
         self._act = Activation()
         self._status = GaitStatus()
@@ -154,10 +156,22 @@ class GaitStateMachineNode(Node):
         if self.autostart and not resume_state:
             self.core.start()
         self._publish_status()
+        self.live.install()
         self.get_logger().info(
             f"gait ready: {self.core.cycles} cycles, anchoring force {self.core.params.anchoring_force:g} N, "
             f"feed {self.core.feed_rate:g} m/s, {'autostart' if self.autostart else 'wait for /gait/start'}"
         )
+
+    def _live_gains(self, robot: Any, gains: Any) -> LiveGains:
+        """The gait section as live parameters (all but ``mode``: a gait is not switched mid-run)."""
+
+        def applied(new: Any, _changed: list[str]) -> None:
+            self._status.cycles_target = self.core.cycles
+            self.sync.stale_limit = new.gait.stale_timeout
+
+        live = LiveGains(self, gains, lambda g: GaitStateMachine(robot, g), lambda: self.core, applied)
+        live.bind_section("gait", read_only=("mode",))
+        return live
 
     # ---------------------------------------------------------------- inputs
 

@@ -202,8 +202,11 @@ def run(
     """Spin one node alone; a bad parameter is logged and gives exit code 2.
 
     ``spin(executor, node)`` replaces ``executor.spin()`` (e.g. until the node is done);
-    ``close(node)`` runs before the node is destroyed.
+    ``close(node)`` runs before the node is destroyed. ``-h``/``--help`` (before ``--ros-args``)
+    prints the node's description and parameters and exits 0 (:func:`print_node_help`).
     """
+    if help_requested(sys.argv[1:] if args is None else args):
+        return print_node_help(node_factory, name, close)
     rclpy.init(args=args)
     try:
         try:
@@ -230,6 +233,66 @@ def run(
         return 0
     finally:
         rclpy.try_shutdown()
+
+
+def help_requested(args: list[str]) -> bool:
+    """``-h`` or ``--help`` among the arguments before ``--ros-args`` (ros2 run passes them on)."""
+    own = args[: args.index("--ros-args")] if "--ros-args" in args else args
+    return "-h" in own or "--help" in own
+
+
+def parameter_help(node: Node) -> list[str]:
+    """One block per parameter of ``node``: name, type, default, range, read-only, description."""
+    from rcl_interfaces.msg import ParameterType
+
+    kinds = {
+        v: k.removeprefix("PARAMETER_").lower()
+        for k, v in vars(ParameterType).items()
+        if k.startswith("PARAMETER_")
+    }
+    lines: list[str] = []
+    for name in sorted(node._parameters):
+        value = node.get_parameter(name).value
+        d = node.describe_parameter(name)
+        extra = [kinds.get(d.type, "?"), f"default {value!r}"]
+        if d.additional_constraints:
+            extra.append(d.additional_constraints)
+        extra.append("read-only (set at start: -p name:=value)" if d.read_only else "live (ros2 param set)")
+        lines.append(f"  {name}: {', '.join(extra)}")
+        if d.description:
+            lines.append(f"      {d.description}")
+    return lines
+
+
+def print_node_help(
+    node_factory: Callable[[], Node], name: str, close: Callable[[Any], None] | None = None
+) -> int:
+    """Print the node's description and parameters and return 0, without spinning it.
+
+    The parameters are what the node declares, so the node object is built (quietly: log level
+    fatal) and destroyed at once; nothing is spun, it takes no part in a mission.
+    """
+    import inspect
+
+    rclpy.init(args=["--ros-args", "--log-level", "fatal"])
+    try:
+        node = node_factory()
+        module = sys.modules.get(type(node).__module__)
+        doc = inspect.cleandoc(module.__doc__ or "") if module is not None else ""
+        print(f"usage: ros2 run <package> {name} [--ros-args -p NAME:=VALUE ...]\n")
+        if doc:
+            print(doc + "\n")
+        print("parameters (defaults from the parameter files):")
+        print("\n".join(parameter_help(node)))
+        if close is not None:
+            close(node)
+        node.destroy_node()
+    except (ParameterError, ValueError, ParameterException) as exc:
+        print(f"[{name}] bad parameter: {exc}", file=sys.stderr)
+        return 2
+    finally:
+        rclpy.try_shutdown()
+    return 0
 
 
 def freeze_startup_objects() -> None:
@@ -382,6 +445,8 @@ class LockstepController(Node):
         )
         self.configure()  # subclass: parameters and control law
         self._setup_faults(fault_text, seed)
+        self.live = self.live_gains()
+        self.live.install()
 
         from bore_control.module_controller import ActivationInbox, FrozenStateWatch
 
@@ -516,6 +581,26 @@ class LockstepController(Node):
     def configure(self) -> None:
         """Declare the module's own parameters and set ``self.controller`` (a ModuleController)."""
         raise NotImplementedError
+
+    #: the gains section whose fields are live parameters, and further live ones (name -> gains key)
+    LIVE_SECTION = ""
+    LIVE_EXTRA: dict[str, str] = {}
+
+    def build_controller(self, gains: Any) -> Any:
+        """The module controller with these gains (what ``configure`` built; live parameters
+        build it again to find what a change touches)."""
+        raise NotImplementedError
+
+    def live_gains(self) -> Any:
+        """The live parameters (:class:`bore_control.live_params.LiveGains`): the gains section's
+        fields and ``LIVE_EXTRA``; every other parameter is read-only."""
+        from bore_control.live_params import LiveGains
+
+        live = LiveGains(self, self.gains, self.build_controller, lambda: self.controller)
+        live.bind_section(self.LIVE_SECTION)
+        for name, key in self.LIVE_EXTRA.items():
+            live.bind(name, key)
+        return live
 
     @property
     def activation_timeouts(self) -> int:

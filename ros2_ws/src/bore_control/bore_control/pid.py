@@ -133,6 +133,11 @@ class PID:
         if self._mode == "clamping" and hasattr(self, "_integral"):
             self._integral = min(max(self._integral, lo), hi)
 
+    def parameters_changed(self) -> None:
+        """Gains or filter constants were changed in place (live parameters): recompute the
+        coefficients at the next update."""
+        self._cache_dt = -1.0
+
     def default_tracking_time(self, dt: float) -> float:
         """The back-calculation tracking time used for sample time ``dt``."""
         if self._tracking_time is not None:

@@ -14,7 +14,7 @@ from typing import Any
 
 from bore_msgs.msg import PropulsionState
 
-from bore_control.config import GaitParams, with_overrides
+from bore_control.config import Gains, GaitParams, with_overrides
 from bore_control.module_controller import PROPULSION_MODULES, PropulsionController
 from bore_control.node_common import LockstepController, declare, declare_section, node_name_for, run
 
@@ -46,8 +46,14 @@ class PropulsionControllerNode(LockstepController):
         if threshold != self.gains.gait.pm_safety_threshold:
             changes["gait__pm_safety_threshold"] = float(threshold)
         self.gains = with_overrides(self.gains, **changes) if changes else self.gains
-        self.controller = PropulsionController(self.robot, self.gains, self.module, self.dt)
+        self.controller = self.build_controller(self.gains)
         self.law = self.controller.law
+
+    LIVE_SECTION = "propulsion"
+    LIVE_EXTRA = {"pm_safety_threshold": "gait__pm_safety_threshold"}
+
+    def build_controller(self, gains: Gains) -> PropulsionController:
+        return PropulsionController(self.robot, gains, self.module, self.dt)
 
 
 def main(args: list[str] | None = None) -> int:

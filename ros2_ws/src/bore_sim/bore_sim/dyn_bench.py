@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import sys
 import time
 
@@ -11,6 +12,7 @@ from .module_sim import simulate_am
 
 
 def main(argv: list[str] | None = None) -> int:
+    argparse.ArgumentParser(prog="dynamics_bench", description=__doc__).parse_args(argv)
     robot, gains = load_robot_params(), load_gains()
     start = time.perf_counter()
     result = simulate_am(robot, gains)

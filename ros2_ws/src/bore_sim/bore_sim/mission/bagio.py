@@ -190,3 +190,49 @@ def _add_message(b: RecordBuilder, topic: str, m: Any) -> None:
         b.add_propulsion_msg(mod, m.tick, m)
     elif kind == "command":
         b.add_command(mod, m.tick, m.joint_velocity)
+
+
+#: ParameterValue's type field -> the field holding the value (rcl_interfaces/msg/ParameterType).
+_PARAMETER_FIELDS = {
+    1: "bool_value",
+    2: "integer_value",
+    3: "double_value",
+    4: "string_value",
+    5: "byte_array_value",
+    6: "bool_array_value",
+    7: "integer_array_value",
+    8: "double_array_value",
+    9: "string_array_value",
+}
+
+
+def parameter_changes(bag: str | Path, dt: float) -> list[dict[str, Any]]:
+    """Every parameter set on a running node, from the bag's /parameter_events, in order.
+
+    Each: ``tick`` (of the latest /clock at the recorder when the event arrived: the node uses the
+    value from its next tick on), ``time_s`` (that sim time), ``node``, ``name``, ``value``. The
+    declarations at start-up (``new_parameters``) are not changes and are left out.
+    """
+    store = make_typestore()
+    out: list[dict[str, Any]] = []
+    with Reader(Path(bag)) as reader:
+        conns = [c for c in reader.connections if c.topic == "/parameter_events"]
+        if not conns:
+            return out
+        for conn, log_ns, raw in reader.messages(connections=conns):
+            event = store.deserialize_cdr(raw, conn.msgtype)
+            for p in event.changed_parameters:
+                value = getattr(p.value, _PARAMETER_FIELDS.get(int(p.value.type), "string_value"), None)
+                if hasattr(value, "tolist"):
+                    value = value.tolist()
+                t = log_ns * 1e-9
+                out.append(
+                    {
+                        "tick": int(round(t / dt)),
+                        "time_s": round(t, 6),
+                        "node": event.node,
+                        "name": p.name,
+                        "value": value,
+                    }
+                )
+    return out

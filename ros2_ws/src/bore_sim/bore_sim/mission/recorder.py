@@ -30,6 +30,7 @@ from rclpy.qos import (
     HistoryPolicy,
     QoSProfile,
     ReliabilityPolicy,
+    qos_profile_parameter_events,
 )
 from rclpy.serialization import deserialize_message
 from rosbags.interfaces import (
@@ -67,6 +68,8 @@ KNOWN_TOPICS: dict[str, tuple[str, QoSProfile]] = {
     "/tf_static": ("tf2_msgs/msg/TFMessage", LATCHED_QOS),
     "/tf": ("tf2_msgs/msg/TFMessage", STATE_QOS),
     "/sim/markers": ("visualization_msgs/msg/MarkerArray", LATCHED_QOS),
+    # Every parameter set on a running node (live gains), with rclpy's QoS of the topic.
+    "/parameter_events": ("rcl_interfaces/msg/ParameterEvent", qos_profile_parameter_events),
 }
 RECORD_DEPTH = 1000
 
