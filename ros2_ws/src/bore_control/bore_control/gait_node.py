@@ -168,6 +168,7 @@ class GaitStateMachineNode(Node):
         def applied(new: Any, _changed: list[str]) -> None:
             self._status.cycles_target = self.core.cycles
             self.sync.stale_limit = new.gait.stale_timeout
+            self._publish_status()  # the new cycles target at once
 
         live = LiveGains(self, gains, lambda g: GaitStateMachine(robot, g), lambda: self.core, applied)
         live.bind_section("gait", read_only=("mode",))

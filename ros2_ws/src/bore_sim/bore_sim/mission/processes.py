@@ -291,9 +291,13 @@ class Supervisor:
         self.children: list[Child] = []
         self.retired: list[Child] = []  # children that died and were restarted (kept for accounting)
         self.removed_shm: list[str] = []  # zombie Fast DDS files of dead children, removed
+        from bore_sim.mission.port_keeper import PortKeeper
         from bore_sim.mission.shm import PortHold
 
-        self.port_hold = PortHold()  # the ports of killed children, kept from reuse until the end
+        # The ports of killed children: taken over by placeholders until their peers forget them
+        # (port_keeper.py); held by their lock files only when that fails.
+        self.port_keeper = PortKeeper(int(self.env.get("ROS_DOMAIN_ID", "0") or 0))
+        self.port_hold = PortHold()
         self.held_ports: list[str] = []
 
     def start(self, spec: NodeSpec, extra_args: Sequence[str] = (), instance: int = 0) -> Child:
@@ -317,7 +321,10 @@ class Supervisor:
         self.children.remove(child)
         self.retired.append(child)
         self.removed_shm += child.remove_shm_zombies(ports=False)
-        self.held_ports += self.port_hold.hold(child.shm_files)
+        try:
+            self.held_ports += self.port_keeper.take_over(child.shm_files)
+        except Exception:  # noqa: BLE001 - no placeholder possible (no ROS here): hold the locks
+            self.held_ports += self.port_hold.hold(child.shm_files)
         return self.start(spec if spec is not None else child.spec, instance=child.instance + 1)
 
     def dead(self) -> list[tuple[Child, int]]:
@@ -365,7 +372,8 @@ class Supervisor:
             except subprocess.TimeoutExpired:
                 pass
             c.close_logs()
-        self.port_hold.release()  # no node runs any more: the held ports can go with the rest
+        self.port_keeper.release()  # no node runs any more: the ports can go with the rest
+        self.port_hold.release()
         for c in self.children + self.retired:
             self.removed_shm += c.remove_shm_zombies()
         return {c.name: c.poll() for c in self.children}

@@ -1,0 +1,128 @@
+"""A SIGKILLed node's Fast DDS ports, taken over by live placeholder participants until its peers forget it.
+
+Why (measured, docs/DESIGN.md "Fast DDS after SIGKILL"): a participant killed with SIGKILL leaves its
+shared-memory ports in /dev/shm, and its peers go on writing its traffic into them until its lease
+(10 s) runs out. Each new participant opens the lowest port number nobody owns, so the replacement
+would open the dead one's ports, where the peers' stale state is. Two kinds of port are concerned:
+the domain's user-data ports (``7400 + 250 domain + 11 + 2 participant id``) and the SHM
+metatraffic ports ``fastrtps_port7000+`` (``port base - 400`` upwards), which are shared by every
+domain on the machine.
+
+Fast DDS takes a port whose owner is dead for a zombie and re-initialises it, which needs the port's
+lock file. Holding that lock from the supervisor (:class:`bore_sim.mission.shm.PortHold`) kept the
+replacement off the ports, but every participant created anywhere on the machine, on any domain
+(every ``ros2`` call), then tried the held metatraffic port first and logged ``RTPS_TRANSPORT_SHM
+Error ... Failed init_port fastrtps_port70NN: open_and_lock_file failed`` on its stderr, once per
+held port, until the graph stopped.
+
+Here the zombie ports are instead *taken over* by a placeholder: a hidden node in a context of its
+own, created on the graph's domain before the replacement starts. Being new, it opens the lowest free
+ports, which are the dead one's, with a live owner, so every later participant (the replacement,
+``ros2`` calls, other graphs) skips them as it skips any port in use, silently. Where a lower port is
+free, a placeholder takes that one instead: more are created until the zombies are taken, and those
+that got none of them are destroyed then. The placeholders are destroyed, a normal
+exit, once the dead participant's lease has run out at its peers (``keep_for``): from then on
+nobody has state for those ports.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Iterable
+from pathlib import Path
+
+from bore_sim.mission.shm import _PORT, SHM_DIR, zombies
+
+#: The dead participant's lease at its peers (tools/ros2cli/fastdds_discovery.xml: 10 s) and a margin.
+KEEP_FOR_S = 15.0
+#: Placeholders created per restart at most (each takes the lowest free ports; gaps below the
+#: zombies take one each).
+MAX_PLACEHOLDERS = 16
+
+
+class _Placeholder:
+    """A hidden node in a context of its own: one Fast DDS participant, never spun."""
+
+    def __init__(self, domain_id: int, index: int) -> None:
+        import rclpy
+
+        self.context = rclpy.Context()
+        rclpy.init(args=["--ros-args", "--log-level", "fatal"], context=self.context, domain_id=domain_id)
+        self.node = rclpy.create_node(
+            f"_bore_port_keeper_{index}",
+            context=self.context,
+            start_parameter_services=False,
+            enable_rosout=False,
+        )
+
+    def close(self) -> None:
+        import rclpy
+
+        try:
+            self.node.destroy_node()
+        finally:
+            rclpy.try_shutdown(context=self.context)
+
+
+class PortKeeper:
+    """Takes over the zombie ports of dead children (see the module docstring)."""
+
+    def __init__(self, domain_id: int, shm_dir: Path = SHM_DIR, keep_for: float = KEEP_FOR_S) -> None:
+        self.domain_id = domain_id
+        self.shm_dir = shm_dir
+        self.keep_for = keep_for
+        self._lock = threading.Lock()
+        self._kept: list[tuple[float, _Placeholder]] = []  # (release time, placeholder)
+        self._count = 0
+        self.taken: list[str] = []  # every port taken over
+
+    def take_over(self, names: Iterable[str]) -> list[str]:
+        """Take the zombie ports among ``names``; returns those now owned by a placeholder.
+
+        Each new placeholder opens the lowest free ports: where a lower number is free (a gap left
+        by a participant that ended normally) it takes that one, so the placeholders stay until the
+        zombies are taken (at most ``MAX_PLACEHOLDERS``), and those that got no zombie go then."""
+        self.expire()
+        ports = [n for n in zombies(names, self.shm_dir) if _PORT.match(n)]
+        taken: list[str] = []
+        useless: list[_Placeholder] = []
+        for _ in range(MAX_PLACEHOLDERS if ports else 0):
+            self._count += 1
+            placeholder = _Placeholder(self.domain_id, self._count)
+            still = set(zombies(ports, self.shm_dir))
+            now_owned = [p for p in ports if p not in still]
+            if not now_owned:
+                useless.append(placeholder)  # it filled a gap below the zombies
+                continue
+            with self._lock:
+                self._kept.append((time.monotonic() + self.keep_for, placeholder))
+            timer = threading.Timer(self.keep_for, self.expire)
+            timer.daemon = True
+            timer.start()
+            taken += now_owned
+            ports = [p for p in ports if p in still]
+            if not ports:
+                break
+        for placeholder in useless:
+            placeholder.close()
+        self.taken += taken
+        return taken
+
+    def kept(self) -> int:
+        """Placeholders alive."""
+        with self._lock:
+            return len(self._kept)
+
+    def expire(self, now: float | None = None) -> None:
+        """Destroy the placeholders whose time is up."""
+        now = time.monotonic() if now is None else now
+        with self._lock:
+            due = [p for t, p in self._kept if t <= now]
+            self._kept = [(t, p) for t, p in self._kept if t > now]
+        for placeholder in due:
+            placeholder.close()
+
+    def release(self) -> None:
+        """Destroy every placeholder (the graph is stopped)."""
+        self.expire(now=float("inf"))

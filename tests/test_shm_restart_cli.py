@@ -1,0 +1,128 @@
+"""No Fast DDS error on a ``ros2`` call while graphs on the machine restart killed nodes.
+
+Two graphs, on domains 51 and 52 (``BORE_TEST_SHM_DOMAINS``), each a pair of controllers under a
+:class:`~bore_sim.mission.processes.Supervisor`. In each, one controller is SIGKILLed and restarted
+as bringup restarts a node: the dead one's ports are taken over by a placeholder
+(:mod:`bore_sim.mission.port_keeper`), so the replacement gets fresh ports. Before, the supervisor held
+their lock files, and every new participant on the machine, on any domain, logged ``Failed init_port
+fastrtps_port70NN: open_and_lock_file failed`` once per held port.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from bore_sim.mission.processes import NodeSpec, Supervisor, process_tree
+from bore_sim.mission.shm import zombies
+
+pytestmark = pytest.mark.ros
+
+DOMAINS = tuple(os.environ.get("BORE_TEST_SHM_DOMAINS", "51,52").split(","))
+
+
+def _controller(module: str) -> NodeSpec:
+    return NodeSpec(
+        f"{module}_controller",
+        "bore_control",
+        "anchor_controller",
+        "bore_control.anchor_node",
+        {"module": module},
+        command=[sys.executable, "-m", "bore_control.anchor_node"],
+    )
+
+
+def _ros2(domain: str, *args: str) -> subprocess.CompletedProcess:
+    env = dict(os.environ, ROS_DOMAIN_ID=domain)
+    return subprocess.run(["ros2", *args], capture_output=True, text=True, timeout=120, env=env, check=False)
+
+
+def _wait_nodes(domain: str, names: set[str], timeout: float = 120.0) -> subprocess.CompletedProcess:
+    deadline = time.monotonic() + timeout
+    while True:
+        listed = _ros2(domain, "node", "list")
+        if names <= {n.strip("/") for n in listed.stdout.split()} or time.monotonic() > deadline:
+            return listed
+
+
+def _lock_owners(port: str) -> set[int]:
+    """The pids holding a flock on the lock files of ``port`` (from /proc/locks, by inode)."""
+    inodes = set()
+    for suffix in ("_el", "_sl"):
+        try:
+            inodes.add(os.stat(f"/dev/shm/{port}{suffix}").st_ino)
+        except OSError:
+            pass
+    owners = set()
+    for line in Path("/proc/locks").read_text().splitlines():
+        fields = line.split()
+        if len(fields) > 5 and fields[1] == "FLOCK" and int(fields[5].rsplit(":", 1)[-1]) in inodes:
+            owners.add(int(fields[4]))
+    return owners
+
+
+def _foreign_lines(stderr: str, ours: set[int]) -> tuple[list[str], list[str]]:
+    """(lines of ours, lines of foreign holders): a ``Failed init_port fastrtps_portN`` line whose
+    port's lock a process outside this test holds (another checkout's graph on a shared machine, with
+    the lock-holding supervisor) is foreign; every other line is ours."""
+    mine, foreign = [], []
+    for line in stderr.splitlines():
+        m = re.search(r"Failed init_port (fastrtps_port\d+)", line)
+        owners = _lock_owners(m.group(1)) if m else set()
+        (foreign if owners and not owners & ours else mine).append(line)
+    return mine, foreign
+
+
+def test_ros2_calls_stay_clean_while_graphs_restart_killed_nodes(tmp_path: Path) -> None:
+    graphs: list[Supervisor] = []
+    try:
+        for domain in DOMAINS:
+            sup = Supervisor(tmp_path / f"logs{domain}", dict(os.environ, ROS_DOMAIN_ID=domain))
+            graphs.append(sup)
+            for module in ("fam", "bam"):
+                sup.start(_controller(module))
+        for domain in DOMAINS:
+            listed = _wait_nodes(domain, {"fam_controller", "bam_controller"})
+            assert {"fam_controller", "bam_controller"} <= {n.strip("/") for n in listed.stdout.split()}, (
+                listed
+            )
+        for sup in graphs:
+            for c in sup.children:
+                c.sample_memory()  # the Fast DDS files each maps (its own and its peers')
+            fam = next(c for c in sup.children if c.name == "fam_controller")
+            fam.signal_group(signal.SIGKILL)
+            fam.proc.wait(timeout=10)
+            dead = sorted(zombies(fam.shm_files))
+            sup.restart(fam)  # as bringup restarts a node
+            assert sup.held_ports, f"no zombie port of the killed controller was taken over: {dead}"
+            # each taken over by a placeholder of this (the supervising) process, not by the replacement
+            for port in sup.held_ports:
+                assert _lock_owners(port) == {os.getpid()}, (port, _lock_owners(port))
+        for domain in DOMAINS:
+            listed = _wait_nodes(domain, {"fam_controller", "bam_controller"})
+            assert "fam_controller" in listed.stdout, listed
+        for sup in graphs:
+            assert all(c.poll() is None for c in sup.children)  # the replacements run
+        ours = {os.getpid()} | {p for sup in graphs for c in sup.children for p in process_tree(c.pid)}
+        for domain in DOMAINS:
+            for args in (("topic", "list"), ("node", "list")):
+                result = _ros2(domain, *args)
+                assert result.returncode == 0, result
+                mine, foreign = _foreign_lines(result.stderr, ours)
+                assert mine == [], result.stderr
+                if foreign:
+                    print(
+                        f"ros2 {' '.join(args)}, domain {domain}: {len(foreign)} lines of ports held outside"
+                    )
+            assert "/fam/command" in _ros2(domain, "topic", "list").stdout
+    finally:
+        for sup in graphs:
+            sup.stop_all()
+    for sup in graphs:
+        assert sup.port_keeper.kept() == 0
