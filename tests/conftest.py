@@ -70,7 +70,12 @@ def pytest_configure(config: pytest.Config) -> None:
 #: the other worker takes the remaining files, each file on one worker (its module fixtures run once).
 #: Two graph missions at once on this 2-core machine cost far more than in turn: the two fault
 #: missions took 192 s of wall and 369 s of CPU side by side, 153 s and 238 s one after the other.
-MISSION_FILES = ("test_bringup_e2e.py", "test_faults_e2e.py", "test_bringup_one_cycle_e2e.py")
+MISSION_FILES = (
+    "test_bringup_e2e.py",
+    "test_faults_e2e.py",
+    "test_bringup_one_cycle_e2e.py",
+    "test_own_controller_e2e.py",
+)
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
