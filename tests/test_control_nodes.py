@@ -12,8 +12,8 @@ import pytest
 
 rclpy = pytest.importorskip("rclpy")
 
+from bore_common.qos import LATCHED_QOS, STATE_QOS  # noqa: E402
 from bore_control.config import load_gains, load_robot_params  # noqa: E402
-from bore_control.qos import LATCHED_QOS, STATE_QOS  # noqa: E402
 from bore_msgs.msg import Activation, AnchorState, DrillState, GaitStatus, PropulsionState, VelocityCommand  # noqa: E402
 from conftest import ros_init  # noqa: E402
 from rcl_interfaces.srv import GetParameters  # noqa: E402

@@ -1,4 +1,4 @@
-"""Fault injection core (bore_control.faults), the gait's restore, and the nodes' watchdogs and
+"""Fault injection core (bore_common.faults), the gait's restore, and the nodes' watchdogs and
 injected faults, each node as its own process against a test harness (issue 7, parts 1 and 3)."""
 
 from __future__ import annotations
@@ -9,8 +9,7 @@ from collections.abc import Callable
 from typing import Any
 
 import pytest
-from bore_control.config import load_gains, load_robot_params, with_overrides
-from bore_control.faults import (
+from bore_common.faults import (
     CommandFaults,
     DelayLine,
     FaultError,
@@ -20,6 +19,7 @@ from bore_control.faults import (
     parse_faults,
     unit_hash,
 )
+from bore_control.config import load_gains, load_robot_params, with_overrides
 from bore_control.gait import GaitInputs, GaitState, GaitStateMachine
 from bore_msgs.msg import Activation, AnchorState
 from test_control_nodes import Harness, start, until

@@ -21,8 +21,8 @@ from typing import Any
 
 import numpy as np
 import pytest
+from bore_common.faults import unit_hash
 from bore_control.config import load_gains
-from bore_control.faults import unit_hash
 from bore_control.gait import GaitState
 from bore_sim.mission.bagio import read_record
 from bore_sim.mission.faultcheck import resumed_tick

@@ -12,8 +12,8 @@ import math
 from types import SimpleNamespace
 
 import pytest
+from bore_common.faults import parse_faults
 from bore_control.config import load_gains, load_robot_params
-from bore_control.faults import parse_faults
 from bore_control.gait import MODULES, RUNNING_STATES, GaitInputs, GaitState, GaitStateMachine
 from bore_control.module_controller import ActivationInbox, ActivationView, make_module_controller
 from bore_control.tick_sync import TickSynchroniser
@@ -243,7 +243,7 @@ def test_activation_check_refuses_what_a_control_law_cannot_take(state, fields, 
     """An activation the controllers accept never makes a control law raise (the node drops and counts
     the others: ``dropped_activations`` in its /diagnostics)."""
     pytest.importorskip("rclpy")
-    from bore_control.node_common import activation_problem
+    from bore_common.node_common import activation_problem
 
     dpm, fam, bpm, bam = fields
     msg = SimpleNamespace(state=state, dpm=dpm, fam=fam, bpm=bpm, bam=bam, feed_rate=feed)
@@ -271,9 +271,9 @@ def test_live_controller_survives_generated_messages_and_counts_rejections(
     states: it never raises, every command it sends is finite and within the motor's speed, and the
     counters on its /diagnostics equal the rejected messages it was sent."""
     rclpy = pytest.importorskip("rclpy")
+    from bore_common.node_common import activation_problem
+    from bore_common.qos import ACTIVATION_QOS, LATCHED_QOS, STATE_QOS
     from bore_control.anchor_node import AnchorControllerNode
-    from bore_control.node_common import activation_problem
-    from bore_control.qos import ACTIVATION_QOS, LATCHED_QOS, STATE_QOS
     from bore_msgs.msg import Activation, AnchorState, VelocityCommand
     from conftest import ros_init
     from diagnostic_msgs.msg import DiagnosticArray

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import pytest
 from bore_bringup.supervisor import Supervision
-from bore_control.faults import parse_faults
+from bore_common.faults import parse_faults
 
 pytestmark = pytest.mark.unit
 

@@ -11,8 +11,8 @@ import pytest
 rclpy = pytest.importorskip("rclpy")
 pytest.importorskip("pybullet")
 
+from bore_common.qos import STATE_QOS  # noqa: E402
 from bore_control.config import load_gains  # noqa: E402
-from bore_control.qos import STATE_QOS  # noqa: E402
 from bore_msgs.msg import DrillState, SimStatus, VelocityCommand  # noqa: E402
 from bore_sim.world import MODULE_JOINTS  # noqa: E402
 from conftest import ros_init  # noqa: E402
@@ -154,7 +154,7 @@ def test_timeout_and_bad_commands_in_process(ros) -> None:
 def test_simulation_interfaces_step_pause_play_reset(ros) -> None:
     """StepSimulation of N ticks advances /clock by exactly N x dt; a paused simulator stays put and
     still answers; play, reset and the features (simulation_interfaces, in-process graph)."""
-    from bore_control.node_common import make_executor
+    from bore_common.node_common import make_executor
     from bore_sim.sim_bench import make_responder
     from bore_sim.simulator_node import CLOCK_QOS, SimulatorNode
     from rosgraph_msgs.msg import Clock

@@ -9,7 +9,7 @@ import pytest
 
 rclpy = pytest.importorskip("rclpy")
 
-from bore_control.wait_set_executor import WaitSetExecutor  # noqa: E402
+from bore_common.wait_set_executor import WaitSetExecutor  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from std_msgs.msg import Int32  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
@@ -120,7 +120,7 @@ def test_callback_exception_propagates(context) -> None:
 def test_services_are_polled_not_waited_for_on_every_wake_up(context) -> None:
     """A server whose node sees nothing else still answers (its blocking wait wakes for the poll),
     while a stream of messages does not add the services to every wait."""
-    from bore_control import wait_set_executor
+    from bore_common import wait_set_executor
 
     server = rclpy.create_node("wse_poll_srv", context=context)
     served: list[float] = []

@@ -12,6 +12,7 @@
   <exec_depend>simulation_interfaces</exec_depend>
   <exec_depend>bore_msgs</exec_depend>
   <exec_depend>bore_description</exec_depend>
+  <exec_depend>bore_common</exec_depend>
   <exec_depend>bore_control</exec_depend>
   <exec_depend>bore_sim</exec_depend>
   <exec_depend>python3-yaml</exec_depend>

@@ -18,6 +18,7 @@
   <exec_depend>simulation_interfaces</exec_depend>
   <exec_depend>bore_msgs</exec_depend>
   <exec_depend>bore_description</exec_depend>
+  <exec_depend>bore_common</exec_depend>
   <exec_depend>bore_control</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>

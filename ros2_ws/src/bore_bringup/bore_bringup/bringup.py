@@ -47,7 +47,7 @@ from bore_bringup.runner import Bringup
 
 
 def parser() -> argparse.ArgumentParser:
-    from bore_control.timeouts import COMMAND_TIMEOUT, STARTUP_TIMEOUT
+    from bore_common.timeouts import COMMAND_TIMEOUT, STARTUP_TIMEOUT
     from bore_sim.mission.inprocess import add_gait_option
 
     p = argparse.ArgumentParser(

@@ -48,7 +48,7 @@ def node_specs(cfg: MissionConfig) -> list[NodeSpec]:
     if cfg.physics_rate is not None:
         sim["physics_rate"] = float(cfg.physics_rate)
     # Per-tick lockstep waits (wall s): the simulator for a command, a controller for the activation
-    # of tick k-1; the nodes' defaults (bore_control.timeouts) unless --command-timeout is given.
+    # of tick k-1; the nodes' defaults (bore_common.timeouts) unless --command-timeout is given.
     # Discovery at start-up and after a restart has its own long waits in the nodes.
     wait = float(cfg.command_timeout) if cfg.command_timeout is not None else None
     if wait is not None:

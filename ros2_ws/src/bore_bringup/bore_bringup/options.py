@@ -27,7 +27,7 @@ class MissionConfig:
     control_rate: float | None = None
     physics_rate: float | None = None
     command_timeout: float | None = None
-    faults: list[str] = field(default_factory=list)  # bore_control.faults strings
+    faults: list[str] = field(default_factory=list)  # bore_common.faults strings
     fault_seed: int = 0
     restart: str | None = None  # never | on-failure; None: on-failure if a kill fault is given
     max_restarts: int = 3  # per node
@@ -59,7 +59,7 @@ class MissionConfig:
                 continue
             if not (isinstance(value, (int, float)) and math.isfinite(value) and lo <= value <= hi):
                 problems.append(f"{name} {value!r}: out of range, valid range [{lo:g}, {hi:g}]")
-        from bore_control.faults import parse_faults
+        from bore_common.faults import parse_faults
 
         faults, fault_problems = parse_faults(self.faults)
         problems += fault_problems
@@ -113,7 +113,7 @@ class MissionConfig:
         return "on-failure" if any(f.kind == "kill" for f in self.fault_list()) else "never"
 
     def fault_list(self) -> list[Any]:
-        from bore_control.faults import parse_faults
+        from bore_common.faults import parse_faults
 
         return parse_faults(self.faults)[0]
 

@@ -180,7 +180,7 @@ class Bringup(Supervision, Report):
         self._set_sim_state = SetSimulationState
         self.sim_state_client = self.control.create_client(SetSimulationState, "/sim/set_simulation_state")
         if any(f.phase for f in self.pending_kills):
-            from bore_control.qos import NEWEST_STATUS_QOS
+            from bore_common.qos import NEWEST_STATUS_QOS
             from bore_msgs.msg import GaitStatus
 
             self.control.create_subscription(
@@ -218,7 +218,7 @@ class Bringup(Supervision, Report):
             from rclpy.executors import SingleThreadedExecutor
 
             return SingleThreadedExecutor(context=self.context)
-        from bore_control.wait_set_executor import WaitSetExecutor
+        from bore_common.wait_set_executor import WaitSetExecutor
 
         return WaitSetExecutor(context=self.context)
 

@@ -1,7 +1,7 @@
 """Control of the bore propagator: gains.yaml and its loader, PID, the control laws, the gait state
 machine, the lockstep cores of the controllers and the gait, and their ROS nodes.
 
-May import bore_description and bore_msgs. The cores (config, pid, control_laws, gait,
-module_controller, tick_sync, faults, timeouts, stamps, conversions) are plain Python without rclpy;
-node_common, qos, wait_set_executor and the ``*_node`` modules import rclpy. Never imports bore_sim.
+May import bore_common, bore_description and bore_msgs. The cores (config, pid, control_laws, gait,
+module_controller, tick_sync, conversions) are plain Python without rclpy; lockstep_controller and the
+``*_node`` modules import rclpy. Never imports bore_sim.
 """

@@ -12,11 +12,12 @@ from __future__ import annotations
 
 from typing import Any
 
+from bore_common.node_common import declare, declare_section, node_name_for, run
 from bore_msgs.msg import AnchorState
 
 from bore_control.config import GaitParams, with_overrides
+from bore_control.lockstep_controller import LockstepController
 from bore_control.module_controller import ANCHOR_MODULES, AnchorController
-from bore_control.node_common import LockstepController, declare, declare_section, node_name_for, run
 
 
 class AnchorControllerNode(LockstepController):

@@ -14,13 +14,13 @@ from typing import Any
 
 import rclpy
 import yaml
+from bore_common.qos import LATCHED_QOS
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from std_msgs.msg import String
 
 from bore_control import config
-from bore_control.qos import LATCHED_QOS
 
 
 def _plain(value: Any) -> Any:

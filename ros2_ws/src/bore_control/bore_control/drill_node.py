@@ -14,11 +14,12 @@ from __future__ import annotations
 
 from typing import Any
 
+from bore_common.node_common import declare_section, run
 from bore_msgs.msg import DrillState
 
 from bore_control.config import with_overrides
+from bore_control.lockstep_controller import LockstepController
 from bore_control.module_controller import DrillController
-from bore_control.node_common import LockstepController, declare_section, run
 
 
 class DrillControllerNode(LockstepController):

@@ -73,8 +73,8 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
-from enum import IntEnum
 
+from bore_common.gait_states import GaitState
 from bore_description.params import MODULES
 
 from bore_control.config import Gains, GaitParams, RobotParams, check_mission, pm_threshold
@@ -102,20 +102,6 @@ def feed_limits(robot: RobotParams, gains: Gains) -> dict[str, float]:
         "drill_max_torque": robot.transmission.drill_max_torque,
         "force_limit": g.feed_force_limit,
     }
-
-
-class GaitState(IntEnum):
-    """Gait states; values equal ``bore_msgs/Activation.STATE_*``."""
-
-    IDLE = 0
-    ENGAGING = 1
-    DRILLING = 2
-    ELONGATING_BPM = 3
-    LOCKING_FAM = 4
-    CONTRACTING_BPM = 5
-    LOCKING_BAM = 6
-    DONE = 7
-    SAFE_HOLD = 8
 
 
 #: (dpm, fam, bpm, bam, drill_on) per state. The five gait states are the paper's table.

@@ -29,15 +29,7 @@ import math
 import time
 from typing import Any
 
-from bore_description.params import value_range
-from bore_msgs.msg import Activation, AnchorState, DrillState, GaitStatus, PropulsionState
-from rclpy.node import Node
-from std_srvs.srv import Trigger
-
-from bore_control.config import load_gains, load_robot_params, with_overrides
-from bore_control.conversions import fill_activation
-from bore_control.gait import MODULES, RUNNING_STATES, GaitInputs, GaitState, GaitStateMachine
-from bore_control.node_common import (
+from bore_common.node_common import (
     WARN_THROTTLE,
     ConfigurationError,
     declare,
@@ -49,10 +41,18 @@ from bore_control.node_common import (
     seconds_range,
     steady_clock,
 )
-from bore_control.qos import ACTIVATION_QOS, LATCHED_QOS, STATE_QOS
-from bore_control.stamps import stamp_seconds
+from bore_common.qos import ACTIVATION_QOS, LATCHED_QOS, STATE_QOS
+from bore_common.stamps import stamp_seconds
+from bore_common.timeouts import INPUT_WALL_TIMEOUT, STARTUP_TIMEOUT
+from bore_description.params import value_range
+from bore_msgs.msg import Activation, AnchorState, DrillState, GaitStatus, PropulsionState
+from rclpy.node import Node
+from std_srvs.srv import Trigger
+
+from bore_control.config import load_gains, load_robot_params, with_overrides
+from bore_control.conversions import fill_activation
+from bore_control.gait import MODULES, RUNNING_STATES, GaitInputs, GaitState, GaitStateMachine
 from bore_control.tick_sync import TickSynchroniser
-from bore_control.timeouts import INPUT_WALL_TIMEOUT, STARTUP_TIMEOUT
 
 _EHM, _DPM, _FAM, _BPM, _BAM = range(5)
 

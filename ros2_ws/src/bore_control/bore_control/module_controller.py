@@ -10,7 +10,7 @@
   protocol and "Faults").
 - :class:`FrozenStateWatch`: the stuck-sensor watchdog.
 
-Used by ``bore_control.node_common.LockstepController`` (every controller node, in processes or
+Used by ``bore_control.lockstep_controller.LockstepController`` (every controller node, in processes or
 composed) and by ``bore_sim.mission.inprocess``.
 """
 

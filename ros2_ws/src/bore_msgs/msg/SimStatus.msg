@@ -13,5 +13,5 @@ uint64 command_timeouts         # ticks where a module did not answer in time an
 string[] timed_out_modules      # modules that timed out in this tick
 float64 real_time_factor        # sim seconds per wall second over the last second
 string[] lost_modules           # lockstep: modules that missed a wait and are waited for only briefly
-uint64 dropped_commands         # commands lost to an injected drop fault (bore_control.faults)
+uint64 dropped_commands         # commands lost to an injected drop fault (bore_common.faults)
 uint64 repeated_commands        # missing commands (lost or late) replaced by the module's last one (command_repeat_ticks)

@@ -2,8 +2,8 @@
 
 The graph's protocol with nothing else in it: one process per node of the graph (the simulator,
 the gait, the five controllers and, with ``--recorder``, a raw recorder), the real bore_msgs types
-and QoS profiles (:mod:`bore_control.qos`), every node spun by the project's
-:class:`~bore_control.wait_set_executor.WaitSetExecutor`, messages built once and refilled, and no
+and QoS profiles (:mod:`bore_common.qos`), every node spun by the project's
+:class:`~bore_common.wait_set_executor.WaitSetExecutor`, messages built once and refilled, and no
 physics, control law or gait logic. Per tick k the simulator publishes the nine messages of the
 real one (five module states, /joint_states, /sim/module_positions, /sim/status, /clock); each
 controller answers its state k once the activation of k-1 is in; the gait publishes its activation
@@ -52,7 +52,7 @@ class _Role:
 
     def __init__(self, name: str) -> None:
         import rclpy
-        from bore_control.wait_set_executor import WaitSetExecutor
+        from bore_common.wait_set_executor import WaitSetExecutor
         from rclpy.node import Node
         from rclpy.signals import SignalHandlerOptions
 
@@ -72,12 +72,12 @@ class _Role:
         self.messages += 1
 
     def pub(self, cls: Any, topic: str, qos: Any) -> Any:
-        from bore_control.node_common import no_pub_events
+        from bore_common.node_common import no_pub_events
 
         return self.node.create_publisher(cls, topic, qos, event_callbacks=no_pub_events())
 
     def sub(self, cls: Any, topic: str, qos: Any, fn: Any, raw: bool = False) -> Any:
-        from bore_control.node_common import no_sub_events
+        from bore_common.node_common import no_sub_events
 
         return self.node.create_subscription(cls, topic, fn, qos, event_callbacks=no_sub_events(), raw=raw)
 
@@ -95,7 +95,7 @@ class _Role:
 
 
 def _simulator(ticks: int, recorder: bool) -> None:
-    from bore_control.qos import CLOCK_QOS, STATE_QOS
+    from bore_common.qos import CLOCK_QOS, STATE_QOS
     from bore_msgs.msg import ModulePositions, SimStatus, VelocityCommand
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
@@ -170,7 +170,7 @@ def _simulator(ticks: int, recorder: bool) -> None:
 
 
 def _controller(module: str) -> None:
-    from bore_control.qos import ACTIVATION_SUB_QOS, STATE_QOS
+    from bore_common.qos import ACTIVATION_SUB_QOS, STATE_QOS
     from bore_msgs.msg import Activation, VelocityCommand
 
     role = _Role(f"{module}_controller")
@@ -207,7 +207,7 @@ def _controller(module: str) -> None:
 
 
 def _gait() -> None:
-    from bore_control.qos import ACTIVATION_QOS, LATCHED_QOS, STATE_QOS
+    from bore_common.qos import ACTIVATION_QOS, LATCHED_QOS, STATE_QOS
     from bore_msgs.msg import Activation, GaitStatus
 
     role = _Role("gait_state_machine")
@@ -249,7 +249,7 @@ _RECORDED = (
 
 
 def _recorder() -> None:
-    from bore_control.qos import ACTIVATION_QOS, STATE_QOS
+    from bore_common.qos import ACTIVATION_QOS, STATE_QOS
     from bore_msgs.msg import Activation, ModulePositions, VelocityCommand
     from sensor_msgs.msg import JointState
 

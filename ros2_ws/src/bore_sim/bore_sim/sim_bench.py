@@ -41,7 +41,7 @@ def world_rate(ticks: int) -> float:
 
 def make_responder(**kwargs: Any) -> Any:
     """A node answering every module state of tick k with that module's hold command of tick k."""
-    from bore_control.qos import STATE_QOS
+    from bore_common.qos import STATE_QOS
     from bore_msgs.msg import AnchorState, DrillState, PropulsionState, VelocityCommand
     from rclpy.node import Node
 
@@ -83,7 +83,7 @@ def make_responder(**kwargs: Any) -> Any:
 
 def run_responder() -> int:
     import rclpy
-    from bore_control.node_common import make_executor
+    from bore_common.node_common import make_executor
     from rclpy.executors import ExternalShutdownException
 
     rclpy.init()
@@ -103,8 +103,8 @@ def run_responder() -> int:
 def lockstep_rate(seconds: float, composed: bool) -> tuple[float, int]:
     """Real-time factor of the lockstep loop over ``seconds`` of sim time, and the timeouts seen."""
     import rclpy
-    from bore_control.node_common import make_executor
-    from bore_control.qos import STATE_QOS
+    from bore_common.node_common import make_executor
+    from bore_common.qos import STATE_QOS
     from bore_msgs.msg import SimStatus
 
     rclpy.init()

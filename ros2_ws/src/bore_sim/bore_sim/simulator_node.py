@@ -23,7 +23,7 @@ ticks wait only ``lost_command_wait`` wall seconds for it (so a dead controller 
 wait, and sim time goes on with its hold command while it is restarted), and it is waited for
 in full again once it answers a tick in time. In real time a command older than
 ``command_timeout`` wall seconds or ``command_max_age`` sim seconds is replaced by the hold
-command. Injected faults (parameter ``faults``, :mod:`bore_control.faults`): drop and delay of
+command. Injected faults (parameter ``faults``, :mod:`bore_common.faults`): drop and delay of
 /<module>/command, applied here as their receiver.
 
 Bad commands (NaN/inf, wrong joint names or counts) are rejected, commands beyond the motor speed
@@ -54,8 +54,7 @@ import time
 from typing import Any
 
 import rclpy
-from bore_control.config import load_gains, load_robot_params, with_overrides
-from bore_control.node_common import (
+from bore_common.node_common import (
     WARN_THROTTLE,
     ConfigurationError,
     declare,
@@ -65,9 +64,10 @@ from bore_control.node_common import (
     run,
     steady_clock,
 )
-from bore_control.qos import CLOCK_QOS, LATCHED_QOS, STATE_QOS
-from bore_control.stamps import stamp_seconds, to_stamp
-from bore_control.timeouts import COMMAND_REPEAT_TICKS, COMMAND_TIMEOUT, LOST_COMMAND_WAIT, STARTUP_TIMEOUT
+from bore_common.qos import CLOCK_QOS, LATCHED_QOS, STATE_QOS
+from bore_common.stamps import stamp_seconds, to_stamp
+from bore_common.timeouts import COMMAND_REPEAT_TICKS, COMMAND_TIMEOUT, LOST_COMMAND_WAIT, STARTUP_TIMEOUT
+from bore_control.config import load_gains, load_robot_params, with_overrides
 from bore_description.params import MODULES, value_range
 from bore_msgs.msg import (
     AnchorState,
@@ -156,7 +156,7 @@ class SimulatorNode(Node):
             "real time: sim s after which a module's latest command is stale (hold)",
             value_range(0.0, 3600.0, lo_open=True),
         )
-        fault_text = declare(self, "faults", "", "injected faults, ';'-separated (bore_control.faults)")
+        fault_text = declare(self, "faults", "", "injected faults, ';'-separated (bore_common.faults)")
         fault_seed = declare(
             self, "fault_seed", 0, "seed of the dropped-message choice", value_range(0, 2**31 - 1)
         )
@@ -423,7 +423,7 @@ class SimulatorNode(Node):
         self.pub_markers.publish(MarkerArray(markers=msgs))
 
     def _setup_faults(self, text: str, seed: int, dt: float) -> None:
-        from bore_control.faults import COMMAND_TOPICS, DelayLine, LinkFaults, max_delay_ticks, parse_faults
+        from bore_common.faults import COMMAND_TOPICS, DelayLine, LinkFaults, max_delay_ticks, parse_faults
 
         faults, problems = parse_faults(t for t in text.split(";") if t.strip())
         if problems:

@@ -67,7 +67,7 @@ def run_case(
     case: dict[str, Any], cycles: int, max_sim_time: float, out: Path, gait: str | None = None
 ) -> dict[str, Any]:
     """One case: its row of the table (and its summary.json in ``out/<name>``); ``gait``: gait.mode."""
-    from bore_control.config import ParameterError
+    from bore_description.params import ParameterError
 
     from bore_sim.mission.inprocess import run_mission
     from bore_sim.mission.summary import mission_summary

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from bore_control.stamps import rounded_seconds
+from bore_common.stamps import rounded_seconds
 
 from bore_sim.mission.record import MissionRecord, RecordBuilder
 
@@ -159,12 +159,13 @@ def run_mission(
 ) -> InProcessResult:
     """Run the mission to DONE (or ``max_sim_time``); ``robot``/``gains``/``plant`` as in :func:`build`.
 
-    ``faults``: drop faults on /<module>/command (``;``-separated, :mod:`bore_control.faults`), applied
+    ``faults``: drop faults on /<module>/command (``;``-separated, :mod:`bore_common.faults`), applied
     as the simulator node applies them, through its :class:`~bore_sim.lockstep_barrier.LockstepBarrier`
     (a lost command: the module's last one for up to ``command_repeat_ticks`` ticks, then hold).
     ``attitude``: also record each module body's pitch per tick (``InProcessResult.pitch``)."""
+    from bore_common.faults import LinkFaults, parse_faults
+    from bore_common.timeouts import COMMAND_REPEAT_TICKS
     from bore_control.conversions import activation_view
-    from bore_control.faults import LinkFaults, parse_faults
     from bore_control.gait import MODULES, GaitInputs, GaitState, is_time_limit_stop
     from bore_control.module_controller import (
         FROZEN_STATE_TICKS,
@@ -172,7 +173,6 @@ def run_mission(
         FrozenStateWatch,
         safe_hold_activation,
     )
-    from bore_control.timeouts import COMMAND_REPEAT_TICKS
 
     from bore_sim.lockstep_barrier import LockstepBarrier
     from bore_sim.world import MODULE_JOINTS, check_command, joint_speed_limits

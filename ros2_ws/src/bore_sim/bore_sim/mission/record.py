@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from bore_control.gait import GaitState
+from bore_common.gait_states import GaitState
 from bore_description.params import MODULES
 
 # The gait's state numbers (GaitState, = Activation.STATE_*), as plain ints for the record's arrays.

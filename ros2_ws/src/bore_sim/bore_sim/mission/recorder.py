@@ -21,8 +21,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from bore_control.qos import ACTIVATION_QOS, CLOCK_QOS, LATCHED_QOS, STATE_QOS
-from bore_control.stamps import stamp_ns
+from bore_common.qos import ACTIVATION_QOS, CLOCK_QOS, LATCHED_QOS, STATE_QOS
+from bore_common.stamps import stamp_ns
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import (
@@ -126,7 +126,7 @@ class BagRecorder(Node):
     ) -> None:
         kwargs.setdefault("start_parameter_services", False)
         super().__init__(node_name, **kwargs)
-        from bore_control.node_common import lean_node
+        from bore_common.node_common import lean_node
 
         lean_node(self)
         self.bag_dir = Path(bag_dir)

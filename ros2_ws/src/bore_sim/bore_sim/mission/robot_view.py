@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from bore_control.stamps import stamp_seconds
+from bore_common.stamps import stamp_seconds
 
 from bore_sim.dynamics.spatial import quat_to_rotation
 

@@ -36,7 +36,7 @@ from typing import Any
 
 from bore_description.params import MODULES
 
-from bore_control.gait import GaitState
+from bore_common.gait_states import GaitState
 
 KINDS = ("kill", "drop", "delay", "nan", "freeze")
 COMMAND_TOPICS = tuple(f"/{m}/command" for m in MODULES)
