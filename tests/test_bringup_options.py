@@ -61,7 +61,8 @@ def test_in_process_loop_refuses_an_option_with_the_same_words() -> None:
 
 def test_file_options_reach_the_nodes_through_the_effective_files_only(tmp_path) -> None:
     """One configuration path: an option that sets a file's entry is written into the run's effective
-    file (which every node reads) and into no node's parameters."""
+    file (which every node reads) and into no node's parameters; only the simulator, which reads no
+    controller's file, gets the effective gains' control rate and anchoring force as parameters."""
     import yaml
     from bore_bringup.graph import node_specs
     from bore_bringup.options import MissionConfig
@@ -75,7 +76,11 @@ def test_file_options_reach_the_nodes_through_the_effective_files_only(tmp_path)
     assert cfg.validate() == []
     file_keys = {key.rsplit("__", 1)[-1] for _where, key, _kind in FILE_OPTIONS.values()}
     for spec in node_specs(cfg):
-        assert not file_keys & set(spec.parameters), (spec.name, spec.parameters)
+        if spec.name == "simulator":
+            assert (spec.parameters["control_rate"], spec.parameters["initial_pad_force"]) == (50.0, 300.0)
+            assert not (file_keys - {"control_rate"}) & set(spec.parameters), spec.parameters
+        else:
+            assert not file_keys & set(spec.parameters), (spec.name, spec.parameters)
     opts = cfg.file_options()
     env, problems = prepare_config(
         None,

@@ -7,13 +7,15 @@ of the graph.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
+from bore_control.config import load_gains, with_overrides
 from bore_description.params import MODULES
+from bore_sim.mission.config_files import option_overrides
 from bore_sim.mission.processes import NodeSpec
 
-if TYPE_CHECKING:
-    from bore_bringup.options import MissionConfig
+from bore_bringup.names import GAIT, SIMULATOR, controller_name
+from bore_bringup.options import MissionConfig
 
 CONTROLLER_OF = {
     "ehm": ("drill_controller", "bore_control.drill_node"),
@@ -29,22 +31,28 @@ NODE_CLASSES = {
     "bore_control.propulsion_node": "PropulsionControllerNode",
     "bore_control.drill_node": "DrillControllerNode",
 }
-SIMULATOR = "simulator"
-GAIT = "gait_state_machine"
 
 
-def controller_name(module: str) -> str:
-    return f"{module}_controller"
+def simulator_gains_parameters(cfg: MissionConfig) -> dict[str, float]:
+    """The simulator's parameters that gains.yaml sets, since it reads no controller's file: the control
+    rate (its lockstep tick) and the pads' initial force (the gait's anchoring force), of the run's
+    gains with the options applied (the effective file, once bringup has written it)."""
+    changes = option_overrides("gains", **cfg.file_options())
+    gains = with_overrides(load_gains(), **changes) if changes else load_gains()
+    return {"control_rate": float(gains.control_rate), "initial_pad_force": float(gains.gait.anchoring_force)}
 
 
 def node_specs(cfg: MissionConfig) -> list[NodeSpec]:
     """The seven nodes of the graph with the parameters that no file holds (clock mode, waits, faults,
     ``-p``). The options that set a file's entry (``config_files.FILE_OPTIONS``: cycles, anchoring
-    force, feed, control rate, soil) are in the run's effective files, which every node reads."""
+    force, feed, control rate, soil) are in the run's effective files, which every node but the
+    simulator reads; the simulator gets the two values of gains.yaml it needs as parameters
+    (:func:`simulator_gains_parameters`)."""
     lockstep = cfg.clock_mode == "lockstep"
     # The simulator waits for /sim/start: bringup calls it once its recorder is connected to every
     # publisher, so the bag holds the run from tick 0 (commands of the first ticks included).
     sim: dict[str, Any] = {"clock_mode": cfg.clock_mode, "autostart": False}
+    sim.update(simulator_gains_parameters(cfg))
     if cfg.physics_rate is not None:
         sim["physics_rate"] = float(cfg.physics_rate)
     # Per-tick lockstep waits (wall s): the simulator for a command, a controller for the activation

@@ -6,9 +6,10 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from bore_description.params import MODULES
 from bore_sim.mission.config_files import FILE_OPTIONS, option_overrides, option_problems
 
-from bore_bringup.graph import GAIT, MODULES, controller_name
+from bore_bringup.names import GAIT, controller_name
 
 # --------------------------------------------------------------------------- mission configuration
 

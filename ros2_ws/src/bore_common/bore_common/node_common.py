@@ -263,4 +263,3 @@ def node_name_for(args: list[str] | None, suffix: str, default: str, valid: tupl
             if module in valid:
                 return f"{module}_{suffix}"
     return default
-

@@ -105,8 +105,12 @@ def lockstep_rate(seconds: float, composed: bool) -> tuple[float, int]:
     import rclpy
     from bore_common.node_common import make_executor
     from bore_common.qos import STATE_QOS
+    from bore_control.config import load_gains
     from bore_msgs.msg import SimStatus
 
+    # What bringup gives the simulator from gains.yaml (it reads no controller's file).
+    gains = load_gains()
+    sim_parameters = {"control_rate": gains.control_rate, "initial_pad_force": gains.gait.anchoring_force}
     rclpy.init()
     executor = make_executor()
     child = None
@@ -119,7 +123,12 @@ def lockstep_rate(seconds: float, composed: bool) -> tuple[float, int]:
 
             from bore_sim.simulator_node import SimulatorNode
 
-            sim = SimulatorNode(parameter_overrides=[Parameter("max_sim_time", value=seconds + 1.0)])
+            sim = SimulatorNode(
+                parameter_overrides=[
+                    Parameter("max_sim_time", value=seconds + 1.0),
+                    *(Parameter(name, value=value) for name, value in sim_parameters.items()),
+                ]
+            )
             executor.add_node(sim)
         else:
             env = dict(os.environ)
@@ -132,6 +141,7 @@ def lockstep_rate(seconds: float, composed: bool) -> tuple[float, int]:
                     "--ros-args",
                     "-p",
                     f"max_sim_time:={seconds + 1.0}",
+                    *(arg for name, value in sim_parameters.items() for arg in ("-p", f"{name}:={value!r}")),
                     "--log-level",
                     "warn",
                 ],

@@ -32,14 +32,15 @@ are clamped (:func:`bore_sim.world.check_command`), counted in /sim/status and w
 controller does not stall lockstep, and nothing non-finite reaches the physics.
 
 Parameters (each declared with its description and valid range; ``ros2 param describe``):
-``clock_mode`` (lockstep | realtime), ``physics_rate``, ``control_rate`` (gains.yaml's by default),
+``clock_mode`` (lockstep | realtime), ``physics_rate``, ``control_rate`` (100 Hz; bringup sets gains.yaml's),
 ``command_timeout``, ``first_command_timeout``, ``command_repeat_ticks``, ``lost_command_wait``,
 ``command_max_age`` (real time), ``faults``, ``fault_seed``, ``robot_file``, ``plant_file`` (empty:
 the environment's or packaged files), ``youngs_modulus`` (0) and ``friction_coefficient`` (< 0:
 the plant file's soil), ``max_sim_time`` (0: never), ``initial_pad_travel`` (< 0: at
-``initial_pad_force``), ``initial_pad_force`` (< 0: gains.yaml's anchoring force), ``face_gap``,
-``disturbance``, ``tf_rate``, ``wait_for_controllers``, ``autostart`` (false: wait for /sim/start)
-and ``startup_timeout`` (0: wait for the graph forever).
+``initial_pad_force``), ``initial_pad_force`` (0 N: the pads touch the wall; bringup sets the gait's
+anchoring force), ``face_gap``, ``disturbance``, ``tf_rate``, ``wait_for_controllers``, ``autostart``
+(false: wait for /sim/start) and ``startup_timeout`` (0: wait for the graph forever). The simulator reads
+no controller's file: the values of gains.yaml it needs come as these parameters.
 
 Hot path: messages are built once and refilled in place; no per-tick logging. ``main`` spins the
 project's WaitSetExecutor (one wait set over the command subscriptions, the services, the parameter
@@ -67,8 +68,7 @@ from bore_common.node_common import (
 from bore_common.qos import CLOCK_QOS, LATCHED_QOS, STATE_QOS
 from bore_common.stamps import stamp_seconds, to_stamp
 from bore_common.timeouts import COMMAND_REPEAT_TICKS, COMMAND_TIMEOUT, LOST_COMMAND_WAIT, STARTUP_TIMEOUT
-from bore_control.config import load_gains, load_robot_params, with_overrides
-from bore_description.params import MODULES, value_range
+from bore_description.params import MODULES, load_robot_params, value_range, with_overrides
 from bore_msgs.msg import (
     AnchorState,
     DrillState,
@@ -112,13 +112,16 @@ class SimulatorNode(Node):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("simulator", **kwargs)
         lean_node(self)
-        gains = load_gains()
         self.clock_mode = declare(
             self, "clock_mode", "lockstep", "lockstep or realtime", choices=("lockstep", "realtime")
         )
         physics_rate = declare(self, "physics_rate", 1000.0, "physics rate, Hz", value_range(1.0, 100000.0))
         control_rate = declare(
-            self, "control_rate", gains.control_rate, "control rate, Hz", value_range(1.0, 10000.0)
+            self,
+            "control_rate",
+            100.0,
+            "control rate, Hz: one lockstep tick per control period (bringup sets gains.yaml's)",
+            value_range(1.0, 10000.0),
         )
         self.command_timeout = declare(
             self,
@@ -183,9 +186,10 @@ class SimulatorNode(Node):
         pad_force = declare(
             self,
             "initial_pad_force",
-            -1.0,
-            "initial normal force per pad, N, when initial_pad_travel < 0 (<0: the gait's anchoring force)",
-            value_range(-1.0, 1e4),
+            0.0,
+            "initial normal force per pad, N, when initial_pad_travel < 0 (bringup sets the gait's "
+            "anchoring force of gains.yaml)",
+            value_range(0.0, 1e4),
         )
         face_gap = declare(
             self, "face_gap", 0.0, "initial gap between bit and soil face, m", value_range(0.0, 10.0)
@@ -225,9 +229,7 @@ class SimulatorNode(Node):
             physics_rate=physics_rate,
             control_rate=control_rate,
             youngs_modulus=youngs if youngs > 0.0 else None,
-            initial_pad_force=(pad_force if pad_force >= 0.0 else gains.gait.anchoring_force)
-            if travel < 0.0
-            else None,
+            initial_pad_force=pad_force if travel < 0.0 else None,
             initial_pad_travel=travel if travel >= 0.0 else None,
             face_gap=face_gap,
             disturbance=disturbance,
