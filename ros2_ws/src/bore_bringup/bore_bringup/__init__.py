@@ -1,5 +1,6 @@
 """Launch-less bringup of the bore propagator graph (``ros2 run bore_bringup bringup``).
 
+- :mod:`~bore_bringup.names`: the node names (a leaf);
 - :mod:`~bore_bringup.graph`: the graph as data (nodes, executables, parameters, connections);
 - :mod:`~bore_bringup.options`: the mission options and their validation;
 - :mod:`~bore_bringup.supervisor`: start the nodes, inject kills, restart a dead node;
@@ -7,6 +8,6 @@
 - :mod:`~bore_bringup.report`: summary.json, the table, the figures and the video;
 - :mod:`~bore_bringup.bringup`: the command line.
 
-The top of the dependency order: it may import bore_msgs, bore_description, bore_control and
-bore_sim (their public modules); none of them imports it.
+The top of the dependency order. May import bore_msgs, bore_description, bore_common, bore_control
+and bore_sim (their public modules); none of them imports it (but ``bore_sim.bringup``, its alias).
 """
