@@ -11,8 +11,8 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from bore_control.node_common import SIMULATION_STATE_TOPIC  # noqa: E402
-from bore_control.qos import LATCHED_QOS  # noqa: E402
+from bore_common.node_common import SIMULATION_STATE_TOPIC  # noqa: E402
+from bore_common.qos import LATCHED_QOS  # noqa: E402
 from simulation_interfaces.msg import SimulationState  # noqa: E402
 from test_control_nodes import Harness, start, until  # noqa: E402
 

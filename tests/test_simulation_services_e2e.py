@@ -17,8 +17,8 @@ import pytest
 
 rclpy = pytest.importorskip("rclpy")
 
-from bore_control.qos import CLOCK_QOS, LATCHED_QOS, STATE_QOS  # noqa: E402
-from bore_control.timeouts import INPUT_WALL_TIMEOUT  # noqa: E402
+from bore_common.qos import CLOCK_QOS, LATCHED_QOS, STATE_QOS  # noqa: E402
+from bore_common.timeouts import INPUT_WALL_TIMEOUT  # noqa: E402
 from bore_msgs.msg import GaitStatus, VelocityCommand  # noqa: E402
 from bore_sim.mission.summary import comparable  # noqa: E402
 from conftest import ros_init  # noqa: E402

@@ -47,7 +47,7 @@ from bore_bringup.runner import Bringup
 
 
 def parser() -> argparse.ArgumentParser:
-    from bore_control.timeouts import COMMAND_TIMEOUT, STARTUP_TIMEOUT
+    from bore_common.timeouts import COMMAND_TIMEOUT, STARTUP_TIMEOUT
     from bore_sim.mission.inprocess import add_gait_option
 
     p = argparse.ArgumentParser(
@@ -189,7 +189,7 @@ def parser() -> argparse.ArgumentParser:
 
 def node_command_help() -> str:
     """The --help epilog: the node names --node-command takes and the arguments appended to COMMAND."""
-    from bore_bringup.graph import NODE_NAMES
+    from bore_bringup.names import NODE_NAMES
 
     return (
         "--node-command NODE=COMMAND: NODE is one of " + ", ".join(NODE_NAMES) + ". COMMAND (split\n"
@@ -205,7 +205,7 @@ def node_command_help() -> str:
 def node_command_problems(items: list[str]) -> tuple[dict[str, list[str]], list[str]]:
     """``--node-command`` items as {node: command}, and what is wrong with them (unknown node names,
     the valid ones listed; a missing command)."""
-    from bore_bringup.graph import NODE_NAMES
+    from bore_bringup.names import NODE_NAMES
 
     commands: dict[str, list[str]] = {}
     problems: list[str] = []

@@ -14,13 +14,13 @@ from typing import Any
 
 import rclpy
 import yaml
+from bore_common.qos import LATCHED_QOS
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from std_msgs.msg import String
 
 from bore_control import config
-from bore_control.qos import LATCHED_QOS
 
 
 def _plain(value: Any) -> Any:
@@ -79,7 +79,7 @@ class ConfigCheckNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    from bore_control.node_common import help_requested, print_node_help
+    from bore_common.node_common import help_requested, print_node_help
 
     if help_requested(sys.argv[1:] if args is None else args):
         return print_node_help(ConfigCheckNode, "config_check")
