@@ -149,7 +149,7 @@ def bad_soil(d: Path) -> tuple[list[str], list[str]]:
     return ["--soil-config", str(f)], [
         f"{f}: soil.youngs_modulus_composite = -2000000.0: out of range, valid range (0, 1e+12]",
         f"{f}: soil.colour: unknown key (valid keys: youngs_modulus_composite,",
-        f"{f}: rocks: unknown section (valid sections: soil, drilling)",
+        f"{f}: rocks: unknown section (valid sections: soil, drilling, face)",
     ]
 
 

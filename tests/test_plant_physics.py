@@ -94,6 +94,12 @@ def test_stalled_bit_settles_at_the_regularised_speed() -> None:
     assert (np.diff(energies) <= 1e-15).all()
 
 
+# The cutting law's tests below press a bit that does not cut (stalled, reversed, stopped) hard on the
+# face: they take the elastic face (plant.yaml face.law), on which that load builds up and stays; the
+# elastoplastic face would let it give way (tests/test_world.py has its own tests).
+ELASTIC_FACE = with_overrides(PLANT, face__law="elastic")
+
+
 def make_world(robot=ROBOT, **kwargs) -> BoreWorld:
     if "initial_pad_travel" not in kwargs:
         kwargs.setdefault("initial_pad_force", FORCE)
@@ -104,7 +110,7 @@ def test_stalled_bit_in_the_world_does_not_gain_energy() -> None:
     """A drill of 5 N m pressed by the DPM stalls above 5 / 0.095 = 53 N of face force. Its spin then
     follows the regularised stall speed drive w_reg / M_0(F), and its kinetic energy does not grow."""
     weak = with_overrides(ROBOT, transmission__drill_max_torque=5.0)
-    world = make_world(weak)
+    world = make_world(weak, plant=ELASTIC_FACE)
     command = {"ehm": [ROBOT.drilling.drilling_speed], "dpm": [GAINS.gait.mission_feed_rate]}
     energy, ratio = [], []
     for _ in range(800):
@@ -123,7 +129,7 @@ def test_stalled_bit_in_the_world_does_not_gain_energy() -> None:
 
 
 def test_reverse_rotation_does_not_cut() -> None:
-    world = make_world()
+    world = make_world(plant=ELASTIC_FACE)
     face0 = world.face_position
     for _ in range(300):
         world.step({"ehm": [-ROBOT.drilling.drilling_speed], "dpm": [GAINS.gait.mission_feed_rate]})
@@ -135,7 +141,7 @@ def test_reverse_rotation_does_not_cut() -> None:
 
 
 def _pressed_stopped_bit(disturbance: bool, drill: float) -> list:
-    world = make_world(disturbance=disturbance)
+    world = make_world(plant=ELASTIC_FACE, disturbance=disturbance)
     trace = []
     for _ in range(200):
         world.step({"ehm": [drill], "dpm": [GAINS.gait.mission_feed_rate]})
@@ -163,7 +169,7 @@ def test_cut_rate_follows_the_bit_speed_over_the_soil() -> None:
     Rolling backwards, it does not cut. Frictionless pads, no gravity: the robot is free to roll;
     a ramped push on the BAM presses the bit on the face."""
     free = with_overrides(ROBOT, gravity=0.0)
-    frictionless = with_overrides(PLANT, soil__friction_coefficient=0.0)
+    frictionless = with_overrides(ELASTIC_FACE, soil__friction_coefficient=0.0)
     results = {}
     for roll in (2.0, -2.0):
         world = make_world(free, plant=frictionless)

@@ -31,11 +31,11 @@ PAD_SPEED = ROBOT.transmission.anchor_motor_max_speed * ROBOT.transmission.ancho
 PM_SPEED = ROBOT.transmission.propulsion_motor_max_speed * ROBOT.transmission.propulsion_ratio
 
 
-def make_world(robot=ROBOT, **kwargs) -> BoreWorld:
+def make_world(robot=ROBOT, plant=None, **kwargs) -> BoreWorld:
     """A world whose pads start at the gait's anchoring force, unless a pad travel is given."""
     if "initial_pad_travel" not in kwargs:
         kwargs.setdefault("initial_pad_force", GAINS.gait.anchoring_force)
-    return BoreWorld(robot, **kwargs)
+    return BoreWorld(robot, plant, **kwargs)
 
 
 def run(world: BoreWorld, seconds: float, commands: dict | None = None) -> None:
@@ -168,7 +168,7 @@ def test_drilling_feed_rate_and_force() -> None:
 
 
 def test_face_is_a_wall_when_the_bit_does_not_turn() -> None:
-    world = make_world(ROBOT)
+    world = make_world(ROBOT, with_overrides(PLANT, face__law="elastic"))
     face0 = world.face_position
     run(world, 3.0, {"dpm": [GAINS.gait.mission_feed_rate]})
     state = world.module_states()
@@ -177,6 +177,83 @@ def test_face_is_a_wall_when_the_bit_does_not_turn() -> None:
     full = world.drilling.moment_per_force * state.ehm.feed_force
     assert state.ehm.feed_force > 0.0 and state.ehm.feed_rate == 0.0
     assert 0.0 <= state.ehm.cutting_torque < 1e-6 * full
+    world.close()
+
+
+def _drill_then_stop(plant, feed: float, seconds: float) -> BoreWorld:
+    """A world that drilled at ``feed`` for ``seconds`` and was then stopped (bit and DPM held)."""
+    world = make_world(ROBOT, plant)
+    run(world, seconds, {"ehm": [ROBOT.drilling.drilling_speed], "dpm": [feed]})
+    return world
+
+
+def test_stopped_bit_face_force_decays_to_the_elastic_part() -> None:
+    """Elastoplastic face: a bit held at zero speed after drilling keeps only E* D delta_e; the
+    plastic part is permanent (unloading follows the elastic branch from the new face)."""
+    assert PLANT.face.law == "elastoplastic"  # what the mission runs
+    world = _drill_then_stop(PLANT, GAINS.gait.mission_feed_rate, 20.0)
+    drilling = world.module_states().ehm.feed_force
+    assert drilling == pytest.approx(PLANT.drilling.feed_force, rel=0.01)
+    elastic = world.face_stiffness * PLANT.face.elastic_indentation
+    forces = []
+    for _ in range(10):
+        run(world, 0.5)  # empty commands: every joint holds, the bit stands
+        forces.append(world.module_states().ehm.feed_force)
+    assert all(a >= b for a, b in zip(forces, forces[1:], strict=False))  # a monotone decay
+    assert forces[0] < 0.5 * drilling  # tau = 0.2 s: most of the overload is gone in 0.5 s
+    assert forces[-1] == pytest.approx(elastic, rel=1e-3)
+    # Unloading: back the head off by half the elastic indentation; the face stays where it yielded.
+    face = world.face_position
+    back = 0.5 * PLANT.face.elastic_indentation
+    steps = 10
+    for _ in range(steps):
+        world.step({"dpm": [-back * world.control_rate / steps]})
+    run(world, 1.0)
+    assert world.face_position == pytest.approx(face, abs=1e-12)  # the face does not come back
+    # The force falls along the elastic branch (the head backs off by a little less than the joint:
+    # the anchors' bristles relax as the load falls).
+    assert 0.3 * elastic < world.module_states().ehm.feed_force < 0.7 * elastic
+    world.close()
+
+
+def test_elastic_face_holds_the_stopped_bit_load() -> None:
+    """face.law: elastic (the former plant): the stopped bit keeps the drilling load."""
+    world = _drill_then_stop(with_overrides(PLANT, face__law="elastic"), GAINS.gait.mission_feed_rate, 20.0)
+    drilling = world.module_states().ehm.feed_force
+    run(world, 1.0)  # the bit spins down (and cuts a little on the way)
+    face = world.face_position
+    run(world, 3.0)
+    assert world.face_position == face
+    assert world.module_states().ehm.feed_force == pytest.approx(drilling, rel=0.02)
+    world.close()
+
+
+def test_drilling_at_the_paper_feed_gives_the_paper_face_force() -> None:
+    """A soil whose k_c is solved at the paper's feed (0.05 mm/s), drilled at that feed with the
+    elastoplastic face: F_f = 150 N (the plastic law acts only on a bit that does not cut)."""
+    paper_feed = PLANT.drilling.paper_feed_rate
+    soil = with_overrides(PLANT, drilling__reference_feed_rate=paper_feed)
+    world = make_world(ROBOT, soil)
+    command = {"ehm": [ROBOT.drilling.drilling_speed], "dpm": [paper_feed]}
+    run(world, 50.0, command)  # the face's time constant here is 1 / (E* D dv/dF) = 7.2 s
+    face0 = world.face_position
+    run(world, 5.0, command)
+    assert (world.face_position - face0) / 5.0 == pytest.approx(paper_feed, rel=0.01)
+    assert world.module_states().ehm.feed_force == pytest.approx(PLANT.drilling.feed_force, rel=0.01)
+    world.close()
+
+
+def test_elastoplastic_face_gives_way_to_a_standing_bit() -> None:
+    """The DPM feeding a bit that does not turn: the face yields instead of loading up; the force
+    settles at E* D (delta_e + v tau), the elastic part plus the flow's lag."""
+    feed = GAINS.gait.mission_feed_rate
+    world = make_world(ROBOT)
+    face0 = world.face_position
+    run(world, 3.0, {"dpm": [feed]})
+    state = world.module_states()
+    assert world.face_position > face0 and state.ehm.feed_rate == 0.0
+    expected = world.face_stiffness * (PLANT.face.elastic_indentation + feed * PLANT.face.relaxation_time)
+    assert state.ehm.feed_force == pytest.approx(expected, rel=0.02)
     world.close()
 
 
@@ -299,8 +376,10 @@ def test_vectorised_contact_laws_match_the_scalar_ones() -> None:
 # became the regularised, implicit law of the bit's speed over the soil with the disturbance only
 # while cutting (max change 7.5e-7 m), and re-recorded on an AVX2-only CPU (max change 1.6e-7 m, none
 # at tick 29: the earlier values came from an AVX-512 machine, on which numpy's SIMD pow and atan2
-# differ in the last bit; the kernel now takes both from libm). Any later change that is meant to be
-# a pure refactoring must reproduce these to float round-off.
+# differ in the last bit; the kernel now takes both from libm), and re-recorded when the soil face became
+# elastoplastic (plant.yaml face:, the default; max change 2.95e-5 m from tick 59 on: the stopped bit's
+# overload gives way, 21.9 um of face). Any later change that is meant to be a pure refactoring must
+# reproduce these to float round-off.
 GOLDEN_POSITIONS = [
     [
         0.48505033845479234,
@@ -311,36 +390,36 @@ GOLDEN_POSITIONS = [
         0.6050039604521321,
     ],
     [
-        0.48495738130983984,
-        0.3498781343025792,
-        0.2498786907868203,
-        0.09987952551318195,
-        -0.00012161218320727124,
-        0.6050069676093264,
+        0.4849865975573943,
+        0.34990724750438207,
+        0.249907727705968,
+        0.09990844996569376,
+        -9.272583789783598e-05,
+        0.6050288850401773,
     ],
     [
-        0.4849522507237305,
-        0.3499769132204477,
-        0.24999513093306175,
-        0.09982290700942846,
-        -0.0001593847520595241,
-        0.6050069676093264,
+        0.4849817951982882,
+        0.35000642846132524,
+        0.25002462451881646,
+        0.09985236807115827,
+        -0.0001299453431445391,
+        0.6050288850401773,
     ],
     [
-        0.4847980403934503,
-        0.3498236081682064,
-        0.24984254726061836,
-        0.09957141532801476,
-        -0.0004096435729148566,
-        0.6050069676093264,
+        0.48482743123929006,
+        0.3498529718474064,
+        0.24987189081638145,
+        0.09960072214746207,
+        -0.000380356878775285,
+        0.6050288850401773,
     ],
     [
-        0.48487322992965687,
-        0.349898907510635,
-        0.24991792794098922,
-        0.09964590688040802,
-        -0.000335076075541674,
-        0.6050069676093264,
+        0.4849026239705835,
+        0.3499282699442114,
+        0.24994726696171354,
+        0.09967520937146997,
+        -0.00030578229733448634,
+        0.6050288850401773,
     ],
 ]
 

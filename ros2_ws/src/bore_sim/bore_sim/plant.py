@@ -21,6 +21,7 @@ from bore_description.params import (
     ParameterError,
     RobotParams,
     check_value,
+    choice,
     load_robot_params,
     nonneg,
     positive,
@@ -36,7 +37,7 @@ PLANT_FILE = CONFIG_DIR / "plant.yaml"
 # Environment variable that selects the file loaded when no path is given (reaches node processes).
 PLANT_ENV = "BORE_PLANT_CONFIG"
 # Sections of plant.yaml a soil file may override.
-SOIL_SECTIONS = ("soil", "drilling")
+SOIL_SECTIONS = ("soil", "drilling", "face")
 
 
 def plant_file() -> Path:
@@ -77,6 +78,15 @@ class Cutting:
 
 
 @dataclass(frozen=True)
+class FaceLaw:
+    """How the soil face carries the load of a bit that does not cut (plant.yaml ``face:``)."""
+
+    law: str = choice("elastic", "elastoplastic")
+    elastic_indentation: float = within_open(0.0, 0.01)  # m, delta_e: the recoverable indentation
+    relaxation_time: float = within_open(0.0, 100.0)  # s, tau: the plastic flow's time constant
+
+
+@dataclass(frozen=True)
 class WorldParams:
     """Numerical bounds of the simulator's explicit contact forces."""
 
@@ -103,6 +113,7 @@ class PlantParams:
 
     soil: Soil
     drilling: Cutting
+    face: FaceLaw
     model: ModelParams
     world: WorldParams
 
@@ -147,17 +158,17 @@ def load_plant_params(path: str | Path | None = None, robot: RobotParams | None 
 
 
 def soil_overlay_from_dict(data: Any, source: str = "") -> dict[str, dict[str, float]]:
-    """Validate the content of a soil file: a ``soil:`` mapping (and optionally ``drilling:``) whose
-    keys override plant.yaml's sections of the same name. Every key is optional; each given one is
-    checked against its field's type and range (cross checks need the whole plant file and the
-    robot: see :func:`apply_soil_overlay`)."""
+    """Validate the content of a soil file: a ``soil:`` mapping (and optionally ``drilling:``,
+    ``face:``) whose keys override plant.yaml's sections of the same name. Every key is optional;
+    each given one is checked against its field's type and range (cross checks need the whole plant
+    file and the robot: see :func:`apply_soil_overlay`)."""
     problems: list[str] = []
-    sections = {"soil": Soil, "drilling": Cutting}
+    sections = {"soil": Soil, "drilling": Cutting, "face": FaceLaw}
     overlay: dict[str, dict[str, float]] = {}
     if not isinstance(data, Mapping):
         shown = "an empty file" if data is None else f"{type(data).__name__} {data!r}"
         raise ParameterError(
-            [f"<root>: expected a mapping with a soil: section (and optionally drilling:), got {shown}"],
+            [f"<root>: expected a mapping with a soil: section (optionally drilling:, face:), got {shown}"],
             source,
         )
     for key in data:

@@ -31,7 +31,13 @@ What is modelled, per physics substep (all forces explicit, ``applyExternalForce
   (Sneddon). The face recedes only while the bit turns forward relative to the soil (its angular
   velocity in the tunnel frame, not the drill joint's speed relative to the EHM), at the Sandvik
   feed rate of the face force at that speed (:func:`~bore_sim.dynamics.drilling.cutting_load_point`);
-  a bit that stands or turns backwards meets a stiff wall and does not cut. The face force resists
+  a bit that stands or turns backwards does not cut. With ``face.law: elastic`` it meets a stiff
+  wall; with ``elastoplastic`` (the default) only ``face.elastic_indentation`` delta_e of its
+  indentation is recoverable: the rest gives way permanently at the rate 1/``face.relaxation_time``
+  times the bit's standstill (1 - the cutting moment's engagement), so a stopped bit held against the
+  face sees its force decay to the elastic part E* D delta_e, and unloading follows the elastic
+  branch (the face does not come back). Under a turning bit the cut is the face's failure and the
+  law is the Sandvik one alone, so drilling is unchanged. The face force resists
   the feed; the cutting moment, M_0 = F D / (2000 sin kappa_r) regularised below
   ``drilling.moment_regularisation_speed`` and taken implicitly, resists the rotation (continuous
   through zero speed, never driving the bit); the disturbance the paper describes (the rotating bit
@@ -94,9 +100,11 @@ from bore_sim.dynamics.substep import (
     P_DISTURBANCE,
     P_DT,
     P_EXPONENT,
+    P_FACE_ELASTIC_LIMIT,
     P_FACE_MASS,
     P_FACE_SLIDING_FORCE,
     P_FACE_STIFFNESS,
+    P_FACE_YIELD_FRACTION,
     P_FORCE_PER_FEED,
     P_FRICTION_C,
     P_FRICTION_K,
@@ -562,6 +570,10 @@ class BoreWorld:
         prm[P_FACE_MASS] = block.face_sliding_mass
         gravity = self.robot.gravity
         prm[P_FACE_SLIDING_FORCE] = block.face_sliding_friction * block.face_sliding_mass * gravity
+        face = self.plant.face
+        prm[P_FACE_ELASTIC_LIMIT] = face.elastic_indentation
+        if face.law == "elastoplastic":
+            prm[P_FACE_YIELD_FRACTION] = -math.expm1(-self.dt / face.relaxation_time)
         self._prm = prm
 
     def _damping_report(self, pad_force: float) -> list[str]:

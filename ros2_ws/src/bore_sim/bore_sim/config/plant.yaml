@@ -30,6 +30,21 @@ drilling:
                               # (docs/studies/slip.md; 30 kg at the friction below needs 147 N, the paper's feed force)
   face_sliding_friction: 0.5  # Coulomb mu of that block on the tunnel floor (only with face_sliding_mass > 0; chosen)
 
+# The soil face under a bit that does not cut (bore_sim.world). The paper does not model the face's
+# plasticity; its Unity scene has no face at all (drilling.face_sliding_mass). elastic: the face is a
+# Sneddon flat punch (k = E* D) that recedes only by the cut, so a stopped bit keeps every sub-millimetre
+# stroke mismatch as load. elastoplastic (default: a cut face fails plastically; the mission runs it):
+# of the indentation beyond elastic_indentation the plastic part is permanent, the face giving way to it
+# at the rate 1/relaxation_time times the bit's standstill (1 - the cutting moment's engagement); the
+# cut, the face's failure under a turning bit, is the Sandvik law as before, so drilling is unchanged.
+# Unloading follows the elastic branch (the face does not come back).
+face:
+  law: elastoplastic
+  elastic_indentation: 2.0e-5 # m, delta_e: volumetric threshold shear strain of sands ~1e-4 (Vucetic 1994, J. Geotech. Eng. 120(12))
+                              # times the bit's diameter (strain under a rigid punch ~ delta / D): 19 um, rounded; F_e = E* D delta_e = 8.3 N
+  relaxation_time: 0.2        # s, tau: the overload relaxes as exp(-t/tau) (chosen: tau -> 0, rate-independent, would drop it in one
+                              # substep, a jolt on the servo chain; 0.2 s is 200 substeps and short against the gait's phases of seconds)
+
 # Compliances of the dynamics models (bore_sim.dynamics: module simulations, oracle tests). The
 # paper treats the joints as ideal velocity sources and gives no connection compliance; these
 # make the servos and supports stiff against the loads here while the implicit 1 ms step stays

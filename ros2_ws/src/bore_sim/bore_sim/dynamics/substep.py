@@ -43,8 +43,9 @@ S_WIDTH = 11
 (P_EXPONENT, P_DAMPING_FACTOR, P_IMPACT_FLOOR, P_DAMPING_LIMIT, P_FRICTION_K, P_FRICTION_C,
  P_FRICTION_MU, P_FRICTION_V_SCALE, P_BORE_RADIUS, P_DT, P_FACE_STIFFNESS, P_BIT_HALF,
  P_DISTURBANCE, P_FORCE_PER_FEED, P_MOMENT_PER_FORCE, P_REGULARISATION_SPEED, P_BIT_INERTIA,
- P_BODY_MU, P_FACE_MASS, P_FACE_SLIDING_FORCE) = range(20)  # fmt: skip
-P_WIDTH = 20
+ P_BODY_MU, P_FACE_MASS, P_FACE_SLIDING_FORCE, P_FACE_ELASTIC_LIMIT,
+ P_FACE_YIELD_FRACTION) = range(22)  # fmt: skip
+P_WIDTH = 22
 # World scalars: face position, feed force, cut rate, cutting moment, lateral offset, any point
 # touched at the last substep, a body touched during this tick, the bit's speed over the soil, the
 # face's own speed (sliding-mass face only).
@@ -186,6 +187,14 @@ def substep_forces(
         v = max(v, 0.0)
         ws[W_FACE_SPEED] = v
         ws[W_FACE] += v * dt
+    else:
+        # Elastoplastic face (plant.yaml face:): of the indentation beyond the elastic limit, the
+        # fraction 1 - exp(-dt/tau) gives way permanently this substep, scaled by how far the bit
+        # stands (1 - engagement): under a turning bit the cut is the face's failure. 0 = elastic.
+        creep = prm[P_FACE_YIELD_FRACTION]
+        excess = indent - prm[P_FACE_ELASTIC_LIMIT]
+        if creep > 0.0 and excess > 0.0 and engaged < 1.0:
+            ws[W_FACE] += creep * (1.0 - engaged) * excess
     ws[W_FEED] = force
     ws[W_CUT] = cut
     ws[W_MOMENT] = moment

@@ -334,6 +334,12 @@ def main(argv: list[str] | None = None) -> int:
         help="kg: the face is a block of this mass the bit pushes (the paper's Unity scene; plant.yaml "
         "drilling.face_sliding_mass, default 0: the soil face is cut)",
     )
+    p.add_argument(
+        "--face-law",
+        choices=("elastic", "elastoplastic"),
+        help="the soil face under a bit that does not cut (plant.yaml face.law, default: the file's, "
+        "elastoplastic)",
+    )
     p.add_argument("--plots", action="store_true", help="mission figures and slip_mechanism.png (cycle 1)")
     p.add_argument("--quiet", action="store_true")
     add_gait_option(p)
@@ -347,6 +353,8 @@ def main(argv: list[str] | None = None) -> int:
         plant = load_plant_params(robot=robot)
         if args.face_sliding_mass is not None:
             plant = with_overrides(plant, drilling__face_sliding_mass=args.face_sliding_mass)
+        if args.face_law is not None:
+            plant = with_overrides(plant, face__law=args.face_law)
         res = run_mission(
             robot=robot,
             plant=plant,
