@@ -118,6 +118,12 @@ class Propulsion:
     slider_mass: float = positive(100.0)
     stroke_min: float = within(0.0, 0.020)  # paper: 0..20 mm
     stroke_max: float = within(0.0, 0.020)
+    # The three lead screws (bore_description.screw_platform): driven as one joint (the paper) or each
+    # its own; their axes' pitch radius, the first one's angle, the nut's outer radius (fits the hull).
+    screws: str = choice("coupled", "independent")
+    screw_pitch_radius: float = positive(1.0)
+    screw_phase: float = within(-math.pi, math.pi)
+    screw_nut_radius: float = positive(0.1)
 
 
 @dataclass(frozen=True)
@@ -249,6 +255,16 @@ def _cross_checks_robot(p: RobotParams, problems: list[str]) -> None:
             problems.append(
                 f"{name}.stroke_min = {sec.stroke_min!r}: must be below "
                 f"{name}.stroke_max = {sec.stroke_max!r}"
+            )
+    hull = 0.5 * p.geometry.module_diameter
+    for name in ("dpm", "bpm"):
+        sec = getattr(p, name)
+        reach = sec.screw_pitch_radius + sec.screw_nut_radius
+        if reach > hull:
+            problems.append(
+                f"{name}.screw_pitch_radius = {sec.screw_pitch_radius!r}: the screws' nuts do not fit the "
+                f"hull (screw_pitch_radius + screw_nut_radius = {reach:g} must not exceed "
+                f"geometry.module_diameter/2 = {hull:g})"
             )
     if p.geometry.drill_diameter <= p.geometry.module_diameter:
         problems.append(

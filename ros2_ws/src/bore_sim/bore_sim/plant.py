@@ -128,6 +128,13 @@ def plant_problems(plant: PlantParams, robot: RobotParams) -> list[str]:
             f"soil.radial_clearance = {plant.soil.radial_clearance!r}: must equal (geometry.drill_diameter - "
             f"geometry.module_diameter)/2 = {clearance:g} of the robot file"
         )
+    for name in ("dpm", "bpm"):
+        if robot.propulsion(name).screws != "coupled":
+            # The world's joints are the coupled screws' single prismatic joint; refuse, not ignore.
+            problems.append(
+                f"{name}.screws = {robot.propulsion(name).screws!r}: this plant simulates coupled screws "
+                "only (valid: coupled)"
+            )
     for name in ("fam", "bam"):
         if getattr(robot, name).stroke_max <= plant.soil.radial_clearance:
             problems.append(

@@ -28,6 +28,15 @@ dpm:
   slider_mass: 0.30           # kg, front plate moved by the lead screws (chosen)
   stroke_min: 0.0             # m, paper
   stroke_max: 0.020           # m, paper (SPEC: 20 mm, the state machine's maximal elongation)
+  # The three lead screws, evenly distributed around the perimeter (paper), 120 deg apart, parallel to the
+  # axis (bore_description.screw_platform). coupled: driven as one prismatic joint, the paper's
+  # "simultaneously" (every result so far); independent: each screw its own (steering).
+  screws: coupled
+  screw_pitch_radius: 0.055   # m (chosen): TR8x2 screws (the 2 mm lead of propulsion_ratio) in nuts of 11 mm flange radius,
+                              # so nut + flange reach 66 mm of the 80 mm hull radius (a 3 mm shell and margin) and leave an
+                              # 88 mm free centre for the drill's cabling; a larger radius tilts less per mm of stroke difference
+  screw_phase: 1.5707963267948966  # rad, screw 1 at the top (+z; angles from +y toward +z), screws 2, 3 at +120, +240 deg (chosen)
+  screw_nut_radius: 0.011     # m, nut flange radius (chosen, TR8 flange nut)
 
 fam:
   body_length: 0.150          # m (chosen)
@@ -42,6 +51,11 @@ bpm:
   slider_mass: 0.30           # kg (chosen)
   stroke_min: 0.0             # m, paper
   stroke_max: 0.020           # m, paper
+  # Three lead screws like the DPM's (see there for the reasons).
+  screws: coupled
+  screw_pitch_radius: 0.055   # m (chosen)
+  screw_phase: 1.5707963267948966  # rad (chosen)
+  screw_nut_radius: 0.011     # m (chosen)
 
 bam:
   body_length: 0.150          # m (chosen, like the FAM)
