@@ -404,10 +404,14 @@ def test_outage_ends_where_the_mission_goes_on_again() -> None:
         {"event": "restarted", "node": "gait_state_machine", "tick": 130},
         {"event": "killed", "node": "fam_controller", "tick": 131},
         {"event": "restarted", "node": "fam_controller", "tick": 135},
+        # killed from outside (no kill fault): bringup saw it die at 136
+        {"event": "died", "node": "bam_controller", "tick": 136},
+        {"event": "restarted", "node": "bam_controller", "tick": 139},
     ]
     assert outages(rec, events, 0.01, hold) == [
-        {"node": "gait_state_machine", "outage_sim_s": 0.06},
-        {"node": "fam_controller", "outage_sim_s": 0.04},
+        {"node": "gait_state_machine", "kill": "injected", "outage_sim_s": 0.06},
+        {"node": "fam_controller", "kill": "injected", "outage_sim_s": 0.04},
+        {"node": "bam_controller", "kill": "outside", "outage_sim_s": 0.03},
     ]
 
 

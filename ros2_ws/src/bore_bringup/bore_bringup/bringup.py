@@ -266,7 +266,9 @@ def main(argv: list[str] | None = None) -> int:
         os.environ.update(env)
         return problems
 
-    problems = write_config({"gait__mode": args.gait} if args.gait else None)
+    from bore_control.config import profile_overrides
+
+    problems = write_config(profile_overrides(args.gait) if args.gait else None)
     if problems:
         print("bringup: refusing to start, bad configuration:\n  " + "\n  ".join(problems), file=sys.stderr)
         return EXIT_BAD_PARAMETERS

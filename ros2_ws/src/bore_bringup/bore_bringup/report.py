@@ -35,8 +35,15 @@ class Report:
         bag = self.out / "bag"
         if not (bag / "metadata.yaml").exists():
             return code
+        from bore_control.config import load_gains
         from bore_sim.mission.bagio import read_record, topic_counts
-        from bore_sim.mission.summary import anchorage_broken, compute_summary, format_table
+        from bore_sim.mission.faultcheck import hold_events
+        from bore_sim.mission.summary import (
+            anchorage_broken,
+            compute_summary,
+            controller_profile,
+            format_table,
+        )
 
         resolved = self.cfg.resolved()
         dt = 1.0 / resolved["control_rate_hz"]
@@ -53,7 +60,9 @@ class Report:
                 else ("" if code == EXIT_OK else f"bringup exit code {code}"),
                 feed_limits=self.cfg.feed_limits(),
                 gait=resolved["gait"],
+                controller=controller_profile(load_gains()),
             )
+            summary["holds"] = hold_events(bag)
         except Exception as exc:  # noqa: BLE001 - a summary of a broken run must not hide the cause
             self.error(f"could not summarise the bag: {type(exc).__name__}: {exc}")
             return code

@@ -27,26 +27,6 @@ from bore_bringup.options import MissionConfig
 from bore_bringup.report import Report
 from bore_bringup.supervisor import NodeDied, Supervision
 
-# A SAFE_HOLD the gait entered itself on a stale input (an input that came late, e.g. while a
-# restarted node was being discovered) is resumed by bringup once the inputs are fresh again; if they
-# stay stale this long (s of sim time; the world keeps stepping on hold), the mission stops (exit 6).
-STALE_HOLD_LIMIT_S = 30.0
-STALE_REASON = "stale input"
-
-
-def stale_hold_action(
-    state: int, reason: str, tick: int, stale_since: int | None, dt: float, limit: float = STALE_HOLD_LIMIT_S
-) -> tuple[str, int | None]:
-    """What bringup does about the gait's status: ("none" | "resume" | "stop", tick the stale hold
-    began). Only a SAFE_HOLD the gait entered on a stale input counts; a requested or time-limit one
-    does not."""
-    from bore_sim.mission.record import STATE_SAFE_HOLD
-
-    if state != STATE_SAFE_HOLD or not reason.startswith(STALE_REASON):
-        return "none", None
-    since = tick if stale_since is None else stale_since
-    return ("stop" if (tick - since) * dt > limit else "resume"), since
-
 
 class GraphBusy(RuntimeError):
     """Nodes of our names already exist on this ROS domain."""
@@ -327,15 +307,12 @@ class Bringup(Supervision, Report):
 
     # ------------------------------------------------------------------ the mission
     def _mission(self) -> int:
-        from bore_control.gait import is_time_limit_stop
+        from bore_control.gait import HoldCause, is_final_hold
         from bore_sim.mission.record import STATE_DONE
 
         t_end = None if self.max_wall_time is None else self.t_start + self.max_wall_time
         x0: float | None = None
         next_sample = 0.0
-        dt = 1.0 / self.cfg.resolved()["control_rate_hz"]
-        stale_since: int | None = None  # tick at which the gait paused itself on a stale input
-        next_resume = 0.0
         while True:
             self._check_stop()
             self._supervise()
@@ -351,36 +328,17 @@ class Bringup(Supervision, Report):
                 self._progress(status, positions, x0, force=True)
                 self._end_progress_line()
                 return EXIT_OK
-            action = "none"
-            if status is not None:
-                action, stale_since = stale_hold_action(
-                    status.state, status.reason, status.tick, stale_since, dt
-                )
-            if action != "none":
-                if action == "stop":
-                    self.t_mission_end = time.monotonic()
-                    self.cpu_at_end = self._cpu_snapshot()
-                    self._end_progress_line()
-                    limit = f"{STALE_HOLD_LIMIT_S:g} s of sim time"
-                    self.stopped_reason = f"SAFE_HOLD: {status.reason} did not recover within {limit}"
-                    self.error(f"mission stopped: {self.stopped_reason}")
-                    return EXIT_STOPPED
-                if time.monotonic() >= next_resume:
-                    next_resume = time.monotonic() + 1.0
-                    ok, message = self._resume_gait(1.0)
-                    if ok:
-                        self.say(f"gait resumed after '{status.reason}': {message}")
-                        stale_since = None
-            # A pause bringup asked for (node restart) or a restarted gait resumes; a time-limit
-            # SAFE_HOLD is the gait giving up: nothing more will happen, stop and report why.
-            if status is not None and is_time_limit_stop(status.state, status.reason):
+            # The gait owns its holds: it resumes a stale-input hold itself (bounded) and says when
+            # a hold is final (a time limit, stale inputs beyond its policy): stop and report why.
+            if status is not None and is_final_hold(status.state, status.hold_cause):
                 self.t_mission_end = time.monotonic()
                 self.cpu_at_end = self._cpu_snapshot()
                 self._await_tick(status.tick + 1)
                 self._progress(status, positions, x0, force=True)
                 self._end_progress_line()
-                self.stopped_reason = status.reason
-                self.error(f"mission stopped in SAFE_HOLD: {status.reason}")
+                self.stopped_reason = status.reason  # names the state or the stale input
+                cause = HoldCause(status.hold_cause).name
+                self.error(f"mission stopped in SAFE_HOLD ({cause}): {self.stopped_reason}")
                 return EXIT_STOPPED
             if self.supervisor is not None and time.monotonic() >= next_sample:
                 self.supervisor.sample_memory()  # peak RSS and CPU of every node, every 2 s

@@ -66,6 +66,12 @@ class AnchorGains:
     retract_position: float = within(0.0, 0.025)
     retract_gain: float = positive(1e6)
     centring_gain: float = nonneg(1e3)  # 1/s, differential mode: pad travel difference to zero
+    #: per_pad: the paper's force PID on each pad; common_differential: one PID on the mean force
+    #: plus the centring loop on the pad travel difference
+    law: str = choice("per_pad", "common_differential")
+    #: activation -1: paper = backwards motion at the motor's speed limit (to the stroke minimum);
+    #: retract_to = a P loop to retract_position
+    release: str = choice("paper", "retract_to")
 
 
 @dataclass(frozen=True)
@@ -97,6 +103,9 @@ class GaitParams:
     cycles: int = field(metadata=value_range(1, 1000))
     mission_feed_rate: float = positive(0.1)
     stale_timeout: float = positive(60.0)
+    stale_resume_max: int = field(metadata=value_range(0, 1000))
+    stale_resume_window: float = positive(1e5)
+    stale_hold_limit: float = positive(1e5)
     engage_hysteresis: float = nonneg(1e3)
     clear_hysteresis: float = nonneg(1e3)
     engaging_time_limit: float = positive(1e5)
@@ -111,9 +120,22 @@ class GaitParams:
     feed_scale_min: float = field(metadata=value_range(0.0, 1.0, lo_open=True))
     slip_feed_fraction: float = field(metadata=value_range(0.0, 1.0, lo_open=True))
     head_hold_gain: float = nonneg(1e3)
-    #: paper: the paper's gait (constant anchoring_force, strokes pm_safety_threshold short of the
-    #: limits); load-aware: the load_aware_* entries below
+    #: the profile the switches were set from (PROFILES): paper or load-aware
     mode: str = choice("paper", "load-aware")
+    #: paper: the DPM feeds at mission_feed_rate; load_aware: scaled by the drill's speed ratio and
+    #: limited by the measured cutting moment and feed force (feed_* entries)
+    feed: str = choice("paper", "load_aware")
+    #: ELONGATING_BPM: independent = the DPM's and the BPM's own position PIDs, the phase ends with
+    #: both at their targets; head_hold = the DPM follows the BPM (x_DPM + x_BPM held, head_hold_gain)
+    elongation: str = choice("independent", "head_hold")
+    #: none: the paper's table as it is; anchorage: never release the last engaged anchor, no
+    #: propulsion until the released anchor is clear
+    interlock: str = choice("none", "anchorage")
+    #: constant: anchoring_force; load_aware: the load_aware_* target following the axial load
+    anchor_target: str = choice("constant", "load_aware")
+    #: safety_threshold: strokes end pm_safety_threshold short of the limits; actuator_margin:
+    #: load_aware_stroke_margin short
+    stroke_end: str = choice("safety_threshold", "actuator_margin")
     load_aware_friction: float = field(metadata=value_range(0.0, 2.0, lo_open=True))
     load_aware_friction_min: float = field(metadata=value_range(0.0, 2.0, lo_open=True))
     load_aware_slip_fraction: float = field(metadata=value_range(0.0, 1.0, lo_open=True))
@@ -127,8 +149,57 @@ class GaitParams:
 
 def pm_threshold(gait: GaitParams) -> float:
     """How far short of their stroke limits the propulsion modules stop (m): the paper's safety
-    threshold, or in the load-aware gait the actuator's position limit (the material margin)."""
-    return gait.load_aware_stroke_margin if gait.mode == "load-aware" else gait.pm_safety_threshold
+    threshold, or with ``stroke_end: actuator_margin`` the actuator's position limit (the material margin)."""
+    return gait.load_aware_stroke_margin if gait.stroke_end == "actuator_margin" else gait.pm_safety_threshold
+
+
+#: Every departure of the controller and the gait from the paper, as a switch of gains.yaml:
+#: dotted key -> (the paper's value, the project's improved value). docs/deviations.md has a row
+#: for each, with its effect on the default mission.
+SWITCHES: dict[str, tuple[Any, Any]] = {
+    "anchor.law": ("per_pad", "common_differential"),
+    "anchor.release": ("paper", "retract_to"),
+    "gait.anchor_dwell": (0.0, 0.2),
+    "gait.feed": ("paper", "load_aware"),
+    "gait.elongation": ("independent", "head_hold"),
+    "gait.interlock": ("none", "anchorage"),
+    "gait.anchor_target": ("constant", "load_aware"),
+    "gait.stroke_end": ("safety_threshold", "actuator_margin"),
+}
+
+#: The named profiles (``--gait``): paper = every switch at the paper's value (the paper's
+#: activation table, per-pad force PIDs, independent PM position PIDs, +-1 activations, nothing
+#: else); load-aware = the project's controller, every switch at its improved value.
+PROFILES: dict[str, dict[str, Any]] = {
+    "paper": {key: values[0] for key, values in SWITCHES.items()},
+    "load-aware": {key: values[1] for key, values in SWITCHES.items()},
+}
+
+
+def profile_overrides(profile: str) -> dict[str, Any]:
+    """The :func:`with_overrides` changes that set ``gait.mode`` to ``profile`` and every switch to
+    its value in that profile."""
+    if profile not in PROFILES:
+        raise ParameterError([f"gait.mode = {profile!r}: expected one of {', '.join(PROFILES)}"])
+    changes: dict[str, Any] = {"gait__mode": profile}
+    changes.update({key.replace(".", "__"): value for key, value in PROFILES[profile].items()})
+    return changes
+
+
+def switch_values(gains: Gains) -> dict[str, Any]:
+    """Every switch's value in ``gains`` (dotted key -> value)."""
+    values = {}
+    for key in SWITCHES:
+        section, name = key.split(".")
+        values[key] = getattr(getattr(gains, section), name)
+    return values
+
+
+def off_profile(gains: Gains) -> list[str]:
+    """The switches whose value differs from the profile ``gains.gait.mode`` names (a file that
+    flips single switches); empty for a pure profile."""
+    profile = PROFILES[gains.gait.mode]
+    return [key for key, value in switch_values(gains).items() if value != profile[key]]
 
 
 @dataclass(frozen=True)
@@ -205,7 +276,9 @@ def mission_problems(robot: RobotParams, gains: Gains) -> list[str]:
     g = gains.gait
     problems: list[str] = []
     threshold = pm_threshold(g)
-    threshold_name = "load_aware_stroke_margin" if g.mode == "load-aware" else "pm_safety_threshold"
+    threshold_name = (
+        "load_aware_stroke_margin" if g.stroke_end == "actuator_margin" else "pm_safety_threshold"
+    )
     dpm_travel = (robot.dpm.stroke_max - robot.dpm.stroke_min) - 2.0 * threshold
     bpm_travel = (robot.bpm.stroke_max - robot.bpm.stroke_min) - 2.0 * threshold
     for name, travel in (("dpm", dpm_travel), ("bpm", bpm_travel)):
@@ -214,7 +287,7 @@ def mission_problems(robot: RobotParams, gains: Gains) -> list[str]:
                 f"gait.{threshold_name} = {threshold!r}: leaves {travel * 1e3:g} mm of the "
                 f"{name} stroke, no more than 2 gait.position_tolerance"
             )
-    if g.mode == "load-aware" and g.load_aware_force_max > robot.transmission.anchor_max_force:
+    if g.anchor_target == "load_aware" and g.load_aware_force_max > robot.transmission.anchor_max_force:
         problems.append(
             f"gait.load_aware_force_max = {g.load_aware_force_max!r}: above transmission.anchor_max_force = "
             f"{robot.transmission.anchor_max_force!r} N, the pads can never press that hard"

@@ -65,12 +65,15 @@ class AnchorControl:
       exact with P alone, and no load can make it walk. It has priority over the common mode at
       the speed limit.
 
-    ``per_pad=True`` gives the paper's controller instead, one force PID per pad (same gains), for
-    a body held by its supports: the paper's AM module simulation (two soils, the body on stiff
+    ``gains.anchor.law: per_pad`` (or ``per_pad=True``) is the paper's controller instead, one force
+    PID per pad (same gains), as in the paper's AM module simulation (two soils, the body on stiff
     connections), where equal travels would leave the softer pad short of the anchoring force.
+    ``common_differential`` is the split above.
 
-    Activation -1: a position loop per pad (``gains.anchor.retract_gain``, 1/s) to
-    ``gains.anchor.retract_position``, clear of the wall. Activation 0: hold (zero velocity). The
+    Activation -1, ``gains.anchor.release``: ``paper``, the paper's "backwards motion": both pads
+    drive inward at the motor's speed limit until their stroke minimum; ``retract_to``, a position
+    loop per pad (``gains.anchor.retract_gain``, 1/s) to ``gains.anchor.retract_position``, clear of
+    the wall. Activation 0: hold (zero velocity). The
     common integrator restarts (bumpless, from zero output) whenever force control is (re-)entered.
     Pads never drive beyond their stroke.
     """
@@ -82,10 +85,11 @@ class AnchorControl:
         module: str,
         anchoring_force: float | None = None,
         *,
-        per_pad: bool = False,
+        per_pad: bool | None = None,
     ) -> None:
         section = robot.anchor(module)  # raises ValueError on an unknown module
-        self.per_pad = per_pad
+        self.per_pad = gains.anchor.law == "per_pad" if per_pad is None else per_pad
+        self.release_to_position = gains.anchor.release == "retract_to"
         self.module = module
         self.ratio = robot.transmission.anchor_ratio
         self.max_motor_speed = robot.transmission.anchor_motor_max_speed
@@ -142,9 +146,11 @@ class AnchorControl:
                 motor = self.pad_pids[i].update(self.anchoring_force, normal_force[i], dt)
             elif activation == FORWARD:
                 motor = common + differential if i == 0 else common - differential
-            elif activation == BACKWARD:
+            elif activation == BACKWARD and self.release_to_position:
                 motor = self.retract_gain * (self.retract_position - pad_position[i]) / ratio
                 motor = min(max(motor, -vmax), vmax)
+            elif activation == BACKWARD:
+                motor = -vmax  # the stroke check below stops it at stroke_min
             else:
                 motor = 0.0
             pos = pad_position[i]

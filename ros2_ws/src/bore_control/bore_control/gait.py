@@ -18,7 +18,7 @@ Transitions: start: IDLE/DONE -> ENGAGING; ENGAGING -> DRILLING when both anchor
 *anchored*; DRILLING -> ELONGATING_BPM when the DPM reaches its drilling stroke (maximal
 elongation, ``stroke_max - pm_safety_threshold``); ELONGATING_BPM -> LOCKING_FAM when the DPM is
 at its minimal elongation (``stroke_min + pm_safety_threshold``) and the BPM at its maximal one or
-back at the phase start's ``x_DPM + x_BPM`` (x_DPM = x_BPM);
+back at the phase start's ``x_DPM + x_BPM`` (x_DPM = x_BPM; ``elongation: head_hold`` only);
 LOCKING_FAM -> CONTRACTING_BPM when the FAM is anchored; CONTRACTING_BPM -> LOCKING_BAM when the
 BPM is at its minimal elongation; LOCKING_BAM -> DRILLING (one cycle more) or DONE (after
 ``cycles``) when the BAM is anchored. "At" a target: within ``position_tolerance``. *Anchored*:
@@ -27,42 +27,51 @@ both pads of the anchor at or above ``anchoring_force - force_tolerance`` contin
 
 Time limits: every running state has one (``<state>_time_limit`` in gains.yaml, sim seconds). A
 state whose exit condition stays false that long enters SAFE_HOLD with a reason that names the
-state, the condition and the values it saw (:func:`is_time_limit_stop` recognises it); resume
-re-enters the state with a fresh limit.
+state, the condition and the values it saw (:func:`is_time_limit_stop` recognises it). Every
+SAFE_HOLD has a :class:`HoldCause`; a resume goes back to the held state with its time limit
+running on from its first entry (a hold does not restart it). Stale inputs: the gait holds and
+resumes by itself once they are fresh, within a bounded policy (``stale_resume_max`` holds per
+``stale_resume_window``, ``stale_hold_limit`` per hold); beyond it, and on a time limit, the hold
+is final (:data:`FINAL_HOLDS`: /gait/resume refuses, the runners stop with exit 6). Every hold and
+resume is logged (``hold_log``) with its sim time and cause.
 
-Interlocks, applied to every step's output:
+Switches (gains.yaml, :data:`bore_control.config.SWITCHES`; the paper's value first). With every
+switch at the paper's value (profile ``paper``) this is the paper's state machine: its table, +-1
+activations, "anchored" = both pads at the anchoring force (less ``force_tolerance``) with
+``anchor_dwell`` 0, the DPM fed at ``mission_feed_rate``, the PMs on their own position loops.
 
-* never release the last engaged anchor: an anchor is released (-1) only while the other one is
-  *engaged*; otherwise the anchor about to be released is commanded to engage (1) instead, and
-  propulsion is disabled. Engaged, with hysteresis: an anchor becomes engaged when both its pads
-  reach ``holding_force + engage_hysteresis`` and stays engaged while both stay at or above
-  ``holding_force`` (so it never counts as engaged below the summary's "held");
-* ``propulsion_enabled`` is false until the anchor being released is *clear*, so no PM pushes or
-  pulls a module whose pads still grip. Clear, with hysteresis: both pads below ``release_force -
-  clear_hysteresis`` to become clear, it stays clear while both stay below ``release_force``;
-* ``feed_rate`` (the DPM's speed limit) = ``mission_feed_rate * clip(drill_speed / drilling_speed, 0,
-  1) * feed_scale`` in DRILLING, where ``feed_scale`` (<= 1) is the load-aware part: it keeps the
-  measured cutting moment within ``feed_torque_fraction`` of the drill's torque rating and the
-  feed force within what the anchors take (``feed_force_limit``, lowered when a gripping anchor
-  slips), so the bit does not stall and the anchors are not dragged; in ELONGATING_BPM the speed at
-  which the DPM contracts as the BPM elongates (x_DPM + x_BPM held: the head stays at the face);
-  else 0.
-
-Two gaits, one key (gains.yaml ``gait.mode``): ``paper`` is the above with the constant
-``anchoring_force`` and the PMs stopping ``pm_safety_threshold`` short of their limits.
-``load-aware`` keeps the states, transitions and interlocks and changes two things:
-
-* anchoring: each anchor gets a force target (``GaitOutput.fam_force``/``bam_force``, sent in the
-  Activation; the anchor controllers servo to it) of ``load_aware_margin x load / (2 mu)``, load
-  = the largest of the measured feed force and the DPM and BPM actuator forces, within
-  [``load_aware_force_min``, ``load_aware_force_max``]; while drilling the FAM, which shares the
-  feed force and is released next, holds half of it. mu starts at ``load_aware_friction`` and
-  each slip of a gripping anchor lasting ``load_aware_slip_ticks`` multiplies it by
-  ``load_aware_slip_fraction`` (not below
+* ``interlock``: ``none`` | ``anchorage``, applied to every step's output: never release the last
+  engaged anchor: an anchor is released (-1) only while the other one is *engaged*; otherwise the
+  anchor about to be released is commanded to engage (1) instead, and propulsion is disabled.
+  Engaged, with hysteresis: an anchor becomes engaged when both its pads reach ``holding_force +
+  engage_hysteresis`` and stays engaged while both stay at or above ``holding_force`` (so it never
+  counts as engaged below the summary's "held"). ``propulsion_enabled`` is false until the anchor
+  being released is *clear*, so no PM pushes or pulls a module whose pads still grip. Clear, with
+  hysteresis: both pads below ``release_force - clear_hysteresis`` to become clear, it stays clear
+  while both stay below ``release_force``;
+* ``feed``: ``paper`` | ``load_aware``: ``feed_rate`` (the DPM's speed limit) in DRILLING is
+  ``mission_feed_rate``, or ``mission_feed_rate * clip(drill_speed / drilling_speed, 0, 1) *
+  feed_scale``, where ``feed_scale`` (<= 1) keeps the measured cutting moment within
+  ``feed_torque_fraction`` of the drill's torque rating and the feed force within what the anchors
+  take (``feed_force_limit``, lowered when a gripping anchor slips);
+* ``elongation``: ``independent`` | ``head_hold``: in ELONGATING_BPM the DPM runs its position loop
+  at the motor's speed limit, or at the speed at which it contracts as the BPM elongates (x_DPM +
+  x_BPM held: the head stays at the face; the phase also ends when the sum is back);
+* ``anchor_target``: ``constant`` | ``load_aware``: each anchor gets a force target
+  (``GaitOutput.fam_force``/``bam_force``, sent in the Activation; the anchor controllers servo to
+  it) of ``load_aware_margin x load / (2 mu)``, load = the largest of the measured feed force and
+  the DPM and BPM actuator forces, within [``load_aware_force_min``, ``load_aware_force_max``];
+  while drilling the FAM, which shares the feed force and is released next, holds half of it. mu
+  starts at ``load_aware_friction`` and each slip of a gripping anchor lasting
+  ``load_aware_slip_ticks`` multiplies it by ``load_aware_slip_fraction`` (not below
   ``load_aware_friction_min``). A target rises at once and falls with
   ``load_aware_force_fall_tau``. "Anchored" is then both pads >= the anchor's target - tolerance;
-* strokes: the PMs go to ``load_aware_stroke_margin`` (0.1 mm) of their limits, the position limit
-  of the actuator (:func:`bore_control.config.pm_threshold`).
+* ``stroke_end``: ``safety_threshold`` | ``actuator_margin``: the PMs stop ``pm_safety_threshold``
+  or ``load_aware_stroke_margin`` (0.1 mm) short of their limits
+  (:func:`bore_control.config.pm_threshold`);
+* ``anchor_dwell``: 0 | 0.2 s (above).
+
+Otherwise the feed rate is 0 (unused).
 
 Pure Python, no rclpy. :meth:`GaitStateMachine.step` mutates and returns one :class:`GaitOutput`
 (no allocation per tick); the caller copies what it needs.
@@ -88,6 +97,29 @@ def is_time_limit_stop(state: int, reason: str) -> bool:
     state's time limit ran out: the mission cannot go on by itself (unlike a pause requested for a
     node restart)."""
     return state == GaitState.SAFE_HOLD and f" {TIME_LIMIT_TAG} " in reason
+
+
+class HoldCause(IntEnum):
+    """Why the gait is in SAFE_HOLD; values equal ``bore_msgs/GaitStatus.HOLD_*``."""
+
+    NONE = 0  # not in SAFE_HOLD
+    REQUESTED = 1  # /gait/pause (an operator, or a supervisor restarting a node)
+    STALE_INPUT = 2  # a module state older than stale_timeout: the gait resumes itself once fresh
+    RESTARTED = 3  # a gait started in place of one that died (resume_state)
+    INPUT_SILENT = 4  # no module state at all for the node's wall-time watchdog
+    TIME_LIMIT = 5  # a state's exit condition stayed false for its time limit: final
+    STALE_LIMIT = (
+        6  # stale inputs beyond the gait's resume policy (stale_resume_max, stale_hold_limit): final
+    )
+
+
+#: Holds that end the mission: /gait/resume refuses them, bringup and the in-process loop stop (exit 6).
+FINAL_HOLDS = frozenset({HoldCause.TIME_LIMIT, HoldCause.STALE_LIMIT})
+
+
+def is_final_hold(state: int, cause: int) -> bool:
+    """True if ``state``/``cause`` (e.g. of a GaitStatus) is a SAFE_HOLD the mission cannot leave."""
+    return state == GaitState.SAFE_HOLD and cause in FINAL_HOLDS
 
 
 def feed_limits(robot: RobotParams, gains: Gains) -> dict[str, float]:
@@ -215,6 +247,10 @@ class GaitStateMachine:
         self.feed_scale_min = g.feed_scale_min
         self.slip_force_fraction = g.slip_feed_fraction
         self.head_hold_gain = g.head_hold_gain
+        # The switches (gains.yaml; bore_control.config.SWITCHES): the paper's value or the improved one.
+        self.feed_load_aware = g.feed == "load_aware"
+        self.head_hold = g.elongation == "head_hold"
+        self.interlock = g.interlock == "anchorage"
         self.feed_scale = 1.0  # what the load allows of the nominal feed, in [feed_scale_min, 1]
         self.learned_force_limit = math.inf  # N: feed force at which a gripping anchor slipped, x fraction
         self.feed_limited_by = ""
@@ -237,7 +273,7 @@ class GaitStateMachine:
         )
         # Load-aware anchoring: the target follows the largest axial load in the chain (in the
         # single-anchor phases one anchor carries all of it), margin x load / (2 pads x mu).
-        self.load_aware = g.mode == "load-aware"
+        self.load_aware = g.anchor_target == "load_aware"
         self.friction = g.load_aware_friction  # the mu assumed, lowered when a gripping anchor slips
         floor = g.load_aware_force_min if self.load_aware else g.anchoring_force
         self.anchor_target = {"fam": floor, "bam": floor}
@@ -267,6 +303,13 @@ class GaitStateMachine:
         self._pending = ""
         self.stale_module = ""
         self.stale_detail = ""
+        #: why the gait is in SAFE_HOLD (HoldCause.NONE outside it)
+        self.hold_cause = HoldCause.NONE
+        self._hold_started = 0.0  # sim time the current hold began
+        self._resumed_entered_at: float | None = None  # entered_at of the held state (its time limit runs on)
+        self._stale_holds: list[float] = []  # sim times of the stale-input holds within stale_resume_window
+        #: every hold and resume: (sim time s, "hold" | "resume", HoldCause, reason)
+        self.hold_log: list[tuple[float, str, HoldCause, str]] = []
         self.output = GaitOutput()
         self.refresh_output()
 
@@ -362,6 +405,8 @@ class GaitStateMachine:
         if self.state in (GaitState.IDLE, GaitState.DONE):
             self.cycle = 0
             self.stop_reason = ""
+            self._stale_holds.clear()
+            self._resumed_entered_at = None
             self.feed_scale = self.min_feed_scale = 1.0
             self.learned_force_limit = math.inf
             self.feed_limited_by = ""
@@ -374,13 +419,26 @@ class GaitStateMachine:
             return False, "in SAFE_HOLD: call resume"
         return False, f"already running ({self.state.name})"
 
-    def pause(self, reason: str = "pause requested") -> tuple[bool, str]:
-        """Enter SAFE_HOLD; resume returns to the current state."""
+    def pause(
+        self, reason: str = "pause requested", cause: HoldCause = HoldCause.REQUESTED
+    ) -> tuple[bool, str]:
+        """Enter SAFE_HOLD for ``cause``; resume returns to the current state, whose time limit runs
+        on from its entry (a hold does not restart it)."""
         if self.state == GaitState.SAFE_HOLD:
+            if cause in FINAL_HOLDS and self.hold_cause not in FINAL_HOLDS:
+                self._hold(cause, reason)  # a hold turns final (e.g. a stale hold beyond the policy)
             return True, "already in SAFE_HOLD"
         self.resume_state = self.state
+        self._resumed_entered_at = self.entered_at if self.state in RUNNING_STATES else None
         self._enter(GaitState.SAFE_HOLD, reason)
+        self._hold(cause, reason)
         return True, f"SAFE_HOLD (resume returns to {self.resume_state.name})"
+
+    def _hold(self, cause: HoldCause, reason: str) -> None:
+        self.hold_cause = cause
+        self.reason = self._pending = reason
+        self._hold_started = self.now
+        self.hold_log.append((self.now, "hold", cause, reason))
 
     def restore(self, state: GaitState, cycle: int) -> None:
         """Start as a restarted gait: in SAFE_HOLD with ``cycle`` cycles done, resume returns to
@@ -391,17 +449,59 @@ class GaitStateMachine:
             raise ValueError(f"resume cycle {cycle}: out of range [0, {self.cycles - 1}]")
         self.cycle = cycle
         self.resume_state = state
-        self._enter(GaitState.SAFE_HOLD, f"restarted: resume returns to {state.name} (cycle {cycle})")
+        self._resumed_entered_at = None
+        reason = f"restarted: resume returns to {state.name} (cycle {cycle})"
+        self._enter(GaitState.SAFE_HOLD, reason)
+        self._hold(HoldCause.RESTARTED, reason)
 
-    def resume(self) -> tuple[bool, str]:
-        """Leave SAFE_HOLD for the state it was entered from (refused while inputs are stale)."""
+    def resume(self, reason: str = "resume requested") -> tuple[bool, str]:
+        """Leave SAFE_HOLD for the state it was entered from (refused while inputs are stale, and for
+        a final hold: a time limit or stale inputs beyond the resume policy end the mission). The
+        state's time limit runs on from its first entry."""
         if self.state != GaitState.SAFE_HOLD:
             return False, f"not in SAFE_HOLD ({self.state.name})"
+        if self.hold_cause in FINAL_HOLDS:
+            return False, f"final hold ({self.hold_cause.name}): {self.reason}"
         if self.stale_module:
             return False, f"inputs stale: /{self.stale_module}/state ({self.stale_detail})"
+        cause = self.hold_cause
         self.stop_reason = ""
-        self._enter(self.resume_state, "resume requested")
+        self._enter(self.resume_state, reason)
+        self.entered_at = self._resumed_entered_at
+        self._resumed_entered_at = None
+        self.hold_cause = HoldCause.NONE
+        self.hold_log.append((self.now, "resume", cause, reason))
         return True, f"resumed: {self.state.name}"
+
+    def _stale_policy(self, now: float) -> None:
+        """The gait's own answer to stale inputs: a running gait holds (HoldCause.STALE_INPUT) and
+        resumes by itself once they are fresh, at most ``stale_resume_max`` times within
+        ``stale_resume_window`` s and for at most ``stale_hold_limit`` s per hold; beyond either the
+        hold turns final (STALE_LIMIT)."""
+        g = self.params
+        state = self.state
+        if self.stale_module and state in RUNNING_STATES:
+            window = now - g.stale_resume_window
+            self._stale_holds = [t for t in self._stale_holds if t > window]
+            self._stale_holds.append(now)
+            reason = f"stale input: /{self.stale_module}/state"
+            if len(self._stale_holds) > g.stale_resume_max:
+                self.stop_reason = (
+                    f"{reason}: {len(self._stale_holds)} stale holds within {g.stale_resume_window:g} s "
+                    f"(gait.stale_resume_max = {g.stale_resume_max})"
+                )
+                self.pause(self.stop_reason, HoldCause.STALE_LIMIT)
+            else:
+                self.pause(reason, HoldCause.STALE_INPUT)
+        elif state == GaitState.SAFE_HOLD and self.hold_cause == HoldCause.STALE_INPUT:
+            if self.stale_module and now - self._hold_started > g.stale_hold_limit + 1e-9:
+                self.stop_reason = (
+                    f"stale input: /{self.stale_module}/state stayed stale for more than "
+                    f"{g.stale_hold_limit:g} s (gait.stale_hold_limit)"
+                )
+                self._hold(HoldCause.STALE_LIMIT, self.stop_reason)
+            elif not self.stale_module:
+                self.resume("inputs fresh again")
 
     # ------------------------------------------------------------------ step
 
@@ -434,11 +534,13 @@ class GaitStateMachine:
         if self.load_aware:
             self._update_targets(inputs, dt)
         state = self.state
-        if self.stale_module and state in RUNNING_STATES:
-            self.pause(f"stale input: /{self.stale_module}/state")
+        if (self.stale_module and state in RUNNING_STATES) or (
+            state == GaitState.SAFE_HOLD and self.hold_cause == HoldCause.STALE_INPUT
+        ):
+            self._stale_policy(now)
         elif state in RUNNING_STATES and now - self.entered_at > self.time_limits[state] + 1e-9:
             self.stop_reason = self._time_limit_reason(state, inputs)
-            self.pause(self.stop_reason)
+            self.pause(self.stop_reason, HoldCause.TIME_LIMIT)
         elif state == GaitState.ENGAGING:
             fam, bam = inputs.fam_force, inputs.bam_force
             both = self.anchor_anchored(fam, "fam") and self.anchor_anchored(bam, "bam")
@@ -451,7 +553,7 @@ class GaitStateMachine:
             # x_DPM = x_BPM: the BPM elongates by what the DPM contracts. Where the BPM started below
             # its minimal elongation (the first cycle starts at stroke_min) it stops when the sum is
             # back at its phase-start value, short of its maximum; further would push the head on.
-            held = self._held_sum_entry == self._entries
+            held = self.head_hold and self._held_sum_entry == self._entries
             sum_back = held and inputs.dpm_position + inputs.bpm_position >= self._pm_sum_start - self.tol
             if inputs.dpm_position <= self.dpm_min + self.tol and (
                 inputs.bpm_position >= self.bpm_max - self.tol or sum_back
@@ -472,9 +574,10 @@ class GaitStateMachine:
                     self._enter(GaitState.DRILLING, f"BAM anchored, cycle {self.cycle} done")
         if self.entered_at is None:
             self.entered_at = now
-        if self.state == GaitState.DRILLING:
+        if self.state == GaitState.DRILLING and self.feed_load_aware:
             self._adapt_feed(inputs, dt)
-        self._hold_pm_sum(inputs, dt)
+        if self.head_hold:
+            self._hold_pm_sum(inputs, dt)
         self.refresh_output(inputs)
         return self.output
 
@@ -591,6 +694,9 @@ class GaitStateMachine:
             fam = max(fam, 0)
             bam = max(bam, 0)
             propulsion = False
+        elif (fam < 0 or bam < 0) and not self.interlock:
+            # The paper's table as it is: the PMs move while the anchor is released.
+            propulsion = True
         elif fam < 0 or bam < 0:
             other_engaged = self.engaged["bam"] if fam < 0 else self.engaged["fam"]
             if not other_engaged or (fam < 0 and bam < 0):
@@ -612,12 +718,16 @@ class GaitStateMachine:
         out.bam = bam
         out.drill_on = drill_on
         out.propulsion_enabled = propulsion
-        if state == GaitState.DRILLING and inputs is not None:
+        if state == GaitState.DRILLING and inputs is not None and not self.feed_load_aware:
+            out.feed_rate = self.feed_rate
+            out.feed_limited_by = ""
+        elif state == GaitState.DRILLING and inputs is not None:
             ratio = inputs.drill_speed / self.drilling_speed
             out.feed_rate = self.feed_rate * min(max(ratio, 0.0), 1.0) * self.feed_scale
             out.feed_limited_by = self.feed_limited_by if self.feed_scale < 1.0 else ""
         elif state == GaitState.ELONGATING_BPM and inputs is not None:
-            out.feed_rate = self._dpm_limit
+            # Independent PMs: the DPM's own position PID at the motor's speed limit.
+            out.feed_rate = self._dpm_limit if self.head_hold else self.dpm_release_speed
             out.feed_limited_by = ""
         else:
             out.feed_rate = 0.0

@@ -6,7 +6,9 @@ once and publishes ``/gait/activation`` (reliable, transient local, keep last 1)
 some module's state lags the newest by more than ``stale_timeout`` (sim time), it steps on what it
 has and the core enters SAFE_HOLD. ``/gait/status`` is published on every transition and at
 ``status_rate`` Hz of sim time. Services (std_srvs/Trigger): ``/gait/start``, ``/gait/pause``
-(SAFE_HOLD, published at once), ``/gait/resume``. Parameters: the gait section of gains.yaml
+(SAFE_HOLD, published at once), ``/gait/resume`` (lifts only the causes safe to lift: not a
+time limit or stale inputs beyond the resume policy; ``GaitStatus.hold_cause``). Parameters: the
+gait section of gains.yaml
 (``cycles``, ``anchoring_force``, ``mission_feed_rate``, the hysteresis and the ``<state>_time_limit``
 of every running state, ...: declared from the dataclass, so a new gains.yaml entry is a parameter
 too; a time-limit SAFE_HOLD is published at once with its reason in ``GaitStatus.reason``),
@@ -36,7 +38,7 @@ from std_srvs.srv import Trigger
 
 from bore_control.config import load_gains, load_robot_params, with_overrides
 from bore_control.conversions import fill_activation
-from bore_control.gait import MODULES, RUNNING_STATES, GaitInputs, GaitState, GaitStateMachine
+from bore_control.gait import MODULES, RUNNING_STATES, GaitInputs, GaitState, GaitStateMachine, HoldCause
 from bore_control.node_common import (
     WARN_THROTTLE,
     ConfigurationError,
@@ -243,7 +245,7 @@ class GaitStateMachineNode(Node):
         limit = self.input_wall_timeout if self.last_tick >= 1 else self.first_tick_wall_timeout
         if silent < limit or not self.core.running:
             return
-        self.core.pause(f"no module state for {silent:.1f} s (wall)")
+        self.core.pause(f"no module state for {silent:.1f} s (wall)", HoldCause.INPUT_SILENT)
         self.get_logger().warn(f"SAFE_HOLD: {self.core.reason}")
         self.core.refresh_output(self.inputs if self.last_tick >= 0 else None)
         self._publish_activation(self.last_tick, self._stamp)
@@ -325,6 +327,7 @@ class GaitStateMachineNode(Node):
         st.running = core.running
         st.reason = core.reason
         st.resume_state_name = core.resume_state.name if core.state == GaitState.SAFE_HOLD else ""
+        st.hold_cause = int(core.hold_cause)
         st.dropped_inputs = self.dropped_inputs
         self._status_pub.publish(st)
         self._next_status = (math.floor(core.now / self.status_period) + 1) * self.status_period

@@ -11,3 +11,14 @@ bool running                    # true between start and DONE, false in IDLE, DO
 string reason                   # why the last transition happened (e.g. "FAM anchored", "stale input: /bam/state")
 uint32 dropped_inputs           # module states dropped for holding NaN or inf
 string resume_state_name        # in SAFE_HOLD: the state /gait/resume returns to, else ""
+# Why the gait is in SAFE_HOLD (bore_control.gait.HoldCause); HOLD_NONE outside it. The gait resumes
+# a stale-input hold itself (bounded: gains.yaml gait.stale_resume_*); /gait/resume lifts
+# REQUESTED, STALE_INPUT (once fresh), RESTARTED and INPUT_SILENT; TIME_LIMIT and STALE_LIMIT are final.
+uint8 HOLD_NONE=0
+uint8 HOLD_REQUESTED=1
+uint8 HOLD_STALE_INPUT=2
+uint8 HOLD_RESTARTED=3
+uint8 HOLD_INPUT_SILENT=4
+uint8 HOLD_TIME_LIMIT=5
+uint8 HOLD_STALE_LIMIT=6
+uint8 hold_cause

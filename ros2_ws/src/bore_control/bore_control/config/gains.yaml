@@ -10,13 +10,21 @@
 #               (in metres the paper's Kp = 100 would give 0.03 1/s: the robot would never move;
 #                millimetres are the unit the paper plots PM displacement in)
 #   drill:      speed, rad/s         -> Kp = 1, Ki = 5 1/s, then a first-order lag (tau = 0.2 s) on the command
+#
+# Switches. Every departure of the controller and the gait from the paper is a key below marked
+# "switch", with the paper's value and the project's improved one (docs/deviations.md: what each
+# does and its effect on the default mission in mm). gait.mode names the profile: `--gait paper`
+# (the default, `make run`) sets every switch to the paper's value, `--gait load-aware` to the
+# improved one (bore_control.config.PROFILES). A file may flip single switches: the run summary
+# names the profile, every switch's value and those that differ from the profile.
 
 control_rate: 100.0           # Hz. PM deadbeat bound: Kp*ratio/rate = 0.32 < 1. tests/test_bench_convergence.py: 100 vs 200 Hz, 1 cycle in-process: advancement 16.725 vs 16.705 mm (50 Hz: 16.760 mm, also within 0.5 mm; kept at 100 Hz: two unit tests assume it)
 
 anchor:
-  # Common mode (both pads alike): the paper's force PID on the mean normal force of the two pads.
-  # The body floats between its pads: their force difference is the lateral load it carries and no
-  # pad command changes it at rest, so only the mean is a force to control (bore_control.control_laws).
+  # The paper's force PID (law: per_pad, on each pad; common_differential: on the mean normal force of
+  # the two pads, both alike). The body floats between its pads: their force difference is the lateral
+  # load it carries and no pad command changes it at rest, so common_differential controls only the
+  # mean and centres the body by the travel difference (bore_control.control_laws).
   kp: 4.0                     # rad/s per N, paper
   ki: 1.0                     # rad/s per N s, paper
   kd: 0.005                   # rad/s per N/s, paper
@@ -24,6 +32,10 @@ anchor:
   retract_position: 0.010     # m, release target: 5 mm clear of the wall (chosen)
   retract_gain: 20.0          # 1/s, P gain of the retract position loop, output joint velocity (chosen;
                               # gain*dt = 0.2 at 100 Hz: 200 1/s gave gain*dt = 2, a sustained oscillation)
+  law: per_pad                # switch: per_pad (paper: a force PID per pad) | common_differential (one PID on
+                              # the mean force plus centring_gain on the travel difference)
+  release: paper              # switch: paper (activation -1 = backwards at the motor's speed limit, to the stroke
+                              # minimum) | retract_to (P loop, retract_gain, to retract_position)
   centring_gain: 5.0          # 1/s, differential mode (opposite on the two pads): P loop driving the pad travel
                               # difference q_right - q_left to zero, so the body stays centred between them and a
                               # steady lateral load cannot walk it sideways (chosen: gain*dt = 0.05 at 100 Hz, a
@@ -54,14 +66,22 @@ drill:
 gait:
   anchoring_force: 250.0      # N per pad, paper
   force_tolerance: 12.5       # N: a pad counts as anchored at >= anchoring_force - tolerance (5%)
-  anchor_dwell: 0.2           # s: both pads must stay anchored this long before a lock state ends
+  anchor_dwell: 0.0           # s, switch: 0 (paper: the state switches when the force reaches its value) | 0.2
+                              # (both pads must stay anchored this long before a lock state ends)
   release_force: 5.0          # N: a released anchor is clear when both pads are below this
   holding_force: 200.0        # N: "held" in the run summary = both pads of an anchor at or above this
   pm_safety_threshold: 0.001  # m: PMs stop this short of their limits (paper's safety thresholds)
   position_tolerance: 1.0e-4  # m: a PM has reached its target (limit minus threshold) within this
   cycles: 3                   # paper's scenario
   mission_feed_rate: 2.0e-4   # m/s: 0.2 mm/s fits 3 cycles of 18 mm in about 300 s (paper's 0.05 mm/s cannot)
-  stale_timeout: 0.5          # s (sim time): inputs older than this put the gait in SAFE_HOLD
+  stale_timeout: 0.5          # s (sim time): inputs older than this put the gait in SAFE_HOLD (cause STALE_INPUT)
+  # The gait's own resume after a stale input (once every input is fresh again), bounded: a hold
+  # beyond either limit is final (cause STALE_LIMIT, the mission stops with exit 6). A resume does
+  # not restart the resumed state's time limit.
+  stale_resume_max: 5         # stale holds resumed within stale_resume_window (chosen: a restart of each of the
+                              # five controllers in one window)
+  stale_resume_window: 60.0   # s of sim time (chosen)
+  stale_hold_limit: 30.0      # s of sim time a single stale hold may last (the supervisor's former limit)
   # Hysteresis of the interlock's tests (both stricter than the plain threshold, never looser):
   engage_hysteresis: 5.0      # N: an anchor becomes engaged at holding_force + this and stays engaged while >= holding_force
   clear_hysteresis: 0.0       # N: a released anchor becomes clear below release_force - this and stays clear while < release_force
@@ -96,10 +116,20 @@ gait:
   # stays at the face. The DPM's speed limit in ELONGATING_BPM = the BPM's measured speed + this gain x
   # (x_DPM + x_BPM - its value at the phase start).
   head_hold_gain: 10.0        # 1/s (chosen: gain x dt = 0.1 at 100 Hz, well inside the one-tick-delay bound of 1)
-  # The gait (bringup/inprocess/bench/sweep --gait): paper = the paper's gait (a constant
-  # anchoring_force, the PMs stop pm_safety_threshold short of their limits); load-aware = the
-  # anchoring force follows the axial load and the strokes go to load_aware_stroke_margin.
-  mode: paper
+  # The profile and the gait's switches (bringup/inprocess/bench/sweep --gait): paper = the paper's
+  # controller; load-aware = the project's: every switch at its improved value, among them the
+  # anchoring force following the axial load (load_aware_* below) that names it.
+  mode: paper                 # the profile: paper | load-aware (bringup/inprocess/sweep --gait set it and every switch)
+  feed: paper                 # switch: paper (the DPM feeds at mission_feed_rate) | load_aware (scaled by the drill's
+                              # speed ratio, limited by the measured cutting moment and feed force: feed_* above)
+  elongation: independent     # switch: independent (paper: DPM and BPM each run their position PID to their
+                              # target; the phase ends when both are there) | head_hold (the DPM follows the BPM,
+                              # head_hold_gain; the phase also ends when x_DPM + x_BPM is back)
+  interlock: none             # switch: none (paper: the activation table as it is) | anchorage (never release the
+                              # last engaged anchor; no propulsion until the released anchor is clear)
+  anchor_target: constant     # switch: constant (paper: anchoring_force) | load_aware (the load_aware_* target)
+  stroke_end: safety_threshold # switch: safety_threshold (paper: pm_safety_threshold short of the limits) |
+                              # actuator_margin (load_aware_stroke_margin short)
   # Load-aware anchoring. Target per pad = margin x load / (2 pads x mu), within [force_min,
   # force_max]; load = the largest of the measured feed force and the DPM and BPM actuator forces
   # (in the single-anchor phases one anchor carries all of it). mu is the control side's assumed

@@ -69,7 +69,7 @@ def run_case(
     """One case: its row of the table (and its summary.json in ``out/<name>``); ``gait``: gait.mode."""
     from bore_control.config import ParameterError
 
-    from bore_sim.mission.inprocess import run_mission
+    from bore_sim.mission.inprocess import exit_code, run_mission
     from bore_sim.mission.summary import mission_summary
 
     folder = out / case["name"]
@@ -91,6 +91,7 @@ def run_case(
         res.record, robot, gains, cycles_target=cycles, stopped_reason=res.stopped_reason
     )
     summary["wall_time_s"] = round(res.wall_time_s, 3)
+    summary["holds"] = res.holds or []
     (folder / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     held = bool(summary["anchor_held_every_tick"])
     advancement = summary["advancement_mm"]
@@ -103,6 +104,7 @@ def run_case(
     feed = summary.get("feed", {})
     row.update(
         outcome=outcome,
+        exit=exit_code(res.reached_done, res.stopped, summary),
         advancement_mm=advancement,
         held=held,
         ticks_without_held_anchor=summary["ticks_without_held_anchor"],
@@ -120,13 +122,16 @@ def run_case(
 
 def format_rows(rows: list[dict[str, Any]]) -> str:
     lines = [
-        "| case | change | outcome | advancement mm | held every tick | cycles | sim s | reason / feed |",
-        "|---|---|---|---|---|---|---|---|",
+        "| case | change | outcome | exit | advancement mm | held every tick | cycles | sim s "
+        "| reason / feed |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         change = ", ".join(f"{k} {r[k]:g}" for k in OPTIONS if k in r) or "none"
         lines.append(
-            f"| {r['case']} | {change} | {r['outcome']} | {r.get('advancement_mm', '')} | "
+            f"| {r['case']} | {change} | {r['outcome']} | "
+            f"{r.get('exit', 2 if r['outcome'] == 'refused' else '')} | "
+            f"{r.get('advancement_mm', '')} | "
             f"{r.get('held', '')} | {r.get('cycles', '')} | {r.get('sim_time_s', '')} | "
             f"{r.get('reason', '')} |"
         )

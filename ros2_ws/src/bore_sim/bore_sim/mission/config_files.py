@@ -47,6 +47,9 @@ def option_overrides(file: str, **options: Any) -> dict[str, Any]:
         where, key, kind = FILE_OPTIONS[name]
         if where == file and value is not None:
             changes[key] = kind(value)
+            if name == "gait":
+                # A profile sets every switch with its name (bore_control.config.PROFILES).
+                changes.update(config.profile_overrides(str(value)))
     return changes
 
 

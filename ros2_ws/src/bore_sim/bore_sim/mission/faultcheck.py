@@ -113,15 +113,51 @@ def resumed_tick(
 
 
 def outages(rec: Any, events: list[dict[str, Any]], dt: float, safe_hold: int) -> list[dict[str, Any]]:
-    """Per restart of a killed node: its name and the sim seconds from the kill to the resumed
-    mission (:func:`resumed_tick`)."""
-    killed: dict[str, int] = {}
+    """Per restart of a node that was killed: its name, how (``injected``: bringup's kill fault;
+    ``outside``: a node that died without one, e.g. killed by another process, bringup's "died"
+    event) and the sim seconds from the kill (or the death seen) to the resumed mission
+    (:func:`resumed_tick`)."""
+    killed: dict[str, tuple[int, str]] = {}
     out = []
     for e in events:
         if e["event"] == "killed":
-            killed[e["node"]] = int(e["tick"])
+            killed[e["node"]] = (int(e["tick"]), "injected")
+        elif e["event"] == "died" and e["node"] not in killed and e.get("tick") is not None:
+            killed[e["node"]] = (int(e["tick"]), "outside")
         elif e["event"] == "restarted" and e["node"] in killed:
-            k = killed.pop(e["node"])
+            k, how = killed.pop(e["node"])
             back = resumed_tick(rec, k, int(e["tick"]), safe_hold, e["node"] == "gait_state_machine")
-            out.append({"node": e["node"], "outage_sim_s": round((back - k) * dt, 3)})
+            out.append({"node": e["node"], "kill": how, "outage_sim_s": round((back - k) * dt, 3)})
+    return out
+
+
+def hold_events(bag: str | Path) -> list[dict[str, Any]]:
+    """Every SAFE_HOLD and resume of the gait from the bag's /gait/status (published at every
+    transition): tick, event (hold | resume), cause (``bore_control.gait.HoldCause`` name) and
+    reason; the in-process loop's ``holds`` has the same form."""
+    from bore_control.gait import GaitState, HoldCause
+
+    safe_hold = int(GaitState.SAFE_HOLD)
+    out: list[dict[str, Any]] = []
+    store = make_typestore()
+    prev_state, prev_cause = None, 0
+    with Reader(Path(bag)) as reader:
+        conns = [c for c in reader.connections if c.topic == "/gait/status"]
+        for conn, _t, raw in reader.messages(connections=conns):
+            m = store.deserialize_cdr(raw, conn.msgtype)
+            cause = int(getattr(m, "hold_cause", 0))
+            if m.state == safe_hold and (prev_state != safe_hold or cause != prev_cause):
+                out.append(
+                    {"tick": int(m.tick), "event": "hold", "cause": HoldCause(cause).name, "reason": m.reason}
+                )
+            elif m.state != safe_hold and prev_state == safe_hold:
+                out.append(
+                    {
+                        "tick": int(m.tick),
+                        "event": "resume",
+                        "cause": HoldCause(prev_cause).name,
+                        "reason": m.reason,
+                    }
+                )
+            prev_state, prev_cause = int(m.state), cause
     return out

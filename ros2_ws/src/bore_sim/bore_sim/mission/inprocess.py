@@ -56,6 +56,17 @@ class InProcessResult:
     parameters: tuple[Any, Any] | None = None
     #: with ``attitude=True``: module -> pitch (rad) per recorded tick (BoreWorld.module_pitch)
     pitch: dict[str, list[float]] | None = None
+    #: every SAFE_HOLD and resume of the gait (:func:`hold_events`), the summary's ``holds``
+    holds: list[dict[str, Any]] | None = None
+
+
+def hold_events(log: list[tuple[float, str, Any, str]], rate: float) -> list[dict[str, Any]]:
+    """The gait's ``hold_log`` as the summary's ``holds``: tick (the gait steps tick k at k / rate
+    s), event (hold | resume), cause (``HoldCause`` name) and reason."""
+    return [
+        {"tick": int(round(t * rate)), "event": event, "cause": cause.name, "reason": reason}
+        for t, event, cause, reason in log
+    ]
 
 
 def exit_code(reached_done: bool, stopped: bool, summary: dict[str, Any]) -> int:
@@ -165,7 +176,7 @@ def run_mission(
     ``attitude``: also record each module body's pitch per tick (``InProcessResult.pitch``)."""
     from bore_control.conversions import activation_view
     from bore_control.faults import LinkFaults, parse_faults
-    from bore_control.gait import MODULES, GaitInputs, GaitState, is_time_limit_stop
+    from bore_control.gait import MODULES, GaitInputs, GaitState, is_final_hold
     from bore_control.module_controller import (
         FROZEN_STATE_TICKS,
         ActivationInbox,
@@ -273,8 +284,9 @@ def run_mission(
             if last is not None and last.state == GaitState.DONE:
                 reached = True  # tick k is the first with DONE in force: the summary's window ends here
                 break
-            if is_time_limit_stop(act.state, gait.reason):
-                # The gait gave up (a state's time limit): nothing more will happen, as bringup stops too.
+            if is_final_hold(gait.state, gait.hold_cause):
+                # The gait gave up (a time limit, stale inputs beyond its policy): nothing more will
+                # happen, as bringup stops too.
                 stopped, reason = True, gait.stop_reason
                 break
             world.step(commands)
@@ -298,16 +310,21 @@ def run_mission(
         repeated_commands=barrier.repeated,
         parameters=(robot, gains),
         pitch=pitch,
+        holds=hold_events(gait.hold_log, rate),
     )
 
 
 def add_gait_option(parser: argparse.ArgumentParser) -> None:
-    """``--gait paper|load-aware``: sets gains.yaml ``gait.mode`` (default: the file's, paper)."""
+    """``--gait paper|load-aware``: the controller profile, gains.yaml ``gait.mode`` and every switch
+    (``bore_control.config.PROFILES``; default: the file's, paper)."""
+    from bore_control.config import PROFILES
+
     parser.add_argument(
         "--gait",
-        choices=("paper", "load-aware"),
-        help="gait: paper (constant anchoring force, 1 mm stroke thresholds) or load-aware (anchoring "
-        "force following the axial load, strokes to 0.2 mm of the limits); sets gains.yaml gait.mode "
+        choices=tuple(PROFILES),
+        help="controller profile: paper (the paper's controller: its activation table, a force PID per "
+        "pad, independent PM position PIDs, nothing else) or load-aware (the project's: every switch "
+        "of docs/deviations.md at its improved value); sets gains.yaml gait.mode and every switch "
         "(default: the file's, paper)",
     )
 
@@ -370,6 +387,7 @@ def main(argv: list[str] | None = None) -> int:
     summary["real_time_factor"] = round(sim / res.wall_time_s, 3) if res.wall_time_s > 0 else None
     summary["peak_rss_mb"] = round(vm_hwm_kb() / 1024.0, 1)
     summary["run"] = {"mode": "inprocess", "ticks": res.ticks}
+    summary["holds"] = res.holds or []
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     if args.plots:

@@ -241,7 +241,8 @@ def load_study(
         problems.extend(p if str(path) in p else f"{path}: {p}" for p in exc.problems)
         raise StudyError(problems) from None
     if gait is not None and "gains" in bases:
-        bases["gains"] = _set(bases["gains"], ("gait", "mode"), gait)
+        for key, value in config.profile_overrides(gait).items():
+            bases["gains"] = _set(bases["gains"], tuple(key.split("__")), value)
         problems.extend(f"--gait {gait}: {p}" for p in _validate("gains", bases["gains"]))
     if problems:
         raise StudyError(problems)

@@ -142,9 +142,11 @@ def compute_summary(
     pad_tangential_stiffness: float | None = None,
     feed_limits: Mapping[str, float] | None = None,
     gait: str | None = None,
+    controller: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Summary of a mission; wall-clock figures are added by the caller. ``gait``: gains.yaml
-    ``gait.mode`` of the run (the summary's ``gait``). ``stopped_reason``: why the
+    ``gait.mode`` of the run (the summary's ``gait``); ``controller``: its profile and switches
+    (:func:`controller_profile`). ``stopped_reason``: why the
     run ended short of DONE, as the runner knows it ("" when DONE). With ``stroke_max`` (the BPM's
     stroke limit, m) and ``pad_tangential_stiffness`` (N/m per pad) it also holds the advancement
     budget (:mod:`bore_sim.mission.slip_budget`) under ``budget``. ``feed_limits``
@@ -291,6 +293,8 @@ def compute_summary(
         out["feed"] = feed_summary(rec, win, feed_limits)
     if gait is not None:
         out["gait"] = gait
+    if controller is not None:
+        out["controller"] = dict(controller)
     out["definitions"] = {
         "advancement": "BAM base axial displacement from gait start to DONE; "
         "per cycle between cycle-counter increments",
@@ -331,7 +335,16 @@ def mission_summary(
         pad_tangential_stiffness=plant.soil.friction_stiffness,
         feed_limits=feed_limits(robot, gains),
         gait=gains.gait.mode,
+        controller=controller_profile(gains),
     )
+
+
+def controller_profile(gains: Any) -> dict[str, Any]:
+    """The summary's ``controller``: the profile gains.yaml names (``gait.mode``), every switch's
+    value, and the switches that differ from that profile (a file that flips single switches)."""
+    from bore_control.config import off_profile, switch_values
+
+    return {"profile": gains.gait.mode, "switches": switch_values(gains), "off_profile": off_profile(gains)}
 
 
 def comparable(summary: dict[str, Any]) -> dict[str, Any]:
