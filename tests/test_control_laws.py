@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 import pytest
-from bore_control.config import load_gains, load_robot_params
+from bore_control.config import load_gains, load_robot_params, with_overrides
 from bore_control.control_laws import AnchorControl, DrillControl, PropulsionControl
 
 pytestmark = pytest.mark.unit
@@ -65,12 +65,20 @@ def test_anchor_drives_out_at_max_speed_then_settles_on_anchoring_force() -> Non
     assert all(abs(h[0] - target) < 0.05 * target for h in hist[-50:])  # settled for the last 0.5 s
 
 
-def test_anchor_retracts_clear_and_holds() -> None:
-    law = AnchorControl(ROBOT, GAINS, "bam")
+@pytest.mark.parametrize("release", ["paper", "retract_to"])
+def test_anchor_retracts_clear_and_holds(release: str) -> None:
+    """anchor.release: paper = backwards at the motor's speed limit to the stroke minimum; retract_to =
+    a P loop to retract_position."""
+    gains = with_overrides(GAINS, anchor__release=release)
+    law = AnchorControl(ROBOT, gains, "bam")
     pos = [0.016, 0.016]
+    v = law.update(-1, pos, [0.0, 0.0], DT)
+    if release == "paper":
+        assert v == pytest.approx([-TX.anchor_motor_max_speed * TX.anchor_ratio] * 2)
     force, _ = run_anchor(law, -1, 3.0, pos)
     assert force == [0.0, 0.0]
-    assert pos == pytest.approx([GAINS.anchor.retract_position] * 2, abs=1e-5)
+    end = ROBOT.bam.stroke_min if release == "paper" else GAINS.anchor.retract_position
+    assert pos == pytest.approx([end] * 2, abs=1e-5)
     held = list(pos)
     assert law.update(0, pos, force, DT) == [0.0, 0.0]
     assert pos == held

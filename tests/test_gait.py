@@ -3,15 +3,19 @@
 from __future__ import annotations
 
 import pytest
-from bore_control.config import load_gains, load_robot_params, with_overrides
-from bore_control.gait import ACTIVATION_TABLE, GaitInputs, GaitState, GaitStateMachine
+from bore_control.config import load_gains, load_robot_params, profile_gains, with_overrides
+from bore_control.gait import ACTIVATION_TABLE, GaitInputs, GaitState, GaitStateMachine, HoldCause
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 pytestmark = pytest.mark.unit
 
 ROBOT = load_robot_params()
-GAINS = load_gains()
+# The project's controller (every switch of bore_control.config.SWITCHES at its improved value)
+# with the paper's constant anchoring force and stroke thresholds: the behaviour these tests pin.
+GAINS = profile_gains(
+    load_gains(), "load-aware", gait__anchor_target="constant", gait__stroke_end="safety_threshold"
+)
 G = GAINS.gait
 DT = 1.0 / GAINS.control_rate
 F_ANCHOR = G.anchoring_force
@@ -70,6 +74,8 @@ class Driver:
         ]
         self.step()
         for s in order[1 : order.index(state) + 1]:
+            if self.sm.state == s:
+                continue  # entered on the same step (the paper's gait has no anchor dwell)
             self.satisfy(self.sm.state)
             self.run_until(s)
 
@@ -258,7 +264,7 @@ def test_safe_hold_on_request_and_resume_to_previous_state() -> None:
     assert d.step().state == GaitState.ELONGATING_BPM
 
 
-def test_safe_hold_on_stale_input_left_only_on_request() -> None:
+def test_safe_hold_on_stale_input_resumes_itself_when_fresh() -> None:
     d = Driver()
     d.to(GaitState.DRILLING)
     # the FAM's state stops arriving: its stamp stays behind
@@ -269,11 +275,10 @@ def test_safe_hold_on_stale_input_left_only_on_request() -> None:
         out = d.sm.step(d.inp, d.t)
         d.t += DT
     assert out.state == GaitState.SAFE_HOLD and "fam" in d.sm.reason
+    assert d.sm.hold_cause == HoldCause.STALE_INPUT
     assert d.sm.resume()[0] is False  # still stale
-    out = d.step(100)  # fresh again, but SAFE_HOLD is left only on request
-    assert out.state == GaitState.SAFE_HOLD
-    assert d.sm.resume()[0]
-    assert d.step().state == GaitState.DRILLING
+    out = d.step()  # fresh again: the gait resumes by itself (tests/test_stale_hold.py: bounded)
+    assert out.state == GaitState.DRILLING and d.sm.hold_cause == HoldCause.NONE
 
 
 def test_not_stale_within_timeout() -> None:

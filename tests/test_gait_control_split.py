@@ -8,14 +8,18 @@ import math
 from types import SimpleNamespace
 
 import pytest
-from bore_control.config import load_gains, load_robot_params, with_overrides
+from bore_control.config import load_gains, load_robot_params, profile_gains, with_overrides
 from bore_control.control_laws import FORWARD, AnchorControl
 from bore_control.gait import GaitInputs, GaitState, GaitStateMachine
 
 pytestmark = pytest.mark.unit
 
 ROBOT = load_robot_params()
-GAINS = load_gains()
+# The project's controller (every switch of bore_control.config.SWITCHES at its improved value)
+# with the paper's constant anchoring force and stroke thresholds: the behaviour these tests pin.
+GAINS = profile_gains(
+    load_gains(), "load-aware", gait__anchor_target="constant", gait__stroke_end="safety_threshold"
+)
 G = GAINS.gait
 DT = 1.0 / GAINS.control_rate
 TX = ROBOT.transmission
@@ -364,7 +368,7 @@ def test_inprocess_mission_above_the_feed_limit_holds_centres_and_reports() -> N
     from bore_sim.mission.inprocess import run_mission
     from bore_sim.mission.summary import compute_summary
 
-    res = run_mission(max_sim_time=400.0, cycles=1, feed_rate=6e-4)
+    res = run_mission(max_sim_time=400.0, cycles=1, feed_rate=6e-4, gains=GAINS)
     assert res.reached_done
     robot, gains = res.parameters
     rec = res.record

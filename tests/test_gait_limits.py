@@ -9,6 +9,7 @@ from bore_control.config import (
     load_gains,
     load_robot_params,
     mission_problems,
+    profile_gains,
     with_overrides,
 )
 from bore_control.gait import GaitState, GaitStateMachine, is_time_limit_stop
@@ -18,7 +19,11 @@ from tests.test_gait import BPM_MIN, DPM_MAX, DT, F_ANCHOR, Driver
 pytestmark = pytest.mark.unit
 
 ROBOT = load_robot_params()
-GAINS = load_gains()
+# The project's controller (every switch of bore_control.config.SWITCHES at its improved value)
+# with the paper's constant anchoring force and stroke thresholds: the behaviour these tests pin.
+GAINS = profile_gains(
+    load_gains(), "load-aware", gait__anchor_target="constant", gait__stroke_end="safety_threshold"
+)
 G = GAINS.gait
 
 LIMIT_OF = {
@@ -90,10 +95,9 @@ def test_every_state_times_out_into_safe_hold_naming_the_condition(
     # SAFE_HOLD: both anchors engaging, nothing moves.
     out = d.step()
     assert (out.dpm, out.fam, out.bpm, out.bam) == (0, 1, 0, 1) and not out.propulsion_enabled
-    # Resume re-enters the state with a fresh limit and forgets the stop.
-    ok, _ = d.sm.resume()
-    assert ok and d.sm.state == state and d.sm.stop_reason == ""
-    assert not is_time_limit_stop(d.sm.state, d.sm.reason)
+    # A time limit is a final hold: /gait/resume refuses it, the mission stops (exit 6).
+    ok, message = d.sm.resume()
+    assert not ok and "final hold (TIME_LIMIT)" in message and d.sm.state == GaitState.SAFE_HOLD
 
 
 def test_time_limit_is_a_parameter_and_pause_is_not_a_stop() -> None:
@@ -104,9 +108,8 @@ def test_time_limit_is_a_parameter_and_pause_is_not_a_stop() -> None:
     assert d.sm.state == GaitState.DRILLING
     d.sm.pause()
     assert not is_time_limit_stop(d.sm.state, d.sm.reason)  # a requested pause: bringup resumes it
-    d.sm.resume()
-    d.step(round(119.0 / DT))  # a fresh limit after the resume
-    assert d.sm.state == GaitState.DRILLING
+    assert d.sm.resume()[0]
+    # The limit runs on from the state's first entry: a resume does not restart it.
     d.step(round(2.0 / DT))
     assert is_time_limit_stop(d.sm.state, d.sm.reason)
     assert "within the time limit of 120 s" in d.sm.reason

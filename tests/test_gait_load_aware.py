@@ -4,7 +4,14 @@ axial load, stroke completion to the actuator's position limit, and the gait.mod
 from __future__ import annotations
 
 import pytest
-from bore_control.config import ParameterError, load_gains, load_robot_params, pm_threshold, with_overrides
+from bore_control.config import (
+    ParameterError,
+    load_gains,
+    load_robot_params,
+    pm_threshold,
+    profile_gains,
+    with_overrides,
+)
 from bore_control.control_laws import PropulsionControl
 from bore_control.gait import GaitInputs, GaitState, GaitStateMachine
 from bore_control.module_controller import ActivationView, AnchorController, safe_hold_activation
@@ -13,7 +20,7 @@ pytestmark = pytest.mark.unit
 
 ROBOT = load_robot_params()
 PAPER = load_gains()
-LOAD = with_overrides(PAPER, gait__mode="load-aware")
+LOAD = profile_gains(PAPER, "load-aware")
 G = LOAD.gait
 DT = 1.0 / LOAD.control_rate
 

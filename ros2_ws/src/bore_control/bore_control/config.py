@@ -186,6 +186,12 @@ def profile_overrides(profile: str) -> dict[str, Any]:
     return changes
 
 
+def profile_gains(gains: Gains, profile: str, **changes: Any) -> Gains:
+    """``gains`` with the profile ``profile`` applied (:func:`profile_overrides`), then ``changes``
+    (``with_overrides`` keys, e.g. a single switch flipped back)."""
+    return with_overrides(gains, **{**profile_overrides(profile), **changes})
+
+
 def switch_values(gains: Gains) -> dict[str, Any]:
     """Every switch's value in ``gains`` (dotted key -> value)."""
     values = {}

@@ -191,6 +191,14 @@ def prepare_config(
     gains_header = [f"Effective gains of this run, from {gains_path.resolve()}"]
     if gains_overrides:
         gains_header.append("with " + _listed(gains_overrides))
+    # The controller profile and every switch (docs/deviations.md), also in the body below.
+    off = config.off_profile(gains_params)
+    gains_header.append(
+        f"controller profile {gains_params.gait.mode}"
+        + (f", switches off the profile: {', '.join(off)}" if off else "")
+        + ": "
+        + ", ".join(f"{k} = {v!r}" for k, v in config.switch_values(gains_params).items())
+    )
     _dump(gains_out, gains_header, gains_params)
     plant_header = [f"Effective soil and plant parameters of this run, from {plant_path.resolve()}"]
     if soil is not None:

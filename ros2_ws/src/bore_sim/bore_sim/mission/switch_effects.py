@@ -3,8 +3,8 @@
 ``python -m bore_sim.mission.switch_effects --out DIR`` runs the in-process mission (deterministic)
 with the ``paper`` profile, the ``load-aware`` profile, and the paper profile with one switch of
 :data:`bore_control.config.SWITCHES` at a time flipped to its improved value; writes each run's
-``summary.json`` into ``DIR/<name>/`` and the table ``DIR/switch_effects.md`` (advancement and its change against the paper profile, in mm): the
-"effect" column of docs/deviations.md.
+``summary.json`` into ``DIR/<name>/`` and the table ``DIR/switch_effects.md`` (advancement and its
+change against the paper profile, in mm): the "effect" column of docs/deviations.md.
 """
 
 from __future__ import annotations
