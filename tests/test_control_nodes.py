@@ -287,7 +287,9 @@ def test_drill_controller_spins_up(spawn: Callable[..., Any], harness: Harness) 
 
 @pytest.mark.ros
 def test_gait_node_steps_on_complete_ticks(spawn: Callable[..., Any], harness: Harness) -> None:
-    proc = start(spawn, "gait_node", "autostart:=true", "cycles:=2")
+    # The improved profile's anchor dwell, so tick 0 is still ENGAGING (the paper's gait has none).
+    dwell_s = 0.2
+    proc = start(spawn, "gait_node", "autostart:=true", "cycles:=2", f"anchor_dwell:={dwell_s}")
     for pub in harness.pubs.values():
         harness.wait_subscribed(pub)
     harness.wait_publisher("/gait/activation")
@@ -315,7 +317,7 @@ def test_gait_node_steps_on_complete_ticks(spawn: Callable[..., Any], harness: H
         0,
         0,
     )
-    dwell = round(GAINS.gait.anchor_dwell * GAINS.control_rate)
+    dwell = round(dwell_s * GAINS.control_rate)
     for k in range(1, dwell + 3):
         tick(k)
     last = dwell + 2

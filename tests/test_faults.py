@@ -21,7 +21,7 @@ from bore_control.faults import (
     unit_hash,
 )
 from bore_control.gait import GaitInputs, GaitState, GaitStateMachine
-from bore_msgs.msg import Activation, AnchorState
+from bore_msgs.msg import Activation, AnchorState, GaitStatus
 from test_control_nodes import Harness, start, until
 
 pytestmark = pytest.mark.unit
@@ -245,8 +245,16 @@ def _all_states(harness: Harness, k: int) -> None:
 @pytest.mark.ros
 @pytest.mark.parametrize("mode", ["paper", "load-aware"])
 def test_restarted_gait_resumes_in_its_state(spawn: Callable[..., Any], harness: Harness, mode: str) -> None:
+    # A node parameter sets one entry: the profile's name and the switch of its anchoring targets.
+    target = "load_aware" if mode == "load-aware" else "constant"
     proc = start(
-        spawn, "gait_node", "resume_state:=ELONGATING_BPM", "resume_cycle:=1", "cycles:=3", f"mode:={mode}"
+        spawn,
+        "gait_node",
+        "resume_state:=ELONGATING_BPM",
+        "resume_cycle:=1",
+        "cycles:=3",
+        f"mode:={mode}",
+        f"anchor_target:={target}",
     )
     assert until(lambda: harness.statuses), proc.output()
     st = harness.statuses[-1]
@@ -321,9 +329,10 @@ def test_gait_wall_watchdog_enters_safe_hold(spawn: Callable[..., Any], harness:
 
 @pytest.mark.ros
 def test_gait_recovers_from_a_module_that_lagged(spawn: Callable[..., Any], harness: Harness) -> None:
-    """A module whose states stopped for longer than stale_timeout puts the gait in SAFE_HOLD; once
-    they come again, even each one just after the others' (the gait then steps without waiting for
-    it), its inputs are fresh again and /gait/resume succeeds (a restarted gait hit this)."""
+    """A module whose states stopped for longer than stale_timeout puts the gait in SAFE_HOLD (cause
+    STALE_INPUT); once they come again, even each one just after the others' (the gait then steps
+    without waiting for it), its inputs are fresh again and the gait resumes by itself (a restarted
+    gait hit this)."""
     proc = start(spawn, "gait_node", "autostart:=true")
     for m in ("ehm", "dpm", "fam", "bpm", "bam"):
         harness.wait_subscribed(harness.pubs[m])
@@ -343,12 +352,15 @@ def test_gait_recovers_from_a_module_that_lagged(spawn: Callable[..., Any], harn
         tick(k, with_dpm=False)
     assert until(lambda: harness.statuses[-1].state_name == "SAFE_HOLD", 10.0), proc.output()
     assert "stale input: /dpm/state" in harness.statuses[-1].reason
+    assert harness.statuses[-1].hold_cause == GaitStatus.HOLD_STALE_INPUT
     for k in range(stale_ticks, stale_ticks + 20):
         tick(k)
         time.sleep(0.01)
     assert until(lambda: harness.activations and harness.activations[-1].tick == stale_ticks + 19)
-    resp = harness.call("/gait/resume")
-    assert resp.success, resp.message
+    assert harness.activations[-1].state != Activation.STATE_SAFE_HOLD
+    assert until(lambda: harness.statuses[-1].hold_cause == GaitStatus.HOLD_NONE), harness.statuses[-1]
+    resp = harness.call("/gait/resume")  # nothing left to lift
+    assert not resp.success and resp.message.startswith("not in SAFE_HOLD"), resp.message
 
 
 @pytest.mark.ros
