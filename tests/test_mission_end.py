@@ -29,7 +29,9 @@ pytestmark = pytest.mark.unit
 INPROCESS = [sys.executable, "-m", "bore_sim.mission.inprocess"]
 # The pads start pressed at 250 N (``initial_pad_force``; by default they would start at the anchoring
 # force); 400 N + 0.2 s of dwell cannot come within 0.25 s.
-SHORT = {"engaging_time_limit": 0.25}
+# Shorter than the pads need from 250 N to 387.5 N at the motor's top speed (about 0.5 mm at
+# 9.9 mm/s: some 0.05 s), so ENGAGING cannot end in time.
+SHORT = {"engaging_time_limit": 0.03}
 START_FORCE = 250.0
 
 
@@ -37,10 +39,11 @@ def test_mission_that_cannot_complete_stops_with_its_reason() -> None:
     gains = with_overrides(load_gains(), gait__engaging_time_limit=SHORT["engaging_time_limit"])
     res = run_mission(max_sim_time=5.0, gains=gains, anchoring_force=400.0, initial_pad_force=START_FORCE)
     assert res.stopped and not res.reached_done
-    assert res.stopped_reason.startswith("ENGAGING: FAM and BAM pads not all >= 387.5 N for 0.2 s"), (
+    # The paper's gait: anchored when the pads reach the force (no dwell named in the reason).
+    assert res.stopped_reason.startswith("ENGAGING: FAM and BAM pads not all >= 387.5 N within"), (
         res.stopped_reason
     )
-    assert "within the time limit of 0.25 s" in res.stopped_reason
+    assert "within the time limit of 0.03 s" in res.stopped_reason
     assert res.ticks < 40  # within the state's limit, not max_sim_time
     s = compute_summary(res.record, holding_force=200.0, cycles_target=3, stopped_reason=res.stopped_reason)
     assert s["stopped_reason"] == res.stopped_reason and s["anchor_held_every_tick"]
@@ -133,7 +136,8 @@ def test_bringup_stops_in_safe_hold_with_exit_6(spawn, ros_env, tmp_path: Path) 
     summary = json.loads((out / "summary.json").read_text())
     assert summary["stopped_reason"].startswith("ENGAGING: FAM and BAM pads not all >= 387.5 N"), summary
     assert summary["run"]["exit_code"] == 6 and not summary["reached_done"]
-    assert "mission stopped in SAFE_HOLD: ENGAGING: " in text, text
+    assert "mission stopped in SAFE_HOLD (TIME_LIMIT): ENGAGING: " in text, text
+    assert summary["holds"][-1]["cause"] == "TIME_LIMIT", summary["holds"]
 
 
 def test_sweep_point_records_the_gaits_stop_reason(monkeypatch) -> None:

@@ -637,12 +637,13 @@ class GaitStateMachine:
         """What stayed false in ``state`` for its whole time limit, with the values seen last."""
         limit = f"within the {TIME_LIMIT_TAG} of {self.time_limits[state]:g} s"
         fam, bam = inputs.fam_force, inputs.bam_force
-        anchored = f">= {self.anchored_force:g} N for {self.dwell:g} s"
+        dwell = f" for {self.dwell:g} s" if self.dwell > 0.0 else ""
+        anchored = f">= {self.anchored_force:g} N{dwell}"
         if self.load_aware:
             anchored = (
                 f">= the load-aware target less {self.params.force_tolerance:g} N (FAM "
-                f"{self.anchored_threshold('fam'):.1f} N, BAM {self.anchored_threshold('bam'):.1f} N) "
-                f"for {self.dwell:g} s"
+                f"{self.anchored_threshold('fam'):.1f} N, BAM {self.anchored_threshold('bam'):.1f} N)"
+                f"{dwell}"
             )
         mm = 1e3
         if state == GaitState.ENGAGING:
