@@ -26,7 +26,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from bore_control.config import ParameterError, with_overrides
+from bore_control.config import SWITCHES, ParameterError, with_overrides
 from bore_control.retune import retune
 
 #: Parameters rclpy declares itself; left as rclpy has them.
@@ -65,9 +65,11 @@ class LiveGains:
 
     def bind_section(self, section: str, prefix: str = "", read_only: tuple[str, ...] = ()) -> None:
         """Bind every field of gains section ``section`` (declared by ``declare_section`` with
-        ``prefix``), except ``read_only``: a new gains.yaml entry is live without further code."""
+        ``prefix``), except ``read_only`` and the profile's switches (``config.SWITCHES``: they choose
+        the control law's structure, fixed at start): a new gains.yaml entry is live without further
+        code."""
         for f in dataclasses.fields(getattr(self.gains, section)):
-            if f.name not in read_only:
+            if f.name not in read_only and f"{section}.{f.name}" not in SWITCHES:
                 self.bind(prefix + f.name, f"{section}__{f.name}")
 
     def install(self) -> None:
