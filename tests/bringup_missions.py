@@ -1,8 +1,8 @@
 """The bringup missions several test modules read: each runs once per session (``conftest.run_once``),
 also when its readers run on two pytest-xdist workers.
 
-- ``default_run``: the paper's default mission (3 cycles, 250 N, 0.2 mm/s feed, ~300 s sim);
-- ``short_run``: the same with ``--cycles 1`` (~100 s sim), the graph in processes;
+- ``default_run``: the paper's default mission (3 cycles, 250 N, 0.2 mm/s feed, ~300 s sim), every node
+  its own process: the one 3-cycle graph mission, whose bag every test of a graph bag reads;
 - ``composed_run``: ``--cycles 1 --composed`` (all nodes in one process, still over ROS topics).
 
 The fixtures (session-scoped) are in conftest.py; this module holds what they and the tests share.
@@ -26,7 +26,6 @@ MAX_WALL = "1500"  # s, a guard only: bringup exits 4 beyond it
 #: The missions by name: their bringup options.
 MISSIONS = {
     "default_mission": (),
-    "short_mission": ("--cycles", "1", "--no-plots", "--quiet"),
     "composed_mission": ("--cycles", "1", "--composed", "--no-plots", "--quiet"),
 }
 
@@ -69,3 +68,37 @@ def bringup_mission(
         (out.parent / "stderr.txt").read_text(),
     )
     return out, proc, json.loads((out / "summary.json").read_text())
+
+
+#: What a controller prints when its wait for the gait's activation timed out (node_common).
+CONTROLLER_TIMEOUT_TEXT = "acting on SAFE_HOLD"
+
+
+def lockstep_timeouts(out: Path, proc: subprocess.CompletedProcess, summary: dict[str, Any]) -> list[str]:
+    """Every lockstep wait of a graph run that timed out, as text: the simulator's waits for the
+    commands (``command_timeouts`` in the mission, ``command_timeout_ticks`` in the whole run) and the
+    controllers' waits for the gait's activation (their log lines). A run with one is not the lockstep
+    computation any more (a module was given its hold or its last command, a controller acted on
+    SAFE_HOLD), so a comparison with another run means nothing; on a loaded machine it is the load."""
+    causes = []
+    if summary.get("command_timeouts"):
+        causes.append(f"{summary['command_timeouts']} of the simulator's waits for commands in the mission")
+    whole = summary.get("faults", {}).get("invariants", {}).get("command_timeout_ticks")
+    if whole:
+        causes.append(f"{whole} ticks of the run with a command timed out (simulator's /sim/status)")
+    texts = [proc.stdout, proc.stderr]  # the composed graph's nodes log here, a node process to logs/
+    texts += [f.read_text(errors="replace") for f in sorted((out / "logs").glob("*.log"))]
+    lines = [ln for text in texts for ln in text.splitlines() if CONTROLLER_TIMEOUT_TEXT in ln]
+    if lines:
+        causes.append(f"{len(lines)} controller waits for the activation, e.g. {lines[0].strip()!r}")
+    return causes
+
+
+def assert_no_tick_timed_out(run: tuple[Path, subprocess.CompletedProcess, dict[str, Any]]) -> None:
+    """The precondition of every run-to-run equality test, on a mission of :func:`bringup_mission`:
+    fail with the cause, not with a mismatch."""
+    causes = lockstep_timeouts(*run)
+    assert not causes, (
+        "a lockstep wait timed out, so this graph run is not the lockstep computation and cannot equal "
+        "another run (machine load?): " + "; ".join(causes)
+    )

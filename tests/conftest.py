@@ -51,17 +51,104 @@ os.environ["BORE_TEST_SESSION"] = str(os.getpid())
 
 
 #: The kinds of test, lightest first; each test carries at least one, and its heaviest is its kind.
-#: ``make test-fast`` runs the unit tests only (``-m "not ros and not e2e"``).
+#: ``make test-fast`` runs the unit tests only (``-m "not mission and not ros and not e2e"``).
 TEST_KINDS = {
-    "unit": "pure Python: no ROS process, no ROS graph (the quick set of `make test-fast`)",
+    "unit": "pure Python in the test process: no child process, no mission, no ROS (under a second each; "
+    "the set of `make test-fast`)",
+    "mission": "in-process missions (the core loop without ROS), child processes without ROS, and other "
+    "work of seconds (long physics runs, property tests of many examples, figures)",
     "ros": "starts ROS nodes or processes, or joins a ROS graph (rclpy, the ros2 command line)",
     "e2e": "runs whole missions through the bringup, every node its own process",
 }
+
+#: The only skips a run may have, by reason (what ``pytest.skip`` was given): things that are not
+#: pinned in requirements/ and not on every machine. Any other skip fails the run (a pinned
+#: dependency that is missing is a broken install, not a reason to run fewer tests).
+EXPECTED_SKIPS = {
+    "ROS from /opt/ros/jazzy: no wheels, no bootstrapper": "the wheel bootstrapper exists only in a "
+    "wheel install of ROS (scripts/setup.sh's default); an /opt/ros/jazzy install has none",
+}
+
+#: A unit test longer than this (s) is listed at the end of the run, to be given a heavier kind.
+UNIT_BUDGET_S = 1.0
 
 
 def pytest_configure(config: pytest.Config) -> None:
     for name, text in TEST_KINDS.items():
         config.addinivalue_line("markers", f"{name}: {text}")
+
+
+def kind_of(item: pytest.Item) -> str:
+    """A test's heaviest kind marker."""
+    return [k for k in TEST_KINDS if item.get_closest_marker(k)][-1]
+
+
+class _UnitGuard:
+    """What a unit test must not do: start a child process or run an in-process mission."""
+
+    def __init__(self, nodeid: str) -> None:
+        self.nodeid = nodeid
+
+    def refuse(self, what: str) -> Exception:
+        return AssertionError(
+            f"{self.nodeid} is marked unit but {what}: give it the kind `mission`, `ros` or `e2e` "
+            "(tests/conftest.py, TEST_KINDS)"
+        )
+
+
+def _hold_to_unit(item: pytest.Item) -> pytest.MonkeyPatch:
+    """Make a child process or an in-process mission raise in a unit test (and in the module
+    fixtures it sets up): a test doing either has the wrong kind."""
+    patches = pytest.MonkeyPatch()
+    guard = _UnitGuard(item.nodeid)
+    real_init = subprocess.Popen.__init__
+
+    def no_process(self: subprocess.Popen, *args: Any, **kwargs: Any) -> None:
+        # A library's own helper (matplotlib's fc-list on its first import) is no process of the test:
+        # refused are the ones started from a test or from the project's packages.
+        frame = sys._getframe(1)
+        while frame is not None and frame.f_code.co_filename == subprocess.__file__:
+            frame = frame.f_back
+        origin = frame.f_code.co_filename if frame is not None else ""
+        if origin.startswith(str(REPO / "tests")) or "/bore_" in origin:
+            raise guard.refuse(f"starts a child process ({args[0] if args else kwargs.get('args')!r})")
+        real_init(self, *args, **kwargs)
+
+    patches.setattr(subprocess.Popen, "__init__", no_process)
+    try:
+        from bore_sim.mission import inprocess
+    except ImportError:  # the workspace is not built: the test fails on its own imports
+        return patches
+
+    def no_mission(*args: Any, **kwargs: Any) -> Any:
+        raise guard.refuse("runs an in-process mission (bore_sim.mission.inprocess.run_mission)")
+
+    real = inprocess.run_mission
+    patches.setattr(inprocess, "run_mission", no_mission)
+    module = getattr(item, "module", None)
+    if getattr(module, "run_mission", None) is real:  # imported by name at the module's top
+        patches.setattr(module, "run_mission", no_mission)
+    return patches
+
+
+_unit_patches: pytest.MonkeyPatch | None = None
+
+
+@pytest.hookimpl(hookwrapper=True, tryfirst=True)
+def pytest_runtest_setup(item: pytest.Item):
+    global _unit_patches
+    if kind_of(item) == "unit":
+        _unit_patches = _hold_to_unit(item)
+    yield
+
+
+@pytest.hookimpl(hookwrapper=True, tryfirst=True)
+def pytest_runtest_teardown(item: pytest.Item, nextitem: pytest.Item | None):
+    global _unit_patches
+    yield
+    if _unit_patches is not None:
+        _unit_patches.undo()
+        _unit_patches = None
 
 
 #: The whole-mission test files (bringup missions through the graph, each ~1.5 cores while it runs),
@@ -85,6 +172,7 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable: file order otherwise
 
 
+@pytest.hookimpl(optionalhook=True)  # without pytest-xdist (-p no:xdist) there is no such hook
 def pytest_xdist_make_scheduler(config: pytest.Config, log: Any) -> Any:
     """``--dist loadfile`` with the :data:`MISSION_FILES` as one work unit (pytest-xdist's own
     ``loadgroup`` would do it with marks, but it does not group under pytest 9.2: xdist issue 1386)."""
@@ -251,8 +339,57 @@ def _leaked_processes() -> list[str]:
     return leaked
 
 
+_skips: dict[str, str] = {}  # nodeid -> reason, of the run's skipped tests
+_slow_units: dict[str, float] = {}  # nodeid -> s, unit tests over UNIT_BUDGET_S
+
+
+def _skip_reason(report: pytest.TestReport) -> str:
+    longrepr = report.longrepr
+    reason = longrepr[2] if isinstance(longrepr, tuple) else str(longrepr)
+    return reason.removeprefix("Skipped: ")
+
+
+def pytest_runtest_logreport(report: pytest.TestReport) -> None:
+    """Collect the skips and the slow unit tests (under pytest-xdist the controller gets every
+    worker's reports: it is the one that judges, in :func:`pytest_sessionfinish`)."""
+    if report.skipped and not hasattr(report, "wasxfail"):
+        _skips[report.nodeid] = _skip_reason(report)
+    if report.when == "call" and "unit" in report.keywords and report.duration > UNIT_BUDGET_S:
+        if not any(k in report.keywords for k in ("mission", "ros", "e2e")):
+            _slow_units[report.nodeid] = report.duration
+
+
+def _unexpected_skips() -> dict[str, str]:
+    return {nodeid: reason for nodeid, reason in _skips.items() if reason not in EXPECTED_SKIPS}
+
+
+def pytest_terminal_summary(terminalreporter: Any, exitstatus: int, config: pytest.Config) -> None:
+    """The skip count (and every unexpected skip), and the unit tests that took over their budget."""
+    if hasattr(config, "workerinput"):
+        return
+    unexpected = _unexpected_skips()
+    terminalreporter.write_line(
+        f"skipped: {len(_skips)} ({len(_skips) - len(unexpected)} expected: tests/conftest.py EXPECTED_SKIPS)"
+    )
+    if unexpected:
+        terminalreporter.write_line(
+            "UNEXPECTED SKIPS (a pinned dependency or a built part missing?):", red=True
+        )
+        for nodeid, reason in sorted(unexpected.items()):
+            terminalreporter.write_line(f"  {nodeid}: {reason}", red=True)
+    if _slow_units:
+        terminalreporter.write_line(
+            f"unit tests over {UNIT_BUDGET_S:g} s (wall time, on this machine's load; a heavier kind?):"
+        )
+        for nodeid, seconds in sorted(_slow_units.items(), key=lambda kv: -kv[1]):
+            terminalreporter.write_line(f"  {seconds:6.2f} s  {nodeid}")
+
+
 def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
-    """Fail the run if a test left a process running (the spawn fixture should have stopped it)."""
+    """Fail the run on a skip not in :data:`EXPECTED_SKIPS`, and if a test left a process running
+    (the spawn fixture should have stopped it)."""
+    if not hasattr(session.config, "workerinput") and _unexpected_skips():
+        session.exitstatus = pytest.ExitCode.TESTS_FAILED
     if session.config.pluginmanager.hasplugin("dsession"):
         return  # the pytest-xdist controller runs no test; each worker checks its own
     deadline = time.monotonic() + 5.0
@@ -370,14 +507,6 @@ def default_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subproc
 
 
 @pytest.fixture(scope="session")
-def short_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subprocess.CompletedProcess, dict]:
-    """The default mission with one cycle, through the graph."""
-    from bringup_missions import bringup_mission
-
-    return bringup_mission(tmp_path_factory, "short_mission")
-
-
-@pytest.fixture(scope="session")
 def composed_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subprocess.CompletedProcess, dict]:
     """The 1-cycle mission with every node in one process (one executor), over ROS topics."""
     from bringup_missions import bringup_mission
@@ -385,16 +514,27 @@ def composed_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subpro
     return bringup_mission(tmp_path_factory, "composed_mission")
 
 
-@pytest.fixture(scope="session")
-def inprocess_summary() -> dict:
-    """The fault-free 1-cycle mission of the in-process loop (the same computation as the lockstep
-    graph, without middleware): the reference of the end-to-end and fault tests."""
+def _inprocess_summary(cycles: int | None) -> dict:
     from bore_sim.mission.inprocess import run_mission
     from bore_sim.mission.summary import mission_summary
 
-    res = run_mission(cycles=1)
+    res = run_mission() if cycles is None else run_mission(cycles=cycles)
     robot, gains = res.parameters
-    return mission_summary(res.record, robot, gains, cycles_target=1)
+    return mission_summary(res.record, robot, gains, cycles_target=gains.gait.cycles)
+
+
+@pytest.fixture(scope="session")
+def inprocess_summary() -> dict:
+    """The fault-free 1-cycle mission of the in-process loop (the same computation as the lockstep
+    graph, without middleware): the reference of the composed graph and of the fault tests."""
+    return _inprocess_summary(1)
+
+
+@pytest.fixture(scope="session")
+def inprocess_default_summary() -> dict:
+    """The default mission (gains.yaml's cycles) of the in-process loop: the reference of
+    ``default_run``."""
+    return _inprocess_summary(None)
 
 
 def ros_init() -> None:

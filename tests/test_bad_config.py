@@ -288,6 +288,7 @@ def test_bad_cli_value_after_good_files_leaves_no_config_folder(spawn, ros_env, 
 # ------------------------------------------------------------------ good files
 
 
+@pytest.mark.mission
 def test_good_custom_gains_are_written_and_read_by_every_loader(tmp_path: Path, monkeypatch) -> None:
     gains = _write(tmp_path / "gains.yaml", _set(_gains(), "gait.cycles", 7))
     out = tmp_path / "run"

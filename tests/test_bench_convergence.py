@@ -16,7 +16,7 @@ from bore_control.config import load_gains
 from bore_sim.mission.inprocess import run_mission
 from bore_sim.mission.summary import compute_summary
 
-pytestmark = pytest.mark.unit
+pytestmark = pytest.mark.mission
 
 ADVANCEMENT_TOL_MM = 0.5  # per cycle, absolute ...
 ADVANCEMENT_TOL_REL = 0.02  # ... or 2 %, whichever is larger

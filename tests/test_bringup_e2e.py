@@ -1,9 +1,10 @@
 """End to end: the bringup runs the whole graph (every node its own process, lockstep): the paper's
 default mission, and a graph stopped by SIGTERM or by a killed node.
 
-The default mission (``default_run``: conftest.py, bringup_missions.py) runs once per session; the
-1-cycle missions' tests are in test_bringup_one_cycle_e2e.py, with the determinism check that the
-first cycle of the default mission equals the short mission's only cycle.
+The default mission (``default_run``: conftest.py, bringup_missions.py) runs once per session and is
+the suite's one 3-cycle graph mission: its summary, its bag (every topic, the robot model, the TF
+tree, forward kinematics), its video, and its equality with the in-process loop are read from it.
+The composed 1-cycle mission's tests are in test_bringup_one_cycle_e2e.py.
 
 Body-wall contacts: the default mission must have none (bound 0): the robot hangs on its pads
 and at least one anchor holds at every tick.
@@ -23,7 +24,8 @@ import numpy as np
 import pytest
 from bore_sim.mission.bagio import read_record, topic_counts
 from bore_sim.mission.recorder import KNOWN_TOPICS
-from bringup_missions import BRINGUP
+from bore_sim.mission.summary import comparable
+from bringup_missions import BRINGUP, assert_no_tick_timed_out
 
 # A mission's setup (its module fixture) can outlast `make test`'s 600 s per-test timeout on a loaded
 # 2-core machine (the default mission is ~300 s sim at ~1x real time there).
@@ -93,6 +95,157 @@ def test_default_mission_bag(default_run: tuple) -> None:
     assert s["ticks"] <= n
 
 
+def test_graph_equals_in_process_loop(default_run: tuple, inprocess_default_summary: dict) -> None:
+    """Lockstep: every node its own process and the core loop without middleware, the same
+    computation, 3 cycles to the bit."""
+    assert default_run[1].returncode == 0, default_run[1].stderr[-3000:]
+    assert_no_tick_timed_out(default_run)
+    assert comparable(default_run[2]) == comparable(inprocess_default_summary)
+
+
+# ---------------------------------------------------------------- the robot model in the bag
+
+
+def _bag_messages(bag: Path, topics: tuple[str, ...]) -> dict[str, list[tuple[int, Any]]]:
+    from bore_sim.mission.bagio import make_typestore
+    from rosbags.rosbag2 import Reader
+
+    store = make_typestore()
+    out: dict[str, list[tuple[int, Any]]] = {t: [] for t in topics}
+    with Reader(bag) as reader:
+        conns = [c for c in reader.connections if c.topic in topics]
+        for conn, t, raw in reader.messages(connections=conns):
+            out[conn.topic].append((t, store.deserialize_cdr(raw, conn.msgtype)))
+    return out
+
+
+def _stamp(header: Any) -> int:
+    return header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
+
+
+@pytest.fixture(scope="module")
+def default_bag_model(default_run: tuple) -> dict[str, list[tuple[int, Any]]]:
+    out, proc, _s = default_run
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    topics = ("/robot_description", "/tf_static", "/tf", "/joint_states", "/sim/markers")
+    return _bag_messages(out / "bag", topics)
+
+
+def test_bag_robot_description_is_the_installed_urdf(default_bag_model: dict) -> None:
+    import xml.etree.ElementTree as ET
+
+    from bore_description.urdf import installed_urdf_path
+
+    descriptions = default_bag_model["/robot_description"]
+    assert len(descriptions) == 1
+    text = descriptions[0][1].data
+    assert text == installed_urdf_path().read_text()
+    assert ET.fromstring(text).attrib["name"] == "bore_propagator"
+
+
+def test_bag_tf_covers_every_urdf_link(default_bag_model: dict) -> None:
+    import xml.etree.ElementTree as ET
+
+    from bore_description.urdf import installed_urdf_path
+
+    links = {e.attrib["name"] for e in ET.fromstring(installed_urdf_path().read_text()).iter("link")}
+    static = default_bag_model["/tf_static"]
+    assert len(static) == 1
+    dynamic = default_bag_model["/tf"]
+    parents: dict[str, str] = {}
+    for _t, m in static[:1] + dynamic[:1]:
+        for tr in m.transforms:
+            parents[tr.child_frame_id] = tr.header.frame_id
+    assert links <= set(parents), links - set(parents)
+    # One tree rooted at the fixed tunnel frame; REP 105 base_link on the base link.
+    for frame in parents:
+        f = frame
+        for _ in range(len(parents) + 1):
+            if f == "tunnel":
+                break
+            f = parents[f]
+        assert f == "tunnel", frame
+    assert parents["bam_link"] == "tunnel" and parents["base_link"] == "bam_link"
+    # 50 Hz of the 100 Hz ticks, from tick 0, every message with the same frames.
+    joint_stamps = [_stamp(m.header) for _t, m in default_bag_model["/joint_states"]]
+    tf_stamps = [_stamp(m.transforms[0].header) for _t, m in dynamic]
+    assert tf_stamps[0] == joint_stamps[0] == 0
+    assert tf_stamps == [k * 20_000_000 for k in range(len(tf_stamps))]
+    assert len(tf_stamps) >= len(joint_stamps) // 2 - 1
+    assert {len(m.transforms) for _t, m in dynamic} == {len(dynamic[0][1].transforms)}
+    assert default_bag_model["/sim/markers"], "no /sim/markers"
+
+
+def test_bag_link_poses_agree_with_joint_states_by_forward_kinematics(default_bag_model: dict) -> None:
+    """Pad and slider poses from chaining the bag's transforms = Pinocchio's FK of the URDF at the
+    /joint_states positions and the base pose (an independent kinematics of the same model)."""
+    import numpy as np
+    import pinocchio as pin
+    from bore_description.urdf import installed_urdf_path
+
+    model = pin.buildModelFromXML(installed_urdf_path().read_text(), pin.JointModelFreeFlyer())
+    data = model.createData()
+    static = {tr.child_frame_id: tr for tr in default_bag_model["/tf_static"][0][1].transforms}
+    joints = {_stamp(m.header): m for _t, m in default_bag_model["/joint_states"]}
+    dynamic = default_bag_model["/tf"]
+    checked = 0
+    for _t, m in dynamic[:: max(1, len(dynamic) // 25)]:
+        js = joints[_stamp(m.transforms[0].header)]
+        edges = dict(static)
+        edges.update({tr.child_frame_id: tr for tr in m.transforms})
+
+        def world(frame: str, edges: dict = edges) -> Any:
+            if frame == "tunnel":
+                return pin.SE3.Identity()
+            tr = edges[frame].transform
+            q = tr.rotation
+            local = pin.SE3(
+                pin.Quaternion(q.w, q.x, q.y, q.z).toRotationMatrix(),
+                np.array([tr.translation.x, tr.translation.y, tr.translation.z]),
+            )
+            return world(edges[frame].header.frame_id) * local
+
+        base = edges["bam_link"].transform
+        q = pin.neutral(model)
+        q[:7] = [
+            base.translation.x, base.translation.y, base.translation.z,
+            base.rotation.x, base.rotation.y, base.rotation.z, base.rotation.w,
+        ]  # fmt: skip
+        for name, pos in zip(js.name, js.position, strict=True):
+            jm = model.joints[model.getJointId(name)]
+            if jm.nq == 2:  # continuous: (cos, sin)
+                q[jm.idx_q : jm.idx_q + 2] = [np.cos(pos), np.sin(pos)]
+            else:
+                q[jm.idx_q] = pos
+        pin.framesForwardKinematics(model, data, q)
+        for link in ("fam_pad_right_link", "fam_pad_left_link", "bam_pad_right_link", "bam_pad_left_link",
+                     "dpm_slider_link", "bpm_slider_link", "drill_link", "ehm_link"):  # fmt: skip
+            expected = data.oMf[model.getFrameId(link)]
+            got = world(link)
+            assert np.allclose(got.translation, expected.translation, atol=1e-9), link
+            assert np.allclose(got.rotation, expected.rotation, atol=1e-9), link
+        checked += 1
+    assert checked >= 20
+    # The pads really moved during the cycle (the check is not of a frozen robot).
+    pads = [js.position[list(js.name).index("fam_pad_right_joint")] for js in joints.values()]
+    assert max(pads) - min(pads) > 1e-3
+
+
+def test_mission_video_frames_match_the_mission(default_run: tuple, tmp_path: Path) -> None:
+    from bore_sim.mission.video import frame_ticks, render_video
+    from PIL import Image
+
+    out, _proc, _s = default_run
+    rec = read_record(out / "bag", dt=0.01)
+    path, frames = render_video(rec, tmp_path, fps=10.0, speed=100.0, force_gif=True)
+    ticks = frame_ticks(rec, 10.0, 100.0)
+    assert frames == len(ticks) and ticks[0] == 0 and ticks[-1] == rec.n - 1
+    with Image.open(path) as gif:
+        assert gif.n_frames == frames
+        # 10 sim s per frame at 10 frames per s: the video lasts the mission / 100
+        assert abs(frames * 0.1 - rec.n * rec.dt / 100.0) <= 0.2
+
+
 # --------------------------------------------------------------------------- stopping
 
 
@@ -118,12 +271,25 @@ def _wait_gone(pids: list[int], timeout: float = 20.0) -> list[int]:
     return [p for p in pids if _alive(p)]
 
 
+def _wait_stepping(b: Any, timeout: float = 120.0) -> float:
+    """Wait until bringup's progress line shows the world stepping (sim time past 0): the mission is
+    running, with every node in the lockstep, when the test signals. Returns that sim time."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        sim_times = [float(t) for t in re.findall(r"t_sim\s+([0-9.]+) s", b.output())]
+        if sim_times and sim_times[-1] > 0.0:
+            return sim_times[-1]
+        assert b.proc.poll() is None, b.output()[-3000:]
+        time.sleep(0.1)
+    raise AssertionError("the world did not step within the wait:\n" + b.output()[-3000:])
+
+
 def test_sigterm_leaves_no_process(spawn: Any, tmp_path: Path) -> None:
     b = spawn(*BRINGUP, "--out", str(tmp_path / "run"), "--cycles", "1", "--no-plots", name="bringup")
     assert b.wait_for_output("running the mission", timeout=180), b.output()[-3000:]
     pids = _started_pids(b.output())
     assert len(pids) == 7, pids
-    time.sleep(2.0)
+    _wait_stepping(b)
     os.kill(b.pid, signal.SIGTERM)  # the bringup process only: it must stop its nodes itself
     assert b.wait(timeout=60) == 128 + signal.SIGTERM
     assert _wait_gone(list(pids.values())) == []
@@ -135,7 +301,7 @@ def test_killed_node_is_named_and_exit_is_non_zero(spawn: Any, tmp_path: Path) -
     b = spawn(*BRINGUP, "--out", str(tmp_path / "run"), "--cycles", "1", "--no-plots", name="bringup")
     assert b.wait_for_output("running the mission", timeout=180), b.output()[-3000:]
     pids = _started_pids(b.output())
-    time.sleep(2.0)
+    _wait_stepping(b)
     os.kill(pids["fam_controller"], signal.SIGKILL)
     code = b.wait(timeout=60)
     out = b.output()

@@ -90,6 +90,7 @@ def test_resolve_executable_uses_installed_script() -> None:
         ]
 
 
+@pytest.mark.mission
 def test_stop_all_kills_groups_and_grandchildren(tmp_path: Path) -> None:
     sup = Supervisor(tmp_path / "logs")
     children = [
@@ -110,6 +111,7 @@ def test_stop_all_kills_groups_and_grandchildren(tmp_path: Path) -> None:
     assert _wait_gone(pids)
 
 
+@pytest.mark.mission
 def test_dead_child_reported_with_exit_code_and_stderr(tmp_path: Path) -> None:
     sup = Supervisor(tmp_path / "logs")
     sup.start(
@@ -138,6 +140,7 @@ def test_dead_child_reported_with_exit_code_and_stderr(tmp_path: Path) -> None:
     assert not sup.alive()
 
 
+@pytest.mark.mission
 def test_children_die_with_a_killed_supervisor(tmp_path: Path) -> None:
     """PR_SET_PDEATHSIG: even SIGKILL of the supervising process leaves no node behind."""
     script = textwrap.dedent(

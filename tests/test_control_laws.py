@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 from bore_control.config import load_gains, load_robot_params
 from bore_control.control_laws import AnchorControl, DrillControl, PropulsionControl
+from bore_sim.dynamics.contact import ImpactMemory, PadContact
 
 pytestmark = pytest.mark.unit
 
@@ -16,24 +18,16 @@ TX = ROBOT.transmission
 DT = 1.0 / GAINS.control_rate
 SUB = 10  # plant substeps per control tick (1 kHz physics)
 
-try:  # the dynamics library's contact model (Pereira, with impact memory) where it exists
-    from bore_sim.dynamics.contact import ImpactMemory, PadContact
+CONTACT = PadContact.from_params(ROBOT)  # the simulator's wall contact (Pereira, with impact memory)
 
-    CONTACT = PadContact.from_params(ROBOT)
 
-    class Wall:
-        def __init__(self) -> None:
-            self.memory = ImpactMemory()
+class Wall:
+    def __init__(self) -> None:
+        self.memory = ImpactMemory()
 
-        def force(self, travel: float, rate: float) -> float:
-            pen = CONTACT.penetration(travel)
-            return CONTACT.normal_force(pen, rate, self.memory.update(pen, rate))
-except ImportError:  # pragma: no cover - a linear spring until the dynamics library exists
-
-    class Wall:
-        def force(self, travel: float, rate: float) -> float:
-            clearance = 0.5 * (ROBOT.geometry.drill_diameter - ROBOT.geometry.module_diameter)
-            return max(0.0, travel - clearance) * 2.4e5
+    def force(self, travel: float, rate: float) -> float:
+        pen = CONTACT.penetration(travel)
+        return CONTACT.normal_force(pen, rate, self.memory.update(pen, rate))
 
 
 def run_anchor(
@@ -166,7 +160,6 @@ def test_drill_spins_up_monotonically_and_settles() -> None:
 
 def test_drill_closed_loop_poles_are_real_stable_and_near_minus_5() -> None:
     """Discrete loop (I, c, y) with the ideal servo y[k+1] = c[k]: no pole on the negative axis."""
-    np = pytest.importorskip("numpy")
     g = GAINS.drill
     a = DT / (g.command_filter_tau + DT)
     kp, kidt = g.kp, g.ki * DT
@@ -179,6 +172,7 @@ def test_drill_closed_loop_poles_are_real_stable_and_near_minus_5() -> None:
     assert abs(dominant) == pytest.approx(math.exp(-5.0 * DT), abs=0.01)  # continuous s = -5
 
 
+@pytest.mark.mission
 def test_drill_command_lag_stable_for_any_dt() -> None:
     """The lag alone (drill held still, PID at its limit): monotone to the limit for any dt."""
     limit = TX.drill_motor_max_speed

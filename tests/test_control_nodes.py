@@ -9,9 +9,7 @@ from collections.abc import Callable
 from typing import Any
 
 import pytest
-
-rclpy = pytest.importorskip("rclpy")
-
+import rclpy
 from bore_control.config import load_gains, load_robot_params  # noqa: E402
 from bore_control.qos import LATCHED_QOS, STATE_QOS  # noqa: E402
 from bore_msgs.msg import Activation, AnchorState, DrillState, GaitStatus, PropulsionState, VelocityCommand  # noqa: E402

@@ -9,12 +9,11 @@ the paper's [w; v]: a permutation converts.
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 import pytest
 from bore_control.config import load_robot_params
 from bore_sim.dynamics.modules import build_model
 from bore_sim.dynamics.spatial import quat_to_rotation
-
-pin = pytest.importorskip("pinocchio")
 
 pytestmark = pytest.mark.unit
 

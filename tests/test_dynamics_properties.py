@@ -71,6 +71,7 @@ def _energy(model, y):
     return model.kinetic_energy(q, nu) + model.potential_energy(position, quat, q)
 
 
+@pytest.mark.mission
 @pytest.mark.parametrize("module", MODULES)
 def test_energy_conserved_without_actuation(params, module):
     # Tumbling base under gravity. The ODE right-hand side has no joint-limit handling (limits are

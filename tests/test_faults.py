@@ -226,10 +226,9 @@ def test_dropped_activation_is_not_waited_for(spawn: Callable[..., Any], harness
     harness.anchor_state("fam", 2, pos=0.012)
     assert harness.command("fam", 2) is not None
     harness.activation(2, fam=1)  # lost on the way
-    t0 = time.monotonic()
     harness.anchor_state("fam", 3, pos=0.012)
-    cmd = harness.command("fam", 3, timeout=5.0)
-    assert cmd is not None and time.monotonic() - t0 < 5.0
+    cmd = harness.command("fam", 3, timeout=5.0)  # a wait for activation 2 would take activation_wait, 20 s
+    assert cmd is not None
     assert cmd.joint_velocity[0] < 0.0  # activation 1 (release), not the lost 2 (engage)
 
 

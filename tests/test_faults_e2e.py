@@ -151,9 +151,20 @@ def _fault_free_advancement(gait: str) -> float:
     return mission_summary(res.record, robot, gains, cycles_target=1)["advancement_mm"]
 
 
+#: Ticks from the kill of the gait to the controllers' SAFE_HOLD commands: their wait for the dead
+#: gait's next activation times out (activation_wait) at the first or second tick after its last
+#: one (measured: 3 ticks, the PMs' commands 0 from there on).
+SAFE_HOLD_WITHIN_TICKS = 5
+#: Ticks from a PM's first SAFE_HOLD command to the slider at rest: the commanded stop reaches the
+#: joint 3-4 ticks after it is recorded (measured: 5 ticks on, the DPM's speed is 0.3 % of its feed).
+STOP_TICKS = 5
+#: A PM "stands still" below this fraction of the drilling feed rate.
+STILL_FRACTION_OF_FEED = 0.01
+
+
 def test_controllers_hold_while_the_gait_is_dead(fault_run: tuple, fault_record: Any) -> None:
-    """Between the gait's death and its return: both anchors keep their force, and the PMs stop once
-    the controllers act on SAFE_HOLD; the outage lasts under 1 s of sim time."""
+    """Between the gait's death and its return: both anchors keep their force, the controllers act on
+    SAFE_HOLD within a few ticks and the PMs then stand still; the outage lasts under 1 s of sim time."""
     _out, _proc, s = fault_run
     died = _events(s, "killed")["gait_state_machine"]["tick"]
     back = [e for e in s["faults"]["events"] if e["event"] == "restarted" and e["resumed"]]
@@ -173,13 +184,20 @@ def test_controllers_hold_while_the_gait_is_dead(fault_run: tuple, fault_record:
     for a in ("fam", "bam"):
         f = rec.anchors[a].normal_force[window]
         assert f.min() >= GAINS.gait.holding_force, (a, f.min())
-    # once the controllers act on SAFE_HOLD the PMs stand still (a few ticks at the start may
-    # still use the last activation, within activation_timeout)
-    late = window & (rec.tick >= died + round(0.3 / DT))
+    # The controllers act on SAFE_HOLD (PMs commanded to 0) from a few ticks after the kill on...
+    ticks = rec.tick[window]
+    commanded = np.stack([rec.propulsion[m].command_velocity[window] for m in ("dpm", "bpm")])
+    moving = np.nonzero((commanded != 0.0).any(axis=0))[0]
+    held_from = int(ticks[moving[-1] + 1]) if moving.size else died
+    assert moving.size == 0 or moving[-1] + 1 < ticks.size, "PMs commanded to move until the gait was back"
+    assert held_from - died <= SAFE_HOLD_WITHIN_TICKS, (died, held_from)
+    # ... and the PMs stand still once the stop reached them (the DPM was feeding when the gait died).
+    late = window & (rec.tick >= held_from + STOP_TICKS)
+    assert late.sum() >= 5, f"outage too short to see the PMs held: {died}..{back}, held from {held_from}"
+    still = STILL_FRACTION_OF_FEED * GAINS.gait.mission_feed_rate
     for m in ("dpm", "bpm"):
-        x = rec.propulsion[m].position[late]
-        if x.size:
-            assert np.ptp(x) < 2e-5, (m, np.ptp(x))
+        v = np.abs(rec.propulsion[m].velocity[late])
+        assert v.max() < still, (m, v.max(), still)
 
 
 def test_ten_percent_of_commands_lost_are_counted(fault_run: tuple) -> None:

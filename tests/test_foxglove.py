@@ -18,10 +18,9 @@ import time
 from pathlib import Path
 from typing import Any
 
+import foxglove  # noqa: F401  (pinned: a missing one is an error, not a skip)
 import pytest
-
-pytest.importorskip("foxglove")
-from websockets.sync.client import connect  # noqa: E402
+from websockets.sync.client import connect
 
 pytestmark = pytest.mark.e2e
 

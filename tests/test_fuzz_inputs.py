@@ -34,6 +34,7 @@ BIG_FLOAT = st.floats(min_value=-1e300, max_value=1e300, allow_nan=False)
 NAME = st.one_of(st.sampled_from(JOINT_NAMES), st.text(max_size=20))
 
 
+@pytest.mark.mission
 @FUZZ
 @given(
     module=st.one_of(st.sampled_from(MODULES), st.text(max_size=8)),
@@ -43,7 +44,6 @@ NAME = st.one_of(st.sampled_from(JOINT_NAMES), st.text(max_size=20))
 def test_simulator_command_check_rejects_or_bounds_every_command(module, names, values) -> None:
     """What the simulator does with a /<module>/command: rejected (counted, hold applied) or finite
     and within each joint's speed limit; never an exception."""
-    pytest.importorskip("pybullet")
     from bore_sim.world import MODULE_JOINTS, check_command, joint_speed_limits
 
     limits = joint_speed_limits(ROBOT)
@@ -78,8 +78,10 @@ def test_lockstep_barrier_under_any_arrival_order(repeat, ops) -> None:
     last = {m: None for m in MODULES}
     answered: dict[str, tuple | None] = {}
 
+    repeated = 0  # missing commands the model replaced by the module's last one
+
     def step() -> None:
-        nonlocal world_tick
+        nonlocal world_tick, repeated
         out = b.take()
         assert set(out) == set(MODULES)
         for m in MODULES:
@@ -88,6 +90,7 @@ def test_lockstep_barrier_under_any_arrival_order(repeat, ops) -> None:
                 in_row[m], last[m] = 0, answered[m]
             elif last[m] is not None and in_row[m] < repeat:
                 in_row[m] += 1
+                repeated += 1
                 assert out[m] == last[m]
             else:
                 assert out[m] == hold[m]
@@ -105,7 +108,7 @@ def test_lockstep_barrier_under_any_arrival_order(repeat, ops) -> None:
                 step()
     b.time_out()
     step()
-    assert b.repeated >= 0
+    assert b.repeated == repeated  # the barrier's count of repeated commands is the model's
 
 
 @FUZZ
@@ -160,6 +163,7 @@ def _state(module: str, values: list[float]):
     return SimpleNamespace(position=v[0], velocity=v[1], actuator_force=v[2])
 
 
+@pytest.mark.mission
 @FUZZ
 @given(
     module=st.sampled_from(MODULES),
@@ -242,7 +246,6 @@ def test_fault_strings_of_any_kind_are_parsed_or_named(texts) -> None:
 def test_activation_check_refuses_what_a_control_law_cannot_take(state, fields, feed) -> None:
     """An activation the controllers accept never makes a control law raise (the node drops and counts
     the others: ``dropped_activations`` in its /diagnostics)."""
-    pytest.importorskip("rclpy")
     from bore_control.node_common import activation_problem
 
     dpm, fam, bpm, bam = fields
@@ -270,7 +273,7 @@ def test_live_controller_survives_generated_messages_and_counts_rejections(
     """A live anchor controller (in this process, over DDS) fed hypothesis-generated activations and
     states: it never raises, every command it sends is finite and within the motor's speed, and the
     counters on its /diagnostics equal the rejected messages it was sent."""
-    rclpy = pytest.importorskip("rclpy")
+    import rclpy
     from bore_control.anchor_node import AnchorControllerNode
     from bore_control.node_common import activation_problem
     from bore_control.qos import ACTIVATION_QOS, LATCHED_QOS, STATE_QOS

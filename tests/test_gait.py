@@ -339,6 +339,7 @@ def clear(forces: tuple[float, float]) -> bool:
     return forces[0] < G.release_force and forces[1] < G.release_force
 
 
+@pytest.mark.mission
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.lists(event, min_size=1, max_size=60))
 def test_property_never_releases_last_engaged_anchor(events: list[dict]) -> None:

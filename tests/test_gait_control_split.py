@@ -354,6 +354,7 @@ def test_summary_names_what_limited_the_feed() -> None:
 # ----------------------------------------------------------------------------- in the mission
 
 
+@pytest.mark.mission
 def test_inprocess_mission_above_the_feed_limit_holds_centres_and_reports() -> None:
     """One cycle at 6e-4 m/s (3x the default feed): before the split and the load-aware feed this
     mission walked both anchors 6-10 mm sideways, slipped 11.7 mm backward while drilling and had

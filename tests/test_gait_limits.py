@@ -43,6 +43,7 @@ def _hold_until_stop(d: Driver, state: GaitState) -> float:
     raise AssertionError(f"{state.name} never timed out")
 
 
+@pytest.mark.mission
 @pytest.mark.parametrize(
     ("state", "fragments"),
     [

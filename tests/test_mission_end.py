@@ -33,6 +33,7 @@ SHORT = {"engaging_time_limit": 0.25}
 START_FORCE = 250.0
 
 
+@pytest.mark.mission
 def test_mission_that_cannot_complete_stops_with_its_reason() -> None:
     gains = with_overrides(load_gains(), gait__engaging_time_limit=SHORT["engaging_time_limit"])
     res = run_mission(max_sim_time=5.0, gains=gains, anchoring_force=400.0, initial_pad_force=START_FORCE)
@@ -68,6 +69,7 @@ def test_inprocess_command_exits_6_with_stopped_reason(tmp_path: Path) -> None:
     assert not summary["reached_done"]
 
 
+@pytest.mark.mission
 def test_inprocess_command_refuses_a_configuration_that_cannot_work(tmp_path: Path) -> None:
     proc = subprocess.run(
         [*INPROCESS, "--out", str(tmp_path / "run"), "--anchoring-force", "150"],

@@ -7,7 +7,7 @@ import pytest
 from bore_control.config import load_gains, load_robot_params
 from bore_sim.module_sim import simulate_am
 
-pytestmark = pytest.mark.unit
+pytestmark = pytest.mark.mission
 
 
 @pytest.fixture(scope="module")

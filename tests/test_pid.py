@@ -74,12 +74,49 @@ def test_output_limits() -> None:
     assert pid.update(0.1, 0.0, 0.01) == pytest.approx(1.0) and not pid.saturated
 
 
-def test_deterministic_for_given_dt() -> None:
-    def run() -> list[float]:
-        pid = PID(2.0, 3.0, 0.1, output_limits=(-5, 5), derivative_filter_tau=0.02, reference_filter_tau=0.2)
-        return simulate_first_order(pid, 1.0, 1.0, 0.5, 0.01, 500)
+class DocumentedPID:
+    """The discrete law of bore_control.pid's docstring with back-calculation, written out again
+    (no caching, no state sharing): the independent expectation of :func:`test_follows_the_documented_law`."""
 
-    assert run() == run()
+    def __init__(self, kp: float, ki: float, kd: float, lo: float, hi: float, tau_d: float, tau_r: float):
+        self.kp, self.ki, self.kd, self.lo, self.hi, self.tau_d, self.tau_r = kp, ki, kd, lo, hi, tau_d, tau_r
+        self.r_f: float | None = None
+        self.y_prev: float | None = None
+        self.d = 0.0
+        self.i = 0.0
+
+    def update(self, r: float, y: float, dt: float) -> float:
+        a = 1.0 - math.exp(-dt / self.tau_r)
+        r_f = y if self.r_f is None else self.r_f  # the filter starts at the first measurement
+        self.r_f = r_f = r_f + a * (r - r_f)
+        self.d = 0.0 if self.y_prev is None else (self.tau_d * self.d + (y - self.y_prev)) / (self.tau_d + dt)
+        self.y_prev = y
+        e = r_f - y
+        v = self.kp * e + self.i - self.kd * self.d
+        u = min(max(v, self.lo), self.hi)
+        t_t = math.sqrt((self.kp / self.ki) * self.kd / self.kp)  # sqrt(T_i T_d)
+        self.i += self.ki * e * dt + min(dt / t_t, 1.0) * (u - v)
+        return u
+
+
+def test_follows_the_documented_law() -> None:
+    """Closed loop on a first-order plant (saturating at first, so the anti-windup acts), with a dt
+    that changes: the outputs are those of the documented discrete law, to round-off, and depend on
+    nothing but the inputs and the dt sequence (two controllers updated alternately do not interact)."""
+    gains = dict(output_limits=(-5, 5), derivative_filter_tau=0.02, reference_filter_tau=0.05)
+    pid, other = PID(2.0, 3.0, 0.1, **gains), PID(2.0, 3.0, 0.1, **gains)
+    ref = DocumentedPID(2.0, 3.0, 0.1, -5.0, 5.0, 0.02, 0.05)
+    y, saturated = 0.0, 0
+    for k in range(500):
+        dt = 0.01 if k % 7 else 0.013
+        u = pid.update(4.5, y, dt)
+        assert u == pytest.approx(ref.update(4.5, y, dt), rel=1e-12, abs=1e-12), k
+        assert other.update(4.5, y, dt) == u  # same inputs and dt: bit-identical
+        saturated += pid.saturated
+        a = math.exp(-dt / 0.5)
+        y = a * y + (1.0 - a) * u
+    assert 0 < saturated < 500  # both branches of the limit were exercised
+    assert abs(y - 4.5) < 1e-3
 
 
 @pytest.mark.parametrize("mode", ["back_calculation", "clamping"])

@@ -253,6 +253,7 @@ def test_module_bodies_have_wall_friction() -> None:
     assert capacity > 0.0
 
 
+@pytest.mark.mission
 def test_the_plant_imports_no_controller() -> None:
     """Dependency order: the plant (world, dynamics, its parameters) needs bore_description only."""
     import subprocess

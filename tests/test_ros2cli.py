@@ -245,8 +245,9 @@ def test_interface_show_prints_msg_file_with_nested_types(ros_env) -> None:
 
 def test_bore_sim_module_sim_help(ros_env) -> None:
     prefix = os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep)
-    if not any((Path(p) / "lib" / "bore_sim" / "module_sim").exists() for p in prefix):
-        pytest.skip("bore_sim's module_sim entry point is not built yet")
+    assert any((Path(p) / "lib" / "bore_sim" / "module_sim").exists() for p in prefix), (
+        "bore_sim's module_sim entry point is not installed (run scripts/setup.sh)"
+    )
     out = ros2("run", "bore_sim", "module_sim", "--help", env=ros_env)
     assert out.returncode == 0, out.stderr
     assert "usage" in out.stdout.lower()

@@ -74,6 +74,7 @@ def test_zombie_ports_stay_while_the_graph_runs_and_go_with_it(tmp_path: Path) -
     assert _files(tmp_path) == {"other"}
 
 
+@pytest.mark.mission
 def test_held_ports_look_owned_to_other_processes_until_released(tmp_path: Path) -> None:
     _make(tmp_path, PORT, f"{PORT}_el", SEGMENT, f"{SEGMENT}_el")
     hold = PortHold(tmp_path)
@@ -91,6 +92,7 @@ def test_held_ports_look_owned_to_other_processes_until_released(tmp_path: Path)
     assert _files(tmp_path) == {SEGMENT, f"{SEGMENT}_el"}
 
 
+@pytest.mark.mission
 def test_a_port_with_no_lock_file_left_gets_one_held(tmp_path: Path) -> None:
     _make(tmp_path, PORT)
     hold = PortHold(tmp_path)
@@ -107,6 +109,7 @@ def test_a_port_with_a_live_owner_is_not_held(tmp_path: Path) -> None:
     assert hold.held() == []
 
 
+@pytest.mark.mission
 def test_start_up_time_is_read_from_the_ready_log_line(tmp_path: Path) -> None:
     # the node logs "ready" with a ROS stamp 0.5 s after its start (a first line without "ready" first)
     code = (

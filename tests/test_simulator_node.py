@@ -7,10 +7,7 @@ import sys
 import time
 
 import pytest
-
-rclpy = pytest.importorskip("rclpy")
-pytest.importorskip("pybullet")
-
+import rclpy
 from bore_control.config import load_gains  # noqa: E402
 from bore_control.qos import STATE_QOS  # noqa: E402
 from bore_msgs.msg import DrillState, SimStatus, VelocityCommand  # noqa: E402

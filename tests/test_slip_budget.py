@@ -60,6 +60,7 @@ def test_bad_parameters_are_named(kwargs: dict, name: str) -> None:
         slip_budget(rec, **args)
 
 
+@pytest.mark.mission
 def test_mechanism_figure_is_drawn(tmp_path) -> None:
     from bore_sim.mission.plots import plot_slip_mechanism
 

@@ -121,11 +121,22 @@ def test_hold_violation_detected() -> None:
     assert s["ticks_without_held_anchor"] == 1
 
 
-def test_identical_inputs_identical_summaries() -> None:
+def test_comparable_keeps_what_a_run_computed_and_drops_what_the_machine_measured() -> None:
+    """Two records built apart from the same gait, their runs on different machines (wall time,
+    memory, ``run`` and ``faults`` differ): comparable; a record that differs in one figure (a little
+    more FAM slip per contraction) or in one tick (a weak BAM pad): not comparable."""
     a = compute_summary(synthetic().build(), holding_force=200.0)
     b = compute_summary(synthetic().build(), holding_force=200.0)
-    a["wall_time_s"], b["wall_time_s"] = 1.0, 2.0
-    assert comparable(a) == comparable(b)
+    a.update(wall_time_s=1.0, run={"mode": "graph"}, faults={"events": [1]})
+    b.update(wall_time_s=2.0)
+    assert a != b and comparable(a) == comparable(b)
+    assert {"wall_time_s", "run", "faults"}.isdisjoint(comparable(a))
+    slipping = compute_summary(synthetic(fam_slip_per_contraction=0.0021).build(), holding_force=200.0)
+    assert comparable(slipping) != comparable(a)
+    assert slipping["advancement_mm"] != a["advancement_mm"]
+    weak = compute_summary(synthetic(weak_tick=5 + 10 + 20 + 3).build(), holding_force=200.0)
+    changed = {k for k in comparable(a) if comparable(weak)[k] != comparable(a)[k]}
+    assert {"anchor_held_every_tick", "ticks_without_held_anchor"} <= changed, changed
 
 
 def test_unfinished_mission() -> None:
@@ -137,8 +148,8 @@ def test_unfinished_mission() -> None:
     assert np.isfinite(s["advancement_mm"])
 
 
+@pytest.mark.mission
 def test_plots(tmp_path: Path) -> None:
-    pytest.importorskip("matplotlib")
     from bore_sim.mission.plots import plot_all
 
     paths = plot_all(synthetic().build(), tmp_path)

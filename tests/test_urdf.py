@@ -4,13 +4,12 @@ from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 
+import pybullet
 import pytest
 from bore_control.config import load_robot_params, with_overrides
 from bore_description.urdf import JOINT_NAMES, generate_urdf, installed_urdf_path
 
 pytestmark = pytest.mark.unit
-
-pybullet = pytest.importorskip("pybullet")
 
 
 def _tree(text: str) -> ET.Element:

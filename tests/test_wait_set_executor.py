@@ -6,9 +6,7 @@ from __future__ import annotations
 import time
 
 import pytest
-
-rclpy = pytest.importorskip("rclpy")
-
+import rclpy
 from bore_control.wait_set_executor import WaitSetExecutor  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from std_msgs.msg import Int32  # noqa: E402
@@ -120,7 +118,6 @@ def test_callback_exception_propagates(context) -> None:
 def test_services_are_polled_not_waited_for_on_every_wake_up(context) -> None:
     """A server whose node sees nothing else still answers (its blocking wait wakes for the poll),
     while a stream of messages does not add the services to every wait."""
-    from bore_control import wait_set_executor
 
     server = rclpy.create_node("wse_poll_srv", context=context)
     served: list[float] = []
@@ -157,11 +154,13 @@ def test_services_are_polled_not_waited_for_on_every_wake_up(context) -> None:
         client_exec = WaitSetExecutor(context=client_ctx)
         client_exec.add_node(caller)
         assert client.wait_for_service(timeout_sec=20.0)
-        t0 = time.monotonic()
+        polls_before = len(added)
         future = client.call_async(Trigger.Request())
         client_exec.spin_until_future_complete(future, timeout_sec=20.0)
+        # Answered while nothing else reached the server (no message sent yet): the wait that took the
+        # request woke for the service poll, not for another entity.
         assert future.done() and future.result().success
-        assert served and served[0] - t0 < 10 * wait_set_executor.SERVICE_POLL_PERIOD + 1.0
+        assert len(served) == 1 and got == [] and len(added) > polls_before
         # 200 messages in a burst: the server wakes for them, but polls its services at most once per
         # period, so most of those wake-ups do not renew the poll deadline.
         assert spin_until(client_exec, lambda: pub.get_subscription_count() > 0)

@@ -33,12 +33,14 @@ def test_env_sh_exists() -> None:
     assert ENV_SH.is_file(), "run `make setup` first"
 
 
+@pytest.mark.mission
 def test_env_sh_sets_localhost_discovery() -> None:
     out = in_clean_shell('echo "$ROS_AUTOMATIC_DISCOVERY_RANGE"')
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "LOCALHOST"
 
 
+@pytest.mark.mission
 def test_env_sh_keeps_the_users_discovery_range() -> None:
     out = in_clean_shell('echo "$ROS_AUTOMATIC_DISCOVERY_RANGE"', ROS_AUTOMATIC_DISCOVERY_RANGE="OFF")
     assert out.stdout.strip() == "OFF"
@@ -56,6 +58,7 @@ def test_env_sh_gives_a_working_ros_shell() -> None:
     assert lines[-1] == str(REPO / "ros2_ws" / "install" / "bore_msgs")
 
 
+@pytest.mark.mission
 def test_env_sh_is_idempotent() -> None:
     out = in_clean_shell(
         f'a="$PATH|$AMENT_PREFIX_PATH|$LD_LIBRARY_PATH"; . "{ENV_SH}"; '
@@ -64,6 +67,7 @@ def test_env_sh_is_idempotent() -> None:
     assert out.stdout.strip() == "same", out.stderr
 
 
+@pytest.mark.mission
 def test_wheel_bootstrap_re_exec_is_skipped() -> None:
     if Path("/opt/ros/jazzy").exists():
         pytest.skip("ROS from /opt/ros/jazzy: no wheels, no bootstrapper")
@@ -73,6 +77,7 @@ def test_wheel_bootstrap_re_exec_is_skipped() -> None:
     assert str(REPO / ".venv" / "lib") in ld_path.split(":")
 
 
+@pytest.mark.mission
 def test_setup_names_missing_tools_before_doing_anything(tmp_path: Path) -> None:
     bin_dir = tmp_path / "bin"
     bin_dir.mkdir()
@@ -107,6 +112,7 @@ def test_ci_script_only_runs_make_test() -> None:
     assert lines[0] == "#!/usr/bin/env bash" and lines[-1] == "make test"
 
 
+@pytest.mark.mission
 def test_env_sh_sets_fast_dds_discovery_profile() -> None:
     out = in_clean_shell('echo "$FASTRTPS_DEFAULT_PROFILES_FILE"')
     assert Path(out.stdout.strip()).is_file()
@@ -114,6 +120,7 @@ def test_env_sh_sets_fast_dds_discovery_profile() -> None:
     assert out.stdout.strip() == "/mine.xml"
 
 
+@pytest.mark.mission
 def test_fast_dds_profile_sets_a_sub_second_writer_heartbeat() -> None:
     """The default profile's reliable-writer heartbeat: with Fast DDS's 3 s, a restarted node's
     first samples were repaired only at the next heartbeat (rejoins 3, 6, 9 s late in soaks)."""

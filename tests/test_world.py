@@ -9,18 +9,15 @@ from dataclasses import replace
 import numpy as np
 import pytest
 from bore_control.config import load_gains, load_robot_params, with_overrides
-
-pytest.importorskip("pybullet")
-
-from bore_sim.dynamics.contact import (  # noqa: E402
+from bore_sim.dynamics.contact import (
     ImpactMemory,
     ImpactMemoryBank,
     PadContact,
     StickSlipFriction,
     StickSlipFrictionBank,
 )
-from bore_sim.plant import load_plant_params  # noqa: E402
-from bore_sim.world import MODULE_JOINTS, BoreWorld, check_command, joint_speed_limits  # noqa: E402
+from bore_sim.plant import load_plant_params
+from bore_sim.world import MODULE_JOINTS, BoreWorld, check_command, joint_speed_limits
 
 pytestmark = pytest.mark.unit
 
@@ -148,6 +145,7 @@ def test_slip_threshold(fraction: float, slides: bool) -> None:
     world.close()
 
 
+@pytest.mark.mission
 def test_drilling_feed_rate_and_force() -> None:
     world = make_world(ROBOT)
     feed = GAINS.gait.mission_feed_rate
@@ -222,6 +220,7 @@ def _scripted_run(physics_rate: float, damping_limit: float | None = None) -> tu
     return joints, np.array(trace)
 
 
+@pytest.mark.mission
 def test_determinism_and_reset() -> None:
     a, _ = _scripted_run(1000.0)
     b, _ = _scripted_run(1000.0)
@@ -249,6 +248,7 @@ def test_determinism_and_reset() -> None:
 POSITION_TOLERANCE = 2e-5
 
 
+@pytest.mark.mission
 def test_halving_the_physics_step() -> None:
     limit = make_world(ROBOT).contact_damping_limit
     _, coarse = _scripted_run(1000.0, limit)
@@ -299,8 +299,8 @@ def test_vectorised_contact_laws_match_the_scalar_ones() -> None:
 # became the regularised, implicit law of the bit's speed over the soil with the disturbance only
 # while cutting (max change 7.5e-7 m), and re-recorded on an AVX2-only CPU (max change 1.6e-7 m, none
 # at tick 29: the earlier values came from an AVX-512 machine, on which numpy's SIMD pow and atan2
-# differ in the last bit; the kernel now takes both from libm). Any later change that is meant to be
-# a pure refactoring must reproduce these to float round-off.
+# differ in the last bit; the kernel now takes both from libm). On the build they were recorded on
+# (GOLDEN_BUILD) a pure refactoring reproduces them bit for bit; elsewhere to CROSS_BUILD_TOLERANCE.
 GOLDEN_POSITIONS = [
     [
         0.48505033845479234,
@@ -345,8 +345,46 @@ GOLDEN_POSITIONS = [
 ]
 
 
-def test_trajectory_matches_the_reference_implementation() -> None:
-    """1.5 s with drilling, pad release and re-contact, propulsion and a slip under a pull."""
+#: The build the golden positions were recorded on (:func:`build_fingerprint`): AMD EPYC (znver2,
+#: AVX2 without AVX-512), glibc 2.36, numpy 2.4.6, PyBullet 3.2.7, numba 0.68.1, Python 3.11.
+GOLDEN_BUILD = "d2ba3e16eae1b172"
+
+#: Largest move of a golden position allowed on another build (m). Argument: the one cross-build
+#: move measured, AVX-512 -> AVX2-only CPU (numpy's SIMD pow and atan2 differing in the last bit), was
+#: 1.6e-7 m after 150 ticks, none at tick 29: round-off of 1e-16 does not grow smoothly here, it moves
+#: the tick at which a pad turns from stick to slip (or re-contacts) by one substep, and the position
+#: change is then about the slip speed times one substep. A build that differs in more places (another
+#: libm's pow/exp/atan2, PyBullet's or numba's compiler) can shift more of those switching instants
+#: in the 150 ticks, a few at most; 5e-7 m (about three one-substep shifts of the measured size) covers
+#: that, and is still below the smallest intended model change recorded above that is not a
+#: refactoring (7.5e-7 m, the cutting-load law). Finer changes (the 4.8e-8 m friction anchor) are
+#: caught bit for bit on the recording build, and run-to-run on every build by the test below it.
+CROSS_BUILD_TOLERANCE = 5e-7
+
+
+def build_fingerprint() -> str:
+    """What decides the round-off of a world run: the CPU features numpy dispatches on and numba's
+    target CPU (which pow/atan2/exp variants run), glibc (libm), and the numeric libraries' versions."""
+    import hashlib
+    import platform
+    from importlib.metadata import version
+
+    import llvmlite.binding
+    from numpy._core._multiarray_umath import __cpu_features__
+
+    parts = [
+        ",".join(sorted(k for k, on in __cpu_features__.items() if on)),
+        llvmlite.binding.get_host_cpu_name(),
+        "-".join(platform.libc_ver()),
+        platform.python_version(),
+        *(f"{d}={version(d)}" for d in ("numpy", "pybullet", "numba", "llvmlite")),
+    ]
+    return hashlib.sha256("|".join(parts).encode()).hexdigest()[:16]
+
+
+def _golden_run() -> tuple[np.ndarray, bool]:
+    """1.5 s with drilling, pad release and re-contact, propulsion and a slip under a pull: the module
+    positions at ticks 29, 59, ..., 149, and whether a pad slipped."""
 
     def command(k: int) -> dict:
         if k < 40:
@@ -367,6 +405,23 @@ def test_trajectory_matches_the_reference_implementation() -> None:
         if k % 30 == 29:
             got.append(positions(world))
     world.close()
+    return np.array(got), slipped
+
+
+def test_trajectory_matches_the_reference_implementation() -> None:
+    """The golden positions: bit for bit on the build they were recorded on, to
+    :data:`CROSS_BUILD_TOLERANCE` (argued there) on any other."""
+    got, slipped = _golden_run()
     assert slipped
-    difference = np.abs(np.array(got) - np.array(GOLDEN_POSITIONS)).max()
-    assert difference < 1e-9, difference
+    if build_fingerprint() == GOLDEN_BUILD:
+        assert got.tolist() == GOLDEN_POSITIONS, np.abs(got - np.array(GOLDEN_POSITIONS)).max()
+    else:
+        difference = np.abs(got - np.array(GOLDEN_POSITIONS)).max()
+        assert difference < CROSS_BUILD_TOLERANCE, difference
+
+
+def test_trajectory_is_bit_identical_run_to_run() -> None:
+    """On this machine, whatever its build: two runs of the golden script, the same bits."""
+    first, _ = _golden_run()
+    second, _ = _golden_run()
+    assert first.tolist() == second.tolist()
