@@ -345,7 +345,7 @@ _slow_units: dict[str, float] = {}  # nodeid -> s, unit tests over UNIT_BUDGET_S
 
 def _skip_reason(report: pytest.TestReport) -> str:
     longrepr = report.longrepr
-    reason = longrepr[2] if isinstance(longrepr, tuple) else str(longrepr)
+    reason = longrepr[2] if isinstance(longrepr, (tuple, list)) else str(longrepr)
     return reason.removeprefix("Skipped: ")
 
 
@@ -514,27 +514,41 @@ def composed_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subpro
     return bringup_mission(tmp_path_factory, "composed_mission")
 
 
-def _inprocess_summary(cycles: int | None) -> dict:
-    from bore_sim.mission.inprocess import run_mission
-    from bore_sim.mission.summary import mission_summary
+def _inprocess_summary(tmp_path_factory: pytest.TempPathFactory, name: str, **overrides: Any) -> dict:
+    """The summary of an in-process mission (``run_mission(**overrides)``), run once per session
+    across pytest-xdist workers (:func:`run_once`; as JSON, like a graph run's summary.json)."""
 
-    res = run_mission() if cycles is None else run_mission(cycles=cycles)
-    robot, gains = res.parameters
-    return mission_summary(res.record, robot, gains, cycles_target=gains.gait.cycles)
+    def produce(_folder: Path) -> dict:
+        from bore_sim.mission.inprocess import run_mission
+        from bore_sim.mission.summary import mission_summary
+
+        res = run_mission(**overrides)
+        robot, gains = res.parameters
+        return mission_summary(res.record, robot, gains, cycles_target=gains.gait.cycles)
+
+    return run_once(tmp_path_factory, name, produce)
 
 
 @pytest.fixture(scope="session")
-def inprocess_summary() -> dict:
+def inprocess_summary(tmp_path_factory: pytest.TempPathFactory) -> dict:
     """The fault-free 1-cycle mission of the in-process loop (the same computation as the lockstep
     graph, without middleware): the reference of the composed graph and of the fault tests."""
-    return _inprocess_summary(1)
+    return _inprocess_summary(tmp_path_factory, "inprocess-1-cycle", cycles=1)
 
 
 @pytest.fixture(scope="session")
-def inprocess_default_summary() -> dict:
+def inprocess_default_summary(tmp_path_factory: pytest.TempPathFactory) -> dict:
     """The default mission (gains.yaml's cycles) of the in-process loop: the reference of
     ``default_run``."""
-    return _inprocess_summary(None)
+    return _inprocess_summary(tmp_path_factory, "inprocess-default")
+
+
+@pytest.fixture(scope="session")
+def inprocess_load_aware_summary(tmp_path_factory: pytest.TempPathFactory) -> dict:
+    """The fault-free 1-cycle mission of the in-process loop with the load-aware gait."""
+    return _inprocess_summary(
+        tmp_path_factory, "inprocess-1-cycle-load-aware", cycles=1, gait_mode="load-aware"
+    )
 
 
 def ros_init() -> None:

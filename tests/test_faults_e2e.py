@@ -11,7 +11,6 @@ with the dead module's hold command.
 
 from __future__ import annotations
 
-import functools
 import json
 import os
 import subprocess
@@ -87,7 +86,7 @@ def _events(summary: dict, kind: str) -> dict[str, dict]:
 
 
 def test_every_module_and_the_gait_killed_in_turn_the_mission_completes(
-    fault_run: tuple, inprocess_summary: dict
+    fault_run: tuple, inprocess_summary: dict, inprocess_load_aware_summary: dict
 ) -> None:
     _out, proc, s = fault_run
     assert proc.returncode == 0, proc.stderr[-4000:]
@@ -104,8 +103,7 @@ def test_every_module_and_the_gait_killed_in_turn_the_mission_completes(
     resumed = {e["node"] for e in faults["events"] if e["event"] == "restarted" and e["resumed"]}
     assert resumed == killed, faults["events"]
     # advancement within 10 % of the fault-free mission of the same gait
-    paper = s["gait"] == "paper"
-    ref = inprocess_summary["advancement_mm"] if paper else _fault_free_advancement(s["gait"])
+    ref = (inprocess_summary if s["gait"] == "paper" else inprocess_load_aware_summary)["advancement_mm"]
     assert abs(s["advancement_mm"] - ref) <= 0.1 * ref, (s["advancement_mm"], ref)
 
 
@@ -137,18 +135,6 @@ def test_gait_restarted_resumes_where_it_stopped(fault_run: tuple) -> None:
     # "resumed: DRILLING", or "not in SAFE_HOLD (DRILLING)" when an earlier request that timed out
     # on the way (the new participant was still being discovered) had resumed it already
     assert back[-1]["resumed"] and back[-1]["resume_message"].rstrip(")").endswith("DRILLING"), back
-
-
-@functools.cache
-def _fault_free_advancement(gait: str) -> float:
-    """The fault-free 1-cycle mission of the in-process loop with ``gait`` (advancement, mm)."""
-    from bore_control.config import with_overrides
-    from bore_sim.mission.inprocess import run_mission
-    from bore_sim.mission.summary import mission_summary
-
-    res = run_mission(gains=with_overrides(GAINS, gait__mode=gait, gait__cycles=1))
-    robot, gains = res.parameters
-    return mission_summary(res.record, robot, gains, cycles_target=1)["advancement_mm"]
 
 
 #: Ticks from the kill of the gait to the controllers' SAFE_HOLD commands: their wait for the dead

@@ -10,15 +10,12 @@ pytestmark = pytest.mark.mission
 
 
 @pytest.fixture(scope="module")
-def load_aware_cycle() -> dict:
-    from bore_sim.mission.inprocess import run_mission
-    from bore_sim.mission.summary import mission_summary
-
-    res = run_mission(cycles=1, gait_mode="load-aware")
-    assert res.reached_done, res.stopped_reason
-    robot, gains = res.parameters
-    assert gains.gait.mode == "load-aware"
-    return mission_summary(res.record, robot, gains, cycles_target=1)
+def load_aware_cycle(inprocess_load_aware_summary: dict) -> dict:
+    """The session's 1-cycle in-process mission with the load-aware gait (conftest.py)."""
+    s = inprocess_load_aware_summary
+    assert s["reached_done"], s["stopped_reason"]
+    assert s["gait"] == "load-aware"
+    return s
 
 
 def test_load_aware_cycle_advances_19_of_20_mm(load_aware_cycle: dict) -> None:
