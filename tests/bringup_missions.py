@@ -91,14 +91,38 @@ def lockstep_timeouts(out: Path, proc: subprocess.CompletedProcess, summary: dic
     lines = [ln for text in texts for ln in text.splitlines() if CONTROLLER_TIMEOUT_TEXT in ln]
     if lines:
         causes.append(f"{len(lines)} controller waits for the activation, e.g. {lines[0].strip()!r}")
+    causes += record_gaps(summary)
     return causes
+
+
+#: The per-tick topics of the lockstep: one message per tick each, in the bag of a run that kept up.
+PER_TICK_TOPICS = tuple(
+    f"/{m}/{kind}" for m in ("ehm", "dpm", "fam", "bpm", "bam") for kind in ("state", "command")
+)
+
+
+def record_gaps(summary: dict[str, Any]) -> list[str]:
+    """Where the bag of a graph run is not one message per tick (the summary is computed from the
+    bag): a per-tick topic with more or fewer messages than /sim/module_positions, or /gait/activation
+    outside the bag test's n-2..n+1 (test_bringup_e2e.py). Measured once under a load of 30 on 2 cores
+    (0.3x real time): 4 extra /fam/state messages and a summary off by one tick in three states."""
+    counts = summary.get("run", {}).get("topic_counts") or {}
+    n = counts.get("/sim/module_positions")
+    if not n:
+        return []
+    off = {t: counts.get(t, 0) for t in PER_TICK_TOPICS if counts.get(t, 0) != n}
+    activation = counts.get("/gait/activation", 0)
+    if not n - 2 <= activation <= n + 1:
+        off["/gait/activation"] = activation
+    return [f"the bag is not one message per tick ({n} ticks): {off}"] if off else []
 
 
 def assert_no_tick_timed_out(run: tuple[Path, subprocess.CompletedProcess, dict[str, Any]]) -> None:
     """The precondition of every run-to-run equality test, on a mission of :func:`bringup_mission`:
-    fail with the cause, not with a mismatch."""
+    fail with the cause (a timed-out wait, a bag that is not one message per tick), not with a
+    mismatch."""
     causes = lockstep_timeouts(*run)
     assert not causes, (
-        "a lockstep wait timed out, so this graph run is not the lockstep computation and cannot equal "
-        "another run (machine load?): " + "; ".join(causes)
+        "a lockstep wait timed out or the record missed the lockstep, so this graph run's summary is not "
+        "the lockstep computation and cannot equal another run's (machine load?): " + "; ".join(causes)
     )
