@@ -1,8 +1,8 @@
 """The bringup missions several test modules read: each runs once per session (``conftest.run_once``),
 also when its readers run on two pytest-xdist workers.
 
-- ``default_run``: the paper's default mission (3 cycles, 250 N, 0.2 mm/s feed, ~300 s sim);
-- ``short_run``: the same with ``--cycles 1`` (~100 s sim), the graph in processes;
+- ``default_run``: the paper's default mission (3 cycles, 250 N, 0.2 mm/s feed, ~300 s sim), every node
+  its own process: the one 3-cycle graph mission, whose bag every test of a graph bag reads;
 - ``composed_run``: ``--cycles 1 --composed`` (all nodes in one process, still over ROS topics).
 
 The fixtures (session-scoped) are in conftest.py; this module holds what they and the tests share.
@@ -26,7 +26,6 @@ MAX_WALL = "1500"  # s, a guard only: bringup exits 4 beyond it
 #: The missions by name: their bringup options.
 MISSIONS = {
     "default_mission": (),
-    "short_mission": ("--cycles", "1", "--no-plots", "--quiet"),
     "composed_mission": ("--cycles", "1", "--composed", "--no-plots", "--quiet"),
 }
 
@@ -69,3 +68,61 @@ def bringup_mission(
         (out.parent / "stderr.txt").read_text(),
     )
     return out, proc, json.loads((out / "summary.json").read_text())
+
+
+#: What a controller prints when its wait for the gait's activation timed out (node_common).
+CONTROLLER_TIMEOUT_TEXT = "acting on SAFE_HOLD"
+
+
+def lockstep_timeouts(out: Path, proc: subprocess.CompletedProcess, summary: dict[str, Any]) -> list[str]:
+    """Every lockstep wait of a graph run that timed out, as text: the simulator's waits for the
+    commands (``command_timeouts`` in the mission, ``command_timeout_ticks`` in the whole run) and the
+    controllers' waits for the gait's activation (their log lines). A run with one is not the lockstep
+    computation any more (a module was given its hold or its last command, a controller acted on
+    SAFE_HOLD), so a comparison with another run means nothing; on a loaded machine it is the load."""
+    causes = []
+    if summary.get("command_timeouts"):
+        causes.append(f"{summary['command_timeouts']} of the simulator's waits for commands in the mission")
+    whole = summary.get("faults", {}).get("invariants", {}).get("command_timeout_ticks")
+    if whole:
+        causes.append(f"{whole} ticks of the run with a command timed out (simulator's /sim/status)")
+    texts = [proc.stdout, proc.stderr]  # the composed graph's nodes log here, a node process to logs/
+    texts += [f.read_text(errors="replace") for f in sorted((out / "logs").glob("*.log"))]
+    lines = [ln for text in texts for ln in text.splitlines() if CONTROLLER_TIMEOUT_TEXT in ln]
+    if lines:
+        causes.append(f"{len(lines)} controller waits for the activation, e.g. {lines[0].strip()!r}")
+    causes += record_gaps(summary)
+    return causes
+
+
+#: The per-tick topics of the lockstep: one message per tick each, in the bag of a run that kept up.
+PER_TICK_TOPICS = tuple(
+    f"/{m}/{kind}" for m in ("ehm", "dpm", "fam", "bpm", "bam") for kind in ("state", "command")
+)
+
+
+def record_gaps(summary: dict[str, Any]) -> list[str]:
+    """Where the bag of a graph run is not one message per tick (the summary is computed from the
+    bag): a per-tick topic with more or fewer messages than /sim/module_positions, or /gait/activation
+    outside the bag test's n-2..n+1 (test_bringup_e2e.py). Measured once under a load of 30 on 2 cores
+    (0.3x real time): 4 extra /fam/state messages and a summary off by one tick in three states."""
+    counts = summary.get("run", {}).get("topic_counts") or {}
+    n = counts.get("/sim/module_positions")
+    if not n:
+        return []
+    off = {t: counts.get(t, 0) for t in PER_TICK_TOPICS if counts.get(t, 0) != n}
+    activation = counts.get("/gait/activation", 0)
+    if not n - 2 <= activation <= n + 1:
+        off["/gait/activation"] = activation
+    return [f"the bag is not one message per tick ({n} ticks): {off}"] if off else []
+
+
+def assert_no_tick_timed_out(run: tuple[Path, subprocess.CompletedProcess, dict[str, Any]]) -> None:
+    """The precondition of every run-to-run equality test, on a mission of :func:`bringup_mission`:
+    fail with the cause (a timed-out wait, a bag that is not one message per tick), not with a
+    mismatch."""
+    causes = lockstep_timeouts(*run)
+    assert not causes, (
+        "a lockstep wait timed out or the record missed the lockstep, so this graph run's summary is not "
+        "the lockstep computation and cannot equal another run's (machine load?): " + "; ".join(causes)
+    )

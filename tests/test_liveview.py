@@ -12,9 +12,8 @@ import json
 import struct
 import time
 
+import foxglove  # noqa: E402, F401  (pinned: a missing foxglove-sdk is an error)
 import pytest
-
-pytest.importorskip("foxglove")
 from websockets.exceptions import InvalidStatus  # noqa: E402
 from websockets.sync.client import connect  # noqa: E402
 

@@ -8,9 +8,7 @@ from collections.abc import Callable
 from typing import Any
 
 import pytest
-
-pytest.importorskip("rclpy")
-
+import rclpy  # noqa: E402, F401  (pinned: a missing rclpy is an error)
 from bore_common.node_common import SIMULATION_STATE_TOPIC  # noqa: E402
 from bore_common.qos import LATCHED_QOS  # noqa: E402
 from simulation_interfaces.msg import SimulationState  # noqa: E402

@@ -14,9 +14,7 @@ import time
 from pathlib import Path
 
 import pytest
-
-rclpy = pytest.importorskip("rclpy")
-
+import rclpy  # noqa: E402
 from bore_common.qos import CLOCK_QOS, LATCHED_QOS, STATE_QOS  # noqa: E402
 from bore_common.timeouts import INPUT_WALL_TIMEOUT  # noqa: E402
 from bore_msgs.msg import GaitStatus, VelocityCommand  # noqa: E402

@@ -82,6 +82,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
+from enum import IntEnum
 
 from bore_common.gait_states import GaitState
 from bore_description.params import MODULES
