@@ -13,7 +13,7 @@ from types import SimpleNamespace
 
 import pytest
 from bore_common.faults import parse_faults
-from bore_control.config import load_gains, load_robot_params
+from bore_control.config import load_gains, load_robot_params, with_overrides
 from bore_control.gait import MODULES, RUNNING_STATES, GaitInputs, GaitState, GaitStateMachine
 from bore_control.module_controller import ActivationInbox, ActivationView, make_module_controller
 from bore_control.tick_sync import TickSynchroniser
@@ -207,9 +207,11 @@ def test_controllers_send_finite_commands_within_the_motor_speed(module, steps) 
     ),
 )
 def test_gait_never_releases_the_only_engaged_anchor(start, forces) -> None:
-    """Any sequence of finite inputs in any running state: an anchor is released only while the
-    other one has both pads at or above the holding force, and never both at once."""
-    gait = GaitStateMachine(ROBOT, GAINS)
+    """Any sequence of finite inputs in any running state: with the anchorage interlock
+    (``gait.interlock: anchorage``; the paper's table alone, ``none``, releases on the state
+    alone) an anchor is released only while the other one has both pads at or above the holding
+    force, and never both at once."""
+    gait = GaitStateMachine(ROBOT, with_overrides(GAINS, gait__interlock="anchorage"))
     gait.restore(start, 0)
     gait.resume()
     holding = GAINS.gait.holding_force

@@ -36,25 +36,34 @@ def _engage() -> SimpleNamespace:
 
 
 @pytest.mark.unit
-def test_retune_changes_the_gain_and_keeps_the_integral() -> None:
-    running = AnchorController(ROBOT, GAINS, "fam", DT)
+@pytest.mark.parametrize("law", ["per_pad", "common_differential"])
+def test_retune_changes_the_gain_and_keeps_the_integral(law: str) -> None:
+    """Under either anchor law (the paper's per-pad PIDs, the default, and the common/differential
+    one) a live kp reaches every PID of the law in use and keeps its integral."""
+    gains = with_overrides(GAINS, anchor__law=law)
+
+    def pids(c: AnchorController) -> list:
+        return c.law.pad_pids if law == "per_pad" else [c.law.pid]
+
+    running = AnchorController(ROBOT, gains, "fam", DT)
     for force in (200.0, 220.0, 240.0):
         running.update(_anchor_state(force), _engage())
-    integral = running.law.pid.integral
-    assert integral != 0.0
-    new = with_overrides(GAINS, anchor__kp=8.0)
+    integrals = [pid.integral for pid in pids(running)]
+    assert all(i != 0.0 for i in integrals)
+    new = with_overrides(gains, anchor__kp=8.0)
     changed = retune(
-        running, AnchorController(ROBOT, GAINS, "fam", DT), AnchorController(ROBOT, new, "fam", DT)
+        running, AnchorController(ROBOT, gains, "fam", DT), AnchorController(ROBOT, new, "fam", DT)
     )
-    assert "law.pid.kp" in changed and running.law.pid.kp == 8.0
+    assert all(pid.kp == 8.0 for pid in pids(running)), changed
     assert all(path.endswith(".kp") for path in changed), changed  # nothing else differs
-    assert running.law.pid.integral == integral  # the state is the running core's
+    assert [pid.integral for pid in pids(running)] == integrals  # the state is the running core's
     # the next tick: exactly what the same controller gives with kp changed between the ticks
-    reference = AnchorController(ROBOT, GAINS, "fam", DT)
+    reference = AnchorController(ROBOT, gains, "fam", DT)
     for force in (200.0, 220.0, 240.0):
         reference.update(_anchor_state(force), _engage())
-    reference.law.pid.kp = 8.0
-    reference.law.pid.parameters_changed()
+    for pid in pids(reference):
+        pid.kp = 8.0
+        pid.parameters_changed()
     assert running.update(_anchor_state(245.0), _engage()) == reference.update(
         _anchor_state(245.0), _engage()
     )

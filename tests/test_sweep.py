@@ -240,6 +240,7 @@ with _local_cluster(1) as cluster, Client(cluster) as client:
 """
 
 
+@pytest.mark.mission
 def test_dashboard_is_served(spawn) -> None:
     """bokeh is a dependency: the local cluster's dashboard link serves its status page (in a
     process of its own: the cluster's worker processes and resource tracker end with it)."""

@@ -82,9 +82,8 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
-from enum import IntEnum
 
-from bore_common.gait_states import GaitState
+from bore_common.gait_states import GaitState, HoldCause
 from bore_description.params import MODULES
 
 from bore_control.config import Gains, GaitParams, RobotParams, check_mission, pm_threshold
@@ -98,20 +97,6 @@ def is_time_limit_stop(state: int, reason: str) -> bool:
     state's time limit ran out: the mission cannot go on by itself (unlike a pause requested for a
     node restart)."""
     return state == GaitState.SAFE_HOLD and f" {TIME_LIMIT_TAG} " in reason
-
-
-class HoldCause(IntEnum):
-    """Why the gait is in SAFE_HOLD; values equal ``bore_msgs/GaitStatus.HOLD_*``."""
-
-    NONE = 0  # not in SAFE_HOLD
-    REQUESTED = 1  # /gait/pause (an operator, or a supervisor restarting a node)
-    STALE_INPUT = 2  # a module state older than stale_timeout: the gait resumes itself once fresh
-    RESTARTED = 3  # a gait started in place of one that died (resume_state)
-    INPUT_SILENT = 4  # no module state at all for the node's wall-time watchdog
-    TIME_LIMIT = 5  # a state's exit condition stayed false for its time limit: final
-    STALE_LIMIT = (
-        6  # stale inputs beyond the gait's resume policy (stale_resume_max, stale_hold_limit): final
-    )
 
 
 #: Holds that end the mission: /gait/resume refuses them, bringup and the in-process loop stop (exit 6).

@@ -11,6 +11,6 @@ parameters). Above that rule, until they move to a package of their own:
   ``bore_sim.dyn_bench``, ``bore_sim.warm_kernels``, ``bore_sim.sim_bench``, ``bore_sim.bench``,
   ``bore_sim.sweep``, ``bore_sim.mission.inprocess``, ``bore_sim.mission.config_files``,
   ``bore_sim.mission.feasibility``, ``bore_sim.mission.study``, ``bore_sim.mission.summary``,
-  ``bore_sim.mission.acceptance``;
+  ``bore_sim.mission.acceptance``, ``bore_sim.mission.switch_effects``;
 - the one-release alias of ``bore_bringup.bringup`` may also import bore_bringup: ``bore_sim.bringup``.
 """

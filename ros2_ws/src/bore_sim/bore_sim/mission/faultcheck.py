@@ -133,9 +133,9 @@ def outages(rec: Any, events: list[dict[str, Any]], dt: float, safe_hold: int) -
 
 def hold_events(bag: str | Path) -> list[dict[str, Any]]:
     """Every SAFE_HOLD and resume of the gait from the bag's /gait/status (published at every
-    transition): tick, event (hold | resume), cause (``bore_control.gait.HoldCause`` name) and
+    transition): tick, event (hold | resume), cause (``bore_common.gait_states.HoldCause`` name) and
     reason; the in-process loop's ``holds`` has the same form."""
-    from bore_control.gait import GaitState, HoldCause
+    from bore_common.gait_states import GaitState, HoldCause
 
     safe_hold = int(GaitState.SAFE_HOLD)
     out: list[dict[str, Any]] = []
