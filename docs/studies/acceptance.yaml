@@ -1,4 +1,4 @@
-# The acceptance grid of issue 12 (in-process, 3 cycles): one parameter at a time around the default,
+# The acceptance grid (in-process, 3 cycles): one parameter at a time around the default,
 # plus the four corners of the feed x E* plane. Run with
 #   python -m bore_sim.mission.acceptance --out runs/acceptance --workers 2
 # (the sweep command runs full products or random designs and refuses a whole study when a point is
