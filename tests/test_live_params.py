@@ -202,8 +202,10 @@ def test_kp_set_on_a_running_controller_changes_its_loop(spawn: Callable[..., An
         old = AnchorController(ROBOT, GAINS, "fam", DT)  # the same run without the change
         for k in range(3):
             old.update(_anchor_state(forces[k]), act if k else None)
-        reference.law.pid.kp = 8.0
-        reference.law.pid.parameters_changed()
+        # every PID of the law in use (the default paper profile: one per pad)
+        for pid in (*reference.law.pad_pids, reference.law.pid):
+            pid.kp = 8.0
+            pid.parameters_changed()
         expected = reference.update(_anchor_state(forces[3]), act)[1]
         got = tick(3)
         assert got == pytest.approx(expected, abs=1e-12)

@@ -101,15 +101,18 @@ def test_ros2_calls_stay_clean_while_graphs_restart_killed_nodes(tmp_path: Path)
             dead = sorted(zombies(fam.shm_files))
             sup.restart(fam)  # as bringup restarts a node
             assert sup.held_ports, f"no zombie port of the killed controller was taken over: {dead}"
-            # each taken over by a placeholder of this (the supervising) process, not by the replacement
+            # each taken over by a placeholder process of the supervisor, not by the replacement
+            keepers = set(sup.port_keeper.pids())
             for port in sup.held_ports:
-                assert _lock_owners(port) == {os.getpid()}, (port, _lock_owners(port))
+                owners = _lock_owners(port)
+                assert owners and owners <= keepers, (port, owners, keepers)
         for domain in DOMAINS:
             listed = _wait_nodes(domain, {"fam_controller", "bam_controller"})
             assert "fam_controller" in listed.stdout, listed
         for sup in graphs:
             assert all(c.poll() is None for c in sup.children)  # the replacements run
         ours = {os.getpid()} | {p for sup in graphs for c in sup.children for p in process_tree(c.pid)}
+        ours |= {p for sup in graphs for p in sup.port_keeper.pids()}
         for domain in DOMAINS:
             for args in (("topic", "list"), ("node", "list")):
                 result = _ros2(domain, *args)

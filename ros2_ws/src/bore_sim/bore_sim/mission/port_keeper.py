@@ -15,7 +15,7 @@ replacement off the ports, but every participant created anywhere on the machine
 Error ... Failed init_port fastrtps_port70NN: open_and_lock_file failed`` on its stderr, once per
 held port, until the graph stopped.
 
-Here the zombie ports are instead *taken over* by a placeholder: a hidden node in a context of its
+Here the zombie ports are instead *taken over* by a placeholder: a hidden node in a process of its
 own, created on the graph's domain before the replacement starts. Being new, it opens the lowest free
 ports, which are the dead one's, with a live owner, so every later participant (the replacement,
 ``ros2`` calls, other graphs) skips them as it skips any port in use, silently. Where a lower port is
@@ -23,13 +23,22 @@ free, a placeholder takes that one instead: more are created until the zombies a
 that got none of them are destroyed then. The placeholders are destroyed, a normal
 exit, once the dead participant's lease has run out at its peers (``keep_for``): from then on
 nobody has state for those ports.
+
+Each placeholder is a process, not a context of the supervising process: Fast DDS (2.14) deadlocked
+destroying a placeholder's endpoints while it delivered their removal to another participant of the
+same process (``PDP::removeWriterProxyData`` waiting on a mutex, seen in a fault mission's shut-down,
+which then never ended). A participant alone in its process has no such peer.
 """
 
 from __future__ import annotations
 
+import os
+import select
+import subprocess
+import sys
 import threading
 import time
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 
 from bore_sim.mission.shm import _PORT, SHM_DIR, zombies
@@ -41,35 +50,72 @@ KEEP_FOR_S = 15.0
 MAX_PLACEHOLDERS = 16
 
 
+#: A placeholder's program: one participant (a hidden node, never spun) until its stdin closes.
+_PLACEHOLDER_PROGRAM = """
+import sys
+import rclpy
+rclpy.init(args=["--ros-args", "--log-level", "fatal"], domain_id=int(sys.argv[1]))
+node = rclpy.create_node(sys.argv[2], start_parameter_services=False, enable_rosout=False)
+print("ready", flush=True)
+sys.stdin.read()
+node.destroy_node()
+rclpy.try_shutdown()
+"""
+#: Wall seconds a placeholder may take to its ready line (a loaded machine: imports, participant).
+READY_TIMEOUT_S = 60.0
+#: Wall seconds a placeholder may take to end once told to.
+CLOSE_TIMEOUT_S = 5.0
+
+
 class _Placeholder:
-    """A hidden node in a context of its own: one Fast DDS participant, never spun."""
+    """A hidden node in a process of its own: one Fast DDS participant, never spun."""
 
-    def __init__(self, domain_id: int, index: int) -> None:
-        import rclpy
-
-        self.context = rclpy.Context()
-        rclpy.init(args=["--ros-args", "--log-level", "fatal"], context=self.context, domain_id=domain_id)
-        self.node = rclpy.create_node(
-            f"_bore_port_keeper_{index}",
-            context=self.context,
-            start_parameter_services=False,
-            enable_rosout=False,
+    def __init__(self, domain_id: int, index: int, env: Mapping[str, str] | None = None) -> None:
+        child_env = dict(os.environ if env is None else env, ROS_DOMAIN_ID=str(domain_id))
+        self.proc = subprocess.Popen(
+            [sys.executable, "-c", _PLACEHOLDER_PROGRAM, str(domain_id), f"_bore_port_keeper_{index}"],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.DEVNULL,
+            env=child_env,
+            start_new_session=True,  # a Ctrl-C of the supervisor's terminal is the supervisor's to handle
         )
+        ready, _, _ = select.select([self.proc.stdout], [], [], READY_TIMEOUT_S)
+        line = self.proc.stdout.readline() if ready else b""
+        if line.strip() != b"ready":
+            self.close()
+            raise RuntimeError(f"port placeholder {index} did not start (pid {self.proc.pid})")
+
+    @property
+    def pid(self) -> int:
+        return self.proc.pid
 
     def close(self) -> None:
-        import rclpy
-
+        """End the participant normally (stdin closed); killed if it does not end in time."""
         try:
-            self.node.destroy_node()
+            if self.proc.stdin is not None:
+                self.proc.stdin.close()
+            self.proc.wait(timeout=CLOSE_TIMEOUT_S)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
         finally:
-            rclpy.try_shutdown(context=self.context)
+            if self.proc.stdout is not None:
+                self.proc.stdout.close()
 
 
 class PortKeeper:
     """Takes over the zombie ports of dead children (see the module docstring)."""
 
-    def __init__(self, domain_id: int, shm_dir: Path = SHM_DIR, keep_for: float = KEEP_FOR_S) -> None:
+    def __init__(
+        self,
+        domain_id: int,
+        shm_dir: Path = SHM_DIR,
+        keep_for: float = KEEP_FOR_S,
+        env: Mapping[str, str] | None = None,
+    ) -> None:
         self.domain_id = domain_id
+        self.env = env
         self.shm_dir = shm_dir
         self.keep_for = keep_for
         self._lock = threading.Lock()
@@ -89,7 +135,7 @@ class PortKeeper:
         useless: list[_Placeholder] = []
         for _ in range(MAX_PLACEHOLDERS if ports else 0):
             self._count += 1
-            placeholder = _Placeholder(self.domain_id, self._count)
+            placeholder = _Placeholder(self.domain_id, self._count, self.env)
             still = set(zombies(ports, self.shm_dir))
             now_owned = [p for p in ports if p not in still]
             if not now_owned:
@@ -113,6 +159,11 @@ class PortKeeper:
         """Placeholders alive."""
         with self._lock:
             return len(self._kept)
+
+    def pids(self) -> list[int]:
+        """The processes of the placeholders alive."""
+        with self._lock:
+            return [p.pid for _, p in self._kept]
 
     def expire(self, now: float | None = None) -> None:
         """Destroy the placeholders whose time is up."""

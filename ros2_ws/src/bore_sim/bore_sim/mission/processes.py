@@ -296,7 +296,7 @@ class Supervisor:
 
         # The ports of killed children: taken over by placeholders until their peers forget them
         # (port_keeper.py); held by their lock files only when that fails.
-        self.port_keeper = PortKeeper(int(self.env.get("ROS_DOMAIN_ID", "0") or 0))
+        self.port_keeper = PortKeeper(int(self.env.get("ROS_DOMAIN_ID", "0") or 0), env=self.env)
         self.port_hold = PortHold()
         self.held_ports: list[str] = []
 

@@ -351,8 +351,13 @@ def comparable(summary: dict[str, Any]) -> dict[str, Any]:
     """The summary without machine-dependent figures (wall times, memory) and without what only a
     graph run has (``run``; ``faults``: injected faults, events with wall times, bag checks), nor the
     runner's own record of the gait's holds (``holds``: each runner adds it, mission_summary does
-    not), for run-to-run comparison."""
-    return {k: v for k, v in summary.items() if k not in WALL_KEYS and k not in ("run", "faults", "holds")}
+    not), nor the live parameter changes a graph run records (``parameter_changes``), for run-to-run
+    comparison."""
+    return {
+        k: v
+        for k, v in summary.items()
+        if k not in WALL_KEYS and k not in ("run", "faults", "holds", "parameter_changes")
+    }
 
 
 def format_table(summary: dict[str, Any]) -> str:
