@@ -137,10 +137,13 @@ def test_gait_restarted_resumes_where_it_stopped(fault_run: tuple) -> None:
     assert back[-1]["resumed"] and back[-1]["resume_message"].rstrip(")").endswith("DRILLING"), back
 
 
-#: Ticks from the kill of the gait to the controllers' SAFE_HOLD commands: their wait for the dead
-#: gait's next activation times out (activation_wait) at the first or second tick after its last
-#: one (measured: 3 ticks, the PMs' commands 0 from there on).
-SAFE_HOLD_WITHIN_TICKS = 5
+#: Ticks from the gait's last activation to the controllers' SAFE_HOLD commands: their wait for the
+#: dead gait's next activation times out (activation_wait, wall time) at the first or second tick
+#: after its last one (measured idle: 3 ticks). The record carries a command forward over ticks whose
+#: command came too late to be recorded, and on a loaded machine the simulator's command timeouts
+#: let a few ticks pass meanwhile (measured beside a suite: 11), so the bound is 0.2 s of sim time;
+#: the PMs must still be stopped before the gait is back (asserted beside it).
+SAFE_HOLD_WITHIN_TICKS = 20
 #: Ticks from a PM's first SAFE_HOLD command to the slider at rest: the commanded stop reaches the
 #: joint 3-4 ticks after it is recorded (measured: 5 ticks on, the DPM's speed is 0.3 % of its feed).
 STOP_TICKS = 5
@@ -176,7 +179,11 @@ def test_controllers_hold_while_the_gait_is_dead(fault_run: tuple, fault_record:
     moving = np.nonzero((commanded != 0.0).any(axis=0))[0]
     held_from = int(ticks[moving[-1] + 1]) if moving.size else died
     assert moving.size == 0 or moving[-1] + 1 < ticks.size, "PMs commanded to move until the gait was back"
-    assert held_from - died <= SAFE_HOLD_WITHIN_TICKS, (died, held_from)
+    # (counted from the gait's last activation: the kill lands some ticks after the status it was
+    # judged on, and the gait runs on until then)
+    gap = np.nonzero(~rec.activation_recorded & (rec.tick >= died))[0]
+    last_alive = int(rec.tick[gap[0]]) - 1 if gap.size else died
+    assert held_from - last_alive <= SAFE_HOLD_WITHIN_TICKS, (died, last_alive, held_from)
     # ... and the PMs stand still once the stop reached them (the DPM was feeding when the gait died).
     late = window & (rec.tick >= held_from + STOP_TICKS)
     # (measured outages 0.15-0.42 s of sim time: 15-42 ticks, held from 3 ticks after the kill)
