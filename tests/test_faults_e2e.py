@@ -149,6 +149,8 @@ SAFE_HOLD_WITHIN_TICKS = 20
 STOP_TICKS = 5
 #: A PM "stands still": over the held ticks it travels less than this fraction of what it would still feeding.
 STILL_FRACTION_OF_FEED = 0.1
+#: A PM command counts as a move above this fraction of the drilling feed rate.
+MOVING_FRACTION_OF_FEED = 0.5
 
 
 def test_controllers_hold_while_the_gait_is_dead(fault_run: tuple, fault_record: Any) -> None:
@@ -176,9 +178,15 @@ def test_controllers_hold_while_the_gait_is_dead(fault_run: tuple, fault_record:
     # The controllers act on SAFE_HOLD (PMs commanded to 0) from a few ticks after the kill on...
     ticks = rec.tick[window]
     commanded = np.stack([rec.propulsion[m].command_velocity[window] for m in ("dpm", "bpm")])
-    moving = np.nonzero((commanded != 0.0).any(axis=0))[0]
+    # (a held PM's position loop (the paper profile's hold) corrects by micrometres: a command under
+    # half the feed is no move; a PM still feeding commands the whole feed)
+    move = MOVING_FRACTION_OF_FEED * GAINS.gait.mission_feed_rate
+    moving = np.nonzero((np.abs(commanded) > move).any(axis=0))[0]
+    assert moving.size == 0 or moving[-1] + 1 < ticks.size, (
+        "PMs commanded to move until the gait was back",
+        np.abs(commanded).max(axis=1),
+    )
     held_from = int(ticks[moving[-1] + 1]) if moving.size else died
-    assert moving.size == 0 or moving[-1] + 1 < ticks.size, "PMs commanded to move until the gait was back"
     # (counted from the gait's last activation: the kill lands some ticks after the status it was
     # judged on, and the gait runs on until then)
     gap = np.nonzero(~rec.activation_recorded & (rec.tick >= died))[0]
