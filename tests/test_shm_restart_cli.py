@@ -99,13 +99,20 @@ def test_ros2_calls_stay_clean_while_graphs_restart_killed_nodes(tmp_path: Path)
             fam.signal_group(signal.SIGKILL)
             fam.proc.wait(timeout=10)
             dead = sorted(zombies(fam.shm_files))
+            siblings = {p for c in sup.children for p in process_tree(c.pid)}
             sup.restart(fam)  # as bringup restarts a node
             assert sup.held_ports, f"no zombie port of the killed controller was taken over: {dead}"
-            # each taken over by a placeholder process of the supervisor, not by the replacement
+            # Each has a live owner before the replacement starts (a flock is exclusive: while it
+            # lives, the replacement cannot open the port): a placeholder of the supervisor, or a
+            # participant created elsewhere on the machine at that moment (the metatraffic ports
+            # are shared by every domain, and another test's graph may be starting a node).
             keepers = set(sup.port_keeper.pids())
             for port in sup.held_ports:
                 owners = _lock_owners(port)
-                assert owners and owners <= keepers, (port, owners, keepers)
+                assert owners, (port, "no live owner")
+                assert not owners & siblings, (port, owners, "taken by a controller of the graph")
+                if not owners <= keepers:
+                    print(f"{port}: taken by a participant outside this test ({sorted(owners - keepers)})")
         for domain in DOMAINS:
             listed = _wait_nodes(domain, {"fam_controller", "bam_controller"})
             assert "fam_controller" in listed.stdout, listed
