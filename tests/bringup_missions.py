@@ -3,7 +3,8 @@ also when its readers run on two pytest-xdist workers.
 
 - ``default_run``: the paper's default mission (3 cycles, 250 N, 0.2 mm/s feed, ~300 s sim), every node
   its own process: the one 3-cycle graph mission, whose bag every test of a graph bag reads;
-- ``composed_run``: ``--cycles 1 --composed`` (all nodes in one process, still over ROS topics).
+- ``composed_run``: the quick cycle (:data:`QUICK_CYCLE`) ``--composed`` (all nodes in one process,
+  still over ROS topics).
 
 The fixtures (session-scoped) are in conftest.py; this module holds what they and the tests share.
 """
@@ -23,10 +24,22 @@ BRINGUP = [sys.executable, "-m", "bore_bringup.bringup"]
 MAX_WALL = "1500"  # s, a guard only: bringup exits 4 beyond it
 
 
+#: The feed of the graph tests that need a whole gait cycle but not the paper's figures (m/s): 2x the
+#: mission's 0.2 mm/s drills the stroke in 47 s of sim time instead of 95 s (5473 ticks for the cycle
+#: instead of 10197), and the cycle keeps the default's character: every state visited, an anchor
+#: held on every tick, 17.56 mm of advancement against 16.76 mm (in-process, paper profile; the
+#: load-aware gait limits the feed itself: 7585 ticks). At 0.5 mm/s the paper profile breaks the
+#: anchorage invariant (45 ticks in LOCKING_BAM), at 1 mm/s the face load (340 N) slips the anchors
+#: by 9.5 mm: other regimes.
+QUICK_FEED_RATE = 4.0e-4
+#: The bringup options of that one-cycle mission (its in-process reference: conftest's
+#: ``inprocess_quick_summary``).
+QUICK_CYCLE = ("--cycles", "1", "--feed-rate", f"{QUICK_FEED_RATE:g}")
+
 #: The missions by name: their bringup options.
 MISSIONS = {
     "default_mission": (),
-    "composed_mission": ("--cycles", "1", "--composed", "--no-plots", "--quiet"),
+    "composed_mission": (*QUICK_CYCLE, "--composed", "--no-plots", "--quiet"),
 }
 
 

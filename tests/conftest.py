@@ -537,8 +537,33 @@ def _inprocess_summary(tmp_path_factory: pytest.TempPathFactory, name: str, **ov
 @pytest.fixture(scope="session")
 def inprocess_summary(tmp_path_factory: pytest.TempPathFactory) -> dict:
     """The fault-free 1-cycle mission of the in-process loop (the same computation as the lockstep
-    graph, without middleware): the reference of the composed graph and of the fault tests."""
+    graph, without middleware): the first cycle of the default graph mission, the control-rate
+    convergence."""
     return _inprocess_summary(tmp_path_factory, "inprocess-1-cycle", cycles=1)
+
+
+@pytest.fixture(scope="session")
+def inprocess_quick_summary(tmp_path_factory: pytest.TempPathFactory) -> dict:
+    """The fault-free quick cycle (bringup_missions.QUICK_CYCLE) of the in-process loop: the
+    reference of the composed graph, the fault missions, the simulation services and the own
+    controller."""
+    from bringup_missions import QUICK_FEED_RATE
+
+    return _inprocess_summary(tmp_path_factory, "inprocess-quick-cycle", cycles=1, feed_rate=QUICK_FEED_RATE)
+
+
+@pytest.fixture(scope="session")
+def inprocess_quick_load_aware_summary(tmp_path_factory: pytest.TempPathFactory) -> dict:
+    """The quick cycle of the in-process loop with the load-aware gait."""
+    from bringup_missions import QUICK_FEED_RATE
+
+    return _inprocess_summary(
+        tmp_path_factory,
+        "inprocess-quick-cycle-load-aware",
+        cycles=1,
+        feed_rate=QUICK_FEED_RATE,
+        gait_mode="load-aware",
+    )
 
 
 @pytest.fixture(scope="session")

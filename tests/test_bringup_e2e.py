@@ -72,6 +72,7 @@ def test_default_mission_bag(default_run: tuple) -> None:
     counts = topic_counts(out / "bag")
     for topic in KNOWN_TOPICS:
         assert counts.get(topic, 0) > 0, f"{topic} not recorded"
+    assert counts.get("/sim/simulation_state", 0) >= 1  # found by discovery: simulation_interfaces
     # One message per tick on every per-tick topic of the simulator, from tick 0 on, none lost, and
     # one answer to each from every controller: bringup pauses the world and lets the record settle
     # before it stops a node (Bringup.end_world), so no topic's record is cut short.

@@ -132,3 +132,12 @@ def test_read_record_equals_the_message_by_message_read(tmp_path) -> None:
     rec = read_record(bag, 0.01)
     _record_equal(rec, read_record_by_message(bag, 0.01))
     assert np.array_equal(rec.drill.command_velocity, np.arange(60) * 1e-3)  # the drill's command
+
+
+def test_typestore_holds_the_simulation_interfaces_of_the_graph() -> None:
+    """/sim/simulation_state (simulation_interfaces/msg/SimulationState) is decodable from a bag, with
+    the states the simulator publishes."""
+    state = T["simulation_interfaces/msg/SimulationState"](2)
+    raw = STORE.serialize_cdr(state, "simulation_interfaces/msg/SimulationState")
+    assert STORE.deserialize_cdr(raw, "simulation_interfaces/msg/SimulationState").state == 2
+    assert T["simulation_interfaces/msg/SimulationState"].STATE_PAUSED == 2

@@ -1,13 +1,12 @@
-"""End to end, issue 7: the whole graph (every node its own process, lockstep) through a 1-cycle
-mission while every control module and the gait are killed in turn, each in the phase where it
-matters most, and restarted by bringup; at the same time 10 % of every command topic and of
-/gait/activation are lost and the DPM controller sends NaN for 2 s of drilling.
+"""End to end: the whole graph (every node its own process, lockstep) through the quick 1-cycle mission
+(bringup_missions.QUICK_CYCLE) while every control module and the gait are killed in turn, each in
+the phase where it matters most, and restarted by bringup; at the same time 10 % of every command
+topic and of /gait/activation are lost and the DPM controller sends NaN for 2 s of drilling.
 
-One run per gait (module-scoped, ``--gait paper`` and ``--gait load-aware``) carries all the
-faults, to keep the suite short; each test checks one property of it, for both gaits. Lockstep
-waits are 0.5 s (``--command-timeout``), so an outage lasts in sim time too: the simulator goes on
-with the dead module's hold command.
-"""
+One run per gait (module-scoped, ``--gait paper`` and ``--gait load-aware``) carries all the faults,
+to keep the suite short; each test checks one property of it, for both gaits. Lockstep waits are 0.5
+s (``--command-timeout``), so an outage lasts in sim time too: the simulator goes on with the dead
+module's hold command."""
 
 from __future__ import annotations
 
@@ -25,6 +24,7 @@ from bore_control.config import load_gains
 from bore_control.gait import GaitState
 from bore_sim.mission.bagio import read_record
 from bore_sim.mission.faultcheck import resumed_tick
+from bringup_missions import QUICK_CYCLE
 
 pytestmark = [pytest.mark.e2e, pytest.mark.timeout(1800)]
 
@@ -42,7 +42,7 @@ KILLS = (
     "kill:fam_controller@CONTRACTING_BPM+0.5",  # the FAM is the only anchor
 )
 DROP = 0.1
-NAN_WINDOW = (40.0, 42.0)  # s of sim time, in DRILLING, away from the kills
+NAN_WINDOW = (25.0, 27.0)  # s of sim time, in DRILLING (0-47 s at the quick feed), away from the kills
 LOSSY = (
     *(f"drop:/{m}/command={DROP}" for m in MODULES),
     f"drop:/gait/activation={DROP}",
@@ -56,7 +56,7 @@ def fault_run(
     request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory
 ) -> tuple[Path, subprocess.CompletedProcess, dict]:
     out = tmp_path_factory.mktemp("faults") / "run"
-    args = [sys.executable, "-m", "bore_bringup.bringup", "--out", str(out), "--cycles", "1", "--no-plots"]
+    args = [sys.executable, "-m", "bore_bringup.bringup", "--out", str(out), *QUICK_CYCLE, "--no-plots"]
     args += ["--gait", request.param]
     args += ["--quiet", "--command-timeout", "0.5", "--fault-seed", str(SEED), "--max-wall-time", "1200"]
     for f in (*KILLS, *LOSSY):
@@ -86,7 +86,7 @@ def _events(summary: dict, kind: str) -> dict[str, dict]:
 
 
 def test_every_module_and_the_gait_killed_in_turn_the_mission_completes(
-    fault_run: tuple, inprocess_summary: dict, inprocess_load_aware_summary: dict
+    fault_run: tuple, inprocess_quick_summary: dict, inprocess_quick_load_aware_summary: dict
 ) -> None:
     _out, proc, s = fault_run
     assert proc.returncode == 0, proc.stderr[-4000:]
@@ -103,7 +103,8 @@ def test_every_module_and_the_gait_killed_in_turn_the_mission_completes(
     resumed = {e["node"] for e in faults["events"] if e["event"] == "restarted" and e["resumed"]}
     assert resumed == killed, faults["events"]
     # advancement within 10 % of the fault-free mission of the same gait
-    ref = (inprocess_summary if s["gait"] == "paper" else inprocess_load_aware_summary)["advancement_mm"]
+    ref = inprocess_quick_summary if s["gait"] == "paper" else inprocess_quick_load_aware_summary
+    ref = ref["advancement_mm"]
     assert abs(s["advancement_mm"] - ref) <= 0.1 * ref, (s["advancement_mm"], ref)
 
 

@@ -1,6 +1,6 @@
 """A controller killed from outside (os.kill from this test, no ``--fault``): bringup sees it die
 (its "died" event, not injected), restarts it, the gait resumes, and the outage is in
-``faults.outages`` like that of an injected kill. The whole graph, 1 cycle, lockstep."""
+``faults.outages`` like that of an injected kill. The whole graph, the quick 1-cycle mission, lockstep."""
 
 from __future__ import annotations
 
@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 
 import pytest
+from bringup_missions import QUICK_CYCLE
 
 pytestmark = [pytest.mark.e2e, pytest.mark.timeout(1800)]
 
@@ -31,7 +32,7 @@ def _lines(stream, out: queue.Queue) -> None:
 
 def test_a_controller_killed_from_outside_gets_its_outage(tmp_path: Path) -> None:
     out = tmp_path / "run"
-    args = [sys.executable, "-m", "bore_bringup.bringup", "--out", str(out), "--cycles", "1"]
+    args = [sys.executable, "-m", "bore_bringup.bringup", "--out", str(out), *QUICK_CYCLE]
     args += ["--restart", "on-failure", "--no-plots", "--no-video", "--max-wall-time", "1500"]
     proc = subprocess.Popen(
         args,

@@ -1,6 +1,7 @@
 """Your own node in the mission (docs/own_controller.md): the reference controller of examples/
-replaces the FAM's through bringup's --node-command and the 1-cycle mission reaches the default's
-advancement; a gait parameter set while it runs is in summary.json with its tick."""
+replaces the FAM's through bringup's --node-command and the quick 1-cycle mission
+(bringup_missions.QUICK_CYCLE) reaches the default controller's advancement; a gait parameter set
+while it runs is in summary.json with its tick."""
 
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ import threading
 from pathlib import Path
 
 import pytest
+from bringup_missions import QUICK_CYCLE
 
 REPO = Path(__file__).resolve().parents[1]
 EXAMPLE = REPO / "examples" / "own_anchor_controller.py"
@@ -33,12 +35,12 @@ def _ros2(*args: str) -> subprocess.CompletedProcess:
 
 @pytest.mark.e2e
 @pytest.mark.timeout(1800)
-def test_own_fam_controller_mission(tmp_path: Path, inprocess_summary: dict) -> None:
+def test_own_fam_controller_mission(tmp_path: Path, inprocess_quick_summary: dict) -> None:
     out = tmp_path / "run"
     command = f"fam_controller={sys.executable} {EXAMPLE}"
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     proc = subprocess.Popen(
-        [sys.executable, "-m", "bore_bringup.bringup", "--cycles", "1", "--no-plots", "--out", str(out)]
+        [sys.executable, "-m", "bore_bringup.bringup", *QUICK_CYCLE, "--no-plots", "--out", str(out)]
         + ["--max-wall-time", "1500", "--node-command", command],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
@@ -73,7 +75,7 @@ def test_own_fam_controller_mission(tmp_path: Path, inprocess_summary: dict) -> 
     summary = json.loads((out / "summary.json").read_text())
     assert summary["reached_done"] and summary["cycles_completed"] == 1
     # the same law as the default controller, written against the protocol page: the same advancement
-    default = inprocess_summary["advancement_mm"]
+    default = inprocess_quick_summary["advancement_mm"]
     assert summary["advancement_mm"] == pytest.approx(default, abs=0.05), (summary["advancement_mm"], default)
     node = summary["run"]["nodes"]["fam_controller"]
     assert node["executable"] == "--node-command"

@@ -1,11 +1,10 @@
 """The simulation_interfaces services on a running graph (bringup, every node its own process).
 
-A 1-cycle mission is paused while drilling, left paused for longer than the gait's wall-time input
-watchdog, stepped, refused a reset, and played on to DONE. The pause holds the whole graph: no
-tick is made, the gait stays in its state (its watchdog does not fire), and the step advances the
-graph by exactly N ticks with the controllers in the loop. Lockstep makes the run the same
-computation as an undisturbed one: its summary equals the in-process loop's.
-"""
+The quick 1-cycle mission (bringup_missions.QUICK_CYCLE) is paused while drilling, left paused for
+longer than the gait's wall-time input watchdog, stepped, refused a reset, and played on to DONE.
+The pause holds the whole graph: no tick is made, the gait stays in its state (its watchdog does not
+fire), and the step advances the graph by exactly N ticks with the controllers in the loop. Lockstep
+makes the run the same computation as an undisturbed one: its summary equals the in-process loop's."""
 
 from __future__ import annotations
 
@@ -19,6 +18,7 @@ from bore_common.qos import CLOCK_QOS, LATCHED_QOS, STATE_QOS  # noqa: E402
 from bore_common.timeouts import INPUT_WALL_TIMEOUT  # noqa: E402
 from bore_msgs.msg import GaitStatus, VelocityCommand  # noqa: E402
 from bore_sim.mission.summary import comparable  # noqa: E402
+from bringup_missions import QUICK_CYCLE  # noqa: E402
 from conftest import ros_init  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from simulation_interfaces.msg import Result, SimulationState  # noqa: E402
@@ -39,14 +39,16 @@ def ros():
         rclpy.try_shutdown()
 
 
-def test_pause_step_play_and_reset_on_a_graph(ros, spawn, tmp_path: Path, inprocess_summary: dict) -> None:
+def test_pause_step_play_and_reset_on_a_graph(
+    ros, spawn, tmp_path: Path, inprocess_quick_summary: dict
+) -> None:
     import json
 
     from rclpy.executors import SingleThreadedExecutor
 
     out = tmp_path / "run"
     bringup = spawn(
-        sys.executable, "-m", "bore_bringup.bringup", "--out", str(out), "--cycles", "1",
+        sys.executable, "-m", "bore_bringup.bringup", "--out", str(out), *QUICK_CYCLE,
         "--no-plots", "--no-video", "--quiet", "--max-wall-time", "1500", name="bringup",
     )  # fmt: skip
     node = rclpy.create_node("services_client")
@@ -117,4 +119,4 @@ def test_pause_step_play_and_reset_on_a_graph(ros, spawn, tmp_path: Path, inproc
     assert bringup.wait(timeout=300) == 0, bringup.output()
     summary = json.loads((out / "summary.json").read_text())
     assert summary["reached_done"] and summary["cycles_completed"] == 1
-    assert comparable(summary) == comparable(inprocess_summary)
+    assert comparable(summary) == comparable(inprocess_quick_summary)

@@ -21,26 +21,32 @@ from bore_sim.mission.record import ANCHORS, PROPULSION, MissionRecord, RecordBu
 BORE_MSGS = "bore_msgs"
 
 
-def bore_msgs_dir() -> Path:
-    """Directory of bore_msgs' ``.msg`` files, through the ament index (source tree as fallback)."""
+#: The interface packages of the project's topics that the Jazzy typestore does not hold: the
+#: project's own and the vendored simulation_interfaces (/sim/simulation_state).
+INTERFACE_PACKAGES = (BORE_MSGS, "simulation_interfaces")
+
+
+def msgs_dir(package: str) -> Path:
+    """Directory of ``package``'s ``.msg`` files, through the ament index (source tree as fallback)."""
     try:
         from ament_index_python.packages import get_package_share_directory
 
-        d = Path(get_package_share_directory(BORE_MSGS)) / "msg"
+        d = Path(get_package_share_directory(package)) / "msg"
         if d.is_dir():
             return d
     except Exception:  # noqa: BLE001, S110 - package not installed: use the source tree
         pass
-    return Path(__file__).resolve().parents[3] / BORE_MSGS / "msg"
+    return Path(__file__).resolve().parents[3] / package / "msg"
 
 
 @lru_cache(maxsize=1)
 def make_typestore() -> Typestore:
-    """The ROS 2 Jazzy typestore with every bore_msgs message registered."""
+    """The ROS 2 Jazzy typestore with every message of :data:`INTERFACE_PACKAGES` registered."""
     store = get_typestore(Stores.ROS2_JAZZY)
     types: dict = {}
-    for path in sorted(bore_msgs_dir().glob("*.msg")):
-        types.update(get_types_from_msg(path.read_text(), f"{BORE_MSGS}/msg/{path.stem}"))
+    for package in INTERFACE_PACKAGES:
+        for path in sorted(msgs_dir(package).glob("*.msg")):
+            types.update(get_types_from_msg(path.read_text(), f"{package}/msg/{path.stem}"))
     store.register(types)
     return store
 
