@@ -479,7 +479,7 @@ def pytest_sessionstart(session: pytest.Session) -> None:
 
 def _remove_dead_fastdds_files() -> None:
     try:
-        from bore_sim.mission.shm import SHM_DIR, remove_zombies, zombies
+        from bore_bringup.shm import SHM_DIR, remove_zombies, zombies
     except ImportError:  # the workspace is not built: no ROS test will run either
         return
     if not SHM_DIR.is_dir():

@@ -15,7 +15,7 @@ def test_bore_sim_bringup_runs_the_bore_bringup_command() -> None:
 
 
 def test_both_executables_are_installed() -> None:
-    from bore_sim.mission.processes import find_executable
+    from bore_bringup.processes import find_executable
 
     assert len(find_executable("bore_bringup", "bringup")) == 1
     assert len(find_executable("bore_sim", "bringup")) == 1

@@ -11,7 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
-from bore_sim.mission.processes import (
+from bore_bringup.processes import (
     NodeSpec,
     Supervisor,
     format_parameter,
@@ -146,7 +146,7 @@ def test_children_die_with_a_killed_supervisor(tmp_path: Path) -> None:
     script = textwrap.dedent(
         f"""
         import sys, time
-        from bore_sim.mission.processes import NodeSpec, Supervisor
+        from bore_bringup.processes import NodeSpec, Supervisor
         sup = Supervisor({str(tmp_path / "logs")!r})
         sleep = [sys.executable, "-c", "import time; time.sleep(300)"]
         c = sup.start(NodeSpec("sleeper", "x", "x", "x", command=sleep))

@@ -53,8 +53,8 @@ def test_bringup_help_lists_the_nodes_and_the_appended_arguments(capsys: pytest.
 
 @pytest.mark.unit
 def test_node_records_name_the_command_that_ran() -> None:
+    from bore_bringup.processes import NodeSpec
     from bore_bringup.report import Report
-    from bore_sim.mission.processes import NodeSpec
 
     class Child:
         def __init__(self, name: str, command: list[str], instance: int) -> None:

@@ -13,8 +13,8 @@ from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
-from bore_sim.mission.processes import Child, NodeSpec
-from bore_sim.mission.shm import PortHold, remove_zombies, zombies
+from bore_bringup.processes import Child, NodeSpec
+from bore_bringup.shm import PortHold, remove_zombies, zombies
 
 pytestmark = pytest.mark.unit
 

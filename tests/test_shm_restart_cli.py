@@ -1,9 +1,9 @@
 """No Fast DDS error on a ``ros2`` call while graphs on the machine restart killed nodes.
 
 Two graphs, on domains 51 and 52 (``BORE_TEST_SHM_DOMAINS``), each a pair of controllers under a
-:class:`~bore_sim.mission.processes.Supervisor`. In each, one controller is SIGKILLed and restarted
+:class:`~bore_bringup.processes.Supervisor`. In each, one controller is SIGKILLed and restarted
 as bringup restarts a node: the dead one's ports are taken over by a placeholder
-(:mod:`bore_sim.mission.port_keeper`), so the replacement gets fresh ports. Before, the supervisor held
+(:mod:`bore_bringup.port_keeper`), so the replacement gets fresh ports. Before, the supervisor held
 their lock files, and every new participant on the machine, on any domain, logged ``Failed init_port
 fastrtps_port70NN: open_and_lock_file failed`` once per held port.
 """
@@ -19,8 +19,8 @@ import time
 from pathlib import Path
 
 import pytest
-from bore_sim.mission.processes import NodeSpec, Supervisor, process_tree
-from bore_sim.mission.shm import zombies
+from bore_bringup.processes import NodeSpec, Supervisor, process_tree
+from bore_bringup.shm import zombies
 
 pytestmark = pytest.mark.ros
 

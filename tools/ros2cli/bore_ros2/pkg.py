@@ -23,7 +23,7 @@ def cmd_pkg_prefix(args: argparse.Namespace) -> int | str:
 
 
 def cmd_pkg_executables(args: argparse.Namespace) -> int | str:
-    from bore_sim.mission.processes import package_executables
+    from bore_bringup.processes import package_executables
 
     names = [args.package_name] if args.package_name else sorted(get_packages_with_prefixes())
     for pkg in names:

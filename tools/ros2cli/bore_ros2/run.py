@@ -1,6 +1,6 @@
 """``ros2 run``: the executable ros2run would start, in place of this process.
 
-The look-up is the bringup's (:func:`bore_sim.mission.processes.find_executable`), so ``ros2 run``
+The look-up is the bringup's (:func:`bore_bringup.processes.find_executable`), so ``ros2 run``
 and the bringup start the same file.
 """
 
@@ -15,7 +15,7 @@ from typing import Any
 
 def cmd_run(args: argparse.Namespace) -> int | str:
     from ament_index_python.packages import PackageNotFoundError
-    from bore_sim.mission.processes import find_executable
+    from bore_bringup.processes import find_executable
 
     try:
         candidates = find_executable(args.package_name, args.executable_name)

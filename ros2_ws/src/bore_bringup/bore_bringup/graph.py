@@ -12,10 +12,10 @@ from typing import Any
 from bore_control.config import load_gains, with_overrides
 from bore_description.params import MODULES
 from bore_sim.mission.config_files import option_overrides
-from bore_sim.mission.processes import NodeSpec
 
 from bore_bringup.names import GAIT, SIMULATOR, controller_name
 from bore_bringup.options import MissionConfig
+from bore_bringup.processes import NodeSpec
 
 CONTROLLER_OF = {
     "ehm": ("drill_controller", "bore_control.drill_node"),

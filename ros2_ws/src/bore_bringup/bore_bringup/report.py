@@ -7,9 +7,8 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from bore_sim.mission.processes import cpu_seconds, vm_hwm_kb
-
 from bore_bringup.exit_codes import EXIT_ANCHORAGE, EXIT_OK, EXIT_STOPPED
+from bore_bringup.processes import cpu_seconds, vm_hwm_kb
 
 if TYPE_CHECKING:
     from bore_bringup.supervisor import NodeDied

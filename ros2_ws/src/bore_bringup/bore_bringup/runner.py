@@ -12,8 +12,6 @@ import time
 from pathlib import Path
 from typing import Any
 
-from bore_sim.mission.processes import Supervisor, cpu_seconds, vm_hwm_kb
-
 from bore_bringup.exit_codes import (
     EXIT_ERROR,
     EXIT_NODE_DIED,
@@ -24,6 +22,7 @@ from bore_bringup.exit_codes import (
 )
 from bore_bringup.graph import GAIT, MODULES, SIMULATOR, missing_connections, node_specs
 from bore_bringup.options import MissionConfig
+from bore_bringup.processes import Supervisor, cpu_seconds, vm_hwm_kb
 from bore_bringup.report import Report
 from bore_bringup.supervisor import NodeDied, Supervision
 
@@ -445,7 +444,7 @@ class Bringup(Supervision, Report):
                 raise RuntimeError(f"/sim/start failed: {res.message if res is not None else 'no answer'}")
             if self.supervisor is not None:
                 self.supervisor.sample_memory()  # every node's Fast DDS files, known from the start
-                from bore_sim.mission.shm import mapped_fastdds_files
+                from bore_bringup.shm import mapped_fastdds_files
 
                 self.own_shm_files = mapped_fastdds_files(os.getpid())
             gc.collect()
@@ -488,7 +487,7 @@ class Bringup(Supervision, Report):
     def _cpu_snapshot(self) -> dict[str, float]:
         """CPU seconds so far of this process (recorder, services, supervisor; in composed mode every
         node) and of each live node process, for the CPU-per-tick table of the mission."""
-        from bore_sim.mission.processes import process_tree
+        from bore_bringup.processes import process_tree
 
         snap = {"bringup": cpu_seconds()}
         if self.supervisor is not None:
@@ -541,7 +540,7 @@ class Bringup(Supervision, Report):
     def _remove_own_shm(self) -> None:
         """Destroy this process's participant, then remove the Fast DDS files it leaves (see
         Supervisor.remove_leftovers): after a soak, the ports of bringup's own participant."""
-        from bore_sim.mission.shm import mapped_fastdds_files
+        from bore_bringup.shm import mapped_fastdds_files
 
         assert self.supervisor is not None
         own = self.own_shm_files | mapped_fastdds_files(os.getpid())

@@ -9,9 +9,8 @@ import signal
 import time
 from typing import Any
 
-from bore_sim.mission.processes import NodeSpec, describe_exit
-
 from bore_bringup.graph import GAIT, MODULES, NODE_CLASSES, controller_name
+from bore_bringup.processes import NodeSpec, describe_exit
 
 
 class NodeDied(RuntimeError):

@@ -12,5 +12,8 @@ parameters). Above that rule, until they move to a package of their own:
   ``bore_sim.sweep``, ``bore_sim.mission.inprocess``, ``bore_sim.mission.config_files``,
   ``bore_sim.mission.feasibility``, ``bore_sim.mission.study``, ``bore_sim.mission.summary``,
   ``bore_sim.mission.acceptance``, ``bore_sim.mission.switch_effects``;
-- the one-release alias of ``bore_bringup.bringup`` may also import bore_bringup: ``bore_sim.bringup``.
+- the one-release alias of ``bore_bringup.bringup`` and the tools that start node processes (or use
+  one that does) may also import bore_bringup: ``bore_sim.bringup``, ``bore_sim.bench``,
+  ``bore_sim.sweep``, ``bore_sim.mission.inprocess``, ``bore_sim.mission.acceptance``,
+  ``bore_sim.mission.switch_effects``.
 """

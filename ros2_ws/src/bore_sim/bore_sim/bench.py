@@ -45,7 +45,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from bore_sim.mission.processes import child_environment, resolve_executable
+from bore_bringup.processes import child_environment, resolve_executable
 
 MODES = ("graph", "composed", "inprocess")
 TARGETS = {"graph": 3.0, "composed": 3.0, "inprocess": 25.0}
@@ -244,7 +244,7 @@ def _pid_alive(pid: int) -> bool:
 
 def soak_report(summary: dict[str, Any]) -> dict[str, Any]:
     """The soak's figures from bringup's summary.json, and the leak checks after bringup exited."""
-    from bore_sim.mission.shm import zombies
+    from bore_bringup.shm import zombies
 
     faults = summary.get("faults", {})
     events = faults.get("events", [])

@@ -247,7 +247,7 @@ def _run_graph(spec: dict[str, Any]) -> dict[str, Any]:
                 f"bringup exited with code {code} and wrote no summary: " + " | ".join(log_tail)
             )
         summary = json.loads(summary_file.read_text())
-        from bore_sim.mission.processes import describe_exit
+        from bore_bringup.processes import describe_exit
 
         # bringup says why it stopped in its last "bringup: ..." line (the folder line comes after).
         said = [line for line in log_tail if line.startswith("bringup: ")]

@@ -341,7 +341,8 @@ def add_gait_option(parser: argparse.ArgumentParser) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from bore_sim.mission.processes import vm_hwm_kb
+    from bore_bringup.processes import vm_hwm_kb
+
     from bore_sim.mission.summary import format_table, mission_summary
 
     p = argparse.ArgumentParser(prog="inprocess", description="The mission without middleware (benchmark c).")

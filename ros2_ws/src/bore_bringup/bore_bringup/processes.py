@@ -225,7 +225,7 @@ class Child:
     def sample_memory(self) -> None:
         if self.proc.poll() is not None:
             return
-        from bore_sim.mission.shm import mapped_fastdds_files
+        from bore_bringup.shm import mapped_fastdds_files
 
         for pid in process_tree(self.proc.pid):
             self.peak_kb[pid] = max(self.peak_kb.get(pid, 0), vm_hwm_kb(pid))
@@ -235,8 +235,8 @@ class Child:
     def remove_shm_zombies(self, ports: bool = True) -> list[str]:
         """Remove the Fast DDS segments (and ports) it mapped whose owner is gone (a SIGKILLed
         participant cannot remove its own); returns their names. Ports only once the whole graph
-        is stopped (:func:`bore_sim.mission.shm.remove_zombies` says why)."""
-        from bore_sim.mission.shm import remove_zombies
+        is stopped (:func:`bore_bringup.shm.remove_zombies` says why)."""
+        from bore_bringup.shm import remove_zombies
 
         return remove_zombies(self.shm_files, ports=ports)
 
@@ -291,8 +291,8 @@ class Supervisor:
         self.children: list[Child] = []
         self.retired: list[Child] = []  # children that died and were restarted (kept for accounting)
         self.removed_shm: list[str] = []  # zombie Fast DDS files of dead children, removed
-        from bore_sim.mission.port_keeper import PortKeeper
-        from bore_sim.mission.shm import PortHold
+        from bore_bringup.port_keeper import PortKeeper
+        from bore_bringup.shm import PortHold
 
         # The ports of killed children: taken over by placeholders until their peers forget them
         # (port_keeper.py); held by their lock files only when that fails.
@@ -382,7 +382,7 @@ class Supervisor:
         """After the supervising process's own participant is gone: remove the zombies among the
         files any child mapped and ``names`` (that process's own). Its ports outlive it when a
         SIGKILLed child had them open (the count of their users never drops to zero)."""
-        from bore_sim.mission.shm import remove_zombies
+        from bore_bringup.shm import remove_zombies
 
         removed = remove_zombies(set(self.shm_files()) | set(names))
         self.removed_shm += removed
@@ -394,6 +394,6 @@ class Supervisor:
 
     def leaked_shm(self) -> list[str]:
         """Fast DDS files any child mapped that are still there with their owner gone."""
-        from bore_sim.mission.shm import zombies
+        from bore_bringup.shm import zombies
 
         return zombies(self.shm_files())

@@ -93,7 +93,7 @@ class PortHold:
     released (and then removed, once zombies) only when the whole graph is stopped.
 
     The supervisor uses it only when it cannot take the ports over with a placeholder participant
-    (:mod:`bore_sim.mission.port_keeper`): every participant created on the machine, on any domain,
+    (:mod:`bore_bringup.port_keeper`): every participant created on the machine, on any domain,
     tries a held ``fastrtps_port7000+`` port first and logs ``open_and_lock_file failed`` for it."""
 
     def __init__(self, shm_dir: Path = SHM_DIR) -> None:
@@ -148,7 +148,7 @@ def remove_zombies(names: Iterable[str], shm_dir: Path = SHM_DIR, ports: bool = 
     opened for the dead participant by its number. Removed, a new process that takes that number
     creates a new port file and the others go on writing into the old one, which it never reads (a
     restarted publisher then stays undiscovered, 40 s in a kill -9 and restart experiment);
-    the supervisor keeps the numbers taken (:mod:`bore_sim.mission.port_keeper`). A zombie *segment* (the
+    the supervisor keeps the numbers taken (:mod:`bore_bringup.port_keeper`). A zombie *segment* (the
     dead participant's own outgoing data) is never opened again and can go at once."""
     removed = []
     for name in zombies(names, shm_dir):

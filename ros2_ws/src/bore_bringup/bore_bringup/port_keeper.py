@@ -9,7 +9,7 @@ metatraffic ports ``fastrtps_port7000+`` (``port base - 400`` upwards), which ar
 domain on the machine.
 
 Fast DDS takes a port whose owner is dead for a zombie and re-initialises it, which needs the port's
-lock file. Holding that lock from the supervisor (:class:`bore_sim.mission.shm.PortHold`) kept the
+lock file. Holding that lock from the supervisor (:class:`bore_bringup.shm.PortHold`) kept the
 replacement off the ports, but every participant created anywhere on the machine, on any domain
 (every ``ros2`` call), then tried the held metatraffic port first and logged ``RTPS_TRANSPORT_SHM
 Error ... Failed init_port fastrtps_port70NN: open_and_lock_file failed`` on its stderr, once per
@@ -41,7 +41,7 @@ import time
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 
-from bore_sim.mission.shm import _PORT, SHM_DIR, zombies
+from bore_bringup.shm import _PORT, SHM_DIR, zombies
 
 #: The dead participant's lease at its peers (tools/ros2cli/fastdds_discovery.xml: 10 s) and a margin.
 KEEP_FOR_S = 15.0
