@@ -116,12 +116,12 @@ def _hold_to_unit(item: pytest.Item) -> pytest.MonkeyPatch:
 
     patches.setattr(subprocess.Popen, "__init__", no_process)
     try:
-        from bore_sim.mission import inprocess
+        from bore_bringup import inprocess
     except ImportError:  # the workspace is not built: the test fails on its own imports
         return patches
 
     def no_mission(*args: Any, **kwargs: Any) -> Any:
-        raise guard.refuse("runs an in-process mission (bore_sim.mission.inprocess.run_mission)")
+        raise guard.refuse("runs an in-process mission (bore_bringup.inprocess.run_mission)")
 
     real = inprocess.run_mission
     patches.setattr(inprocess, "run_mission", no_mission)
@@ -524,8 +524,8 @@ def _inprocess_summary(tmp_path_factory: pytest.TempPathFactory, name: str, **ov
     across pytest-xdist workers (:func:`run_once`; as JSON, like a graph run's summary.json)."""
 
     def produce(_folder: Path) -> dict:
-        from bore_sim.mission.inprocess import run_mission
-        from bore_sim.mission.summary import mission_summary
+        from bore_bringup.inprocess import run_mission
+        from bore_bringup.summary import mission_summary
 
         res = run_mission(**overrides)
         robot, gains = res.parameters

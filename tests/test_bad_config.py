@@ -23,9 +23,9 @@ from typing import Any
 
 import pytest
 import yaml
+from bore_bringup.config_files import prepare_config
 from bore_control import config
 from bore_sim import plant as plant_config
-from bore_sim.mission.config_files import prepare_config
 
 pytestmark = pytest.mark.unit
 

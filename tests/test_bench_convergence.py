@@ -1,6 +1,6 @@
 """The control rate justified by a convergence test (issue 6, part 4).
 
-The in-process mission (:mod:`bore_sim.mission.inprocess`: the same core code and per-tick order as
+The in-process mission (:mod:`bore_bringup.inprocess`: the same core code and per-tick order as
 the lockstep graph, without middleware) is run for one gait cycle at the configured control rate
 (gains.yaml) and at twice that rate, physics at 1 kHz in both. The outcome must agree within the
 tolerances below, so the configured rate is not what decides the mission's result. Deterministic:
@@ -12,9 +12,9 @@ from __future__ import annotations
 from typing import Any
 
 import pytest
+from bore_bringup.inprocess import run_mission
+from bore_bringup.summary import compute_summary
 from bore_control.config import load_gains
-from bore_sim.mission.inprocess import run_mission
-from bore_sim.mission.summary import compute_summary
 
 pytestmark = pytest.mark.mission
 

@@ -22,9 +22,9 @@ from typing import Any
 
 import numpy as np
 import pytest
+from bore_bringup.summary import comparable
 from bore_sim.mission.bagio import read_record, topic_counts
 from bore_sim.mission.recorder import KNOWN_TOPICS
-from bore_sim.mission.summary import comparable
 from bringup_missions import BRINGUP, assert_no_tick_timed_out
 
 # A mission's setup (its module fixture) can outlast `make test`'s 600 s per-test timeout on a loaded

@@ -11,7 +11,7 @@ per session.
 from __future__ import annotations
 
 import pytest
-from bore_sim.mission.summary import comparable
+from bore_bringup.summary import comparable
 from bringup_missions import assert_no_tick_timed_out
 
 pytestmark = [pytest.mark.e2e, pytest.mark.timeout(1800)]

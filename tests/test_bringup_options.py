@@ -18,9 +18,9 @@ pytestmark = pytest.mark.unit
     ],
 )
 def test_option_refused_with_the_files_range(option: str, value: float, entry: str) -> None:
+    from bore_bringup.config_files import FILE_OPTIONS
     from bore_bringup.options import MissionConfig
     from bore_control.config import load_gains, with_overrides
-    from bore_sim.mission.config_files import FILE_OPTIONS
     from bore_sim.plant import load_plant_params
 
     problems = MissionConfig(**{option: value}).validate()
@@ -35,8 +35,8 @@ def test_option_refused_with_the_files_range(option: str, value: float, entry: s
 
 
 def test_good_options_pass_and_reach_the_in_process_parameters() -> None:
+    from bore_bringup import inprocess
     from bore_bringup.options import MissionConfig
-    from bore_sim.mission import inprocess
 
     assert MissionConfig(cycles=2, friction=0.4, youngs_modulus=1.5e6, feed_rate=1e-4).validate() == []
     world, _gait, (_robot, gains), _controllers, _rate = inprocess.build(
@@ -50,9 +50,9 @@ def test_good_options_pass_and_reach_the_in_process_parameters() -> None:
 
 
 def test_in_process_loop_refuses_an_option_with_the_same_words() -> None:
+    from bore_bringup import inprocess
     from bore_bringup.options import MissionConfig
     from bore_control.config import ParameterError
-    from bore_sim.mission import inprocess
 
     with pytest.raises(ParameterError) as exc:
         inprocess.build(youngs_modulus=-1.0)
@@ -64,10 +64,10 @@ def test_file_options_reach_the_nodes_through_the_effective_files_only(tmp_path)
     file (which every node reads) and into no node's parameters; only the simulator, which reads no
     controller's file, gets the effective gains' control rate and anchoring force as parameters."""
     import yaml
+    from bore_bringup.config_files import FILE_OPTIONS, option_overrides, prepare_config
     from bore_bringup.graph import node_specs
     from bore_bringup.options import MissionConfig
     from bore_control.config import gains_from_dict
-    from bore_sim.mission.config_files import FILE_OPTIONS, option_overrides, prepare_config
     from bore_sim.plant import plant_params_from_dict
 
     cfg = MissionConfig(

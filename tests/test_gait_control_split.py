@@ -289,8 +289,8 @@ def test_without_the_tracking_limit_the_sum_is_not_held() -> None:
 
 
 def test_a_soil_the_drill_cannot_cut_in_time_is_refused() -> None:
+    from bore_bringup.feasibility import drilling_problems
     from bore_sim.dynamics.drilling import DrillingModel
-    from bore_sim.mission.feasibility import drilling_problems
 
     drilling = DrillingModel.for_soil(ROBOT)
     assert drilling_problems(ROBOT, GAINS, drilling) == []
@@ -325,8 +325,8 @@ def _record(feed: float, torque: float, force: float, ticks: int = 20):
 
 
 def test_summary_names_what_limited_the_feed() -> None:
+    from bore_bringup.summary import compute_summary
     from bore_control.gait import feed_limits
-    from bore_sim.mission.summary import compute_summary
 
     limits = feed_limits(ROBOT, GAINS)
     full = compute_summary(
@@ -365,9 +365,9 @@ def test_inprocess_mission_above_the_feed_limit_holds_centres_and_reports() -> N
     168 ticks without a held anchor. Now every tick holds, the pads stay centred, the feed is
     limited with its reason in the summary, and x_DPM + x_BPM is held while the BPM elongates."""
     import numpy as np
+    from bore_bringup.inprocess import run_mission
+    from bore_bringup.summary import compute_summary
     from bore_control.gait import feed_limits
-    from bore_sim.mission.inprocess import run_mission
-    from bore_sim.mission.summary import compute_summary
 
     res = run_mission(max_sim_time=400.0, cycles=1, feed_rate=6e-4, gains=GAINS)
     assert res.reached_done

@@ -11,8 +11,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from bore_control.config import GAINS_ENV, GAINS_FILE, load_gains, read_yaml, with_overrides
-from bore_sim.mission.inprocess import (
+from bore_bringup.inprocess import (
     EXIT_ANCHORAGE,
     EXIT_DONE,
     EXIT_NOT_DONE,
@@ -20,13 +19,14 @@ from bore_sim.mission.inprocess import (
     exit_code,
     run_mission,
 )
-from bore_sim.mission.summary import compute_summary, format_table
+from bore_bringup.summary import compute_summary, format_table
+from bore_control.config import GAINS_ENV, GAINS_FILE, load_gains, read_yaml, with_overrides
 
 from tests.test_summary import synthetic
 
 pytestmark = pytest.mark.unit
 
-INPROCESS = [sys.executable, "-m", "bore_sim.mission.inprocess"]
+INPROCESS = [sys.executable, "-m", "bore_bringup.inprocess"]
 # The pads start pressed at 250 N (``initial_pad_force``; by default they would start at the anchoring
 # force); 400 N + 0.2 s of dwell cannot come within 0.25 s.
 # Shorter than the pads need from 250 N to 387.5 N at the motor's top speed (about 0.5 mm at
@@ -145,9 +145,9 @@ def test_bringup_stops_in_safe_hold_with_exit_6(spawn, ros_env, tmp_path: Path) 
 def test_sweep_point_records_the_gaits_stop_reason(monkeypatch) -> None:
     import dataclasses
 
+    from bore_bringup import inprocess
+    from bore_bringup.inprocess import InProcessResult
     from bore_control.config import load_robot_params
-    from bore_sim.mission import inprocess
-    from bore_sim.mission.inprocess import InProcessResult
     from bore_sim.plant import load_plant_params
     from bore_sim.sweep import _run_inprocess
 

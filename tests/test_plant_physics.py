@@ -42,7 +42,7 @@ def test_kc_is_a_property_of_the_soil() -> None:
     assert SOIL.specific_cutting_force == pytest.approx(k_c, rel=1e-12)
     assert k_c == pytest.approx(15.789, rel=1e-4)  # 150 N at 0.2 mm/rev, D = 190 mm
     # The gait's feed does not reach the soil: the in-process mission at another feed has the same k_c.
-    from bore_sim.mission.inprocess import build
+    from bore_bringup.inprocess import build
 
     default = build(cycles=1)[0]
     faster = build(cycles=1, feed_rate=6e-4)[0]

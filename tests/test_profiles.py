@@ -11,6 +11,7 @@ from typing import Any
 
 import pytest
 import yaml
+from bore_bringup.config_files import option_overrides, prepare_config
 from bore_control.config import (
     PROFILES,
     SWITCHES,
@@ -24,7 +25,6 @@ from bore_control.config import (
 )
 from bore_control.control_laws import AnchorControl
 from bore_control.gait import GaitInputs, GaitState, GaitStateMachine
-from bore_sim.mission.config_files import option_overrides, prepare_config
 
 pytestmark = pytest.mark.unit
 

@@ -15,10 +15,10 @@ from pathlib import Path
 
 import pytest
 import rclpy  # noqa: E402
+from bore_bringup.summary import comparable  # noqa: E402
 from bore_common.qos import CLOCK_QOS, LATCHED_QOS, STATE_QOS  # noqa: E402
 from bore_common.timeouts import INPUT_WALL_TIMEOUT  # noqa: E402
 from bore_msgs.msg import GaitStatus, VelocityCommand  # noqa: E402
-from bore_sim.mission.summary import comparable  # noqa: E402
 from conftest import ros_init  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from simulation_interfaces.msg import Result, SimulationState  # noqa: E402

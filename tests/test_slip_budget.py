@@ -107,7 +107,7 @@ def test_slip_study_figure_and_table_from_sweep_rows(tmp_path) -> None:
 
 
 def test_inprocess_runner_refuses_a_negative_face_mass_by_name(capsys) -> None:
-    from bore_sim.mission.inprocess import EXIT_BAD_PARAMETERS, main
+    from bore_bringup.inprocess import EXIT_BAD_PARAMETERS, main
 
     assert main(["--out", "/nonexistent-never-written", "--face-sliding-mass", "-1"]) == EXIT_BAD_PARAMETERS
     assert "drilling.face_sliding_mass = -1.0" in capsys.readouterr().err

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from bore_bringup.summary import comparable, compute_summary, format_table
 from bore_sim.mission.record import RecordBuilder
-from bore_sim.mission.summary import comparable, compute_summary, format_table
 
 pytestmark = pytest.mark.unit
 

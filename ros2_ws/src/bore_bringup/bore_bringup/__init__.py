@@ -1,8 +1,13 @@
-"""Launch-less bringup of the bore propagator graph (``ros2 run bore_bringup bringup``).
+"""Running a mission: the launch-less bringup of the graph (``ros2 run bore_bringup bringup``) and
+the in-process loop (``python -m bore_bringup.inprocess``), with what both share.
 
 - :mod:`~bore_bringup.names`: the node names (a leaf);
 - :mod:`~bore_bringup.graph`: the graph as data (nodes, executables, parameters, connections);
 - :mod:`~bore_bringup.options`: the mission options and their validation;
+- :mod:`~bore_bringup.config_files`: the run's effective robot, gains and plant files, the file options;
+- :mod:`~bore_bringup.feasibility`: what the soil's cutting law rules out before anything starts;
+- :mod:`~bore_bringup.inprocess`: the mission in one process, without middleware (the same cores);
+- :mod:`~bore_bringup.summary`: the mission's figures from its record (summary.json, the table);
 - :mod:`~bore_bringup.processes`, :mod:`~bore_bringup.shm`, :mod:`~bore_bringup.port_keeper`: node
   processes (executables, process groups, the ``Supervisor``) and Fast DDS's files and ports;
 - :mod:`~bore_bringup.supervisor`: start the nodes, inject kills, restart a dead node;

@@ -6,14 +6,14 @@ of this process, sharing one executor, still talking over ROS topics), waits unt
 connected, starts the gait, runs the mission until DONE and writes into the output folder:
 
 - ``bag/``: a rosbag2 (MCAP) of every topic, written with rosbags by a recorder node;
-- ``summary.json``: the mission summary computed from the bag (:mod:`bore_sim.mission.summary`),
+- ``summary.json``: the mission summary computed from the bag (:mod:`bore_bringup.summary`),
   also printed as a table;
 - ``module_positions.png``, ``anchors.png``, ``propulsion.png``: the paper's Unity figures, and
   ``drill.png``: the excavation head's speed (with its command), face force and cutting torque;
 - ``logs/``: stdout and stderr of every node process;
 - ``config/``: the effective ``robot.yaml``, ``gains.yaml`` and ``plant.yaml`` (``--soil-config``
   merged in) every node of the run loaded (``--robot-config``, ``--gains-config``, ``--plant-config``;
-  :mod:`bore_sim.mission.config_files`).
+  :mod:`bore_bringup.config_files`).
 
 Start order (what makes two lockstep runs identical): the simulator and the gait first; once the
 gait listens to the module states and /gait/start answers, the gait is started (ENGAGING, no
@@ -48,7 +48,8 @@ from bore_bringup.runner import Bringup
 
 def parser() -> argparse.ArgumentParser:
     from bore_common.timeouts import COMMAND_TIMEOUT, STARTUP_TIMEOUT
-    from bore_sim.mission.inprocess import add_gait_option
+
+    from bore_bringup.inprocess import add_gait_option
 
     p = argparse.ArgumentParser(
         prog="bringup",
@@ -282,7 +283,7 @@ def main(argv: list[str] | None = None) -> int:
     # The configuration files before anything reads them (cfg.validate() does) and before any node or
     # ROS context exists: every bad entry of every file is named, nothing is started. Only good files
     # are written, into <out>/config/, which then records what the run used.
-    from bore_sim.mission.config_files import CONFIG_SUBDIR, option_overrides, prepare_config
+    from bore_bringup.config_files import CONFIG_SUBDIR, option_overrides, prepare_config
 
     fresh = [d for d in (out, out / CONFIG_SUBDIR) if not d.exists()]  # removed again on a refusal
 

@@ -11,8 +11,8 @@ from typing import Any
 
 from bore_control.config import load_gains, with_overrides
 from bore_description.params import MODULES
-from bore_sim.mission.config_files import option_overrides
 
+from bore_bringup.config_files import option_overrides
 from bore_bringup.names import GAIT, SIMULATOR, controller_name
 from bore_bringup.options import MissionConfig
 from bore_bringup.processes import NodeSpec

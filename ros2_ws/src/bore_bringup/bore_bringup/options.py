@@ -7,8 +7,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from bore_description.params import MODULES
-from bore_sim.mission.config_files import FILE_OPTIONS, option_overrides, option_problems
 
+from bore_bringup.config_files import FILE_OPTIONS, option_overrides, option_problems
 from bore_bringup.names import GAIT, controller_name
 
 # --------------------------------------------------------------------------- mission configuration
@@ -92,8 +92,9 @@ class MissionConfig:
 
         changes = option_overrides("gains", **self.file_options())
         from bore_sim.dynamics.drilling import DrillingModel
-        from bore_sim.mission.feasibility import drilling_problems
         from bore_sim.plant import load_plant_params
+
+        from bore_bringup.feasibility import drilling_problems
 
         # The soil's cutting law as the simulator's world builds it (the plant file's soil).
         drilling = DrillingModel.for_soil(robot, load_plant_params(robot=robot))

@@ -37,7 +37,8 @@ class Report:
         from bore_control.config import load_gains
         from bore_sim.mission.bagio import parameter_changes, read_record, topic_counts
         from bore_sim.mission.faultcheck import hold_events
-        from bore_sim.mission.summary import (
+
+        from bore_bringup.summary import (
             anchorage_broken,
             compute_summary,
             controller_profile,

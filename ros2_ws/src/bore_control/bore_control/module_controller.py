@@ -11,7 +11,7 @@
 - :class:`FrozenStateWatch`: the stuck-sensor watchdog.
 
 Used by ``bore_control.lockstep_controller.LockstepController`` (every controller node, in processes or
-composed) and by ``bore_sim.mission.inprocess``.
+composed) and by ``bore_bringup.inprocess``.
 """
 
 from __future__ import annotations

@@ -3,7 +3,7 @@
 (a) ``graph``: ``bringup`` in lockstep, every node its own process;
 (b) ``composed``: ``bringup --composed``, every node in one process sharing one executor, still
     talking over ROS topics;
-(c) ``inprocess``: ``python -m bore_sim.mission.inprocess``, the same core code (BoreWorld, control
+(c) ``inprocess``: ``python -m bore_bringup.inprocess``, the same core code (BoreWorld, control
     laws, GaitStateMachine) in one loop, no middleware.
 
 Each runs in its own process(es); wall time is the mission's (gait start to DONE, start-up not
@@ -69,7 +69,7 @@ FAULT_MATRIX = (
 
 def mode_command(mode: str, out: Path, extra: list[str]) -> list[str]:
     if mode == "inprocess":
-        return [sys.executable, "-m", "bore_sim.mission.inprocess", "--out", str(out), "--quiet", *extra]
+        return [sys.executable, "-m", "bore_bringup.inprocess", "--out", str(out), "--quiet", *extra]
     cmd = resolve_executable("bore_bringup", "bringup", "bore_bringup.bringup")
     cmd += ["--out", str(out), "--quiet", "--no-plots", *extra]
     if mode == "composed":
@@ -299,7 +299,7 @@ def soak(out: Path, kills: int, seed: int, cycles: int | None, timeout: float, d
 
 
 def main(argv: list[str] | None = None) -> int:
-    from bore_sim.mission.inprocess import add_gait_option
+    from bore_bringup.inprocess import add_gait_option
 
     p = argparse.ArgumentParser(prog="bench", description=__doc__.split("\n\n")[0])
     p.add_argument("--out", type=Path, help="folder for the runs (default runs/bench-<timestamp>)")
@@ -348,7 +348,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     out = args.out or Path("runs") / ("bench-" + datetime.datetime.now().strftime("%Y%m%d-%H%M%S"))
     if args.robot_config or args.gains_config or args.soil_config:
-        from bore_sim.mission.config_files import prepare_config
+        from bore_bringup.config_files import prepare_config
 
         # Checked once, before any mode runs; the merged files reach all three modes (the in-process
         # loop has no such options) through the environment that child_environment() copies.

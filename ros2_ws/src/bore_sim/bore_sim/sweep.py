@@ -4,7 +4,7 @@
 refuses bad input before anything runs (exit 2), and sends every unfinished point to Dask: a
 ``LocalCluster`` on 127.0.0.1 with one single-threaded worker process per core by default, or an
 existing cluster with ``--scheduler tcp://HOST:8786``. A point is the in-process mission
-(:func:`bore_sim.mission.inprocess.run_mission`, no middleware) or, with ``--mode graph``, the
+(:func:`bore_bringup.inprocess.run_mission`, no middleware) or, with ``--mode graph``, the
 whole ROS graph through ``bringup`` on a ROS domain of its own.
 
 Layout of DIR:
@@ -48,8 +48,8 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+from bore_bringup.inprocess import add_gait_option
 
-from bore_sim.mission.inprocess import add_gait_option
 from bore_sim.mission.study import Point, Study, StudyError, load_study, plot_columns, valid_sections
 
 EXIT_OK, EXIT_ERROR, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
@@ -136,11 +136,11 @@ def _stopped_reason(summary: dict[str, Any], why: str) -> str:
 
 
 def _run_inprocess(spec: dict[str, Any], deadline: float | None = None) -> dict[str, Any]:
+    from bore_bringup.inprocess import run_mission
+    from bore_bringup.summary import mission_summary
     from bore_control import config
 
-    from bore_sim.mission.inprocess import run_mission
     from bore_sim.mission.record import STATE_NAMES
-    from bore_sim.mission.summary import mission_summary
     from bore_sim.plant import plant_params_from_dict
 
     robot = config.robot_params_from_dict(spec["robot"], "sweep point robot.yaml")

@@ -16,7 +16,7 @@ Anything else (a tick without a held anchor, the sim-time limit reached, backwar
 is ``FAIL``. The sweep command cannot express this design (it runs full products or random designs
 and refuses a whole study when one point is refused), hence this runner. Cases file: a ``cycles``
 and a ``cases`` list of mappings ``{name, <option>: value}``, the options those of
-:func:`bore_sim.mission.inprocess.run_mission` (``feed_rate``, ``youngs_modulus``, ``friction``,
+:func:`bore_bringup.inprocess.run_mission` (``feed_rate``, ``youngs_modulus``, ``friction``,
 ``anchoring_force``).
 
 ``--gaits paper,load-aware`` runs every case with each gait (``DIR/<gait>/...``) and writes the
@@ -67,10 +67,9 @@ def run_case(
     case: dict[str, Any], cycles: int, max_sim_time: float, out: Path, gait: str | None = None
 ) -> dict[str, Any]:
     """One case: its row of the table (and its summary.json in ``out/<name>``); ``gait``: gait.mode."""
+    from bore_bringup.inprocess import exit_code, run_mission
+    from bore_bringup.summary import mission_summary
     from bore_description.params import ParameterError
-
-    from bore_sim.mission.inprocess import exit_code, run_mission
-    from bore_sim.mission.summary import mission_summary
 
     folder = out / case["name"]
     folder.mkdir(parents=True, exist_ok=True)

@@ -28,10 +28,10 @@ def runs(only: list[str] | None = None) -> list[tuple[str, dict[str, Any]]]:
 
 
 def run_one(name: str, overrides: dict[str, Any], out: Path, cycles: int | None) -> dict[str, Any]:
+    from bore_bringup.inprocess import exit_code, run_mission
+    from bore_bringup.summary import mission_summary
     from bore_control.config import load_gains, load_robot_params, with_overrides
 
-    from bore_sim.mission.inprocess import exit_code, run_mission
-    from bore_sim.mission.summary import mission_summary
     from bore_sim.plant import load_plant_params
 
     robot = load_robot_params()

@@ -11,7 +11,7 @@ the world steps. The gait is started before tick 0, as bringup does.
 Each controller below mirrors the ``compute`` of its node in ``bore_control.*_node`` line for line
 (what the node does between message and control law); everything else is the shared core.
 
-``python -m bore_sim.mission.inprocess --out DIR`` runs it and writes ``summary.json`` (and the
+``python -m bore_bringup.inprocess --out DIR`` runs it and writes ``summary.json`` (and the
 figures with ``--plots``), for the benchmark.
 """
 
@@ -27,12 +27,10 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from bore_common.stamps import rounded_seconds
-
 from bore_sim.mission.record import MissionRecord, RecordBuilder
 
 if TYPE_CHECKING:
     from bore_control.config import Gains, RobotParams
-
     from bore_sim.plant import PlantParams
 
 
@@ -74,7 +72,7 @@ def hold_events(log: list[tuple[float, str, Any, str]], rate: float) -> list[dic
 def exit_code(reached_done: bool, stopped: bool, summary: dict[str, Any]) -> int:
     """The in-process mission's exit code: 7 if any tick had no held anchor (first: it is the worst),
     else 0 DONE, 6 stopped in SAFE_HOLD by the gait, 1 not done (max_sim_time)."""
-    from bore_sim.mission.summary import anchorage_broken
+    from bore_bringup.summary import anchorage_broken
 
     if anchorage_broken(summary):
         return EXIT_ANCHORAGE
@@ -109,11 +107,11 @@ def build(
     from bore_control.config import ParameterError, load_gains, load_robot_params, with_overrides
     from bore_control.gait import MODULES, GaitStateMachine
     from bore_control.module_controller import make_module_controller
-
-    from bore_sim.mission.config_files import option_overrides, option_problems
-    from bore_sim.mission.feasibility import drilling_problems
     from bore_sim.plant import load_plant_params
     from bore_sim.world import BoreWorld
+
+    from bore_bringup.config_files import option_overrides, option_problems
+    from bore_bringup.feasibility import drilling_problems
 
     robot = robot if robot is not None else load_robot_params()
     file_gains = gains if gains is not None else load_gains()
@@ -189,7 +187,6 @@ def run_mission(
         FrozenStateWatch,
         safe_hold_activation,
     )
-
     from bore_sim.lockstep_barrier import LockstepBarrier
     from bore_sim.world import MODULE_JOINTS, check_command, joint_speed_limits
 
@@ -342,8 +339,7 @@ def add_gait_option(parser: argparse.ArgumentParser) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     from bore_bringup.processes import vm_hwm_kb
-
-    from bore_sim.mission.summary import format_table, mission_summary
+    from bore_bringup.summary import format_table, mission_summary
 
     p = argparse.ArgumentParser(prog="inprocess", description="The mission without middleware (benchmark c).")
     p.add_argument("--out", type=Path, required=True)
@@ -374,7 +370,6 @@ def main(argv: list[str] | None = None) -> int:
     add_gait_option(p)
     args = p.parse_args(argv)
     from bore_control.config import ParameterError, load_robot_params, with_overrides
-
     from bore_sim.plant import load_plant_params
 
     try:

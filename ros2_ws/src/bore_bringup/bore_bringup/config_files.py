@@ -21,7 +21,6 @@ from typing import Any
 
 import yaml
 from bore_control import config
-
 from bore_sim import plant as plant_config
 
 CONFIG_SUBDIR = "config"

@@ -24,7 +24,6 @@ from itertools import pairwise
 from typing import Any
 
 import numpy as np
-
 from bore_sim.mission.record import (
     ANCHORS,
     MODULES,
