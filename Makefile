@@ -41,10 +41,10 @@ test-fast: setup
 	@. ./env.sh && python -m pytest tests -q -m "not mission and not ros and not e2e" $(XDIST) --timeout=$(TEST_TIMEOUT) $(PYTEST_ARGS)
 
 bench: setup
-	@. ./env.sh && ros2 run bore_sim bench $(ARGS)
+	@. ./env.sh && ros2 run bore_tools bench $(ARGS)
 
 sweep: setup
-	@. ./env.sh && ros2 run bore_sim sweep $(ARGS)
+	@. ./env.sh && ros2 run bore_tools sweep $(ARGS)
 
 lint: setup
 	@. ./env.sh && ruff check .

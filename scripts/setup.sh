@@ -161,7 +161,7 @@ fi
 # ---------------------------------------------------------------- 5b. numba kernels into their cache
 # The simulator's and the module simulations' kernels compile on first use (seconds each); compiling
 # them here, once per build, keeps that out of the first mission and of processes started together.
-KERNELS_HASH="$(pkg_hash bore_sim) $(pkg_hash bore_description) $(cat "$STAMPS/pip" 2>/dev/null)"
+KERNELS_HASH="$(pkg_hash bore_sim) $(pkg_hash bore_tools) $(pkg_hash bore_description) $(cat "$STAMPS/pip" 2>/dev/null)"
 if ! stamp_ok numba-kernels "$KERNELS_HASH"; then
     t0=$SECONDS
     (
@@ -169,8 +169,8 @@ if ! stamp_ok numba-kernels "$KERNELS_HASH"; then
         set +u
         # shellcheck disable=SC1091
         . "$WS/install/setup.bash"
-        "$VPY" -m bore_sim.warm_kernels >/dev/null
-    ) || { echo "setup: compiling the numba kernels failed (python -m bore_sim.warm_kernels)" >&2; exit 1; }
+        "$VPY" -m bore_tools.warm_kernels >/dev/null
+    ) || { echo "setup: compiling the numba kernels failed (python -m bore_tools.warm_kernels)" >&2; exit 1; }
     stamp_set numba-kernels "$KERNELS_HASH"
     say "numba kernels compiled in $((SECONDS - t0)) s"
 fi
@@ -232,6 +232,7 @@ fi
 # The project's commands (bringup, bench, module_sim, ...) as plain commands too, not only via `ros2 run`.
 _bore_prepend PATH "$_bore_root/ros2_ws/install/bore_sim/lib/bore_sim"
 _bore_prepend PATH "$_bore_root/ros2_ws/install/bore_bringup/lib/bore_bringup"
+_bore_prepend PATH "$_bore_root/ros2_ws/install/bore_tools/lib/bore_tools"
 EOS
     if [[ $MODE == wheels ]]; then
         cat <<EOS

@@ -4,7 +4,7 @@ bringup's row), busiest first, the total last."""
 from __future__ import annotations
 
 import pytest
-from bore_sim.bench import format_cpu_table
+from bore_tools.bench import format_cpu_table
 
 pytestmark = pytest.mark.unit
 

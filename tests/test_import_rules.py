@@ -22,7 +22,7 @@ pytestmark = pytest.mark.unit
 
 SRC = Path(__file__).resolve().parents[1] / "ros2_ws" / "src"
 #: the project's Python packages, bottom of the dependency order first
-PACKAGES = ("bore_description", "bore_common", "bore_control", "bore_sim", "bore_bringup")
+PACKAGES = ("bore_description", "bore_common", "bore_control", "bore_sim", "bore_bringup", "bore_tools")
 #: the project's interface packages (ament_cmake, no Python sources of their own)
 INTERFACES = ("bore_msgs",)
 PROJECT = (*PACKAGES, *INTERFACES)
@@ -126,26 +126,32 @@ def test_every_module_imports_only_what_its_package_may(pkg: str) -> None:
 
 
 def test_the_order_has_no_circle_and_the_simulator_no_controller() -> None:
-    """Each package may import only packages below it; the simulator node and the plant reach no
-    bore_control, bore_sim's harness aside."""
+    """Each package may import only packages below it; no module of bore_sim (the simulator node, the
+    plant, the recording) reaches bore_control or bore_bringup, and none is above bore_sim's rule."""
     for i, pkg in enumerate(PACKAGES):
         allowed, _extra = _rule(pkg)
         above = set(PACKAGES[i:])
         assert not allowed & above, f"{pkg} may import {allowed & above}, which are not below it"
     assert _rule("bore_common")[0] <= {"bore_description", *INTERFACES}
-    assert "bore_control" not in _rule("bore_sim")[0]
-    for module in ("bore_sim.simulator_node", "bore_sim.world", "bore_sim.plant", "bore_sim.lockstep_floor"):
-        assert "bore_control" not in _reach("bore_sim", module), _reach("bore_sim", module)["bore_control"]
+    allowed, extra = _rule("bore_sim")
+    assert allowed == {"bore_common", "bore_description", *INTERFACES}, allowed
+    assert extra == {}, f"bore_sim/__init__.py lets modules above its rule: {sorted(extra)}"
+    for module in _graph("bore_sim"):
+        reached = _reach("bore_sim", module)
+        for upper in ("bore_control", "bore_bringup", "bore_tools"):
+            assert upper not in reached, f"{' -> '.join(reached[upper])} imports {upper}"
 
 
 @pytest.mark.parametrize("pkg", PACKAGES)
 def test_package_xml_declares_what_the_package_imports(pkg: str) -> None:
-    """Every project package a module imports is an exec_depend (but a package above it, which the
-    one-release alias bore_sim.bringup imports lazily: that would be a dependency circle)."""
-    above = {p for p in PACKAGES if pkg in _exec_depends(p)}
+    """Every project package a module imports is an exec_depend, and none is a package above it."""
+    above = set(PACKAGES[PACKAGES.index(pkg) + 1 :])
     imported = set().union(*(foreign for _own, foreign in _graph(pkg).values()))
-    missing = imported - above - _exec_depends(pkg)
+    missing = imported - _exec_depends(pkg)
     assert not missing, f"{pkg}/package.xml lacks <exec_depend> on {sorted(missing)}"
+    assert not imported & above, f"{pkg} imports {sorted(imported & above)}, above it"
+    circle = _exec_depends(pkg) & above
+    assert not circle, f"{pkg}/package.xml depends on {sorted(circle)}, above it"
 
 
 def test_interface_packages_hold_interfaces_only() -> None:

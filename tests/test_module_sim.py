@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from bore_control.config import load_gains, load_robot_params
-from bore_sim.module_sim import simulate_am
+from bore_tools.module_sim import simulate_am
 
 pytestmark = pytest.mark.mission
 

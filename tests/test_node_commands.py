@@ -94,13 +94,12 @@ EXECUTABLES = [
     ("bore_control", "config_check", "gains_file: string"),
     ("bore_sim", "simulator", "physics_rate"),
     ("bore_bringup", "bringup", "--node-command"),
-    ("bore_sim", "bringup", "--node-command"),
-    ("bore_sim", "bench", "usage:"),
+    ("bore_tools", "bench", "usage:"),
     ("bore_sim", "lockstep_floor", "usage:"),
-    ("bore_sim", "module_sim", "usage:"),
-    ("bore_sim", "dynamics_bench", "usage:"),
-    ("bore_sim", "sim_bench", "usage:"),
-    ("bore_sim", "sweep", "usage:"),
+    ("bore_tools", "module_sim", "usage:"),
+    ("bore_tools", "dynamics_bench", "usage:"),
+    ("bore_tools", "sim_bench", "usage:"),
+    ("bore_tools", "sweep", "usage:"),
     ("bore_description", "generate_urdf", "usage:"),
 ]
 

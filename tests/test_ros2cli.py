@@ -248,7 +248,7 @@ def test_bore_sim_module_sim_help(ros_env) -> None:
     assert any((Path(p) / "lib" / "bore_sim" / "module_sim").exists() for p in prefix), (
         "bore_sim's module_sim entry point is not installed (run scripts/setup.sh)"
     )
-    out = ros2("run", "bore_sim", "module_sim", "--help", env=ros_env)
+    out = ros2("run", "bore_tools", "module_sim", "--help", env=ros_env)
     assert out.returncode == 0, out.stderr
     assert "usage" in out.stdout.lower()
 

@@ -69,7 +69,7 @@ def _record_joint_states(spawn, ticks: int, timeout: float = 120.0) -> list[tupl
         "autostart:=false",
         name="simulator",
     )
-    responder = spawn(sys.executable, "-m", "bore_sim.sim_bench", "responder", name="responder")
+    responder = spawn(sys.executable, "-m", "bore_tools.sim_bench", "responder", name="responder")
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline and not (
         node.count_publishers("/joint_states") > 0 and start.service_is_ready()
@@ -152,8 +152,8 @@ def test_simulation_interfaces_step_pause_play_reset(ros) -> None:
     """StepSimulation of N ticks advances /clock by exactly N x dt; a paused simulator stays put and
     still answers; play, reset and the features (simulation_interfaces, in-process graph)."""
     from bore_common.node_common import make_executor
-    from bore_sim.sim_bench import make_responder
     from bore_sim.simulator_node import CLOCK_QOS, SimulatorNode
+    from bore_tools.sim_bench import make_responder
     from rosgraph_msgs.msg import Clock
     from simulation_interfaces.msg import Result, SimulationState, SimulatorFeatures
     from simulation_interfaces.srv import (
@@ -252,8 +252,8 @@ def test_services_without_controllers_and_under_a_gait(ros) -> None:
     from bore_common.node_common import SIMULATION_STATE_TOPIC, make_executor
     from bore_common.qos import ACTIVATION_QOS, LATCHED_QOS
     from bore_msgs.msg import Activation
-    from bore_sim.sim_bench import make_responder
     from bore_sim.simulator_node import SimulatorNode
+    from bore_tools.sim_bench import make_responder
     from simulation_interfaces.msg import Result, SimulationState
     from simulation_interfaces.srv import ResetSimulation, SetSimulationState, StepSimulation
     from std_srvs.srv import Trigger

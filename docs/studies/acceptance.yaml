@@ -1,8 +1,8 @@
 # The acceptance grid (in-process, 3 cycles): one parameter at a time around the default,
 # plus the four corners of the feed x E* plane. Run with
-#   python -m bore_sim.mission.acceptance --out runs/acceptance --workers 2
+#   python -m bore_tools.acceptance --out runs/acceptance --workers 2
 # (the sweep command runs full products or random designs and refuses a whole study when a point is
-# refused, so this grid has its own runner: bore_sim/mission/acceptance.py). Every case must end
+# refused, so this grid has its own runner: bore_tools/acceptance.py). Every case must end
 # "DONE, held", "refused" (before anything starts) or "stopped, held" (SAFE_HOLD with a named reason).
 cycles: 3
 max_sim_time: 2000

@@ -1,5 +1,5 @@
 # Example parameter study for `sweep` (docs/sweep.md):
-#   ros2 run bore_sim sweep docs/studies/example.yaml --out runs/sweep-example
+#   ros2 run bore_tools sweep docs/studies/example.yaml --out runs/sweep-example
 # 3 x 2 = 6 one-cycle missions: how far the robot gets and how much its anchors slip when the
 # anchoring force and the soil's stiffness change. Dotted keys: the section decides the file
 # (gait. -> gains.yaml, soil. -> robot.yaml).

@@ -3,7 +3,7 @@
 <package format="3">
   <name>bore_sim</name>
   <version>0.1.0</version>
-  <description>Euler-Lagrange dynamics library of the bore propagator modules, contact and drilling models, module simulations, URDF and the PyBullet simulator node.</description>
+  <description>Euler-Lagrange dynamics library of the bore propagator modules, contact and drilling models, URDF, the PyBullet simulator node and the mission recording.</description>
   <maintainer email="maintainers@bore-propagator.org">Bore propagator maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -19,7 +19,6 @@
   <exec_depend>bore_msgs</exec_depend>
   <exec_depend>bore_description</exec_depend>
   <exec_depend>bore_common</exec_depend>
-  <exec_depend>bore_control</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>

@@ -15,7 +15,6 @@ the in-process loop (``python -m bore_bringup.inprocess``), with what both share
 - :mod:`~bore_bringup.report`: summary.json, the table, the figures and the video;
 - :mod:`~bore_bringup.bringup`: the command line.
 
-The top of the dependency order. May import bore_msgs, bore_description, bore_common, bore_control
-and bore_sim (their public modules); none of them imports it (but ``bore_sim.bringup``, its alias,
-and bore_sim's tools that start node processes, until they move above it).
+Above both sides, below bore_tools. May import bore_msgs, bore_description, bore_common, bore_control
+and bore_sim (their public modules); none of them imports it.
 """

@@ -40,7 +40,6 @@ from pathlib import Path
 from typing import Any
 
 from bore_control import config
-
 from bore_sim import plant as plant_config
 
 STUDY_KEYS = ("cycles", "grid", "random", "points", "seed", "plots", "max_sim_time")

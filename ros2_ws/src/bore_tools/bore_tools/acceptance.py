@@ -1,7 +1,7 @@
 """The acceptance grid: in-process missions, one parameter at a time around the default
 plus the four corners of the feed x E* plane, each classified by how it ended.
 
-``python -m bore_sim.mission.acceptance --out DIR [--workers 2] [--cases FILE]`` reads the cases
+``python -m bore_tools.acceptance --out DIR [--workers 2] [--cases FILE]`` reads the cases
 (default: ``docs/studies/acceptance.yaml``, relative to the working directory: run it from the
 repository root), runs
 them, writes ``DIR/<case>/summary.json`` (or ``refused.txt``) and ``row.json``, ``DIR/acceptance.json`` and

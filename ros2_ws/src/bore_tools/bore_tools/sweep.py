@@ -1,6 +1,6 @@
 """``sweep``: a parameter study of missions on Dask distributed, with a table and figures at the end.
 
-``ros2 run bore_sim sweep STUDY.yaml --out DIR`` expands the study (:mod:`bore_sim.mission.study`),
+``ros2 run bore_tools sweep STUDY.yaml --out DIR`` expands the study (:mod:`bore_tools.study`),
 refuses bad input before anything runs (exit 2), and sends every unfinished point to Dask: a
 ``LocalCluster`` on 127.0.0.1 with one single-threaded worker process per core by default, or an
 existing cluster with ``--scheduler tcp://HOST:8786``. A point is the in-process mission
@@ -50,7 +50,7 @@ from typing import Any
 import yaml
 from bore_bringup.inprocess import add_gait_option
 
-from bore_sim.mission.study import Point, Study, StudyError, load_study, plot_columns, valid_sections
+from bore_tools.study import Point, Study, StudyError, load_study, plot_columns, valid_sections
 
 EXIT_OK, EXIT_ERROR, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 POINTS_SUBDIR = "points"
@@ -139,7 +139,6 @@ def _run_inprocess(spec: dict[str, Any], deadline: float | None = None) -> dict[
     from bore_bringup.inprocess import run_mission
     from bore_bringup.summary import mission_summary
     from bore_control import config
-
     from bore_sim.mission.record import STATE_NAMES
     from bore_sim.plant import plant_params_from_dict
 

@@ -19,13 +19,11 @@ import time
 from typing import Any
 
 from bore_description.params import MODULES
-
 from bore_sim.world import MODULE_JOINTS
 
 
 def world_rate(ticks: int) -> float:
     from bore_control.config import load_gains, load_robot_params
-
     from bore_sim.world import BoreWorld
 
     world = BoreWorld(load_robot_params(), initial_pad_force=load_gains().gait.anchoring_force)
@@ -119,9 +117,8 @@ def lockstep_rate(seconds: float, composed: bool) -> tuple[float, int]:
         responder = make_responder()
         executor.add_node(responder)
         if composed:
-            from rclpy.parameter import Parameter
-
             from bore_sim.simulator_node import SimulatorNode
+            from rclpy.parameter import Parameter
 
             sim = SimulatorNode(
                 parameter_overrides=[

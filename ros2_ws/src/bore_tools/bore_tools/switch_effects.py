@@ -1,6 +1,6 @@
 """Each departure from the paper, measured on the default mission.
 
-``python -m bore_sim.mission.switch_effects --out DIR`` runs the in-process mission (deterministic)
+``python -m bore_tools.switch_effects --out DIR`` runs the in-process mission (deterministic)
 with the ``paper`` profile, the ``load-aware`` profile, and the paper profile with one switch of
 :data:`bore_control.config.SWITCHES` at a time flipped to its improved value; writes each run's
 ``summary.json`` into ``DIR/<name>/`` and the table ``DIR/switch_effects.md`` (advancement and its
@@ -31,7 +31,6 @@ def run_one(name: str, overrides: dict[str, Any], out: Path, cycles: int | None)
     from bore_bringup.inprocess import exit_code, run_mission
     from bore_bringup.summary import mission_summary
     from bore_control.config import load_gains, load_robot_params, with_overrides
-
     from bore_sim.plant import load_plant_params
 
     robot = load_robot_params()

@@ -1,7 +1,7 @@
 """The paper's module simulations (its Sec. IV "Simulink" runs) on the Euler-Lagrange models.
 
-    ros2 run bore_sim module_sim --module am|pm|ehm --out DIR
-    python -m bore_sim.module_sim --module am --out DIR
+    ros2 run bore_tools module_sim --module am|pm|ehm --out DIR
+    python -m bore_tools.module_sim --module am --out DIR
 
 Each run prints a short summary and writes DIR/<module>.csv (time series, units in the header)
 and DIR/<module>.png (laid out like the paper's figure). Every robot and controller number comes
@@ -43,17 +43,16 @@ from pathlib import Path
 import numpy as np
 from bore_control.config import Gains, RobotParams, load_gains, load_robot_params
 from bore_control.control_laws import BACKWARD, FORWARD, AnchorControl, DrillControl, PropulsionControl
+from bore_sim.dynamics.actuator import VelocityServo
+from bore_sim.dynamics.connection import ConnectionSupport
+from bore_sim.dynamics.contact import PadContact
+from bore_sim.dynamics.drilling import DrillingModel
+from bore_sim.dynamics.integrator import ImplicitEulerStepper, ModuleState
+from bore_sim.dynamics.modules import build_anchor_model, build_excavation_model, build_propulsion_model
+from bore_sim.dynamics.spatial import force_transform
+from bore_sim.dynamics.tunnel_contact import TunnelWallContacts
+from bore_sim.plant import PlantParams, load_plant_params
 from numba import njit
-
-from .dynamics.actuator import VelocityServo
-from .dynamics.connection import ConnectionSupport
-from .dynamics.contact import PadContact
-from .dynamics.drilling import DrillingModel
-from .dynamics.integrator import ImplicitEulerStepper, ModuleState
-from .dynamics.modules import build_anchor_model, build_excavation_model, build_propulsion_model
-from .dynamics.spatial import force_transform
-from .dynamics.tunnel_contact import TunnelWallContacts
-from .plant import PlantParams, load_plant_params
 
 PHYSICS_RATE = 1000.0  # Hz, as the simulator's (DESIGN: 1 kHz physics, 100 Hz control)
 NOISE_POWER = 1e-10  # paper: band-limited white noise "limit" 1e-10

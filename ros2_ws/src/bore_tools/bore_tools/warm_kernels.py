@@ -1,4 +1,4 @@
-"""Compile the numba kernels into their on-disk cache: ``python -m bore_sim.warm_kernels``.
+"""Compile the numba kernels into their on-disk cache: ``python -m bore_tools.warm_kernels``.
 
 The kernels (``@njit(cache=True)``) compile on their first call, about 4 s for the world's and
 longer for the module simulations', and then load from the cache next to their source in a few
@@ -16,9 +16,9 @@ import time
 def main() -> int:
     t0 = time.perf_counter()
     from bore_control.config import load_gains, load_robot_params
-
-    from bore_sim.module_sim import simulate_am, simulate_ehm, simulate_pm
     from bore_sim.world import BoreWorld
+
+    from bore_tools.module_sim import simulate_am, simulate_ehm, simulate_pm
 
     robot, gains = load_robot_params(), load_gains()
     world = BoreWorld(robot, initial_pad_force=gains.gait.anchoring_force)
