@@ -149,7 +149,7 @@ def test_sweep_point_records_the_gaits_stop_reason(monkeypatch) -> None:
     from bore_bringup.inprocess import InProcessResult
     from bore_control.config import load_robot_params
     from bore_sim.plant import load_plant_params
-    from bore_tools.sweep import _run_inprocess
+    from bore_tools.sweep.runner import _run_inprocess
 
     reason = "LOCKING_FAM: FAM pads not both >= 237.5 N for 0.2 s within the time limit of 30 s (held 1/2 N)"
     cut = synthetic(cycles=1).build()

@@ -212,7 +212,7 @@ def test_point_timeout_is_recorded(capfd: pytest.CaptureFixture[str]) -> None:
 
     from bore_control.config import load_gains, load_robot_params
     from bore_sim.plant import load_plant_params
-    from bore_tools.sweep import run_point
+    from bore_tools.sweep.runner import run_point
 
     spec = {
         "key": "t", "mode": "inprocess", "max_sim_time": 500.0, "timeout": 0.5,
@@ -230,7 +230,7 @@ def test_point_timeout_is_recorded(capfd: pytest.CaptureFixture[str]) -> None:
 DASHBOARD_PROBE = """
 import urllib.request
 from distributed import Client
-from bore_tools.sweep import _dashboard_link, _local_cluster
+from bore_tools.sweep.cluster import _dashboard_link, _local_cluster
 with _local_cluster(1) as cluster, Client(cluster) as client:
     link = _dashboard_link(client, local=True)
     print("link", link, flush=True)
@@ -375,7 +375,7 @@ BAD_STUDIES = {
 
 @pytest.mark.parametrize("case", sorted(BAD_STUDIES))
 def test_bad_study_refused(case: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    from bore_tools.sweep import main
+    from bore_tools.sweep.cli import main
 
     text, message = BAD_STUDIES[case]
     out = tmp_path / "out"
@@ -386,7 +386,7 @@ def test_bad_study_refused(case: str, tmp_path: Path, capsys: pytest.CaptureFixt
 
 
 def test_bad_options_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    from bore_tools.sweep import main
+    from bore_tools.sweep.cli import main
 
     study = _study(tmp_path, "grid: {gait.anchoring_force: [250]}\n")
     assert main([str(study), "--out", str(tmp_path / "o"), "--bags"]) == 2
@@ -401,7 +401,7 @@ def test_bad_options_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str])
 
 
 def test_random_design_is_seeded_latin_hypercube(tmp_path: Path) -> None:
-    from bore_tools.study import load_study
+    from bore_tools.sweep.study import load_study
 
     text = (
         "random:\n  gait.anchoring_force: [210, 310]\n  plant.soil.friction_coefficient: [0.2, 0.6]\n"

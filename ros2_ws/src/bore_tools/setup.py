@@ -23,7 +23,7 @@ setup(
             "module_sim = bore_tools.module_sim:main",
             "dynamics_bench = bore_tools.dyn_bench:main",
             "sim_bench = bore_tools.sim_bench:main",
-            "sweep = bore_tools.sweep:main",
+            "sweep = bore_tools.sweep.cli:main",
         ],
     },
 )

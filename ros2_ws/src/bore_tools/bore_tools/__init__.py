@@ -5,7 +5,7 @@
 - :mod:`~bore_tools.warm_kernels`: the numba kernels compiled into their cache (``scripts/setup.sh``);
 - :mod:`~bore_tools.sim_bench`, :mod:`~bore_tools.bench`: how fast the simulator, the graph and the
   in-process mission run;
-- :mod:`~bore_tools.sweep`, :mod:`~bore_tools.study`: parameter studies on Dask, in-process or as graphs;
+- :mod:`~bore_tools.sweep`: parameter studies on Dask, in-process or as graphs (one job per module);
 - :mod:`~bore_tools.acceptance`, :mod:`~bore_tools.switch_effects`: the acceptance grid and the effect of
   each of gains.yaml's switches, from in-process missions.
 
