@@ -64,7 +64,7 @@ def test_node_records_name_the_command_that_ran() -> None:
         children = [Child("fam_controller", ["python3", "mine.py", "--ros-args"], 1)]
         retired = [Child("fam_controller", ["python3", "mine.py", "--ros-args", "-p", "x:=1"], 0)]
 
-    class Run(Report):
+    class Mission:
         supervisor = Supervisor()
         specs = [
             NodeSpec(
@@ -73,7 +73,7 @@ def test_node_records_name_the_command_that_ran() -> None:
             NodeSpec("bam_controller", "bore_control", "anchor_controller", "m", {"module": "bam"}),
         ]
 
-    records = Run()._node_records()
+    records = Report(Mission())._node_records()  # type: ignore[arg-type]
     assert records["fam_controller"]["executable"] == "--node-command"
     assert records["fam_controller"]["commands"] == [
         ["python3", "mine.py", "--ros-args", "-p", "x:=1"],

@@ -11,15 +11,20 @@ from bore_bringup.exit_codes import EXIT_ANCHORAGE, EXIT_OK, EXIT_STOPPED
 from bore_bringup.processes import cpu_seconds, vm_hwm_kb
 
 if TYPE_CHECKING:
+    from bore_bringup.runner import Bringup
     from bore_bringup.supervisor import NodeDied
 
 
 class Report:
-    """The reporting half of :class:`bore_bringup.runner.Bringup` (its state lives there)."""
+    """The report of one mission, written once it has ended: it reads what the mission
+    (:class:`bore_bringup.runner.Bringup`) and its supervision recorded, and keeps no state of its own."""
+
+    def __init__(self, mission: Bringup) -> None:
+        self.mission = mission
 
     def cpu_ms_per_tick(self, ticks: int) -> dict[str, float] | None:
         """CPU milliseconds per lockstep tick of every process, over the mission (start to DONE)."""
-        start, end = getattr(self, "cpu_at_start", None), getattr(self, "cpu_at_end", None)
+        start, end = self.mission.cpu_at_start, self.mission.cpu_at_end
         if not start or not end or ticks <= 0:
             return None
         rows = {n: round(1000.0 * (end[n] - start[n]) / ticks, 3) for n in end if n in start}
@@ -31,7 +36,7 @@ class Report:
     ) -> int:
         """summary.json (from the bag), the table, the figures; returns the exit code: ``code``, or
         EXIT_ANCHORAGE if a mission that ended (DONE or stopped) had a tick with no held anchor."""
-        bag = self.out / "bag"
+        bag = self.mission.out / "bag"
         if not (bag / "metadata.yaml").exists():
             return code
         from bore_control.config import load_gains
@@ -45,7 +50,7 @@ class Report:
             format_table,
         )
 
-        resolved = self.cfg.resolved()
+        resolved = self.mission.cfg.resolved()
         dt = 1.0 / resolved["control_rate_hz"]
         try:
             rec = read_record(bag, dt)
@@ -55,45 +60,47 @@ class Report:
                 cycles_target=resolved["cycles"],
                 stroke_max=resolved["bpm_stroke_max_m"],
                 pad_tangential_stiffness=resolved["pad_tangential_stiffness_n_m"],
-                stopped_reason=self.stopped_reason
+                stopped_reason=self.mission.stopped_reason
                 if code == EXIT_STOPPED
                 else ("" if code == EXIT_OK else f"bringup exit code {code}"),
-                feed_limits=self.cfg.feed_limits(),
+                feed_limits=self.mission.cfg.feed_limits(),
                 gait=resolved["gait"],
                 controller=controller_profile(load_gains()),
             )
             summary["holds"] = hold_events(bag)
         except Exception as exc:  # noqa: BLE001 - a summary of a broken run must not hide the cause
-            self.error(f"could not summarise the bag: {type(exc).__name__}: {exc}")
+            self.mission.error(f"could not summarise the bag: {type(exc).__name__}: {exc}")
             return code
         if code in (EXIT_OK, EXIT_STOPPED) and anchorage_broken(summary):
-            self.error(
+            self.mission.error(
                 f"anchorage invariant broken: {summary.get('ticks_without_held_anchor')} ticks without a "
                 f"held anchor (exit {EXIT_ANCHORAGE})"
             )
             code = EXIT_ANCHORAGE
         now = time.monotonic()
-        t0 = self.t_mission_start or now
-        t1 = self.t_mission_end or now
+        t0 = self.mission.t_mission_start or now
+        t1 = self.mission.t_mission_end or now
         summary["mission_wall_time_s"] = round(t1 - t0, 3)
         summary["wall_time_s"] = round(t1 - t0, 3)
-        summary["startup_wall_time_s"] = round(t0 - self.t_start, 3)
+        summary["startup_wall_time_s"] = round(t0 - self.mission.t_start, 3)
         sim_t = summary.get("sim_time_s") or 0.0
         summary["real_time_factor"] = round(sim_t / (t1 - t0), 3) if t1 > t0 else None
-        peak = getattr(self, "own_peak_kb", vm_hwm_kb())
-        if self.supervisor is not None:
-            peak += self.supervisor.peak_rss_kb()
+        peak = self.mission.own_peak_kb if self.mission.own_peak_kb is not None else vm_hwm_kb()
+        if self.mission.supervisor is not None:
+            peak += self.mission.supervisor.peak_rss_kb()
         summary["peak_rss_mb"] = round(peak / 1024.0, 1)
         summary["run"] = {
             "exit_code": code,
-            "mode": "composed" if self.composed else "processes",
-            "executor": self.executor_kind,
+            "mode": "composed" if self.mission.composed else "processes",
+            "executor": self.mission.executor_kind,
             "mission": resolved,
             "nodes": self._node_records(),
             "node_exit_codes": exit_codes,
             "cpu_s": {
-                "bringup": round(getattr(self, "own_cpu_s", cpu_seconds()), 2),
-                **(self.supervisor.cpu_seconds() if self.supervisor is not None else {}),
+                "bringup": round(
+                    self.mission.own_cpu_s if self.mission.own_cpu_s is not None else cpu_seconds(), 2
+                ),
+                **(self.mission.supervisor.cpu_seconds() if self.mission.supervisor is not None else {}),
             },
             "cpu_ms_per_tick": self.cpu_ms_per_tick(int(round(sim_t / dt))),
             "died": None
@@ -107,7 +114,7 @@ class Report:
             summary["parameter_changes"] = parameter_changes(bag, dt)
         except Exception as exc:  # noqa: BLE001 - reported, the rest of the summary stands
             summary["parameter_changes"] = {"error": f"{type(exc).__name__}: {exc}"}
-        (self.out / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=False) + "\n")
+        (self.mission.out / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=False) + "\n")
         if write_plots:
             try:
                 from bore_sim.mission.plots import plot_all
@@ -116,33 +123,35 @@ class Report:
                     rec.slice(min(rec.n, (summary["mission_end_tick"] or rec.n) + 1 - int(rec.tick[0])))
                     if rec.n
                     else rec,
-                    self.out,
+                    self.mission.out,
                 )
             except Exception as exc:  # noqa: BLE001
-                self.error(f"could not plot: {type(exc).__name__}: {exc}")
-        if write_plots and self.video and rec.n:
+                self.mission.error(f"could not plot: {type(exc).__name__}: {exc}")
+        if write_plots and self.mission.video and rec.n:
             try:
                 from bore_sim.mission.video import render_video
 
                 end = min(rec.n, (summary["mission_end_tick"] or rec.n) + 1 - int(rec.tick[0]))
-                render_video(rec.slice(end), self.out)
+                render_video(rec.slice(end), self.mission.out)
             except Exception as exc:  # noqa: BLE001
-                self.error(f"could not render the video: {type(exc).__name__}: {exc}")
-        if not self.quiet:
-            print(format_table(summary), file=self.stream, flush=True)
-        print(f"output: {self.out.resolve()}", file=self.stream, flush=True)
+                self.mission.error(f"could not render the video: {type(exc).__name__}: {exc}")
+        if not self.mission.quiet:
+            print(format_table(summary), file=self.mission.stream, flush=True)
+        print(f"output: {self.mission.out.resolve()}", file=self.mission.stream, flush=True)
         return code
 
     def _node_records(self) -> dict[str, dict[str, Any]]:
         """Per node: its executable (``package/executable``, or ``--node-command`` when another
         program ran), its parameters, and the command lines that ran (one per start; composed: none)."""
         ran: dict[str, list[list[str]]] = {}
-        if self.supervisor is not None:
-            children = sorted(self.supervisor.retired + self.supervisor.children, key=lambda c: c.instance)
+        if self.mission.supervisor is not None:
+            children = sorted(
+                self.mission.supervisor.retired + self.mission.supervisor.children, key=lambda c: c.instance
+            )
             for c in children:
                 ran.setdefault(c.name, []).append(list(c.command))
         records: dict[str, dict[str, Any]] = {}
-        for s in self.specs:
+        for s in self.mission.specs:
             records[s.name] = {
                 "executable": "--node-command" if s.command is not None else f"{s.package}/{s.executable}",
                 "parameters": s.parameters,
@@ -152,9 +161,9 @@ class Report:
 
     def _all_pids(self) -> list[int]:
         """Every node process started (restarted ones included), for a leak check after the run."""
-        if self.supervisor is None:
+        if self.mission.supervisor is None:
             return []
-        return sorted(c.pid for c in self.supervisor.children + self.supervisor.retired)
+        return sorted(c.pid for c in self.mission.supervisor.children + self.mission.supervisor.retired)
 
     def _fault_summary(self, bag: Path, rec: Any, summary: dict[str, Any]) -> dict[str, Any]:
         """What was injected, what happened, and the invariants (all must be 0)."""
@@ -165,19 +174,23 @@ class Report:
             invariants = fault_invariants(bag, rec)
         except Exception as exc:  # noqa: BLE001 - reported, the rest of the summary stands
             invariants = {"error": f"{type(exc).__name__}: {exc}"}
-        lost = outages(rec, self.events, rec.dt, int(GaitState.SAFE_HOLD)) if rec.n else []
+        lost = (
+            outages(rec, self.mission.supervision.events, rec.dt, int(GaitState.SAFE_HOLD)) if rec.n else []
+        )
         invariants["ticks_without_held_anchor"] = summary.get("ticks_without_held_anchor")
         return {
-            "injected": list(self.cfg.faults),
-            "seed": self.cfg.fault_seed,
-            "restart_policy": self.restart_policy,
-            "restarts": dict(self.restarts),
+            "injected": list(self.mission.cfg.faults),
+            "seed": self.mission.cfg.fault_seed,
+            "restart_policy": self.mission.supervision.restart_policy,
+            "restarts": dict(self.mission.supervision.restarts),
             "node_pids": self._all_pids(),
-            "removed_shm": list(self.supervisor.removed_shm) if self.supervisor is not None else [],
-            "leaked_shm": self.supervisor.leaked_shm() if self.supervisor is not None else [],
-            "shm_files": self.supervisor.shm_files() if self.supervisor is not None else [],
-            "kills_not_reached": [f.text for f in self.pending_kills],
-            "events": self.events,
+            "removed_shm": list(self.mission.supervisor.removed_shm)
+            if self.mission.supervisor is not None
+            else [],
+            "leaked_shm": self.mission.supervisor.leaked_shm() if self.mission.supervisor is not None else [],
+            "shm_files": self.mission.supervisor.shm_files() if self.mission.supervisor is not None else [],
+            "kills_not_reached": [f.text for f in self.mission.supervision.pending_kills],
+            "events": self.mission.supervision.events,
             # kill to resumed mission, sim s
             "outages": lost,
             "invariants": invariants,

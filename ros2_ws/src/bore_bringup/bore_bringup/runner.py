@@ -1,5 +1,6 @@
 """The mission runner: start the graph in order, watch the mission until DONE (or a stop), recover
-from a stale hold, and shut everything down; the supervisor and the report are its two halves."""
+from a stale hold, and shut everything down; its nodes' supervision and its report are collaborators
+(:class:`~bore_bringup.supervisor.Supervision`, :class:`~bore_bringup.report.Report`)."""
 
 from __future__ import annotations
 
@@ -31,8 +32,12 @@ class GraphBusy(RuntimeError):
     """Nodes of our names already exist on this ROS domain."""
 
 
-class Bringup(Supervision, Report):
-    """One mission: start, connect, run, stop, summarise. Use :meth:`run`."""
+class Bringup:
+    """One mission: start, connect, run, stop, summarise. Use :meth:`run`.
+
+    Its nodes are :attr:`supervision`'s (start, kill faults, restarts), its report :attr:`report`'s;
+    the graph's side of this process (the recorder, the gait's and the simulator's services, the
+    executor) and the mission's clock are its own."""
 
     def __init__(
         self,
@@ -63,7 +68,7 @@ class Bringup(Supervision, Report):
         self.stream = stream if stream is not None else sys.stdout
         self.specs = node_specs(cfg)
         self.stop_signal: int | None = None
-        self._wake = threading.Event()
+        self.wake = threading.Event()
         self.supervisor: Supervisor | None = None
         self.own_shm_files: set[str] = set()  # this process's Fast DDS files, for the end
         self.recorder: Any = None
@@ -71,25 +76,23 @@ class Bringup(Supervision, Report):
         self.context: Any = None
         self.executor: Any = None
         self._spin_thread: threading.Thread | None = None
-        self._spin_error: BaseException | None = None
-        self.composed_nodes: dict[str, Any] = {}
+        self.spin_error: BaseException | None = None
         self.t_start = time.monotonic()
         self.t_mission_start: float | None = None
         self.t_mission_end: float | None = None
+        # CPU seconds per process at the mission's start and end, and this process's own peak RSS
+        # and CPU once every node has stopped (the report's figures)
+        self.cpu_at_start: dict[str, float] | None = None
+        self.cpu_at_end: dict[str, float] | None = None
+        self.own_peak_kb: int | None = None
+        self.own_cpu_s: float | None = None
         self._last_progress = 0.0
         self._progress_width = 0
-        # Faults and recovery: kills still to inject, what happened, restarts per node.
-        self.restart_policy = cfg.restart_policy()
-        self.pending_kills = [f for f in cfg.fault_list() if f.kind == "kill"]
-        self.events: list[dict[str, Any]] = []
         self.stopped_reason = ""  # the gait's reason when it stopped the mission (EXIT_STOPPED)
-        self.restarts: dict[str, int] = {}
-        self._killed: set[int] = set()  # pids bringup killed on purpose
-        # Kills are injected from the recorder's thread, at the first /gait/status past their
-        # offset, and one at a time: the next waits until the last one's node is back.
-        self._kill_lock = threading.Lock()
-        self._kill_outstanding = False
-        self._kills_after_tick = -1  # statuses up to this tick predate the last recovery's resume
+        self.supervision = Supervision(
+            self, [f for f in cfg.fault_list() if f.kind == "kill"], cfg.restart_policy()
+        )
+        self.report = Report(self)
 
     # ------------------------------------------------------------------ output
     def say(self, text: str) -> None:
@@ -110,13 +113,13 @@ class Bringup(Supervision, Report):
     def _on_signal(self, signum: int, _frame: Any) -> None:
         if self.stop_signal is None:
             self.stop_signal = signum
-        self._wake.set()
+        self.wake.set()
 
     def install_signal_handlers(self) -> None:
         for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
             signal.signal(sig, self._on_signal)
 
-    def _check_stop(self) -> None:
+    def check_stop(self) -> None:
         if self.stop_signal is not None:
             raise KeyboardInterrupt
 
@@ -158,12 +161,12 @@ class Bringup(Supervision, Report):
 
         self._set_sim_state = SetSimulationState
         self.sim_state_client = self.control.create_client(SetSimulationState, "/sim/set_simulation_state")
-        if any(f.phase for f in self.pending_kills):
+        if any(f.phase for f in self.supervision.pending_kills):
             from bore_common.qos import NEWEST_STATUS_QOS
             from bore_msgs.msg import GaitStatus
 
             self.control.create_subscription(
-                GaitStatus, "/gait/status", self._on_gait_status, NEWEST_STATUS_QOS
+                GaitStatus, "/gait/status", self.supervision.on_gait_status, NEWEST_STATUS_QOS
             )
         self.executor = self._make_executor()
         self.executor.add_node(self.control)
@@ -173,7 +176,7 @@ class Bringup(Supervision, Report):
         ours = {s.name for s in self.specs}
         deadline = time.monotonic() + settle
         while time.monotonic() < deadline:
-            self._check_stop()
+            self.check_stop()
             foreign = sorted(ours & set(self.recorder.get_node_names()))
             if foreign:
                 domain = os.environ.get("ROS_DOMAIN_ID", "0")
@@ -181,7 +184,7 @@ class Bringup(Supervision, Report):
                     f"another graph runs on ROS_DOMAIN_ID={domain} (nodes {', '.join(foreign)} exist): "
                     f"stop it or pick another domain with --domain-id"
                 )
-            self._wake.wait(0.1)
+            self.wake.wait(0.1)
 
     def _discover(self) -> None:
         """Record topics that appeared since the last scan (once a second)."""
@@ -212,25 +215,25 @@ class Bringup(Supervision, Report):
             self.executor.spin()
         except BaseException as exc:  # noqa: BLE001 - reported by the main thread
             if self.context is not None and self.context.ok():
-                self._spin_error = exc
+                self.spin_error = exc
         finally:
             if prof is not None:
                 prof.disable()
                 prof.dump_stats(str(self.profile_path))
-            self._wake.set()
+            self.wake.set()
 
     def _start_spinning(self) -> None:
         self._spin_thread = threading.Thread(target=self._spin, name="bringup-executor", daemon=True)
         self._spin_thread.start()
 
     # ------------------------------------------------------------------ graph
-    def _wait_connected(self, phase: str, names: set[str]) -> None:
+    def wait_connected(self, phase: str, names: set[str]) -> None:
         specs = [s for s in self.specs if s.name in names]
         deadline = time.monotonic() + self.connect_timeout
         missing: list[str] = ["?"]
         while time.monotonic() < deadline:
-            self._check_stop()
-            self._check_nodes()
+            self.check_stop()
+            self.supervision.check_nodes()
             self._discover()
             missing = missing_connections(self.recorder, specs, phase)
             if phase == "gait" and not self.start_client.service_is_ready():
@@ -248,7 +251,7 @@ class Bringup(Supervision, Report):
                     ]
             if not missing:
                 return
-            self._wake.wait(0.05)
+            self.wake.wait(0.05)
         raise TimeoutError(
             f"graph not connected after {self.connect_timeout:.0f} s: missing {', '.join(missing)}"
         )
@@ -272,7 +275,7 @@ class Bringup(Supervision, Report):
         return f"/gait/pause: {'ok' if res.success else 'refused'} ({res.message})"
 
     # ------------------------------------------------------------------ progress
-    def _status(self) -> tuple[Any, Any]:
+    def status(self) -> tuple[Any, Any]:
         from bore_msgs.msg import GaitStatus, ModulePositions
 
         return (
@@ -313,11 +316,11 @@ class Bringup(Supervision, Report):
         x0: float | None = None
         next_sample = 0.0
         while True:
-            self._check_stop()
-            self._supervise()
+            self.check_stop()
+            self.supervision.supervise()
             self._discover()
-            status, positions = self._status()
-            self._inject_kills(status)
+            status, positions = self.status()
+            self.supervision.inject_kills(status)
             if x0 is None and positions is not None:
                 x0 = positions.bam
             if status is not None and status.state == STATE_DONE:
@@ -351,14 +354,14 @@ class Bringup(Supervision, Report):
                     f"(state {status.state_name if status else '?'})"
                 )
                 return EXIT_WALL_TIME
-            self._wake.wait(0.1)
+            self.wake.wait(0.1)
 
-    def _resume_gait(self, timeout: float = 20.0) -> tuple[bool, str]:
+    def resume_gait(self, timeout: float = 20.0) -> tuple[bool, str]:
         """/gait/resume until it succeeds (a restarted gait refuses while its inputs are stale)."""
         deadline = time.monotonic() + timeout
         message = "no answer"
         while time.monotonic() < deadline:
-            self._check_stop()
+            self.check_stop()
             if self.resume_client.service_is_ready():
                 res = self._call(self.resume_client, 2.0)
                 if res is not None:
@@ -367,7 +370,7 @@ class Bringup(Supervision, Report):
                         return True, message
                     if message.startswith("not in SAFE_HOLD"):
                         return True, message  # nothing to resume (e.g. the gait was not paused)
-            self._wake.wait(0.1)
+            self.wake.wait(0.1)
         return False, message
 
     def end_world(self, timeout: float = 5.0) -> str:
@@ -402,7 +405,7 @@ class Bringup(Supervision, Report):
             elif time.monotonic() - stable_since >= 1.0:
                 # unequal for good: ticks a restarted or lost node never answered
                 return f"paused; record settled with unequal counts {dict(zip(per_tick, now, strict=False))}"
-            self._wake.wait(0.01)
+            self.wake.wait(0.01)
         counted = dict(zip(per_tick, last, strict=False))
         return f"paused; the record did not settle within {timeout:g} s: {counted}"
 
@@ -416,8 +419,8 @@ class Bringup(Supervision, Report):
             pos = self.recorder.latest("/sim/module_positions", ModulePositions)
             if pos is not None and pos.tick >= tick:
                 return
-            self._check_nodes()
-            self._wake.wait(0.01)
+            self.supervision.check_nodes()
+            self.wake.wait(0.01)
 
     def run(self) -> int:
         """Run the mission; returns the process exit code."""
@@ -431,14 +434,14 @@ class Bringup(Supervision, Report):
             self._start_spinning()
             self._preflight()
             first = [SIMULATOR, GAIT]
-            self._start_nodes(first)
-            self._wait_connected("gait", set(first))
+            self.supervision.start_nodes(first)
+            self.wait_connected("gait", set(first))
             res = self._call(self.start_client, 10.0)
             if res is None or not res.success:
                 raise RuntimeError(f"/gait/start failed: {res.message if res is not None else 'no answer'}")
             self.say(f"gait started: {res.message}")
-            self._start_nodes([s.name for s in self.specs if s.name not in first])
-            self._wait_connected("all", {s.name for s in self.specs})
+            self.supervision.start_nodes([s.name for s in self.specs if s.name not in first])
+            self.wait_connected("all", {s.name for s in self.specs})
             res = self._call(self.sim_start_client, 10.0)
             if res is None or not res.success:
                 raise RuntimeError(f"/sim/start failed: {res.message if res is not None else 'no answer'}")
@@ -482,7 +485,7 @@ class Bringup(Supervision, Report):
         finally:
             exit_codes = self.shutdown()
         interrupted = code >= 128
-        return self.finish(code, died, exit_codes, write_plots=self.plots and not interrupted)
+        return self.report.finish(code, died, exit_codes, write_plots=self.plots and not interrupted)
 
     def _cpu_snapshot(self) -> dict[str, float]:
         """CPU seconds so far of this process (recorder, services, supervisor; in composed mode every
@@ -521,7 +524,7 @@ class Bringup(Supervision, Report):
             except Exception:  # noqa: BLE001, S110
                 pass
             self._spin_thread.join(timeout=5.0)
-        for node in self.composed_nodes.values():
+        for node in self.supervision.composed_nodes.values():
             try:
                 node.destroy_node()
             except Exception:  # noqa: BLE001, S110
