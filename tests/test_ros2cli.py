@@ -243,10 +243,10 @@ def test_interface_show_prints_msg_file_with_nested_types(ros_env) -> None:
     assert "\tbuiltin_interfaces/Time stamp" in shown and "\t\tint32 sec" in shown
 
 
-def test_bore_sim_module_sim_help(ros_env) -> None:
+def test_bore_tools_module_sim_help(ros_env) -> None:
     prefix = os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep)
-    assert any((Path(p) / "lib" / "bore_sim" / "module_sim").exists() for p in prefix), (
-        "bore_sim's module_sim entry point is not installed (run scripts/setup.sh)"
+    assert any((Path(p) / "lib" / "bore_tools" / "module_sim").exists() for p in prefix), (
+        "bore_tools's module_sim entry point is not installed (run scripts/setup.sh)"
     )
     out = ros2("run", "bore_tools", "module_sim", "--help", env=ros_env)
     assert out.returncode == 0, out.stderr
