@@ -53,8 +53,8 @@ def test_bringup_help_lists_the_nodes_and_the_appended_arguments(capsys: pytest.
 
 @pytest.mark.unit
 def test_node_records_name_the_command_that_ran() -> None:
+    from bore_bringup.processes import NodeSpec
     from bore_bringup.report import Report
-    from bore_sim.mission.processes import NodeSpec
 
     class Child:
         def __init__(self, name: str, command: list[str], instance: int) -> None:
@@ -64,7 +64,7 @@ def test_node_records_name_the_command_that_ran() -> None:
         children = [Child("fam_controller", ["python3", "mine.py", "--ros-args"], 1)]
         retired = [Child("fam_controller", ["python3", "mine.py", "--ros-args", "-p", "x:=1"], 0)]
 
-    class Run(Report):
+    class Mission:
         supervisor = Supervisor()
         specs = [
             NodeSpec(
@@ -73,7 +73,7 @@ def test_node_records_name_the_command_that_ran() -> None:
             NodeSpec("bam_controller", "bore_control", "anchor_controller", "m", {"module": "bam"}),
         ]
 
-    records = Run()._node_records()
+    records = Report(Mission())._node_records()  # type: ignore[arg-type]
     assert records["fam_controller"]["executable"] == "--node-command"
     assert records["fam_controller"]["commands"] == [
         ["python3", "mine.py", "--ros-args", "-p", "x:=1"],
@@ -94,13 +94,12 @@ EXECUTABLES = [
     ("bore_control", "config_check", "gains_file: string"),
     ("bore_sim", "simulator", "physics_rate"),
     ("bore_bringup", "bringup", "--node-command"),
-    ("bore_sim", "bringup", "--node-command"),
-    ("bore_sim", "bench", "usage:"),
+    ("bore_tools", "bench", "usage:"),
     ("bore_sim", "lockstep_floor", "usage:"),
-    ("bore_sim", "module_sim", "usage:"),
-    ("bore_sim", "dynamics_bench", "usage:"),
-    ("bore_sim", "sim_bench", "usage:"),
-    ("bore_sim", "sweep", "usage:"),
+    ("bore_tools", "module_sim", "usage:"),
+    ("bore_tools", "dynamics_bench", "usage:"),
+    ("bore_tools", "sim_bench", "usage:"),
+    ("bore_tools", "sweep", "usage:"),
     ("bore_description", "generate_urdf", "usage:"),
 ]
 
