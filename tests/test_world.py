@@ -185,6 +185,7 @@ def _drill_then_stop(plant, feed: float, seconds: float) -> BoreWorld:
     return world
 
 
+@pytest.mark.mission  # seconds of simulated drilling: not a unit test's second
 def test_stopped_bit_face_force_decays_to_the_elastic_part() -> None:
     """Elastoplastic face: a bit held at zero speed after drilling keeps only E* D delta_e; the
     plastic part is permanent (unloading follows the elastic branch from the new face)."""
@@ -214,6 +215,7 @@ def test_stopped_bit_face_force_decays_to_the_elastic_part() -> None:
     world.close()
 
 
+@pytest.mark.mission  # seconds of simulated drilling: not a unit test's second
 def test_elastic_face_holds_the_stopped_bit_load() -> None:
     """face.law: elastic (the former plant): the stopped bit keeps the drilling load."""
     world = _drill_then_stop(with_overrides(PLANT, face__law="elastic"), GAINS.gait.mission_feed_rate, 20.0)
@@ -226,6 +228,7 @@ def test_elastic_face_holds_the_stopped_bit_load() -> None:
     world.close()
 
 
+@pytest.mark.mission  # seconds of simulated drilling: not a unit test's second
 def test_drilling_at_the_paper_feed_gives_the_paper_face_force() -> None:
     """A soil whose k_c is solved at the paper's feed (0.05 mm/s), drilled at that feed with the
     elastoplastic face: F_f = 150 N (the plastic law acts only on a bit that does not cut)."""
