@@ -1,7 +1,9 @@
 """``ros2 run bore_sim simulator``: the PyBullet world (:mod:`bore_sim.world`) as a ROS 2 node.
 
 Publishes /clock, /joint_states, /<module>/state (five modules), /sim/module_positions,
-/sim/status; subscribes /<module>/command (bore_msgs/VelocityCommand); service /sim/reset.
+/sim/status; subscribes /<module>/command (bore_msgs/VelocityCommand); services /sim/start and,
+through :class:`~bore_sim.simulation_services.SimulationServices`, /sim/reset and the
+simulation_interfaces set (play, pause, step, stop, reset, features).
 Robot model: /robot_description (the URDF it loaded), /tf_static (fixed joints) and /sim/markers
 (tunnel wall and soil face, redrawn as the face recedes) latched; /tf (base pose and moving joints,
 :mod:`bore_sim.robot_tf`) every ``control_rate / tf_rate``-th tick.
@@ -56,7 +58,6 @@ from typing import Any
 
 import rclpy
 from bore_common.node_common import (
-    SIMULATION_STATE_TOPIC,
     WARN_THROTTLE,
     ConfigurationError,
     declare,
@@ -84,14 +85,6 @@ from rclpy.node import Node
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from simulation_interfaces.msg import Result, SimulationState, SimulatorFeatures
-from simulation_interfaces.srv import (
-    GetSimulationState,
-    GetSimulatorFeatures,
-    ResetSimulation,
-    SetSimulationState,
-    StepSimulation,
-)
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 from tf2_msgs.msg import TFMessage
@@ -100,6 +93,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 from bore_sim.lockstep_barrier import COMPLETE, LOST_ONLY, STARTUP, LockstepBarrier
 from bore_sim.plant import load_plant_params
 from bore_sim.robot_tf import TUNNEL_FRAME, RobotTf
+from bore_sim.simulation_services import SimulationServices
 from bore_sim.world import MODULE_JOINTS, BoreWorld, check_command, joint_speed_limits
 
 INF = math.inf
@@ -309,30 +303,12 @@ class SimulatorNode(Node):
                 STATE_QOS,
                 event_callbacks=no_sub_events(),
             )
-        self.create_service(Trigger, "/sim/reset", self._on_reset)
         self.create_service(Trigger, "/sim/start", self._on_start_request)
-        # The standard simulation_interfaces services (Gazebo, Isaac Sim and O3DE offer the same).
-        self.paused = False
-        self.quitting = False
-        self.stopped = False  # reset to tick 0 by SetSimulationState(STOPPED)
-        self._steps_left = 0  # ticks a paused simulator may still advance (StepSimulation)
-        self._held: list[str] | None = None  # a paused lockstep tick whose commands are all in
-        self._step_waiters: list[tuple[int, Future]] = []
-        self.create_service(StepSimulation, "/sim/step_simulation", self._on_step_simulation)
-        self.create_service(GetSimulationState, "/sim/get_simulation_state", self._on_get_state)
-        self.create_service(SetSimulationState, "/sim/set_simulation_state", self._on_set_state)
-        self.create_service(ResetSimulation, "/sim/reset_simulation", self._on_reset_simulation)
-        self.create_service(GetSimulatorFeatures, "/sim/get_simulator_features", self._on_get_features)
-        # The state, latched, on every change: the gait and the controllers hold their wall-time
-        # watchdogs while it is paused or stopped (no state then is not a lost simulator).
-        self.pub_sim_state = self.create_publisher(
-            SimulationState, SIMULATION_STATE_TOPIC, LATCHED_QOS, event_callbacks=no_pub_events()
-        )
-        self._announced_state = -1
+        self.sim = SimulationServices(self)  # play, pause, step, stop, reset (simulation_interfaces)
         self._clock = steady_clock()
-        self._control_rate = control_rate
+        self.control_rate = control_rate
         self.started = False
-        self._start_requested = False
+        self.start_requested = False
         if self.clock_mode == "lockstep":
             self._timeout = self.create_timer(
                 self.command_timeout, self._on_timeout, clock=self._clock, autostart=False
@@ -345,7 +321,7 @@ class SimulatorNode(Node):
             )
         self._preview = False  # re-publishing tick 0 while waiting for the graph
         if self.autostart:
-            self._begin(preview=True)
+            self.begin(preview=True)
         self.get_logger().info(
             f"simulator ready: {self.clock_mode}, physics {physics_rate:g} Hz, control {control_rate:g} Hz, "
             f"{self.world.substeps} substeps per tick, command_timeout {self.command_timeout:g} s"
@@ -450,13 +426,13 @@ class SimulatorNode(Node):
 
     # ------------------------------------------------------------------ start-up and reset
 
-    def _begin(self, preview: bool = False) -> None:
+    def begin(self, preview: bool = False) -> None:
         """Start stepping: in lockstep once the graph is complete (or at once), else on the wall clock.
 
         ``preview`` (a simulator started on its own, not by /sim/start): publish tick 0 while waiting.
         After /sim/start (bringup) nothing is published before the start, so a recorder connected
         before it gets every tick once from tick 0."""
-        self._start_requested = True
+        self.start_requested = True
         if self.clock_mode == "lockstep":
             self._startup_t0 = time.monotonic()
             self._complete_since: float | None = None
@@ -472,16 +448,16 @@ class SimulatorNode(Node):
                 self._start()
         else:
             self._timer = self.create_timer(
-                1.0 / self._control_rate, self._on_realtime_tick, clock=self._clock
+                1.0 / self.control_rate, self._on_realtime_tick, clock=self._clock
             )
             self._start()
 
     def _on_start_request(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        if self._start_requested:
+        if self.start_requested:
             response.success = True
             response.message = "already started" if self.started else "starting once the graph is complete"
             return response
-        self._begin()
+        self.begin()
         response.success = True
         response.message = "started" if self.started else "starting once the graph is complete"
         return response
@@ -513,44 +489,13 @@ class SimulatorNode(Node):
 
     def _start(self) -> None:
         self.started = True
-        self._announce_state()
+        self.sim.announce()
         self._rtf_mark = (time.monotonic(), self.world.time)
         self._publish([])
 
-    def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        refused = self._reset_refused()
-        if refused:
-            response.success, response.message = False, refused
-            return response
-        self._reset()
-        response.success = True
-        response.message = "simulation reset to tick 0"
-        return response
-
-    def _reset_refused(self) -> str:
-        """Why a reset to tick 0 is refused now ("": it is not). The gait and the controllers keep
-        their mission (gait state, cycles, ticks answered) and do not go back with the world, so a
-        reset under a gait would contradict them: refused while a gait publishes activations."""
-        if self.count_publishers("/gait/activation") == 0:
-            return ""
-        return (
-            "refused: a gait is running on this graph (/gait/activation has a publisher); the gait and "
-            "the controllers keep their mission and ticks, a world reset would contradict them; start a "
-            "new mission instead (bringup), or reset a simulator without a gait"
-        )
-
-    def _announce_state(self) -> None:
-        state = self.sim_state()
-        if state != self._announced_state:
-            self._announced_state = state
-            self.pub_sim_state.publish(SimulationState(state=state))
-
-    def _reset(self) -> None:
-        self._held = None
-        self._steps_left = 0
-        for _target, waiter in self._step_waiters:
-            waiter.set_result(False)
-        self._step_waiters.clear()
+    def reset(self) -> None:
+        """Back to tick 0 (the simulation services' reset and stop)."""
+        self.sim.clear()
         self.world.reset()
         self.barrier.reset()
         self.latest.clear()
@@ -563,150 +508,11 @@ class SimulatorNode(Node):
         if self.started:
             self._publish([])
 
-    # ------------------------------------------------------------------ simulation_interfaces
-
-    def sim_state(self) -> int:
-        if not self._start_requested or self.stopped:
-            return SimulationState.STATE_STOPPED
-        return SimulationState.STATE_PAUSED if self.paused else SimulationState.STATE_PLAYING
-
-    def _on_get_state(
-        self, request: GetSimulationState.Request, response: GetSimulationState.Response
-    ) -> GetSimulationState.Response:
-        response.state.state = self.sim_state()
-        response.result.result = Result.OK
-        return response
-
-    def _on_set_state(
-        self, request: SetSimulationState.Request, response: SetSimulationState.Response
-    ) -> SetSimulationState.Response:
-        target, now = request.state.state, self.sim_state()
-        r = response.result
-        r.result = Result.OK
-        if target == now:
-            r.result = SetSimulationState.Response.ALREADY_IN_TARGET_STATE
-        elif target == SimulationState.STATE_PLAYING:
-            self.stopped = False
-            self._resume(pause=False)
-        elif target == SimulationState.STATE_PAUSED:
-            self.stopped = False
-            self._resume(pause=True)
-        elif target == SimulationState.STATE_STOPPED and self._reset_refused():
-            r.result = Result.OPERATION_FAILED
-            r.error_message = "stopped = reset to tick 0, " + self._reset_refused()
-        elif target == SimulationState.STATE_STOPPED:
-            # stopped = paused at tick 0 (the initial state, published again)
-            self.paused = True
-            self.stopped = True
-            self._reset()
-        elif target == SimulationState.STATE_QUITTING:
-            self.quitting = True
-            self.finished = True
-            if not self.done.done():
-                self.done.set_result(self.world.tick)
-        else:
-            r.result = Result.FEATURE_UNSUPPORTED
-            r.error_message = f"unknown state {target}"
-        self._announce_state()
-        return response
-
-    def _resume(self, pause: bool) -> None:
-        """Play or pause; a stopped simulator starts (in lockstep once the graph is complete)."""
-        self.paused = pause
-        if not self._start_requested:
-            self._begin()
-        elif not pause and self._held is not None:
-            held, self._held = self._held, None
-            self._advance(held)
-
-    async def _on_step_simulation(
-        self, request: StepSimulation.Request, response: StepSimulation.Response
-    ) -> StepSimulation.Response:
-        # Answered when the N-th tick is done: the callback awaits a future the ticks complete,
-        # while the executor goes on dispatching the controllers' commands that make those ticks.
-        r = response.result
-        if self.sim_state() == SimulationState.STATE_PLAYING:
-            r.result = Result.OPERATION_FAILED
-            r.error_message = "the simulation is playing: pause it first (SetSimulationState)"
-            return response
-        if self.finished:
-            r.result = Result.OPERATION_FAILED
-            r.error_message = "max_sim_time reached"
-            return response
-        n = int(request.steps)
-        if n == 0:
-            r.result = Result.OK
-            return response
-        missing = self._step_missing()
-        if missing:
-            r.result = Result.OPERATION_FAILED
-            r.error_message = missing
-            return response
-        if not self._start_requested:  # stopped: start paused, then step
-            self.paused = True
-            self._begin()
-        self.stopped = False
-        self._announce_state()
-        self._steps_left += n
-        waiter = Future()
-        self._step_waiters.append((self.world.tick + self._steps_left, waiter))
-        if self._held is not None:
-            held, self._held = self._held, None
-            self._advance(held)
-        ok = await waiter
-        r.result = Result.OK if ok else Result.OPERATION_FAILED
-        r.error_message = "" if ok else "reset or stopped before the steps were done"
-        return response
-
-    def _step_missing(self) -> str:
-        """Why a step cannot be made here ("": it can). In lockstep a tick is made by the five
-        controllers' commands: with none of them there, a step would never end, so it is refused at
-        once; before the start the graph must be complete (the start waits for it)."""
-        if self.clock_mode != "lockstep":
-            return ""
-        absent = [m for m in MODULES if self.sub_cmd[m].get_publisher_count() == 0]
-        if len(absent) == len(MODULES):
-            return (
-                "no controller is connected (no publisher on /<module>/command): in lockstep each tick is "
-                "made by their commands; start them, or run the simulator with clock_mode:=realtime"
-            )
-        if absent and not self.started and self.wait_for_graph:
-            return f"not started: waiting for the controllers of {absent} (in lockstep each tick needs them)"
-        return ""
-
-    def _on_reset_simulation(
-        self, request: ResetSimulation.Request, response: ResetSimulation.Response
-    ) -> ResetSimulation.Response:
-        # Every scope resets the whole world (time and state); nothing is ever spawned.
-        refused = self._reset_refused()
-        if refused:
-            response.result.result = Result.OPERATION_FAILED
-            response.result.error_message = refused
-            return response
-        self._reset()
-        response.result.result = Result.OK
-        self._announce_state()
-        return response
-
-    def _on_get_features(
-        self, request: GetSimulatorFeatures.Request, response: GetSimulatorFeatures.Response
-    ) -> GetSimulatorFeatures.Response:
-        f = SimulatorFeatures
-        response.features.features = [
-            f.SIMULATION_RESET,
-            f.SIMULATION_RESET_TIME,
-            f.SIMULATION_RESET_STATE,
-            f.SIMULATION_STATE_GETTING,
-            f.SIMULATION_STATE_SETTING,
-            f.SIMULATION_STATE_PAUSE,
-            f.STEP_SIMULATION_SINGLE,
-            f.STEP_SIMULATION_MULTIPLE,
-        ]
-        response.features.custom_info = (
-            f"bore_sim PyBullet simulator, {self.clock_mode}; a step is one control tick "
-            f"({1.0 / self._control_rate:g} s); services under /sim"
-        )
-        return response
+    def finish(self) -> None:
+        """End the run here (SetSimulationState QUITTING): ``done`` completes."""
+        self.finished = True
+        if not self.done.done():
+            self.done.set_result(self.world.tick)
 
     # ------------------------------------------------------------------ commands
 
@@ -769,7 +575,7 @@ class SimulatorNode(Node):
             self._warn("back", f"tick {self.world.tick}: /{module}/command answers again")
         if outcome == COMPLETE:
             self._cancel_waits()
-            self._advance([])
+            self.advance([])
         elif outcome == LOST_ONLY:
             # only lost modules are missing: give them the short wait
             self._timeout.cancel()
@@ -796,14 +602,14 @@ class SimulatorNode(Node):
                 f"command for up to {self.barrier.repeat_ticks} ticks, then hold; waiting at most "
                 f"{self.lost_wait:g} s for them from now on"
             )
-        self._advance(missing)
+        self.advance(missing)
 
     def _on_realtime_tick(self) -> None:
-        if self.finished or (self.paused and self._steps_left == 0):
+        if self.finished or self.sim.waiting():
             return
         now = time.monotonic()
         stale = []
-        oldest_tick = self.world.tick - int(round(self.command_max_age * self._control_rate))
+        oldest_tick = self.world.tick - int(round(self.command_max_age * self.control_rate))
         for m in MODULES:
             entry = self.latest.get(m)
             if entry is None or now - entry[1] > self.command_timeout or entry[2] < oldest_tick:
@@ -813,24 +619,19 @@ class SimulatorNode(Node):
                 self.answers[m] = entry[0]
         if stale and self.world.tick > 0:
             self.timeouts += 1
-        self._advance(stale if self.world.tick > 0 else [])
+        self.advance(stale if self.world.tick > 0 else [])
 
-    def _advance(self, timed_out: list[str]) -> None:
-        if self.paused:
-            if self._steps_left == 0:
-                self._held = timed_out  # the tick's commands are in: step it when played or stepped
-                return
-            self._steps_left -= 1
+    def advance(self, timed_out: list[str]) -> None:
+        """Step the tick whose commands are in (``timed_out``: the modules it timed out for), unless
+        the simulation is paused (then play or a step makes it), and publish the next."""
+        if self.sim.hold_tick(timed_out):
+            return
         self.world.step(self.barrier.take())
         self.answers = self.barrier.answers
         if self.max_sim_time > 0.0 and self.world.time >= self.max_sim_time - 1e-12:
             self.finished = True
         self._publish(timed_out)
-        if self._step_waiters:
-            tick = self.world.tick
-            for target, waiter in [w for w in self._step_waiters if w[0] <= tick or self.finished]:
-                self._step_waiters.remove((target, waiter))
-                waiter.set_result(target <= tick)
+        self.sim.tick_done(self.world.tick, self.finished)
         if self.finished and not self.done.done():
             self.done.set_result(self.world.tick)
 
@@ -937,7 +738,7 @@ class SimulatorNode(Node):
 def _spin_until_done(executor: Any, node: SimulatorNode) -> None:
     try:
         executor.spin_until_future_complete(node.done)
-        if node.quitting:
+        if node.sim.quitting:
             node.get_logger().info(f"quitting (SetSimulationState) at tick {node.world.tick}")
         elif node.finished:
             node.get_logger().info(f"max_sim_time {node.max_sim_time:g} s reached at tick {node.world.tick}")
