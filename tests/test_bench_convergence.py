@@ -2,7 +2,9 @@
 
 The in-process mission (:mod:`bore_bringup.inprocess`: the same core code and per-tick order as
 the lockstep graph, without middleware) is run for one gait cycle at the configured control rate
-(gains.yaml) and at twice that rate, physics at 1 kHz in both. The outcome must agree within the
+(gains.yaml) and at twice that rate, physics at 1 kHz in both. The cycle is the suite's quick one
+(bringup_missions.QUICK_CYCLE: twice the mission's feed, so faster transients than the mission's;
+measured: 17.557 mm at 100 Hz, 17.531 mm at 200 Hz, 17.629 mm at 50 Hz). The outcome must agree within the
 tolerances below, so the configured rate is not what decides the mission's result. Deterministic:
 no clocks, no middleware.
 """
@@ -15,6 +17,7 @@ import pytest
 from bore_bringup.inprocess import run_mission
 from bore_bringup.summary import compute_summary
 from bore_control.config import load_gains
+from bringup_missions import QUICK_FEED_RATE
 
 pytestmark = pytest.mark.mission
 
@@ -26,7 +29,7 @@ PEAK_FORCE_TOL_REL = 0.05  # peak normal force of each pad
 
 def _summary(rate: float) -> dict[str, Any]:
     gains = load_gains()
-    res = run_mission(cycles=1, control_rate=rate)
+    res = run_mission(cycles=1, feed_rate=QUICK_FEED_RATE, control_rate=rate)
     assert res.reached_done, f"{rate:g} Hz: no DONE"
     return compute_summary(res.record, holding_force=gains.gait.holding_force, cycles_target=1)
 
@@ -36,11 +39,11 @@ def _total_slip(s: dict[str, Any]) -> float:
 
 
 @pytest.mark.timeout(900)
-def test_control_rate_converged(inprocess_summary: dict[str, Any]) -> None:
+def test_control_rate_converged(inprocess_quick_summary: dict[str, Any]) -> None:
     rate = load_gains().control_rate
-    # the configured rate's mission is the suite's shared 1-cycle in-process mission
-    assert inprocess_summary["reached_done"], f"{rate:g} Hz: no DONE"
-    base, fine = inprocess_summary, _summary(2.0 * rate)
+    # the configured rate's mission is the suite's shared quick cycle of the in-process loop
+    assert inprocess_quick_summary["reached_done"], f"{rate:g} Hz: no DONE"
+    base, fine = inprocess_quick_summary, _summary(2.0 * rate)
     for s in (base, fine):
         assert s["cycles_completed"] == 1
         assert s["anchor_held_every_tick"] is True

@@ -18,7 +18,7 @@
 # improved one (bore_control.config.PROFILES). A file may flip single switches: the run summary
 # names the profile, every switch's value and those that differ from the profile.
 
-control_rate: 100.0           # Hz. PM deadbeat bound: Kp*ratio/rate = 0.32 < 1. tests/test_bench_convergence.py: 100 vs 200 Hz, 1 cycle in-process: advancement 16.725 vs 16.705 mm (50 Hz: 16.760 mm, also within 0.5 mm; kept at 100 Hz: two unit tests assume it)
+control_rate: 100.0           # Hz. PM deadbeat bound: Kp*ratio/rate = 0.32 < 1. tests/test_bench_convergence.py: 100 vs 200 Hz, 1 cycle at 0.4 mm/s in-process: advancement 17.557 vs 17.531 mm (50 Hz: 17.629 mm, also within 0.5 mm; kept at 100 Hz: two unit tests assume it)
 
 anchor:
   # The paper's force PID (law: per_pad, on each pad; common_differential: on the mean normal force of
