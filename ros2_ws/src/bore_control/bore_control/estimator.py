@@ -1,0 +1,149 @@
+"""Dead reckoning of the drill head's pose along the bore from what the robot carries: the head's gyro
+and the propulsion modules' screw encoders, with an error-state covariance. Reset-free: nothing
+outside the robot ever corrects it, so its covariance only grows.
+
+A pure core (numpy, scipy; no rclpy) in bore_control because the estimate is the controller's: the
+steering law reads it; :mod:`bore_control.estimator_node` only feeds it messages.
+
+Model (docs/steering.md has the derivation). Nominal state: the head's frame R (columns x = the head's
+axis, y, z in the tunnel frame), its position p, the gyro bias estimate b (held at its start value:
+nothing observes it). Per gyro sample w over dt and per advance d of the head along its axis:
+
+    R <- R Exp((w - b) dt)                 p <- p + d R e_x
+
+Error state x = [dtheta, dp, db] (9): true R = Exp(dtheta) R (dtheta in the tunnel frame, as ROS's
+pose covariance has it), true p = p + dp, true bias = b + db. Propagated as P <- F P F^T + Q:
+
+    gyro sample:  dtheta <- dtheta - R dt db - R dt n_g,   db <- db + m
+                  Q_theta = Ng^2 dt I,   Q_b = Nb^2 dt I          (Ng, Nb: the densities of ImuNoise)
+    advance d:    dp <- dp - d [t]x dtheta + t n_d,  t = R e_x
+                  Q_p = Nd^2 |d| t t^T                              (Nd: the advance's density, m/sqrt(m))
+
+So a bias error gives a heading error growing as sigma_b t and a position error across the bore as
+sigma_b v t^2 / 2 at advance rate v; the white noise a heading random walk sigma = Ng sqrt(t).
+The accelerometer is not used (gravity would observe pitch and roll; a later refinement).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from bore_common.imu_noise import ImuNoise
+from numpy.typing import ArrayLike
+from scipy.spatial.transform import Rotation
+
+#: error-state blocks
+THETA, POS, BIAS = slice(0, 3), slice(3, 6), slice(6, 9)
+
+
+def _exp(rotvec: np.ndarray) -> np.ndarray:
+    """Rodrigues' formula: the rotation matrix of a rotation vector (faster than scipy per sample)."""
+    angle = math.sqrt(float(rotvec @ rotvec))
+    k = _skew(rotvec)
+    if angle < 1e-8:
+        return np.eye(3) + k + 0.5 * k @ k
+    return np.eye(3) + math.sin(angle) / angle * k + (1.0 - math.cos(angle)) / angle**2 * k @ k
+
+
+def _skew(v: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+@dataclass(frozen=True)
+class EstimatorNoise:
+    """What the estimator assumes: the IMU's densities and the advance's (m/sqrt(m): the variance of
+    the encoders' advance grows as advance_noise_density^2 per metre advanced)."""
+
+    imu: ImuNoise
+    advance_noise_density: float
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.advance_noise_density) and self.advance_noise_density >= 0):
+            raise ValueError(
+                f"advance_noise_density = {self.advance_noise_density!r}: out of range, valid range [0, inf)"
+            )
+
+
+class DeadReckoning:
+    """The head's pose from gyro samples and encoder advances, with its error covariance (9 x 9)."""
+
+    def __init__(
+        self,
+        noise: EstimatorNoise,
+        position: ArrayLike = (0.0, 0.0, 0.0),
+        frame: ArrayLike | None = None,
+        position_sigma: float = 0.0,
+        attitude_sigma: float = 0.0,
+        gyro_bias: ArrayLike = (0.0, 0.0, 0.0),
+    ) -> None:
+        self.noise = noise
+        self.position = np.array(position, dtype=float)
+        self.frame = np.eye(3) if frame is None else np.array(frame, dtype=float)
+        self.gyro_bias = np.array(gyro_bias, dtype=float)
+        self.covariance = np.diag(
+            [attitude_sigma**2] * 3 + [position_sigma**2] * 3 + [noise.imu.gyro_initial_bias**2] * 3
+        )
+        #: metres advanced in all, seconds of gyro integrated in all
+        self.distance = 0.0
+        self.elapsed = 0.0
+
+    def propagate(self, gyro: ArrayLike, dt: float) -> None:
+        """One gyro sample (rad/s, head frame) held over dt seconds."""
+        if not dt > 0:
+            raise ValueError(f"dt = {dt!r}: out of range, valid range (0, inf)")
+        rate = np.asarray(gyro, dtype=float) - self.gyro_bias
+        self.frame = self.frame @ _exp(rate * dt)
+        # P <- F P F^T + Q with F = I + G, G nonzero only in block (theta, bias): F P (rows), then
+        # (F P) F^T (columns), in place; the columns step reads the rows already updated, as it must
+        g = -self.frame * dt
+        p = self.covariance
+        p[THETA, :] += g @ p[BIAS, :]
+        p[:, THETA] += p[:, BIAS] @ g.T
+        n = self.noise.imu
+        p[THETA, THETA] += np.eye(3) * n.gyro_noise_density**2 * dt
+        p[BIAS, BIAS] += np.eye(3) * n.gyro_bias_random_walk**2 * dt
+        self.elapsed += dt
+
+    def advance(self, distance: float) -> None:
+        """The head moved ``distance`` m along its own axis (negative: back)."""
+        tangent = self.frame[:, 0]
+        self.position = self.position + distance * tangent
+        g = -distance * _skew(tangent)
+        p = self.covariance
+        p[POS, :] += g @ p[THETA, :]
+        p[:, POS] += p[:, THETA] @ g.T
+        p[POS, POS] += np.outer(tangent, tangent) * self.noise.advance_noise_density**2 * abs(distance)
+        self.distance += abs(distance)
+
+    @property
+    def quaternion(self) -> np.ndarray:
+        """The head's orientation, ``x, y, z, w``."""
+        return Rotation.from_matrix(self.frame).as_quat()
+
+    def pose_covariance(self) -> np.ndarray:
+        """6 x 6 in ROS's PoseWithCovariance order: x, y, z, then rotation about the tunnel's X, Y, Z."""
+        order = [3, 4, 5, 0, 1, 2]
+        return self.covariance[np.ix_(order, order)]
+
+
+def anchor_holds(normal_forces: ArrayLike, holding_force: float) -> bool:
+    """An anchor holds when both its pads press the wall with at least ``holding_force`` N."""
+    return bool(np.all(np.asarray(normal_forces, dtype=float) >= holding_force))
+
+
+def head_advance(module: str, elongation_change: float, fam_holds: bool, bam_holds: bool) -> float:
+    """How far the head moves along its axis when a propulsion module's screws change its length by
+    ``elongation_change`` m, given which anchors hold.
+
+    The head is the FAM plus the DPM in front of it; the FAM is the BAM plus the BPM. A held anchor is
+    fixed to the wall: with the FAM held, only the DPM moves the head (a BPM change moves the BAM);
+    with only the BAM held, both do; with neither, the robot floats and no advance can be counted
+    (the gait never lets that happen).
+    """
+    if module == "dpm":
+        return elongation_change if (fam_holds or bam_holds) else 0.0
+    if module == "bpm":
+        return elongation_change if (bam_holds and not fam_holds) else 0.0
+    raise ValueError(f"module = {module!r}: unknown, valid values dpm, bpm")
