@@ -92,6 +92,7 @@ EXECUTABLES = [
     ("bore_control", "drill_controller", "command_filter_tau: double"),
     ("bore_control", "gait_state_machine", "drilling_time_limit: double"),
     ("bore_control", "config_check", "gains_file: string"),
+    ("bore_control", "bore_estimator", "gyro_noise_density: double"),
     ("bore_sim", "simulator", "physics_rate"),
     ("bore_bringup", "bringup", "--node-command"),
     ("bore_tools", "bench", "usage:"),

@@ -27,6 +27,7 @@ setup(
             "anchor_controller = bore_control.anchor_node:main",
             "propulsion_controller = bore_control.propulsion_node:main",
             "drill_controller = bore_control.drill_node:main",
+            "bore_estimator = bore_control.estimator_node:main",
         ],
     },
 )

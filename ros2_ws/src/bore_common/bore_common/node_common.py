@@ -74,12 +74,15 @@ def declare(
     description: str,
     meta: dict | None = None,
     choices: tuple[str, ...] | None = None,
+    read_only: bool = False,
 ) -> Any:
     """Declare a parameter with a descriptor (and range) and return its value, validated.
 
+    ``read_only``: read once at start (``ros2 param set`` is refused rather than ignored).
+
     Raises ConfigurationError naming the parameter, its value and the valid range or type.
     """
-    descriptor = ParameterDescriptor(description=description)
+    descriptor = ParameterDescriptor(description=description, read_only=read_only)
     if meta is not None:
         lo, hi = meta["lo"], meta["hi"]
         if isinstance(default, bool):

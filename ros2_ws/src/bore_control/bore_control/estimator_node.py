@@ -1,0 +1,201 @@
+"""``bore_estimator``: dead reckoning of the drill head's pose from the head's IMU and the screw
+encoders, published with its covariance.
+
+Subscribes ``/ehm/imu`` (sensor_msgs/Imu: its angular velocity; orientation and linear acceleration
+are not used), ``/dpm/state`` and ``/bpm/state`` (bore_msgs/PropulsionState: the screws' elongation),
+``/fam/state`` and ``/bam/state`` (bore_msgs/AnchorState: which anchor holds, both pads at or above
+``holding_force``). Publishes ``/bore/estimate`` (geometry_msgs/PoseWithCovarianceStamped, frame
+``tunnel``) once per IMU sample, stamped with it. Reset-free: the covariance only grows. The model is
+:mod:`bore_control.estimator`'s (docs/steering.md); the head's advance per PM state is
+:func:`~bore_control.estimator.head_advance` of the elongation change. All topics reliable, keep
+last 1000 (the lockstep topics' QoS: every sample counts, a lost one is a lost rotation). Inputs with
+NaN/inf or an IMU stamp not after the last one are dropped and counted (``dropped_inputs``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import fields
+from typing import Any
+
+import numpy as np
+from bore_common.imu_noise import DEFAULT_IMU_NOISE, ImuNoise
+from bore_common.node_common import all_finite, declare, run
+from bore_common.qos import STATE_QOS
+from bore_common.stamps import stamp_seconds
+from bore_description.params import value_range
+from bore_msgs.msg import AnchorState, PropulsionState
+from geometry_msgs.msg import PoseWithCovarianceStamped
+from rclpy.node import Node
+from scipy.spatial.transform import Rotation
+from sensor_msgs.msg import Imu
+
+from bore_control.config import load_gains
+from bore_control.estimator import DeadReckoning, EstimatorNoise, anchor_holds, head_advance
+
+#: m/sqrt(m): the advance's error per sqrt(metre). Reason: the gripping anchor's pads yield
+#: elastically by about 0.05 mm per 17.8 mm gait cycle in the default mission (docs/results.md),
+#: sigma^2 = (5e-5 m)^2 / 0.0178 m, i.e. 3.7e-4 m/sqrt(m); rounded up.
+DEFAULT_ADVANCE_NOISE_DENSITY = 5e-4
+ESTIMATE_FRAME = "tunnel"
+IMU_UNITS = {
+    "gyro_noise_density": "rad/s/sqrt(Hz)",
+    "gyro_bias_random_walk": "rad/s/sqrt(s)",
+    "gyro_initial_bias": "rad/s, 1 sigma",
+    "accel_noise_density": "m/s^2/sqrt(Hz) (unused: no accelerometer in the model yet)",
+    "accel_bias_random_walk": "m/s^2/sqrt(s) (unused)",
+}
+
+
+class EstimatorNode(Node):
+    """The head's pose estimate (see the module docstring)."""
+
+    def __init__(self, node_name: str = "bore_estimator", **kwargs: Any) -> None:
+        super().__init__(node_name, **kwargs)
+        imu = {
+            f.name: declare(
+                self,
+                f.name,
+                float(getattr(DEFAULT_IMU_NOISE, f.name)),
+                f"the IMU error the estimator assumes, {IMU_UNITS[f.name]} (bore_common.imu_noise.ImuNoise)",
+                f.metadata,
+                read_only=True,
+            )
+            for f in fields(ImuNoise)
+        }
+        advance = declare(
+            self,
+            "advance_noise_density",
+            DEFAULT_ADVANCE_NOISE_DENSITY,
+            "assumed error of the encoders' advance, m/sqrt(m)",
+            value_range(0.0, 1.0),
+            read_only=True,
+        )
+        self.holding_force = declare(
+            self,
+            "holding_force",
+            float(load_gains().gait.holding_force),
+            "N: an anchor holds (and fixes the robot to the wall) when both pads press at least this",
+            value_range(0.0, 1e4, lo_open=True),
+            read_only=True,
+        )
+        start = [
+            declare(
+                self,
+                f"initial_{a}",
+                0.0,
+                f"m: the head's start position, tunnel {a}",
+                value_range(-1e4, 1e4),
+                read_only=True,
+            )
+            for a in ("x", "y", "z")
+        ]
+        azimuth = declare(
+            self,
+            "initial_azimuth",
+            0.0,
+            "rad: the head's start heading about +z from +x",
+            value_range(-math.pi, math.pi),
+            read_only=True,
+        )
+        elevation = declare(
+            self,
+            "initial_elevation",
+            0.0,
+            "rad: the head's start heading above the horizontal",
+            value_range(-math.pi / 2, math.pi / 2, lo_open=True, hi_open=True),
+            read_only=True,
+        )
+        position_sigma = declare(
+            self,
+            "initial_position_sigma",
+            0.0,
+            "m, 1 sigma: the start position's uncertainty",
+            value_range(0.0, 10.0),
+            read_only=True,
+        )
+        attitude_sigma = declare(
+            self,
+            "initial_attitude_sigma",
+            0.0,
+            "rad, 1 sigma: the start attitude's uncertainty",
+            value_range(0.0, 1.0),
+            read_only=True,
+        )
+        frame = Rotation.from_euler("ZY", [azimuth, -elevation]).as_matrix()
+        self.estimator = DeadReckoning(
+            EstimatorNoise(ImuNoise(**imu), advance),
+            position=start,
+            frame=frame,
+            position_sigma=position_sigma,
+            attitude_sigma=attitude_sigma,
+        )
+        self.holds = {"fam": False, "bam": False}
+        self.elongation: dict[str, float] = {}
+        self.last_imu: tuple[float, np.ndarray] | None = None
+        self.dropped_inputs = 0
+        self.publisher = self.create_publisher(PoseWithCovarianceStamped, "/bore/estimate", STATE_QOS)
+        self.create_subscription(Imu, "/ehm/imu", self.on_imu, STATE_QOS)
+        for module in ("dpm", "bpm"):
+            self.create_subscription(PropulsionState, f"/{module}/state", self.on_propulsion, STATE_QOS)
+        for module in ("fam", "bam"):
+            self.create_subscription(AnchorState, f"/{module}/state", self.on_anchor, STATE_QOS)
+        self.get_logger().info("bore_estimator ready")
+
+    def _drop(self, what: str) -> None:
+        self.dropped_inputs += 1
+        self.get_logger().warning(
+            f"dropped {what} ({self.dropped_inputs} dropped inputs)", throttle_duration_sec=5.0
+        )
+
+    def on_anchor(self, msg: AnchorState) -> None:
+        if msg.module not in self.holds or not all_finite(msg.normal_force):
+            self._drop(f"/{msg.module}/state")
+            return
+        self.holds[msg.module] = anchor_holds(msg.normal_force, self.holding_force)
+
+    def on_propulsion(self, msg: PropulsionState) -> None:
+        if msg.module not in ("dpm", "bpm") or not math.isfinite(msg.position):
+            self._drop(f"/{msg.module}/state")
+            return
+        previous = self.elongation.get(msg.module)
+        self.elongation[msg.module] = msg.position
+        if previous is not None:
+            step = head_advance(msg.module, msg.position - previous, self.holds["fam"], self.holds["bam"])
+            if step:
+                self.estimator.advance(step)
+
+    def on_imu(self, msg: Imu) -> None:
+        w = msg.angular_velocity
+        gyro = np.array([w.x, w.y, w.z])
+        t = stamp_seconds(msg.header.stamp)
+        if not np.all(np.isfinite(gyro)):
+            self._drop("/ehm/imu (not finite)")
+            return
+        if self.last_imu is not None:
+            t_prev, gyro_prev = self.last_imu
+            if t <= t_prev:
+                self._drop(f"/ehm/imu (stamp {t:.6f} s not after {t_prev:.6f} s)")
+                return
+            self.estimator.propagate(0.5 * (gyro_prev + gyro), t - t_prev)  # trapezoid over the interval
+        self.last_imu = (t, gyro)
+        self.publish(msg.header.stamp)
+
+    def publish(self, stamp: Any) -> None:
+        out = PoseWithCovarianceStamped()
+        out.header.stamp = stamp
+        out.header.frame_id = ESTIMATE_FRAME
+        pose = out.pose.pose
+        pose.position.x, pose.position.y, pose.position.z = (float(v) for v in self.estimator.position)
+        o = pose.orientation
+        o.x, o.y, o.z, o.w = (float(v) for v in self.estimator.quaternion)
+        out.pose.covariance = [float(v) for v in self.estimator.pose_covariance().ravel()]
+        self.publisher.publish(out)
+
+
+def main(args: list[str] | None = None) -> int:
+    return run(lambda: EstimatorNode(), "bore_estimator", args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
