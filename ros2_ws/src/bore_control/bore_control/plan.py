@@ -40,10 +40,11 @@ from scipy.interpolate import CubicSpline
 from scipy.spatial.transform import Rotation
 
 #: The smallest plan radius accepted by default, m. PROVISIONAL: steering part 1 has not yet measured
-#: the smallest radius the robot can bore and follow. Reason for 1 m: a rigid module of about 0.3 m in
-#: a bore that leaves 15 mm of radial clearance (190 mm bit, 160 mm hull) touches the wall at a sagitta
-#: L^2 / (8 R) = 2 x 15 mm, i.e. R = 0.375 m; 1 m keeps a factor of about 2.7 on that, for the BPM's
-#: length and the screw strokes that the estimate ignores. Replace with part 1's measured radius.
+#: the smallest radius the robot can bore and follow. Reason for 1 m: a rigid piece of about 0.3 m (the
+#: EHM's 0.18 m and the DPM's 0.1 m of robot.yaml) in a bore that leaves 15 mm of radial clearance
+#: (190 mm bit, 160 mm hull) touches the wall at a sagitta L^2 / (8 R) = 2 x 15 mm, i.e. R = 0.375 m;
+#: 1 m keeps a factor of about 2.7 on that, for the screw strokes and the tilt limits that this
+#: estimate ignores. Replace with part 1's measured radius.
 PROVISIONAL_MIN_RADIUS_M = 1.0
 
 LENGTH_UNITS = {"m": 1.0, "mm": 1e-3}
