@@ -93,6 +93,7 @@ EXECUTABLES = [
     ("bore_control", "gait_state_machine", "drilling_time_limit: double"),
     ("bore_control", "config_check", "gains_file: string"),
     ("bore_control", "bore_estimator", "gyro_noise_density: double"),
+    ("bore_control", "bore_plan", "plan_file: string"),
     ("bore_sim", "simulator", "physics_rate"),
     ("bore_bringup", "bringup", "--node-command"),
     ("bore_tools", "bench", "usage:"),

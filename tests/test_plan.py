@@ -343,3 +343,47 @@ def test_the_plan_as_a_nav_msgs_path() -> None:
     # the orientation's yaw is the heading: 30 degrees at the end
     yaw = 2 * math.atan2(last.orientation.z, last.orientation.w)
     assert math.degrees(yaw) == pytest.approx(30.0, abs=1e-9)
+
+
+def test_the_plan_node_publishes_the_plan_latched() -> None:
+    import time
+
+    import rclpy
+    from bore_common.qos import LATCHED_QOS
+    from bore_control.plan_node import PlanNode
+    from conftest import ros_init
+    from nav_msgs.msg import Path as PathMsg
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+
+    if not rclpy.ok():
+        ros_init()
+    node = PlanNode(parameter_overrides=[Parameter("plan_file", value=str(PLANS / "s_bend.yaml"))])
+    late = rclpy.create_node("plan_late_joiner")  # created after the one publication: latched
+    got: list[PathMsg] = []
+    late.create_subscription(PathMsg, "/bore/plan", got.append, LATCHED_QOS)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    executor.add_node(late)
+    end = time.monotonic() + 20.0
+    while not got and time.monotonic() < end:
+        executor.spin_once(timeout_sec=0.05)
+    executor.shutdown()
+    node.destroy_node()
+    late.destroy_node()
+    assert len(got) == 1
+    last = got[0].poses[-1].pose.position
+    assert (last.x, last.y) == pytest.approx(
+        (0.4 + 4 * math.sin(math.radians(15)), 4 * (1 - math.cos(math.radians(15))))
+    )
+    with pytest.raises(
+        PlanError, match=r"segment 1 \(arc\).radius = 2: out of range, valid range \[3, inf\)"
+    ):
+        PlanNode(
+            parameter_overrides=[
+                Parameter("plan_file", value=str(PLANS / "s_bend.yaml")),
+                Parameter("min_radius", value=3.0),
+            ]
+        )
+    with pytest.raises(ValueError, match="a plan file is required"):
+        PlanNode()

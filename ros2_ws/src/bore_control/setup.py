@@ -28,6 +28,7 @@ setup(
             "propulsion_controller = bore_control.propulsion_node:main",
             "drill_controller = bore_control.drill_node:main",
             "bore_estimator = bore_control.estimator_node:main",
+            "bore_plan = bore_control.plan_node:main",
         ],
     },
 )
