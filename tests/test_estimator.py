@@ -202,3 +202,25 @@ def test_the_imu_noise_values_are_checked() -> None:
     with pytest.raises(ValueError, match="dt = 0"):
         ImuErrorSource(DEFAULT_IMU_NOISE, 0, seed=1)
     assert DEFAULT_IMU_NOISE.gyro_noise_density == pytest.approx(math.radians(0.014))
+
+
+def test_drift_along_a_straight_follows_the_closed_forms() -> None:
+    """A bias alone: lateral sigma = sigma_b v t^2 / 2 (to first order), heading sigma = sigma_b t;
+    white noise alone: heading sigma = N sqrt(t), lateral sigma = N v t^(3/2) / sqrt(3)."""
+    from bore_control.estimator import drift_along_straight
+
+    v = 1e-4
+    s, lateral, heading = drift_along_straight(
+        EstimatorNoise(ImuNoise(0.0, 0.0, 1e-5, 0.0, 0.0), 0.0), v, 0.5
+    )
+    t = s[-1] / v
+    assert heading[-1] == pytest.approx(1e-5 * t, rel=1e-9)
+    assert lateral[-1] == pytest.approx(1e-5 * v * t**2 / 2, rel=1e-3)
+    s, lateral, heading = drift_along_straight(
+        EstimatorNoise(ImuNoise(1e-4, 0.0, 0.0, 0.0, 0.0), 0.0), v, 0.5
+    )
+    t = s[-1] / v
+    assert heading[-1] == pytest.approx(1e-4 * math.sqrt(t), rel=1e-9)
+    assert lateral[-1] == pytest.approx(1e-4 * v * t**1.5 / math.sqrt(3), rel=1e-3)
+    with pytest.raises(ValueError, match="each must be > 0"):
+        drift_along_straight(PERFECT, 0.0, 1.0)

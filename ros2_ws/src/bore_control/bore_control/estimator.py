@@ -147,3 +147,25 @@ def head_advance(module: str, elongation_change: float, fam_holds: bool, bam_hol
     if module == "bpm":
         return elongation_change if (bam_holds and not fam_holds) else 0.0
     raise ValueError(f"module = {module!r}: unknown, valid values dpm, bpm")
+
+
+def drift_along_straight(
+    noise: EstimatorNoise, advance_rate: float, distance: float, dt: float = 1.0
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The estimate's growth on a straight bore at a constant advance rate (m/s): at every dt until
+    ``distance`` m, the distance bored, the 1-sigma position error across the bore (m) and the
+    1-sigma heading error (rad). The covariance does not depend on the readings on a straight, so this
+    is the model's answer to "how far until the estimate drifts by X"."""
+    if not (advance_rate > 0 and distance > 0 and dt > 0):
+        raise ValueError(
+            f"advance_rate, distance, dt = {advance_rate!r}, {distance!r}, {dt!r}: each must be > 0"
+        )
+    est = DeadReckoning(noise)
+    n = math.ceil(distance / (advance_rate * dt))
+    out = np.empty((n, 3))
+    for k in range(n):
+        est.propagate(np.zeros(3), dt)
+        est.advance(advance_rate * dt)
+        cov = est.covariance
+        out[k] = est.distance, math.sqrt(cov[4, 4]), math.sqrt(cov[2, 2])
+    return out[:, 0], out[:, 1], out[:, 2]
