@@ -224,3 +224,36 @@ def test_drift_along_a_straight_follows_the_closed_forms() -> None:
     assert lateral[-1] == pytest.approx(1e-4 * v * t**1.5 / math.sqrt(3), rel=1e-3)
     with pytest.raises(ValueError, match="each must be > 0"):
         drift_along_straight(PERFECT, 0.0, 1.0)
+
+
+def test_gravity_corrects_the_tilt_and_learns_the_tilt_bias_never_the_heading() -> None:
+    """A level straight bore; the gyro has a constant bias about y (pitch) and about z (yaw). Without
+    the accelerometer both angles drift as b t; with the gravity update the pitch stays within its
+    2 sigma (which stays bounded), the y bias is learned, and the yaw drifts as before."""
+    from bore_control.estimator import GRAVITY
+
+    bias = np.array([0.0, 2e-4, 2e-4])
+    noise = ImuNoise(1e-4, 0.0, 5e-4, 1e-3, 0.0)
+    imu = ImuErrorSource(noise, 0.1, seed=3)
+    imu.gyro_bias = bias.copy()  # the true bias, fixed by hand
+    plain = DeadReckoning(EstimatorNoise(noise, 0.0))
+    aided = DeadReckoning(EstimatorNoise(noise, 0.0))
+    nis = []
+    for _ in range(3000):  # 300 s at 10 Hz
+        gyro, accel = imu.measure(np.zeros(3), [0.0, 0.0, GRAVITY])
+        for est in (plain, aided):
+            est.propagate(gyro, 0.1)
+            est.advance(1e-4)
+        nis.append(aided.correct_with_gravity(accel, 1e-3 / math.sqrt(0.1)))
+    pitch = lambda e: -Rotation.from_matrix(e.frame).as_rotvec()[1]  # noqa: E731 (true minus estimate)
+    yaw = lambda e: -Rotation.from_matrix(e.frame).as_rotvec()[2]  # noqa: E731
+    assert abs(pitch(plain)) == pytest.approx(2e-4 * 300, rel=0.05)
+    cov = aided.pose_covariance()
+    assert abs(pitch(aided)) < 2 * math.sqrt(cov[4, 4]) < 1e-3
+    assert aided.gyro_bias[1] == pytest.approx(2e-4, rel=0.05)
+    # the heading is not observed (the same drift, but for the plain run's 3.4 deg pitch error coupling in)
+    assert yaw(aided) == pytest.approx(yaw(plain), rel=0.03)
+    assert math.sqrt(cov[5, 5]) > 0.9 * 5e-4 * 300
+    assert np.mean(nis) == pytest.approx(3.0, rel=0.15)  # consistent: chi-square with 3 dof
+    with pytest.raises(ValueError, match="sigma = 0"):
+        aided.correct_with_gravity([0.0, 0.0, GRAVITY], 0)

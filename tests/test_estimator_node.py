@@ -168,3 +168,30 @@ def test_a_parameter_out_of_range_is_refused() -> None:
         ConfigurationError, match=r"parameter gyro_noise_density = -1.0: .*valid range \[0, 1\]"
     ):
         EstimatorNode(parameter_overrides=[Parameter("gyro_noise_density", value=-1.0)])
+
+
+def test_the_accelerometer_corrects_the_tilt_when_asked() -> None:
+    from bore_control.estimator import GRAVITY
+
+    f = Feed(use_accelerometer=True, specific_force_sigma=0.01, initial_attitude_sigma=0.01)
+    try:
+        msg = Imu()
+        # the head pitched up by 0.005 rad (about -y): gravity reads R^T (0, 0, g) in the head frame
+        pitch = -0.005
+        msg.linear_acceleration.x, msg.linear_acceleration.z = (
+            -GRAVITY * math.sin(pitch),
+            GRAVITY * math.cos(pitch),
+        )
+        count = len(f.estimates)
+        f.imu.publish(msg)
+        f.spin_until(lambda: len(f.estimates) > count)
+        o = f.estimates[-1].pose.pose.orientation
+        estimated_pitch = 2 * math.atan2(o.y, o.w)
+        # prior sigma 0.01 rad, the measurement's 0.01 / g rad: a scalar Kalman gain of 0.99
+        gain = 0.01**2 / (0.01**2 + (0.01 / GRAVITY) ** 2)
+        assert estimated_pitch == pytest.approx(gain * pitch, rel=1e-3)
+        cov = np.array(f.estimates[-1].pose.covariance).reshape(6, 6)
+        assert cov[4, 4] == pytest.approx((1 - gain) * 0.01**2, rel=1e-6)
+        assert cov[5, 5] == pytest.approx(0.01**2)  # the heading is not observed
+    finally:
+        f.close()

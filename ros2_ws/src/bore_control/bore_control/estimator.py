@@ -6,8 +6,9 @@ A pure core (numpy, scipy; no rclpy) in bore_control because the estimate is the
 steering law reads it; :mod:`bore_control.estimator_node` only feeds it messages.
 
 Model (docs/steering.md has the derivation). Nominal state: the head's frame R (columns x = the head's
-axis, y, z in the tunnel frame), its position p, the gyro bias estimate b (held at its start value:
-nothing observes it). Per gyro sample w over dt and per advance d of the head along its axis:
+axis, y, z in the tunnel frame), its position p, the gyro bias estimate b (held at its start value;
+only the gravity update below changes it). Per gyro sample w over dt and per advance d of the head
+along its axis:
 
     R <- R Exp((w - b) dt)                 p <- p + d R e_x
 
@@ -21,7 +22,8 @@ pose covariance has it), true p = p + dp, true bias = b + db. Propagated as P <-
 
 So a bias error gives a heading error growing as sigma_b t and a position error across the bore as
 sigma_b v t^2 / 2 at advance rate v; the white noise a heading random walk sigma = Ng sqrt(t).
-The accelerometer is not used (gravity would observe pitch and roll; a later refinement).
+Optionally (:meth:`DeadReckoning.correct_with_gravity`) the accelerometer, read as gravity, corrects
+the tilt and the gyro's x, y bias by an EKF update; the heading stays dead reckoning.
 """
 
 from __future__ import annotations
@@ -34,6 +36,8 @@ from bore_common.imu_noise import ImuNoise
 from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation
 
+#: m/s^2, standard gravity
+GRAVITY = 9.80665
 #: error-state blocks
 THETA, POS, BIAS = slice(0, 3), slice(3, 6), slice(6, 9)
 
@@ -116,6 +120,33 @@ class DeadReckoning:
         p[:, POS] += p[:, THETA] @ g.T
         p[POS, POS] += np.outer(tangent, tangent) * self.noise.advance_noise_density**2 * abs(distance)
         self.distance += abs(distance)
+
+    def correct_with_gravity(self, specific_force: ArrayLike, sigma: float) -> float:
+        """An EKF update from the accelerometer read as gravity alone (the head's own accelerations are
+        tiny at a fraction of a mm/s; ``sigma``, m/s^2 per axis, covers the sensor's noise and the
+        vibration). It observes the tilt (rotation about the tunnel's x and y) and, through their
+        correlation, the gyro's x and y bias; never the heading. Returns the innovation's normalised
+        square (chi-square with 3 degrees of freedom when the model holds).
+
+        f = R^T g_up, g_up = (0, 0, GRAVITY); true f = (Exp(dtheta) R)^T g_up = f + R^T [g_up]x dtheta,
+        so H = [R^T [g_up]x, 0, 0]; the Joseph form keeps P symmetric and positive.
+        """
+        if not (math.isfinite(sigma) and sigma > 0):
+            raise ValueError(f"sigma = {sigma!r}: out of range, valid range (0, inf)")
+        g_up = np.array([0.0, 0.0, GRAVITY])
+        innovation = np.asarray(specific_force, dtype=float) - self.frame.T @ g_up
+        h = np.zeros((3, 9))
+        h[:, THETA] = self.frame.T @ _skew(g_up)
+        p = self.covariance
+        s = h @ p @ h.T + np.eye(3) * sigma**2
+        gain = np.linalg.solve(s, h @ p).T  # P H^T S^-1 (S and P symmetric)
+        dx = gain @ innovation
+        ikh = np.eye(9) - gain @ h
+        self.covariance = ikh @ p @ ikh.T + gain @ gain.T * sigma**2
+        self.frame = _exp(dx[THETA]) @ self.frame  # true = Exp(dtheta) estimate
+        self.position = self.position + dx[POS]
+        self.gyro_bias = self.gyro_bias + dx[BIAS]
+        return float(innovation @ np.linalg.solve(s, innovation))
 
     @property
     def quaternion(self) -> np.ndarray:

@@ -1,12 +1,13 @@
 """``bore_estimator``: dead reckoning of the drill head's pose from the head's IMU and the screw
 encoders, published with its covariance.
 
-Subscribes ``/ehm/imu`` (sensor_msgs/Imu: its angular velocity; orientation and linear acceleration
-are not used), ``/dpm/state`` and ``/bpm/state`` (bore_msgs/PropulsionState: the screws' elongation),
-``/fam/state`` and ``/bam/state`` (bore_msgs/AnchorState: which anchor holds, both pads at or above
-``holding_force``). Publishes ``/bore/estimate`` (geometry_msgs/PoseWithCovarianceStamped, frame
-``tunnel``) once per IMU sample, stamped with it. Reset-free: the covariance only grows. The model is
-:mod:`bore_control.estimator`'s (docs/steering.md); the head's advance per PM state is
+Subscribes ``/ehm/imu`` (sensor_msgs/Imu: its angular velocity; with ``use_accelerometer`` its linear
+acceleration corrects the tilt; its orientation is not used), ``/dpm/state`` and ``/bpm/state``
+(bore_msgs/PropulsionState: the screws' elongation), ``/fam/state`` and ``/bam/state``
+(bore_msgs/AnchorState: which anchor holds, both pads at or above ``holding_force``). Publishes
+``/bore/estimate`` (geometry_msgs/PoseWithCovarianceStamped, frame ``tunnel``) once per IMU sample,
+stamped with it. Reset-free: the covariance only grows (but for the tilt with ``use_accelerometer``).
+The model is :mod:`bore_control.estimator`'s (docs/steering.md); the head's advance per PM state is
 :func:`~bore_control.estimator.head_advance` of the elongation change. All topics reliable, keep
 last 1000 (the lockstep topics' QoS: every sample counts, a lost one is a lost rotation). Inputs with
 NaN/inf or an IMU stamp not after the last one are dropped and counted (``dropped_inputs``).
@@ -42,7 +43,7 @@ IMU_UNITS = {
     "gyro_noise_density": "rad/s/sqrt(Hz)",
     "gyro_bias_random_walk": "rad/s/sqrt(s)",
     "gyro_initial_bias": "rad/s, 1 sigma",
-    "accel_noise_density": "m/s^2/sqrt(Hz) (unused: no accelerometer in the model yet)",
+    "accel_noise_density": "m/s^2/sqrt(Hz) (unused: specific_force_sigma is the update's)",
     "accel_bias_random_walk": "m/s^2/sqrt(s) (unused)",
 }
 
@@ -122,6 +123,23 @@ class EstimatorNode(Node):
             value_range(0.0, 1.0),
             read_only=True,
         )
+        self.use_accelerometer = declare(
+            self,
+            "use_accelerometer",
+            False,
+            "correct the tilt (and the gyro's x, y bias) with the accelerometer read as gravity (REP 145:"
+            " linear_acceleration includes gravity); off: pure dead reckoning",
+            read_only=True,
+        )
+        self.specific_force_sigma = declare(
+            self,
+            "specific_force_sigma",
+            0.05,
+            "m/s^2 per axis, 1 sigma: the accelerometer's error as a gravity reading (noise, vibration,"
+            " the head's own acceleration), used with use_accelerometer",
+            value_range(0.0, 100.0, lo_open=True),
+            read_only=True,
+        )
         frame = Rotation.from_euler("ZY", [azimuth, -elevation]).as_matrix()
         self.estimator = DeadReckoning(
             EstimatorNoise(ImuNoise(**imu), advance),
@@ -179,6 +197,13 @@ class EstimatorNode(Node):
                 return
             self.estimator.propagate(0.5 * (gyro_prev + gyro), t - t_prev)  # trapezoid over the interval
         self.last_imu = (t, gyro)
+        if self.use_accelerometer:
+            a = msg.linear_acceleration
+            accel = np.array([a.x, a.y, a.z])
+            if np.all(np.isfinite(accel)):
+                self.estimator.correct_with_gravity(accel, self.specific_force_sigma)
+            else:
+                self._drop("/ehm/imu linear_acceleration (not finite)")
         self.publish(msg.header.stamp)
 
     def publish(self, stamp: Any) -> None:
