@@ -1,4 +1,4 @@
-"""The steering law (bore_control.steering): hand-derived pure-pursuit cases, each limit, the end of
+"""The steering law (bore_control.steering_law): hand-derived pure-pursuit cases, each limit, the end of
 the plan, and closed loops with a kinematic stand-in of the bore (the head bores the commanded
 curvature over one stroke per cycle)."""
 
@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from bore_control.plan import load_plan
-from bore_control.steering import SteeringLimits, steer
+from bore_control.steering_law import SteeringLimits, steer
 from scipy.spatial.transform import Rotation
 
 pytestmark = pytest.mark.unit
