@@ -176,12 +176,10 @@ def test_screw_description_in_the_robot_file() -> None:
         robot_params_from_dict(data)
 
 
-def test_the_plant_refuses_independent_screws() -> None:
-    """The world's joints are the coupled screws': independent screws are refused at load time, not
-    ignored."""
+def test_the_plant_takes_independent_screws() -> None:
+    """The plant simulates independent screws (the serial tilt chain, tests/test_screws_world.py):
+    the robot file's ``independent`` loads with the plant file, no longer refused."""
     from bore_sim.plant import load_plant_params
 
-    with pytest.raises(
-        ParameterError, match=r"dpm.screws = 'independent': this plant simulates coupled screws"
-    ):
-        load_plant_params(robot=with_overrides(ROBOT, dpm__screws="independent"))
+    robot = with_overrides(ROBOT, dpm__screws="independent")
+    assert load_plant_params(robot=robot) == load_plant_params(robot=ROBOT)

@@ -143,7 +143,13 @@ class PropulsionController(ModuleController):
                 f"module = {module!r}: not a propulsion module, valid values {', '.join(PROPULSION_MODULES)}"
             )
         self.module = module
-        self.joint_names = (f"{module}_joint",)
+        # Independent screws (robot.yaml) are commanded each on its own, here all three at the law's
+        # speed: the plate moves as the coupled joint and stays level.
+        self.screws = robot.propulsion(module).screws == "independent"
+        if self.screws:
+            self.joint_names = tuple(f"{module}_screw_{i}_joint" for i in (1, 2, 3))
+        else:
+            self.joint_names = (f"{module}_joint",)
         self.law = PropulsionControl(robot, gains, module)
         self.dt = dt
         self._limit_feed = module == "dpm"
@@ -157,6 +163,8 @@ class PropulsionController(ModuleController):
             limit = activation.feed_rate if limited else None
             act = getattr(activation, self.module)
             law.update(act, activation.propulsion_enabled, state.position, self.dt, limit)
+        if self.screws:
+            return [law.joint_velocity] * 3, [law.motor_velocity] * 3
         return [law.joint_velocity], [law.motor_velocity]
 
     def state_finite(self, state: Any) -> bool:

@@ -40,8 +40,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from bore_description.params import RobotParams
 
 SCREWS = 3
 SPACING = 2.0 * math.pi / SCREWS  # rad between neighbouring screws
@@ -70,6 +74,13 @@ class ScrewPlatform:
                 raise ValueError(f"{name} = {value!r}: out of range, valid range (0, inf) m")
         if not math.isfinite(self.phase):
             raise ValueError(f"phase = {self.phase!r}: must be a finite angle (rad)")
+
+    @classmethod
+    def from_params(cls, robot: RobotParams, module: str) -> ScrewPlatform:
+        """The platform of PM ``module`` (dpm, bpm) of robot.yaml: its pitch radius, phase and stroke
+        (the screws run over stroke_min..stroke_max; lengths here count from stroke_min)."""
+        section = robot.propulsion(module)
+        return cls(section.screw_pitch_radius, section.screw_phase, section.stroke_max - section.stroke_min)
 
     @property
     def angles(self) -> np.ndarray:

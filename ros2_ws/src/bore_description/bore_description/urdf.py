@@ -16,6 +16,17 @@ in front. The pads of an anchor sit at the centre of its body; a pad's outer fac
 160 mm hull at zero travel and touches the 190 mm bore at ``radial_clearance`` (15 mm) of travel.
 Pad joints are prismatic along -y (right pad) and +y (left pad), both positive outward.
 
+A PM whose ``screws`` are ``independent`` (robot.yaml) tilts its front half: its three lead screws fix
+the front plate's extension and two tilts (:mod:`bore_description.screw_platform`), and the URDF holds
+the serial equivalent of that platform, pivoting on the plate's centre (the nut plane, on the axis):
+
+    *_link -[*_joint: prismatic x, the extension e]-> *_plate_link -[*_yaw_joint: revolute z]->
+    *_yaw_link -[*_pitch_joint: revolute y]-> *_tilt_link -[fixed, half the slider]-> *_slider_link
+
+so the slider's rotation is Rz(yaw) Ry(pitch), the platform's. The three links between are massless
+in effect (``TILT_LINK_MASS``). With ``coupled`` screws (the default) the PM is the single prismatic
+joint, as before, and the URDF is unchanged.
+
 No collision geometry: every contact (pads, bodies, bit, face) is computed analytically by
 :mod:`bore_sim.world`. Inertias: solid cylinders for bodies and PM halves, boxes for pads, and for
 the bit ``m k^2`` about its axis (``drill_radius_of_gyration``) with a solid disc transversally.
@@ -53,6 +64,7 @@ def installed_urdf_path() -> Path:
         return PACKAGE_URDF
 
 
+#: The movable joints of the robot with coupled screws (the default), in URDF order.
 JOINT_NAMES: tuple[str, ...] = (
     "drill_joint",
     "dpm_joint",
@@ -64,6 +76,50 @@ JOINT_NAMES: tuple[str, ...] = (
 )
 
 
+#: Mass (kg) and inertia (kg m^2) of each link of the serial tilt chain: negligible against the
+#: 0.3 kg slider they carry (PyBullet needs a positive mass on every link of a multibody).
+TILT_LINK_MASS = 1e-6
+TILT_LINK_INERTIA = 1e-12
+PROPULSION_MODULES: tuple[str, ...] = ("dpm", "bpm")
+
+
+def screw_joint_names(module: str) -> tuple[str, str, str]:
+    """The three lead screws of a PM with ``independent`` screws, as commanded and in /joint_states."""
+    return (f"{module}_screw_1_joint", f"{module}_screw_2_joint", f"{module}_screw_3_joint")
+
+
+def tilt_joint_names(module: str) -> tuple[str, str]:
+    """(yaw, pitch) joints of the serial equivalent of a PM's screw platform."""
+    return (f"{module}_yaw_joint", f"{module}_pitch_joint")
+
+
+def independent_modules(p: RobotParams) -> tuple[str, ...]:
+    """The PMs whose screws are driven each on its own (robot.yaml ``screws: independent``)."""
+    return tuple(m for m in PROPULSION_MODULES if p.propulsion(m).screws == "independent")
+
+
+def movable_joint_names(p: RobotParams) -> tuple[str, ...]:
+    """The URDF's movable joints for ``p``: :data:`JOINT_NAMES` (its order) with each independent
+    PM's ``*_joint`` followed by its yaw and pitch joints."""
+    tilted = independent_modules(p)
+    out: list[str] = []
+    for name in JOINT_NAMES:
+        out.append(name)
+        module = name[: -len("_joint")]
+        if module in tilted:
+            out += tilt_joint_names(module)
+    return tuple(out)
+
+
+def tilt_limit(p: RobotParams, module: str) -> float:
+    """The largest tilt (rad) the screws' strokes allow a PM's plate in any direction (toward or away
+    from a screw, at mid-stroke): the revolute joints' limit; the screws' own limits are tighter."""
+    from bore_description.screw_platform import ScrewPlatform
+
+    platform = ScrewPlatform.from_params(p, module)
+    return platform.stroke_tilt_limit(platform.phase)
+
+
 @dataclass(frozen=True)
 class LinkGeometry:
     """Where a link sits and what it looks like, in the robot's REP 103 module frame."""
@@ -72,7 +128,7 @@ class LinkGeometry:
     mass: float
     inertia: tuple[float, float, float]  # ixx, iyy, izz about the CoM (principal, module axes)
     length: float  # visual extent along x (cylinders, pads)
-    radius: float  # visual radius (cylinders); 0 for pads (boxes)
+    radius: float  # visual radius (cylinders); 0 for pads (boxes), -1 for the tilt chain's links (none)
 
 
 def _cylinder_inertia(mass: float, radius: float, length: float) -> tuple[float, float, float]:
@@ -167,12 +223,33 @@ def _links(p: RobotParams, lay: RobotLayout) -> list[LinkGeometry]:
             bit_r,
         )
     )
+    tiny = (TILT_LINK_INERTIA,) * 3
+    for module in independent_modules(p):
+        for part in ("plate", "yaw", "tilt"):
+            links.append(LinkGeometry(f"{module}_{part}_link", TILT_LINK_MASS, tiny, 0.0, -1.0))
     for module in ("fam", "bam"):
         m = getattr(p, module).pad_mass
         inertia = _box_inertia(m, lay.pad_length, lay.pad_thickness, lay.pad_width)
         for side in ("right", "left"):
             links.append(LinkGeometry(f"{module}_pad_{side}_link", m, inertia, lay.pad_length, 0.0))
     return links
+
+
+def tilt_torque(p: RobotParams) -> float:
+    """The tilt moment (N m) the screws can hold in the least favourable direction, each screw at a
+    third of ``propulsion_max_force``: sum_i |r cos(phi_i - d)| f = sqrt(3) r F / 3 at right angles
+    to a screw (2 r F / 3 toward one). The tilt joints' servo torque limit."""
+    import math
+
+    worst = min(p.propulsion(m).screw_pitch_radius for m in PROPULSION_MODULES)
+    return math.sqrt(3.0) * worst * p.transmission.propulsion_max_force / 3.0
+
+
+def tilt_speed(p: RobotParams) -> float:
+    """The fastest tilt (rad/s): one screw at top speed, the others still, atan'(0) v / (3 r / 2)."""
+    t = p.transmission
+    worst = min(p.propulsion(m).screw_pitch_radius for m in PROPULSION_MODULES)
+    return t.propulsion_motor_max_speed * t.propulsion_ratio / (1.5 * worst)
 
 
 def _f(x: float) -> str:
@@ -194,7 +271,9 @@ def generate_urdf(params: RobotParams | None = None) -> str:
     ]
     for link in _links(p, lay):
         ixx, iyy, izz = link.inertia
-        if link.radius > 0.0:
+        if link.radius < 0.0:
+            visual = ""  # a link of the serial tilt chain: nothing to see
+        elif link.radius > 0.0:
             material = {"drill_link": "bit"}.get(link.name, "slider" if "slider" in link.name else "hull")
             # URDF cylinders run along their local z: turn them onto x.
             visual = (
@@ -215,7 +294,7 @@ def generate_urdf(params: RobotParams | None = None) -> str:
                 f'<inertia ixx="{_f(ixx)}" ixy="0" ixz="0" iyy="{_f(iyy)}" iyz="0" izz="{_f(izz)}"/>'
                 "</inertial>"
             ),
-            visual,
+            *([visual] if visual else []),
             "  </link>",
         ]
 
@@ -243,6 +322,11 @@ def generate_urdf(params: RobotParams | None = None) -> str:
                     f'    <limit lower="{_f(lower)}" upper="{_f(upper)}" effort="{_f(effort)}" '
                     f'velocity="{_f(velocity)}"/>'
                 )
+            elif kind == "revolute":
+                lines.append(
+                    f'    <limit lower="{_f(lower)}" upper="{_f(upper)}" effort="{_f(effort)}" '
+                    f'velocity="{_f(velocity)}"/>'
+                )
             else:
                 lines.append(f'    <limit effort="{_f(effort)}" velocity="{_f(velocity)}"/>')
             lines.append('    <dynamics damping="0" friction="0"/>')
@@ -255,19 +339,50 @@ def generate_urdf(params: RobotParams | None = None) -> str:
     pad_speed = t.anchor_motor_max_speed * t.anchor_ratio
 
     def pm_joint(module: str) -> None:
-        # A propulsion module's slider: along x from its body, within its stroke.
+        # A propulsion module's slider: along x from its body, within its stroke; with independent
+        # screws through the serial tilt chain pivoting on the plate (the nut plane, at e = 0 half
+        # the rear link ahead of its centre).
         section = p.propulsion(module)
+        slider = f"{module}_slider_link"
+        independent = section.screws == "independent"
         joint(
             f"{module}_joint",
             "prismatic",
             f"{module}_link",
-            f"{module}_slider_link",
-            (jx[f"{module}_joint"], 0.0, 0.0),
+            f"{module}_plate_link" if independent else slider,
+            (lay.half_lengths[f"{module}_link"] if independent else jx[f"{module}_joint"], 0.0, 0.0),
             (1.0, 0.0, 0.0),
             section.stroke_min,
             section.stroke_max,
             t.propulsion_max_force,
             pm_speed,
+        )
+        if not independent:
+            return
+        limit = tilt_limit(p, module)
+        yaw, pitch = tilt_joint_names(module)
+        for name, parent, child, axis in (
+            (yaw, f"{module}_plate_link", f"{module}_yaw_link", (0.0, 0.0, 1.0)),
+            (pitch, f"{module}_yaw_link", f"{module}_tilt_link", (0.0, 1.0, 0.0)),
+        ):
+            joint(
+                name,
+                "revolute",
+                parent,
+                child,
+                (0.0, 0.0, 0.0),
+                axis,
+                -limit,
+                limit,
+                tilt_torque(p),
+                tilt_speed(p),
+            )
+        joint(
+            f"{module}_slider_fixed_joint",
+            "fixed",
+            f"{module}_tilt_link",
+            slider,
+            (lay.half_lengths[slider], 0.0, 0.0),
         )
 
     for module, parent in (("bam", "bam_link"), ("fam", "fam_link")):

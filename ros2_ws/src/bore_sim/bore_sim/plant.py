@@ -87,6 +87,14 @@ class FaceLaw:
 
 
 @dataclass(frozen=True)
+class TunnelParams:
+    """The tunnel the robot bores (plant.yaml ``tunnel:``, :mod:`bore_sim.dynamics.bore_path`)."""
+
+    model: str = choice("straight", "swept")  # straight: the x axis (the paper's); swept: the cut path
+    section_spacing: float = within_open(0.0, 0.01)  # m of face advance between stored cross-sections
+
+
+@dataclass(frozen=True)
 class WorldParams:
     """Numerical bounds of the simulator's explicit contact forces."""
 
@@ -116,6 +124,7 @@ class PlantParams:
     face: FaceLaw
     model: ModelParams
     world: WorldParams
+    tunnel: TunnelParams
 
 
 def plant_problems(plant: PlantParams, robot: RobotParams) -> list[str]:
@@ -128,13 +137,6 @@ def plant_problems(plant: PlantParams, robot: RobotParams) -> list[str]:
             f"soil.radial_clearance = {plant.soil.radial_clearance!r}: must equal (geometry.drill_diameter - "
             f"geometry.module_diameter)/2 = {clearance:g} of the robot file"
         )
-    for name in ("dpm", "bpm"):
-        if robot.propulsion(name).screws != "coupled":
-            # The world's joints are the coupled screws' single prismatic joint; refuse, not ignore.
-            problems.append(
-                f"{name}.screws = {robot.propulsion(name).screws!r}: this plant simulates coupled screws "
-                "only (valid: coupled)"
-            )
     for name in ("fam", "bam"):
         if getattr(robot, name).stroke_max <= plant.soil.radial_clearance:
             problems.append(

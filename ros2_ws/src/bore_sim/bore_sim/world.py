@@ -9,6 +9,11 @@ pad force (the gait's anchoring force), so the plant reads no controller paramet
 What is modelled, per physics substep (all forces explicit, ``applyExternalForce``; the laws are
 :mod:`bore_sim.dynamics.substep`'s kernels, this module steps PyBullet and applies what they return):
 
+* **The tunnel** (plant.yaml ``tunnel:``, :mod:`bore_sim.dynamics.bore_path`): the bore's cut
+  cross-sections, straight along x from a metre behind the BAM base to the face; with ``swept`` a
+  section at the bit's tip along its axis per ``section_spacing`` of face advance. Every wall contact
+  below is measured against the nearest section: "radial" is the distance from that section's axis,
+  "axial" along it; the face's normal is the last section's axis. Gravity stays -z.
 * **Pads on the wall.** Each pad is two contact points at +-pad_length/4 along the axis (the
   centroids of its two halves), each a :class:`PadContact` of half the pad's length and half its
   bristle stiffness and damping, so the pair gives the full pad's force (the Pereira force is linear
@@ -48,8 +53,11 @@ What is modelled, per physics substep (all forces explicit, ``applyExternalForce
 
 Actuators: the six lead-screw joints are non-backdrivable, so they are position servos that
 integrate the commanded joint velocity (POSITION_CONTROL with target velocity, max force from
-robot.yaml): a hold command holds without drift. The drill is VELOCITY_CONTROL with the drill's
-max torque. Commands are clamped to the motor speed times the ratio and to the joint limits.
+robot.yaml): a hold command holds without drift. A PM with ``independent`` screws is commanded per
+screw; the servo plan integrates the three lengths and drives the URDF's serial tilt chain (extension,
+yaw, pitch) to the plate pose they fix (docs/DESIGN.md, the propulsion modules' three screws).
+The drill is VELOCITY_CONTROL with the drill's max torque. Commands are clamped to the motor speed
+times the ratio and to the joint limits.
 
 Stability at 1 kHz (explicit external forces, semi-implicit Euler in Bullet). The stiffest terms:
 pad normal stiffness dF/dδ ~ n F/δ ~ 1.5e5 N/m per point near 250 N per pad; bristles 2.5e5 N/m
@@ -74,9 +82,21 @@ from pathlib import Path
 import numpy as np
 import pybullet as pb
 from bore_description.params import RobotParams
-from bore_description.urdf import JOINT_NAMES, RobotLayout, generate_urdf
+from bore_description.screw_platform import ScrewPlatform
+from bore_description.urdf import (
+    JOINT_NAMES,
+    RobotLayout,
+    generate_urdf,
+    independent_modules,
+    movable_joint_names,
+    screw_joint_names,
+    tilt_joint_names,
+    tilt_limit,
+    tilt_torque,
+)
 from numba import njit
 
+from bore_sim.dynamics.bore_path import B_OFFSET, B_TX, B_TZ, BorePath
 from bore_sim.dynamics.contact import PadContact
 from bore_sim.dynamics.contact_kernels import (
     _max,
@@ -84,6 +104,7 @@ from bore_sim.dynamics.contact_kernels import (
 )
 from bore_sim.dynamics.drilling import DrillingModel
 from bore_sim.dynamics.substep import (
+    F_WIDTH,
     G_EXTRA,
     G_EXTRA_IN,
     G_N0Y,
@@ -157,6 +178,17 @@ BODY_LINKS: tuple[str, ...] = (
     "dpm_slider_link",
     "ehm_link",
 )
+
+
+def module_joints(robot: RobotParams) -> dict[str, tuple[str, ...]]:
+    """The joints each module's VelocityCommand names for ``robot``: :data:`MODULE_JOINTS`, with a PM
+    whose screws are ``independent`` commanded per screw (``<pm>_screw_1..3_joint``)."""
+    out = dict(MODULE_JOINTS)
+    for module in independent_modules(robot):
+        out[module] = screw_joint_names(module)
+    return out
+
+
 PAD_LINKS: tuple[str, ...] = (
     "fam_pad_right_link",
     "fam_pad_left_link",
@@ -209,6 +241,63 @@ def _servo_plan(
             velocities_out[k, j] = velocity[j]
 
 
+@njit(cache=True)
+def _plate_pose(l1: float, l2: float, l3: float, yz: np.ndarray) -> tuple[float, float, float]:
+    """Screw lengths -> (extension, a, b) of the plate x = e + a y + b z (screw_platform (2)), taken
+    from the differences to screw 1 (the sums of y_i and z_i vanish): equal lengths give e = l1 and
+    a = b = 0 exactly, so equal screws drive the plate as the coupled joint, bit for bit."""
+    d2, d3 = l2 - l1, l3 - l1
+    scale = 2.0 / (3.0 * yz[2, 0])
+    return (
+        l1 + (d2 + d3) / 3.0,
+        scale * (d2 * yz[0, 1] + d3 * yz[0, 2]),
+        scale * (d2 * yz[1, 1] + d3 * yz[1, 2]),
+    )
+
+
+@njit(cache=True)
+def _platform_plan(
+    targets: np.ndarray,
+    velocities: np.ndarray,
+    copy_cols: np.ndarray,
+    groups: np.ndarray,
+    yz: np.ndarray,
+    out_targets: np.ndarray,
+    out_velocities: np.ndarray,
+) -> None:
+    """The servo plan of the screws (per substep: lengths, rates) as targets of the serial tilt chain:
+    extension, yaw, pitch (screw_platform (2), (3)) and their rates. ``copy_cols`` (n, 2): plan
+    column -> PyBullet column of the joints that are their own servo; ``groups`` (g, 6): a platform's
+    three screw columns and its extension, yaw, pitch columns; ``yz`` (g, 3, 3): rows y_i, z_i and
+    [r^2, ., .] per platform."""
+    for k in range(targets.shape[0]):
+        for c in range(copy_cols.shape[0]):
+            out_targets[k, copy_cols[c, 1]] = targets[k, copy_cols[c, 0]]
+            out_velocities[k, copy_cols[c, 1]] = velocities[k, copy_cols[c, 0]]
+        for g in range(groups.shape[0]):
+            c1, c2, c3, ce, cy, cp = groups[g]
+            e, a, b = _plate_pose(targets[k, c1], targets[k, c2], targets[k, c3], yz[g])
+            e_dot, a_dot, b_dot = _plate_pose(velocities[k, c1], velocities[k, c2], velocities[k, c3], yz[g])
+            yaw = math.atan(-a)
+            cos_yaw = math.cos(yaw)
+            u = b * cos_yaw
+            yaw_dot = -a_dot / (1.0 + a * a)
+            out_targets[k, ce] = e
+            out_targets[k, cy] = yaw
+            out_targets[k, cp] = math.atan(u)
+            out_velocities[k, ce] = e_dot
+            out_velocities[k, cy] = yaw_dot
+            out_velocities[k, cp] = (b_dot * cos_yaw - b * math.sin(yaw) * yaw_dot) / (1.0 + u * u)
+
+
+def _platform_yz(platform: ScrewPlatform) -> np.ndarray:
+    """The (3, 3) constant of :func:`_platform_plan`: the screws' y_i, z_i and r^2 scale rows."""
+    yz = np.zeros((3, 3))
+    yz[0], yz[1] = platform.positions[:, 0], platform.positions[:, 1]
+    yz[2] = platform.radius**2
+    return yz
+
+
 class SimulationDiverged(RuntimeError):
     """The physics produced a non-finite state."""
 
@@ -239,10 +328,17 @@ class AnchorStateData:
 @dataclass
 class PropulsionStateData:
     module: str
-    position: float
+    position: float  # the plate's axial extension (coupled: the joint)
     velocity: float
-    actuator_force: float
+    actuator_force: float  # the screws' axial force together
     axial_position: float
+    # Per screw (independent screws only; empty when coupled): extension, rate, axial force.
+    screw_position: list[float] = field(default_factory=list)
+    screw_velocity: list[float] = field(default_factory=list)
+    screw_force: list[float] = field(default_factory=list)
+    # The plate's tilt relative to the rear plate (rad; 0 when coupled).
+    pitch: float = 0.0
+    yaw: float = 0.0
 
 
 @dataclass
@@ -300,7 +396,7 @@ def joint_speed_limits(robot: RobotParams) -> dict[str, float]:
     t = robot.transmission
     pad = t.anchor_motor_max_speed * t.anchor_ratio
     pm = t.propulsion_motor_max_speed * t.propulsion_ratio
-    return {
+    limits = {
         "drill_joint": t.drill_motor_max_speed * t.drill_ratio,
         "dpm_joint": pm,
         "bpm_joint": pm,
@@ -309,18 +405,26 @@ def joint_speed_limits(robot: RobotParams) -> dict[str, float]:
         "bam_pad_right_joint": pad,
         "bam_pad_left_joint": pad,
     }
+    for module in ("dpm", "bpm"):  # each screw as fast as the coupled joint (one motor per screw)
+        limits.update(dict.fromkeys(screw_joint_names(module), pm))
+    return limits
 
 
 def check_command(
-    module: str, joint_names: Sequence[str], joint_velocity: Sequence[float], limits: Mapping[str, float]
+    module: str,
+    joint_names: Sequence[str],
+    joint_velocity: Sequence[float],
+    limits: Mapping[str, float],
+    joints: Mapping[str, Sequence[str]] | None = None,
 ) -> CommandCheck:
     """Validate one VelocityCommand's content for ``module``.
 
     Rejected (never reaches the physics): unknown module, joint names that are not exactly the
-    module's joints (any order, no duplicates), a length mismatch, NaN or inf. Clamped: a speed
-    beyond the joint's limit (motor speed times ratio).
+    module's joints (any order, no duplicates; ``joints``: the robot's :func:`module_joints`, default
+    :data:`MODULE_JOINTS`), a length mismatch, NaN or inf. Clamped: a speed beyond the joint's limit
+    (motor speed times ratio).
     """
-    expected = MODULE_JOINTS.get(module)
+    expected = (MODULE_JOINTS if joints is None else joints).get(module)
     if expected is None:
         return CommandCheck(None, rejected=True, reason=f"unknown module {module!r}")
     names = tuple(joint_names)
@@ -427,15 +531,21 @@ class BoreWorld:
                 )
             initial_pad_travel = self.pad_travel_for_force(initial_pad_force)
         self.damping_report = self._damping_report(float(initial_pad_force or 0.0))
-        self._initial = {name: 0.0 for name in JOINT_NAMES}
-        for name in JOINT_NAMES:
+        # The URDF's movable joints (with independent screws: each such PM's extension, yaw, pitch) and
+        # the joints each module is commanded in (its screws).
+        self.joint_names = movable_joint_names(robot)
+        self.module_joints = module_joints(robot)
+        self.tilted_modules = independent_modules(robot)
+        self.platforms = {m: ScrewPlatform.from_params(robot, m) for m in self.tilted_modules}
+        self._initial = {name: 0.0 for name in self.joint_names}
+        for name in self.joint_names:
             if "pad" in name:
                 self._initial[name] = float(initial_pad_travel)
         self._initial["dpm_joint"] = robot.dpm.stroke_min
         self._initial["bpm_joint"] = robot.bpm.stroke_min
         for name, value in (initial_joint_positions or {}).items():
             if name not in self._initial:
-                raise ValueError(f"initial joint {name!r}: unknown, valid joints {list(JOINT_NAMES)}")
+                raise ValueError(f"initial joint {name!r}: unknown, valid joints {list(self.joint_names)}")
             self._initial[name] = float(value)
         self._limits = self._joint_limits()
         for name, value in self._initial.items():
@@ -450,8 +560,15 @@ class BoreWorld:
         self._loads: dict[int, tuple[float, float, float]] = {}
         self._tmp = tempfile.TemporaryDirectory(prefix="bore_world_")
         self._urdf = Path(self._tmp.name) / "bore_propagator.urdf"
+        self._urdf_tilted = Path(self._tmp.name) / "bore_propagator_tilted.urdf"
         self.urdf = generate_urdf(robot)  # the model PyBullet loads (/robot_description)
-        self._urdf.write_text(self.urdf)
+        coupled = robot
+        for module in independent_modules(robot):
+            coupled = replace(coupled, **{module: replace(robot.propulsion(module), screws="coupled")})
+        self._urdf.write_text(generate_urdf(coupled))  # = self.urdf with coupled screws
+        self._urdf_tilted.write_text(self.urdf)
+        self._body = None
+        self._drill_command = 0.0
         self._client = pb.connect(pb.DIRECT)
         self._build_points()
         self.reset()
@@ -480,6 +597,13 @@ class BoreWorld:
             a = r.anchor(m)
             lim[f"{m}_pad_right_joint"] = (a.stroke_min, a.stroke_max)
             lim[f"{m}_pad_left_joint"] = (a.stroke_min, a.stroke_max)
+        for m in independent_modules(r):
+            section = r.propulsion(m)
+            for name in screw_joint_names(m):  # every screw over the coupled joint's stroke
+                lim[name] = (section.stroke_min, section.stroke_max)
+            tilt = tilt_limit(r, m)
+            for name in tilt_joint_names(m):
+                lim[name] = (-tilt, tilt)
         return lim
 
     def _build_points(self) -> None:
@@ -594,16 +718,27 @@ class BoreWorld:
             )
         return lines
 
-    def reset(self) -> None:
-        """Back to the initial state (a fresh PyBullet world: bit-identical reruns)."""
+    def _load_body(self, tilted: bool) -> None:
+        """Load the robot into PyBullet: the coupled model, or (``tilted``) the URDF with the serial tilt
+        chains of the independent PMs. Replacing a loaded body carries its state over: base pose and
+        velocity, every joint's position and velocity (the new tilt joints level and at rest)."""
         c = self._client
-        pb.resetSimulation(physicsClientId=c)
-        pb.setGravity(0.0, 0.0, -self.robot.gravity, physicsClientId=c)
-        pb.setTimeStep(self.dt, physicsClientId=c)
-        pb.setPhysicsEngineParameter(numSubSteps=0, deterministicOverlappingPairs=1, physicsClientId=c)
+        carried = None
+        if getattr(self, "_body", None) is not None and tilted:
+            old = self._joint_tuples()
+            carried = (
+                pb.getBasePositionAndOrientation(self._body, physicsClientId=c),
+                pb.getBaseVelocity(self._body, physicsClientId=c),
+                {n: (s[0], s[1]) for n, s in zip(self.joint_names, old, strict=True)},
+            )
+            loads = {name: self._loads.pop(i) for name, i in self._link_index.items() if i in self._loads}
+            pb.removeBody(self._body, physicsClientId=c)
+        self._tilt_loaded = tilted
+        self._pb_joint_names = self.joint_names if tilted else JOINT_NAMES
         self._body = pb.loadURDF(
-            str(self._urdf),
-            basePosition=(0.0, 0.0, 0.0),
+            str(self._urdf_tilted if tilted else self._urdf),
+            basePosition=(0.0, 0.0, 0.0) if carried is None else carried[0][0],
+            baseOrientation=(0.0, 0.0, 0.0, 1.0) if carried is None else carried[0][1],
             useFixedBase=False,
             flags=pb.URDF_USE_INERTIA_FROM_FILE,
             physicsClientId=c,
@@ -616,10 +751,11 @@ class BoreWorld:
             names[info[1].decode()] = i
         self._link_index = {name: names[name] for name in self._fetch_links}
         self._fetch_indices = [self._link_index[n] for n in self._fetch_links]
-        self._joint_index = [names[n] for n in JOINT_NAMES]
+        self._joint_index = [names[n] for n in self._pb_joint_names]
         self._drill_link = self._link_index["drill_link"]
         self._module_link_indices = [self._link_index[MODULE_LINKS[m]] for m in ("ehm", "dpm", "fam", "bpm")]
         self._pt_link = [-1 if row == 0 else self._link_index[self._fetch_links[row - 1]] for row in self._li]
+        self._point_link = np.array(self._pt_link, dtype=np.int64)
         for i in [-1, *range(pb.getNumJoints(b, physicsClientId=c))]:
             pb.changeDynamics(
                 b,
@@ -631,35 +767,105 @@ class BoreWorld:
                 physicsClientId=c,
             )
         pb.changeDynamics(b, -1, activationState=pb.ACTIVATION_STATE_DISABLE_SLEEPING, physicsClientId=c)
-        for name, j in zip(JOINT_NAMES, self._joint_index, strict=False):
-            pb.resetJointState(b, j, self._initial[name], 0.0, physicsClientId=c)
+        for name, j in zip(self._pb_joint_names, self._joint_index, strict=True):
+            position, velocity = (self._initial[name], 0.0) if carried is None else carried[2][name]
+            pb.resetJointState(b, j, position, velocity, physicsClientId=c)
+        if carried is not None:
+            pb.resetBaseVelocity(b, carried[1][0], carried[1][1], physicsClientId=c)
+            self._loads.update({self._link_index[name]: load for name, load in loads.items()})
         # Motors: disable the default velocity motors, then our servos.
         t = self.robot.transmission
-        self._servo_names = [n for n in JOINT_NAMES if n != "drill_joint"]
-        self._servo_rows = [JOINT_NAMES.index(n) for n in self._servo_names]
-        self._servo_kp = [0.2] * len(self._servo_names)
-        self._servo_kd = [1.0] * len(self._servo_names)
-        self._servo_index = [self._joint_index[JOINT_NAMES.index(n)] for n in self._servo_names]
+        names = self._pb_joint_names
+        self._servo_joints = [n for n in names if n != "drill_joint"]
+        self._servo_kp = [0.2] * len(self._servo_joints)
+        self._servo_kd = [1.0] * len(self._servo_joints)
+        self._servo_index = [self._joint_index[names.index(n)] for n in self._servo_joints]
         self._servo_force = [
-            t.anchor_max_force if "pad" in n else t.propulsion_max_force for n in self._servo_names
+            t.anchor_max_force if "pad" in n else t.propulsion_max_force for n in self._servo_joints
         ]
-        self._servo_lo = np.array([self._limits[n][0] for n in self._servo_names])
-        self._servo_hi = np.array([self._limits[n][1] for n in self._servo_names])
-        self._servo_target = np.array([self._initial[n] for n in self._servo_names])
-        self._servo_lead = np.array([self.speed_limits[n] * self.tick_dt for n in self._servo_names])
-        self._drill_index = self._joint_index[JOINT_NAMES.index("drill_joint")]
-        self._drill_torque = t.drill_max_torque
+        torque = tilt_torque(self.robot)
+        for n in self._servo_joints:
+            if n.endswith(("_yaw_joint", "_pitch_joint")):
+                self._servo_force[self._servo_joints.index(n)] = torque
+        # Rows of the joint states (self.joint_names order) that are the servo coordinates; a tilted
+        # PM's screw lengths come from its extension, yaw and pitch (_coordinate_positions).
+        rows = self.joint_names
+        self._servo_rows = [rows.index(n) if n in rows else -1 for n in self._servo_names]
+        self._group_rows = [
+            (rows.index(f"{m}_joint"), *(rows.index(n) for n in tilt_joint_names(m)))
+            for m in self.tilted_modules
+        ]
+        self._screw_cols = np.array(
+            [[self._servo_names.index(n) for n in screw_joint_names(m)] for m in self.tilted_modules],
+            dtype=np.int64,
+        ).reshape(-1, 3)
+        if tilted:
+            self._groups = np.array(
+                [
+                    [
+                        *(self._servo_names.index(n) for n in screw_joint_names(m)),
+                        self._servo_joints.index(f"{m}_joint"),
+                        *(self._servo_joints.index(n) for n in tilt_joint_names(m)),
+                    ]
+                    for m in self.tilted_modules
+                ],
+                dtype=np.int64,
+            ).reshape(-1, 6)
+            copy = [(i, self._servo_joints.index(n)) for i, n in enumerate(self._servo_names) if n in names]
+        else:
+            # Level plates: screw 1's plan is the extension (the three are equal).
+            self._groups = np.zeros((0, 6), dtype=np.int64)
+            copy = []
+            for i, n in enumerate(self._servo_names):
+                joint = n if n in names else n[:3] + "_joint" if n.endswith("_screw_1_joint") else None
+                if joint is not None:
+                    copy.append((i, self._servo_joints.index(joint)))
+        self._copy_cols = np.array(copy, dtype=np.int64).reshape(-1, 2)
+        self._drill_index = self._joint_index[names.index("drill_joint")]
         pb.setJointMotorControl2(
             b,
             self._drill_index,
             pb.VELOCITY_CONTROL,
-            targetVelocity=0.0,
+            targetVelocity=0.0 if carried is None else self._drill_command,
             force=self._drill_torque,
             physicsClientId=c,
         )
-        self._servo_velocity = np.zeros(len(self._servo_names))
         self._servo_sent: tuple[list[float], list[float]] | None = None
+        self._pb_targets = np.zeros((self.substeps, len(self._servo_joints)))
+        self._pb_velocities = np.zeros((self.substeps, len(self._servo_joints)))
+        self._joints = None
         self._apply_servos(force=True)
+
+    def reset(self) -> None:
+        """Back to the initial state (a fresh PyBullet world: bit-identical reruns)."""
+        c = self._client
+        pb.resetSimulation(physicsClientId=c)
+        pb.setGravity(0.0, 0.0, -self.robot.gravity, physicsClientId=c)
+        pb.setTimeStep(self.dt, physicsClientId=c)
+        pb.setPhysicsEngineParameter(numSubSteps=0, deterministicOverlappingPairs=1, physicsClientId=c)
+        # The servo plan runs on the commanded coordinates (pads, coupled PM joints, independent
+        # screws: _servo_names); PyBullet's servos are the loaded model's joints (_servo_joints).
+        self._servo_names = []
+        for n in JOINT_NAMES:
+            module = n[: -len("_joint")]
+            if n != "drill_joint":
+                self._servo_names += screw_joint_names(module) if module in self.tilted_modules else [n]
+        self._servo_lo = np.array([self._limits[n][0] for n in self._servo_names])
+        self._servo_hi = np.array([self._limits[n][1] for n in self._servo_names])
+        initial = dict(self._initial)
+        for module in self.tilted_modules:  # the screws of a level plate at the initial extension
+            initial.update(dict.fromkeys(screw_joint_names(module), self._initial[f"{module}_joint"]))
+        self._servo_target = np.array([initial[n] for n in self._servo_names])
+        self._servo_lead = np.array([self.speed_limits[n] * self.tick_dt for n in self._servo_names])
+        self._servo_velocity = np.zeros(len(self._servo_names))
+        self._yz = np.array([_platform_yz(self.platforms[m]) for m in self.tilted_modules]).reshape(-1, 3, 3)
+        self._drill_torque = self.robot.transmission.drill_max_torque
+        self._drill_command = 0.0
+        # PyBullet's joint servos are solver constraints that hold a level plate's tilt joints to about
+        # 1e-6 rad only, so the tilt chain is loaded when a plate first tilts: until then a PM with
+        # independent screws commanded equal is the coupled joint, bit for bit.
+        self._load_body(tilted=False)
+        b = self._body
         # Contact memories and world scalars of the substep kernel.
         n = len(self._pts.kind)
         self._ps = np.zeros((n, S_WIDTH))
@@ -671,7 +877,6 @@ class BoreWorld:
         self._depth = np.zeros(n)
         n_rub = self.n_pad_points + self.n_body_points
         self._arc_args = (np.zeros(n_rub), np.zeros(n_rub))  # atan2(y, x)
-        self._point_link = np.array(self._pt_link, dtype=np.int64)
         self._plan_targets = np.zeros((self.substeps, len(self._servo_names)))
         self._plan_velocities = np.zeros((self.substeps, len(self._servo_names)))
         self.tick = 0
@@ -683,6 +888,31 @@ class BoreWorld:
         self.face_position = tip[0][0] + self.layout.half_lengths["drill_link"] + self.face_gap
         self._joints = None
         self._loads = {}
+        # The bore: the tunnel the robot stands in (straight, from a metre behind the BAM base to the
+        # face), extended by the cut with the swept model (plant.yaml tunnel:).
+        self.bore = BorePath(-1.0, self.face_position, self.plant.tunnel.section_spacing)
+        self._swept = self.plant.tunnel.model == "swept"
+        self._hint = np.full(n, self.bore.count - 1, dtype=np.int64)
+        self._frame = np.zeros((n, F_WIDTH))
+        self._face_normal = np.zeros(4)
+        self._set_face_normal()
+
+    def _set_face_normal(self) -> None:
+        """The face's normal and offset: the last section's axis and o (bore_sim.dynamics.bore_path)."""
+        last = self.bore.last
+        self._face_normal[:3] = last[B_TX : B_TZ + 1]
+        self._face_normal[3] = last[B_OFFSET]
+
+    def _extend_bore(self) -> None:
+        """Swept bore: a section at the bit's tip along its axis per section spacing of face advance."""
+        while self.bore.due(self.face_position):
+            state = pb.getLinkState(self._body, self._drill_link, physicsClientId=self._client)
+            x, y, z, w = state[1]
+            axis = (1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y + z * w), 2.0 * (x * z - y * w))
+            h = self.layout.half_lengths["drill_link"]
+            tip = tuple(p + h * a for p, a in zip(state[0], axis, strict=True))
+            self.bore.append(tip, axis)
+            self._set_face_normal()
 
     @property
     def time(self) -> float:
@@ -748,7 +978,46 @@ class BoreWorld:
 
     def _apply_servos(self, force: bool = False) -> None:
         """Send the servo targets to PyBullet, unless they equal the last ones sent (a no-op)."""
-        self._send_servos(self._servo_target.tolist(), self._servo_velocity.tolist(), force)
+        if not self.tilted_modules:
+            self._send_servos(self._servo_target.tolist(), self._servo_velocity.tolist(), force)
+            return
+        targets, velocities = self._pb_targets[:1], self._pb_velocities[:1]
+        _platform_plan(
+            self._servo_target[None, :],
+            self._servo_velocity[None, :],
+            self._copy_cols,
+            self._groups,
+            self._yz,
+            targets,
+            velocities,
+        )
+        self._send_servos(targets[0].tolist(), velocities[0].tolist(), force)
+
+    def _plate_tilts(self) -> bool:
+        """Whether this tick's servo plan moves any tilted PM's screws apart."""
+        cols = self._screw_cols
+        plan = self._plan_targets
+        return bool(
+            np.any(plan[:, cols[:, 1]] != plan[:, cols[:, 0]])
+            or np.any(plan[:, cols[:, 2]] != plan[:, cols[:, 0]])
+        )
+
+    @property
+    def tilt_chain_loaded(self) -> bool:
+        """True once a plate has tilted: PyBullet simulates the serial tilt chains from then on."""
+        return self._tilt_loaded
+
+    def _coordinate_positions(self, joints: tuple) -> np.ndarray:
+        """The servo coordinates' positions from the joint states: a tilted PM's screw lengths from
+        its extension, yaw and pitch, l_i = e + a y_i + b z_i (a = -tan yaw, b = tan pitch / cos yaw)."""
+        positions = np.array([joints[i][0] if i >= 0 else 0.0 for i in self._servo_rows])
+        for g, (re, ry, rp) in enumerate(self._group_rows):
+            e, yaw, pitch = joints[re][0], joints[ry][0], joints[rp][0]
+            a, b = -math.tan(yaw), math.tan(pitch) / math.cos(yaw)
+            yz = self._yz[g]
+            for i, col in enumerate(self._screw_cols[g]):
+                positions[col] = e + a * yz[0, i] + b * yz[1, i]
+        return positions
 
     def _send_servos(self, targets: list[float], velocities: list[float], force: bool = False) -> None:
         sent = (targets, velocities)
@@ -789,8 +1058,14 @@ class BoreWorld:
         self._a = np.array(flat).reshape(-1, ROW_WIDTH)
 
     def _joint_tuples(self) -> tuple:
+        """PyBullet's joint states in :attr:`joint_names` order (a tilt joint not loaded: level, at rest)."""
         if self._joints is None:
-            self._joints = pb.getJointStates(self._body, self._joint_index, physicsClientId=self._client)
+            states = pb.getJointStates(self._body, self._joint_index, physicsClientId=self._client)
+            if len(states) != len(self.joint_names):
+                by_name = dict(zip(self._pb_joint_names, states, strict=True))
+                level = (0.0, 0.0, (0.0,) * 6, 0.0)
+                states = tuple(by_name.get(n, level) for n in self.joint_names)
+            self._joints = states
         return self._joints
 
     def step(self, joint_velocity_commands: Mapping[str, Sequence[float]] | None = None) -> None:
@@ -800,9 +1075,10 @@ class BoreWorld:
         order. Values are clamped to the joint speed limits; non-finite values are treated as hold
         (the node rejects them before they get here).
         """
-        cmd = dict.fromkeys(JOINT_NAMES, 0.0)
+        cmd = dict.fromkeys(self._servo_names, 0.0)
+        cmd["drill_joint"] = 0.0
         for module, values in (joint_velocity_commands or {}).items():
-            for name, v in zip(MODULE_JOINTS[module], values, strict=False):
+            for name, v in zip(self.module_joints[module], values, strict=False):
                 v = float(v)
                 if math.isfinite(v):
                     lim = self.speed_limits[name]
@@ -811,7 +1087,10 @@ class BoreWorld:
         b = self._body
         # Servo targets of every substep: integrated, kept within limits and a tick's travel.
         joints = self._joint_tuples()
-        positions = np.array([joints[i][0] for i in self._servo_rows])
+        if self.tilted_modules:
+            positions = self._coordinate_positions(joints)
+        else:
+            positions = np.array([joints[i][0] for i in self._servo_rows])
         vel = np.array([cmd[n] for n in self._servo_names])
         target = self._servo_target.copy()
         _servo_plan(
@@ -827,8 +1106,25 @@ class BoreWorld:
         )
         self._servo_target = target
         self._servo_velocity = vel
-        targets = self._plan_targets.tolist()
-        velocities = self._plan_velocities.tolist()
+        if self.tilted_modules:
+            if not self._tilt_loaded and self._plate_tilts():
+                self._load_body(tilted=True)
+            _platform_plan(
+                self._plan_targets,
+                self._plan_velocities,
+                self._copy_cols,
+                self._groups,
+                self._yz,
+                self._pb_targets,
+                self._pb_velocities,
+            )
+            targets = self._pb_targets.tolist()
+            velocities = self._pb_velocities.tolist()
+        else:
+            targets = self._plan_targets.tolist()
+            velocities = self._plan_velocities.tolist()
+        b = self._body  # replaced when a plate first tilts
+        self._drill_command = cmd["drill_joint"]
         pb.setJointMotorControl2(
             b,
             self._drill_index,
@@ -847,6 +1143,8 @@ class BoreWorld:
             forces_of(k == last)
             step(physicsClientId=c)
         self._joints = None  # joint states: read on demand, once per tick
+        if self._swept:
+            self._extend_bore()
         self._body_contact_now = bool(self._ws[W_BODY])
         if self._body_contact_now:
             self._body_contact_ticks += 1
@@ -891,6 +1189,10 @@ class BoreWorld:
             kin,
             depth,
             *self._arc_args,
+            self.bore.sections,
+            self.bore.count,
+            self._hint,
+            self._frame,
         )
         face, torque, m = substep_forces(
             a,
@@ -911,6 +1213,8 @@ class BoreWorld:
             self._out_force,
             self._out_point,
             self._out_link,
+            self._face_normal,
+            self._frame,
         )
         if not (face or m):
             return
@@ -943,18 +1247,45 @@ class BoreWorld:
             out[m] = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
         return out
 
+    def _screw_state(
+        self, module: str, jp: Mapping[str, float], jv: Mapping[str, float], je: Mapping[str, float], x: float
+    ) -> PropulsionStateData:
+        """A tilted PM's state: the plate's extension and tilt from the serial joints, each screw's
+        length, rate (J times the joint rates) and axial force (J^-T of the joints' force and moments)."""
+        from bore_description.screw_platform import PlatePose
+
+        yaw_joint, pitch_joint = tilt_joint_names(module)
+        platform = self.platforms[module]
+        e, yaw, pitch = jp[f"{module}_joint"], jp[yaw_joint], jp[pitch_joint]
+        pose = PlatePose(e, pitch, yaw)
+        jac = platform.jacobian(pose)
+        rates = jac @ np.array([jv[f"{module}_joint"], jv[pitch_joint], jv[yaw_joint]])
+        forces = platform.screw_forces(pose, [je[f"{module}_joint"], je[pitch_joint], je[yaw_joint]])
+        return PropulsionStateData(
+            module,
+            e,
+            jv[f"{module}_joint"],
+            je[f"{module}_joint"],
+            x,
+            platform.lengths(pose).tolist(),
+            rates.tolist(),
+            forces.tolist(),
+            pitch,
+            yaw,
+        )
+
     def joint_states(self) -> JointStateData:
         states = self._joint_tuples()
         return JointStateData(
-            JOINT_NAMES, [s[0] for s in states], [s[1] for s in states], [s[3] for s in states]
+            self.joint_names, [s[0] for s in states], [s[1] for s in states], [s[3] for s in states]
         )
 
     def module_states(self) -> WorldState:
         """All module states after the last tick, as plain dataclasses mirroring bore_msgs."""
         joints = self.joint_states()
-        jp = dict(zip(JOINT_NAMES, joints.position, strict=False))
-        jv = dict(zip(JOINT_NAMES, joints.velocity, strict=False))
-        je = dict(zip(JOINT_NAMES, joints.effort, strict=False))
+        jp = dict(zip(self.joint_names, joints.position, strict=True))
+        jv = dict(zip(self.joint_names, joints.velocity, strict=True))
+        je = dict(zip(self.joint_names, joints.effort, strict=True))
         c = self._client
         b = self._body
         # The links as stepped (no forward kinematics: the cached transforms the step left).
@@ -988,7 +1319,9 @@ class BoreWorld:
 
         def prop(module: str) -> PropulsionStateData:
             j = f"{module}_joint"
-            return PropulsionStateData(module, jp[j], jv[j], je[j], x[module])
+            if module not in self.platforms:
+                return PropulsionStateData(module, jp[j], jv[j], je[j], x[module])
+            return self._screw_state(module, jp, jv, je, x[module])
 
         ws = self._ws.tolist()
         face = ws[W_FACE]

@@ -68,3 +68,12 @@ world:
   # 187.5 N s/m per point; the bristle damping stated above (500 N s/m per point) is limited to it too, and the
   # simulator reports both limits when it starts (BoreWorld.damping_report).
   damping_stability_ratio: 0.5
+
+# The tunnel (bore_sim.dynamics.bore_path). straight: the tunnel frame's x axis, the paper's (every
+# result before steering); swept: the path the bit has cut, a cross-section (the bit's tip and axis)
+# stored per section_spacing of face advance, every wall contact against the nearest one (steering:
+# inprocess --steer). A straight path gives the straight tunnel's figures bit for bit.
+tunnel:
+  model: straight
+  section_spacing: 0.0005     # m (chosen): 0.5 mm, 36 sections per 18 mm stroke; a 2 deg turn per section would need
+                              # a radius of 14 mm, so the polygon's kinks are far below the contacts' resolution

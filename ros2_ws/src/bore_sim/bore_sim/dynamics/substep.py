@@ -17,6 +17,19 @@ import math
 import numpy as np
 from numba import njit
 
+from bore_sim.dynamics.bore_path import (
+    B_TX,
+    B_TY,
+    B_TZ,
+    B_UX,
+    B_UY,
+    B_UZ,
+    B_WX,
+    B_WY,
+    B_WZ,
+    nearest_section,
+    section_coordinates,
+)
 from bore_sim.dynamics.contact_kernels import (
     _max,
     _min,
@@ -51,6 +64,10 @@ P_WIDTH = 22
 # face's own speed (sliding-mass face only).
 W_FACE, W_FEED, W_CUT, W_MOMENT, W_LATERAL, W_ANY, W_BODY, W_BIT_SPEED, W_FACE_SPEED = range(9)
 W_WIDTH = 9
+# Per contact point, from the kinematics to the forces: the nearest section's axis t and the wall
+# normal n (world), the point's axial coordinate on the wall, its local (y, z) across the section.
+F_TX, F_TY, F_TZ, F_NX, F_NY, F_NZ, F_AXIAL, F_Y, F_Z = range(9)
+F_WIDTH = 9
 
 
 @njit(cache=True)
@@ -66,11 +83,17 @@ def substep_kinematics(
     depth: np.ndarray,
     arc_y: np.ndarray,
     arc_x: np.ndarray,
+    bore: np.ndarray,
+    bore_count: int,
+    hint: np.ndarray,
+    frame: np.ndarray,
 ) -> bool:
     """Every contact point on its link from the link states ``a``: position p, velocity
-    v + w x (p - c), radial distance r (``kin`` columns px py pz vx vy vz r), penetration
-    ``depth`` and the arc-tangent arguments of the pads and bodies. Returns whether the wall contacts are due
-    (a point touches now or did at the last substep)."""
+    v + w x (p - c), radial distance r from the nearest section's axis of the swept bore ``bore``
+    (:mod:`~bore_sim.dynamics.bore_path`; ``hint`` each point's last section, updated) (``kin``
+    columns px py pz vx vy vz r), penetration ``depth``, the section's axis, the wall normal and the
+    point's coordinates (``frame``) and the arc-tangent arguments of the pads and bodies. Returns
+    whether the wall contacts are due (a point touches now or did at the last substep)."""
     n = link.shape[0]
     rows = a.shape[0]
     rot = np.empty((rows, 6))  # rotation columns R00 R10 R20 R01 R11 R21 of every link
@@ -91,16 +114,29 @@ def substep_kinematics(
         roy = rot[g, 1] * ox + rot[g, 4] * oy
         roz = rot[g, 2] * ox + rot[g, 5] * oy
         wx, wy, wz = a[g, 10], a[g, 11], a[g, 12]
+        px = a[g, 0] + rox
         py = a[g, 1] + roy
         pz = a[g, 2] + roz
-        kin[i, 0] = a[g, 0] + rox
+        kin[i, 0] = px
         kin[i, 1] = py
         kin[i, 2] = pz
         kin[i, 3] = a[g, 7] + (wy * roz - wz * roy)
         kin[i, 4] = a[g, 8] + (wz * rox - wx * roz)
         kin[i, 5] = a[g, 9] + (wx * roy - wy * rox)
-        r = math.hypot(py, pz)
+        # Across the nearest section (on the straight start these are py, pz and px, bit for bit).
+        k = nearest_section(bore, bore_count, px, py, pz, hint[i])
+        hint[i] = k
+        yl, zl, axial = section_coordinates(bore, k, px, py, pz)
+        r = math.hypot(yl, zl)
         kin[i, 6] = r
+        rr = _max(r, 1e-12)
+        ny, nz = yl / rr, zl / rr
+        frame[i, F_TX], frame[i, F_TY], frame[i, F_TZ] = bore[k, B_TX], bore[k, B_TY], bore[k, B_TZ]
+        frame[i, F_NX] = ny * bore[k, B_UX] + nz * bore[k, B_WX]
+        frame[i, F_NY] = ny * bore[k, B_UY] + nz * bore[k, B_WY]
+        frame[i, F_NZ] = ny * bore[k, B_UZ] + nz * bore[k, B_WZ]
+        frame[i, F_AXIAL] = axial
+        frame[i, F_Y], frame[i, F_Z] = yl, zl
         d = r + geo[i, G_EXTRA_IN]
         depth[i] = d
         if d > 0.0:
@@ -109,8 +145,8 @@ def substep_kinematics(
             lateral = _max(lateral, r)
         if i < n_pad + n_body:
             n0y, n0z = geo[i, G_N0Y], geo[i, G_N0Z]
-            arc_y[i] = n0y * pz - n0z * py
-            arc_x[i] = n0y * py + n0z * pz
+            arc_y[i] = n0y * zl - n0z * yl
+            arc_x[i] = n0y * yl + n0z * zl
     if last:
         ws[W_LATERAL] = lateral
     return any_hit or ws[W_ANY] != 0.0
@@ -137,10 +173,14 @@ def substep_forces(
     out_force: np.ndarray,
     out_point: np.ndarray,
     out_link: np.ndarray,
+    face_normal: np.ndarray,
+    frame: np.ndarray,
 ) -> tuple[int, int, int]:
     """Soil face and (if ``contacts``) wall contacts of one substep (see the module doc).
 
-    ``kin``, ``depth`` and the arc-tangent arguments from :func:`substep_kinematics`; the powers
+    ``kin``, ``depth``, ``frame`` and the arc-tangent arguments from :func:`substep_kinematics`;
+    ``face_normal``: the face's normal (the last cut section's axis) and its offset o (4 values): the
+    bit's indentation is tip . n + o - face position (on the straight start tip_x - face). The powers
     max(depth, 0)^n and the arc tangents are libm's ``pow`` and ``atan2`` here, not numpy's (whose
     SIMD builds differ by CPU in the last bit, which a contact trajectory amplifies).
     ``drive_torque``: the drill motor's torque of the last substep.
@@ -161,7 +201,8 @@ def substep_forces(
     tip0 = a[drill_row, 0] + h * ax0
     tip1 = a[drill_row, 1] + h * ax1
     tip2 = a[drill_row, 2] + h * ax2
-    indent = tip0 - ws[W_FACE]
+    along = ((tip0 * face_normal[0] + tip1 * face_normal[1]) + tip2 * face_normal[2]) + face_normal[3]
+    indent = along - ws[W_FACE]
     force = prm[P_FACE_STIFFNESS] * indent if indent > 0.0 else 0.0
     # The bit's spin relative to the soil (the tunnel frame): its angular velocity about its axis.
     bit_speed = a[drill_row, 10] * ax0 + a[drill_row, 11] * ax1 + a[drill_row, 12] * ax2
@@ -223,15 +264,12 @@ def substep_forces(
         return face, torque, 0
     any_hit = False
     limit_c = prm[P_DAMPING_LIMIT]
-    nrm = np.empty((n, 3))  # n_y, n_z, wall force x (pads: friction), filled below
+    nrm = np.empty((n, 3))  # the circumferential direction t x n (pads, bodies), filled below
     n_rub = n_pad + n_body  # points with wall friction: pads and bodies (the bit's rim has none)
     any_rub = False
     for i in range(n):
-        r = kin[i, 6]
-        rr = _max(r, 1e-12)
-        ny = kin[i, 1] / rr
-        nz = kin[i, 2] / rr
-        rate = kin[i, 4] * ny + kin[i, 5] * nz
+        nx, ny, nz = frame[i, F_NX], frame[i, F_NY], frame[i, F_NZ]
+        rate = (kin[i, 3] * nx + kin[i, 4] * ny) + kin[i, 5] * nz
         touching, impact = impact_point(ps[i, S_IMPACT_IN] != 0.0, ps[i, S_IMPACT_V], depth[i], rate)
         any_hit |= touching
         ps[i, S_IMPACT_IN] = 1.0 if touching else 0.0
@@ -247,8 +285,6 @@ def substep_forces(
         damping = damping - elastic
         limit = limit_c * abs(rate)
         ps[i, S_FN] = _max(elastic + _min(_max(damping, -limit), limit), 0.0)
-        nrm[i, 0] = ny
-        nrm[i, 1] = nz
         nrm[i, 2] = 0.0
         if i < n_rub and (touching or ps[i, S_TOUCH] != 0.0):
             any_rub = True
@@ -265,15 +301,17 @@ def substep_forces(
                 # anchor left where it last lost contact would otherwise kick the pad back.
                 ps[i, S_HAS_ANCHOR] = 0.0
             arc = bore * math.atan2(arc_y[i], arc_x[i])
-            t0 = nrm[i, 1] * -1.0
-            t1 = nrm[i, 0] * 1.0
-            v_t0 = kin[i, 3] * scale
-            v_t1 = (kin[i, 4] * t0 + kin[i, 5] * t1) * scale
+            tx, ty, tz = frame[i, F_TX], frame[i, F_TY], frame[i, F_TZ]
+            nx, ny, nz = frame[i, F_NX], frame[i, F_NY], frame[i, F_NZ]
+            cx, cy, cz = ty * nz - tz * ny, tz * nx - tx * nz, tx * ny - ty * nx  # t x n
+            nrm[i, 0], nrm[i, 1], nrm[i, 2] = cx, cy, cz
+            v_t0 = ((kin[i, 3] * tx + kin[i, 4] * ty) + kin[i, 5] * tz) * scale
+            v_t1 = ((kin[i, 3] * cx + kin[i, 4] * cy) + kin[i, 5] * cz) * scale
             f0, f1, slip, has = friction_point(
                 prm[P_FRICTION_K],
                 prm[P_FRICTION_C],
                 prm[P_FRICTION_MU] if i < n_pad else prm[P_BODY_MU],
-                kin[i, 0],
+                frame[i, F_AXIAL],
                 arc * (1.0 if touching else 0.0),
                 v_t0,
                 v_t1,
@@ -283,10 +321,9 @@ def substep_forces(
                 touching or before,
             )
             ps[i, S_HAS_ANCHOR] = 1.0 if has else 0.0
-            nrm[i, 2] = f0
             ps[i, S_FT0] = f0
             ps[i, S_FT1] = f1
-            ps[i, S_FZ] = f1 * t1
+            ps[i, S_FZ] = f1 * cz
             ps[i, S_SLIP] = 1.0 if (slip and touching) else 0.0
     m = 2
     for i in range(n):
@@ -297,19 +334,22 @@ def substep_forces(
         if n_pad <= i < n_pad + n_body:
             ws[W_BODY] = 1.0
         fn = ps[i, S_FN]
-        ny, nz = nrm[i, 0], nrm[i, 1]
+        nx, ny, nz = frame[i, F_NX], frame[i, F_NY], frame[i, F_NZ]
+        fx = nx * -fn
         fy = ny * -fn
         fz = nz * -fn
         if i < n_rub:
-            f1 = ps[i, S_FT1]
-            fy += f1 * (nrm[i, 1] * -1.0)
-            fz += f1 * (nrm[i, 0] * 1.0)
-        out_force[m, 0] = nrm[i, 2]
+            # wall friction: axial along the section's axis t, circumferential along t x n
+            f0, f1 = ps[i, S_FT0], ps[i, S_FT1]
+            fx = (fx + f0 * frame[i, F_TX]) + f1 * nrm[i, 0]
+            fy = (fy + f0 * frame[i, F_TY]) + f1 * nrm[i, 1]
+            fz = (fz + f0 * frame[i, F_TZ]) + f1 * nrm[i, 2]
+        out_force[m, 0] = fx
         out_force[m, 1] = fy
         out_force[m, 2] = fz
         e = geo[i, G_EXTRA]
-        out_point[m, 0] = kin[i, 0]
-        out_point[m, 1] = kin[i, 1] + e * ny  # on the surface that touches the wall
+        out_point[m, 0] = kin[i, 0] + e * nx  # on the surface that touches the wall
+        out_point[m, 1] = kin[i, 1] + e * ny
         out_point[m, 2] = kin[i, 2] + e * nz
         out_link[m] = point_link[i]
         m += 1

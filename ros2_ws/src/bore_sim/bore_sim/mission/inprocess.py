@@ -191,7 +191,7 @@ def run_mission(
     )
 
     from bore_sim.lockstep_barrier import LockstepBarrier
-    from bore_sim.world import MODULE_JOINTS, check_command, joint_speed_limits
+    from bore_sim.world import check_command, joint_speed_limits, module_joints
 
     world, gait, (robot, gains), controllers, rate = build(robot=robot, gains=gains, plant=plant, **overrides)
     dt = 1.0 / rate
@@ -201,7 +201,8 @@ def run_mission(
     if problems or bad:
         raise ValueError(f"faults = {faults!r}: in-process only drop:/<module>/command=F ({problems or bad})")
     links = {m: LinkFaults(parsed, f"/{m}/command", dt, fault_seed) for m in MODULES}
-    hold = {m: (0.0,) * len(MODULE_JOINTS[m]) for m in MODULES}
+    joints = module_joints(robot)
+    hold = {m: (0.0,) * len(joints[m]) for m in MODULES}
     repeat = COMMAND_REPEAT_TICKS if command_repeat_ticks is None else command_repeat_ticks
     barrier = LockstepBarrier(MODULES, hold, repeat)
     builder = RecordBuilder(dt)
@@ -273,7 +274,7 @@ def run_mission(
                 if links[m].enabled and links[m].drop(k, now):
                     barrier.answer(m, None)
                     continue
-                check = check_command(m, MODULE_JOINTS[m], values, limits)
+                check = check_command(m, joints[m], values, limits, joints)
                 barrier.answer(m, check.velocities if check.velocities is not None else hold[m])
             commands = barrier.take()
             if record:
@@ -368,6 +369,12 @@ def main(argv: list[str] | None = None) -> int:
         help="the soil face under a bit that does not cut (plant.yaml face.law, default: the file's, "
         "elastoplastic)",
     )
+    p.add_argument(
+        "--screws",
+        choices=("coupled", "independent"),
+        help="the PMs' lead screws (robot.yaml dpm/bpm.screws): coupled (one joint, the paper) or "
+        "independent (each screw its own; default: the file's, coupled)",
+    )
     p.add_argument("--plots", action="store_true", help="mission figures and slip_mechanism.png (cycle 1)")
     p.add_argument("--quiet", action="store_true")
     add_gait_option(p)
@@ -378,6 +385,8 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         robot = load_robot_params()
+        if args.screws is not None:
+            robot = with_overrides(robot, dpm__screws=args.screws, bpm__screws=args.screws)
         plant = load_plant_params(robot=robot)
         if args.face_sliding_mass is not None:
             plant = with_overrides(plant, drilling__face_sliding_mass=args.face_sliding_mass)
