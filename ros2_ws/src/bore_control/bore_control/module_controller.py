@@ -137,7 +137,15 @@ class PropulsionController(ModuleController):
     """Position control of a propulsion module (``PropulsionControl``); the DPM's speed is limited
     to the gait's ``feed_rate`` while DRILLING (the feed) and ELONGATING_BPM (following the BPM)."""
 
-    def __init__(self, robot: RobotParams, gains: Gains, module: str, dt: float) -> None:
+    def __init__(
+        self,
+        robot: RobotParams,
+        gains: Gains,
+        module: str,
+        dt: float,
+        tilt: tuple[float, float] | None = None,
+    ) -> None:
+        """``tilt``: (pitch, yaw) rad that independent screws hold (``bore_control.steering``)."""
         if module not in PROPULSION_MODULES:
             raise ValueError(
                 f"module = {module!r}: not a propulsion module, valid values {', '.join(PROPULSION_MODULES)}"
@@ -153,6 +161,16 @@ class PropulsionController(ModuleController):
         self.law = PropulsionControl(robot, gains, module)
         self.dt = dt
         self._limit_feed = module == "dpm"
+        self._ratio = robot.transmission.propulsion_ratio
+        self.tilt_hold = None
+        if tilt is not None and any(tilt):
+            if not self.screws:
+                raise ValueError(f"{module}: a tilt needs independent screws ({module}.screws = 'coupled')")
+            from bore_description.screw_platform import ScrewPlatform
+
+            from bore_control.steering import TiltHold
+
+            self.tilt_hold = TiltHold(ScrewPlatform.from_params(robot, module), tilt[0], tilt[1])
 
     def update(self, state: Any, activation: Any) -> tuple[list[float], list[float]]:
         law = self.law
@@ -163,6 +181,9 @@ class PropulsionController(ModuleController):
             limit = activation.feed_rate if limited else None
             act = getattr(activation, self.module)
             law.update(act, activation.propulsion_enabled, state.position, self.dt, limit)
+        if self.tilt_hold is not None:
+            speeds = self.tilt_hold.velocities(law.joint_velocity, state.screw_position)
+            return speeds, [v / self._ratio for v in speeds]
         if self.screws:
             return [law.joint_velocity] * 3, [law.motor_velocity] * 3
         return [law.joint_velocity], [law.motor_velocity]
@@ -198,13 +219,19 @@ class DrillController(ModuleController):
 
 
 def make_module_controller(
-    module: str, robot: RobotParams, gains: Gains, dt: float, anchoring_force: float | None = None
+    module: str,
+    robot: RobotParams,
+    gains: Gains,
+    dt: float,
+    anchoring_force: float | None = None,
+    tilt: tuple[float, float] | None = None,
 ) -> ModuleController:
-    """The controller of ``module`` (ehm, dpm, fam, bpm, bam) with these parameters."""
+    """The controller of ``module`` (ehm, dpm, fam, bpm, bam) with these parameters (``tilt``: a PM's
+    held (pitch, yaw), rad)."""
     if module in ANCHOR_MODULES:
         return AnchorController(robot, gains, module, dt, anchoring_force)
     if module in PROPULSION_MODULES:
-        return PropulsionController(robot, gains, module, dt)
+        return PropulsionController(robot, gains, module, dt, tilt)
     if module in DRILL_MODULES:
         return DrillController(robot, gains, dt)
     valid = ", ".join(DRILL_MODULES + PROPULSION_MODULES + ANCHOR_MODULES)

@@ -438,6 +438,9 @@ def main(argv: list[str] | None = None) -> int:
         "cpu_ms_per_tick_floor": floor["cpu_ms_per_tick"] if floor else None,
         "out": str(out.resolve()),
     }
+    from bore_sim.contact_bench import contact_cost
+
+    line["contact_cost"] = contact_cost()  # the wall contacts per tick, straight and curved bore
     (out / "bench.json").write_text(
         json.dumps({"results": results, "floor": floor, "line": line}, indent=2) + "\n"
     )

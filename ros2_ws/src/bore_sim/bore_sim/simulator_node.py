@@ -100,7 +100,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 from bore_sim.lockstep_barrier import COMPLETE, LOST_ONLY, STARTUP, LockstepBarrier
 from bore_sim.plant import load_plant_params
 from bore_sim.robot_tf import TUNNEL_FRAME, RobotTf
-from bore_sim.world import MODULE_JOINTS, BoreWorld, check_command, joint_speed_limits
+from bore_sim.world import BoreWorld, check_command, joint_speed_limits
 
 INF = math.inf
 #: wall s the graph must stay complete (every command and state matched here) before tick 0.
@@ -239,7 +239,8 @@ class SimulatorNode(Node):
             self.get_logger().info(line)
         self.limits = joint_speed_limits(robot)
         self._setup_model_topics(tf_rate, control_rate)
-        self.hold = {m: (0.0,) * len(MODULE_JOINTS[m]) for m in MODULES}
+        # The joints each module's command names (a PM with independent screws: its three screws).
+        self.hold = {m: (0.0,) * len(self.world.module_joints[m]) for m in MODULES}
         self._setup_faults(fault_text, fault_seed, 1.0 / control_rate)
         # Publishers and prebuilt messages.
         self.pub_clock = self.create_publisher(Clock, "/clock", CLOCK_QOS, event_callbacks=no_pub_events())
@@ -717,7 +718,8 @@ class SimulatorNode(Node):
             self.get_logger().warning(text)
 
     def _checked(self, module: str, msg: VelocityCommand) -> tuple[float, ...]:
-        check = check_command(module, msg.joint_names, msg.joint_velocity, self.limits)
+        joints = self.world.module_joints
+        check = check_command(module, msg.joint_names, msg.joint_velocity, self.limits, joints)
         if msg.module and msg.module != module:
             self.rejected += 1
             self._warn("rejected", f"/{module}/command names module {msg.module!r}: rejected (hold)")

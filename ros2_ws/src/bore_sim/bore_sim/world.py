@@ -904,14 +904,17 @@ class BoreWorld:
         self._face_normal[3] = last[B_OFFSET]
 
     def _extend_bore(self) -> None:
-        """Swept bore: a section at the bit's tip along its axis per section spacing of face advance."""
+        """Swept bore: per section spacing of face advance, the section the bit has cut: on its axis
+        where it meets the face (the tip less its indentation into the face), along its axis."""
         while self.bore.due(self.face_position):
             state = pb.getLinkState(self._body, self._drill_link, physicsClientId=self._client)
             x, y, z, w = state[1]
             axis = (1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y + z * w), 2.0 * (x * z - y * w))
-            h = self.layout.half_lengths["drill_link"]
-            tip = tuple(p + h * a for p, a in zip(state[0], axis, strict=True))
-            self.bore.append(tip, axis)
+            half = self.layout.half_lengths["drill_link"]
+            tip = [p + half * a for p, a in zip(state[0], axis, strict=True)]
+            n = self._face_normal
+            indent = max(0.0, tip[0] * n[0] + tip[1] * n[1] + tip[2] * n[2] + n[3] - self.face_position)
+            self.bore.append(tuple(p - indent * a for p, a in zip(tip, axis, strict=True)), axis)
             self._set_face_normal()
 
     @property
@@ -957,6 +960,16 @@ class BoreWorld:
     def body_wall_friction(self) -> np.ndarray:
         """Sum of the module bodies' (axial, circumferential) wall friction at the last substep (N)."""
         return self._ft[self.n_pad_points : self.n_pad_points + self.n_body_points].sum(axis=0)
+
+    def hull_contacts(self) -> dict[str, float]:
+        """Each module body (hull) on the wall at the last substep: link -> normal force (N), both ends."""
+        fn = self._fn[self.n_pad_points : self.n_pad_points + self.n_body_points]
+        out = {}
+        for i, link in enumerate(BODY_LINKS):
+            force = float(fn[2 * i] + fn[2 * i + 1])
+            if force > 0.0:
+                out[link] = force
+        return out
 
     @property
     def body_wall_contact_ticks(self) -> int:

@@ -60,6 +60,10 @@ class InProcessResult:
     wall_deadline_reached: bool = False
     #: every SAFE_HOLD and resume of the gait (:func:`hold_events`), the summary's ``holds``
     holds: list[dict[str, Any]] | None = None
+    #: the bored axis the robot cut (m, tunnel frame; the swept bore's sections from the start's face)
+    bore_path: Any = None
+    #: a steered run's set-up (``bore_sim.mission.steer.SteeredRun``), None otherwise
+    steered: Any = None
 
 
 def hold_events(log: list[tuple[float, str, Any, str]], rate: float) -> list[dict[str, Any]]:
@@ -97,6 +101,7 @@ def build(
     robot: RobotParams | None = None,
     gains: Gains | None = None,
     plant: PlantParams | None = None,
+    steer: Any = None,
 ) -> tuple[Any, Any, Any, dict[str, Any], float]:
     """World, gait, parameters and controllers, configured like bringup configures the nodes.
 
@@ -153,7 +158,12 @@ def build(
         world.close()
         raise ParameterError(problems, "mission")
     force = gains.gait.anchoring_force
-    controllers = {m: make_module_controller(m, robot, gains, 1.0 / rate, force) for m in MODULES}
+    tilts = (
+        {} if steer is None else {"dpm": (steer.pitch, steer.yaw), "bpm": (steer.bpm_pitch, steer.bpm_yaw)}
+    )
+    controllers = {
+        m: make_module_controller(m, robot, gains, 1.0 / rate, force, tilts.get(m)) for m in MODULES
+    }
     return world, gait, (robot, gains), controllers, rate
 
 
@@ -169,6 +179,7 @@ def run_mission(
     command_repeat_ticks: int | None = None,
     attitude: bool = False,
     wall_deadline: float | None = None,
+    steer_pitch_yaw_deg: tuple[float, float] | None = None,
     **overrides: Any,
 ) -> InProcessResult:
     """Run the mission to DONE (or ``max_sim_time``); ``robot``/``gains``/``plant`` as in :func:`build`.
@@ -193,7 +204,30 @@ def run_mission(
     from bore_sim.lockstep_barrier import LockstepBarrier
     from bore_sim.world import check_command, joint_speed_limits, module_joints
 
-    world, gait, (robot, gains), controllers, rate = build(robot=robot, gains=gains, plant=plant, **overrides)
+    steered = None
+    if steer_pitch_yaw_deg is not None:
+        from bore_control.config import ParameterError, load_gains, load_robot_params, with_overrides
+        from bore_control.steering import configure
+
+        from bore_sim.mission.steer import SteeredRun
+        from bore_sim.plant import load_plant_params
+
+        robot = robot if robot is not None else load_robot_params()
+        plant = plant if plant is not None else load_plant_params(robot=robot)
+        steer, gains, margin, problems = configure(
+            robot, gains if gains is not None else load_gains(), *steer_pitch_yaw_deg
+        )
+        if problems:
+            raise ParameterError(problems, "--steer")
+        plant = with_overrides(plant, tunnel__model="swept")  # the bore the tilted head cuts
+        steered = SteeredRun(steer, gains, plant, margin)
+    world, gait, (robot, gains), controllers, rate = build(
+        robot=robot, gains=gains, plant=plant, steer=None if steered is None else steered.steer, **overrides
+    )
+    if steered is not None:
+        from bore_sim.mission.steer import jam_reason
+
+        mu_body = world.plant.soil.body_friction_coefficient
     dt = 1.0 / rate
     limits = joint_speed_limits(robot)
     parsed, problems = parse_faults(t for t in faults.split(";") if t.strip())
@@ -301,11 +335,17 @@ def run_mission(
                 stopped, reason = True, gait.stop_reason
                 break
             world.step(commands)
+            if steered is not None:
+                reason = jam_reason(world, robot, mu_body)
+                if reason:
+                    stopped = True
+                    break
             last = act
             k += 1
     finally:
         gc.unfreeze()
     wall = time.perf_counter() - t0
+    bore_path = world.bore.cut()
     world.close()
     if not reached and not stopped:
         reason = f"max_sim_time {max_sim_time:g} s reached in state {GaitState(gait.state).name}"
@@ -323,6 +363,8 @@ def run_mission(
         pitch=pitch,
         wall_deadline_reached=late,
         holds=hold_events(gait.hold_log, rate),
+        bore_path=bore_path,
+        steered=steered,
     )
 
 
@@ -375,6 +417,13 @@ def main(argv: list[str] | None = None) -> int:
         help="the PMs' lead screws (robot.yaml dpm/bpm.screws): coupled (one joint, the paper) or "
         "independent (each screw its own; default: the file's, coupled)",
     )
+    p.add_argument(
+        "--steer",
+        metavar="PITCH_DEG,YAW_DEG",
+        help="open-loop steering: the DPM holds this head tilt while drilling, the BPM follows (needs "
+        "--screws independent; the bore is the swept one); summary.json gains steer, bore_path, "
+        "curvature_radius_m",
+    )
     p.add_argument("--plots", action="store_true", help="mission figures and slip_mechanism.png (cycle 1)")
     p.add_argument("--quiet", action="store_true")
     add_gait_option(p)
@@ -383,6 +432,15 @@ def main(argv: list[str] | None = None) -> int:
 
     from bore_sim.plant import load_plant_params
 
+    steer = None
+    if args.steer is not None:
+        from bore_sim.mission.steer import parse_steer
+
+        try:
+            steer = parse_steer(args.steer)
+        except ValueError as exc:
+            print(f"inprocess: refusing to start, bad configuration: {exc}", file=sys.stderr)
+            return EXIT_BAD_PARAMETERS
     try:
         robot = load_robot_params()
         if args.screws is not None:
@@ -403,6 +461,7 @@ def main(argv: list[str] | None = None) -> int:
             initial_pad_force=args.initial_pad_force,
             gait_mode=args.gait,
             attitude=args.plots,
+            steer_pitch_yaw_deg=steer,
         )
     except ParameterError as exc:
         print(f"inprocess: refusing to start, bad configuration: {exc}", file=sys.stderr)
@@ -416,6 +475,10 @@ def main(argv: list[str] | None = None) -> int:
     summary["peak_rss_mb"] = round(vm_hwm_kb() / 1024.0, 1)
     summary["run"] = {"mode": "inprocess", "ticks": res.ticks}
     summary["holds"] = res.holds or []
+    if res.steered is not None:
+        from bore_sim.mission.steer import steer_summary
+
+        summary.update(steer_summary(res.bore_path, res.steered))
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     if args.plots:
@@ -424,6 +487,9 @@ def main(argv: list[str] | None = None) -> int:
         plot_all(res.record, args.out)
         mu = args.friction if args.friction is not None else plant.soil.friction_coefficient
         plot_slip_mechanism(res.record, args.out / "slip_mechanism.png", mu, cycle=0, pitch=res.pitch)
+        from bore_sim.mission.steer import plot_bore_path
+
+        plot_bore_path(res.bore_path, args.out / "bore_path.png", f"steer {args.steer or '0,0'} deg")
     if not args.quiet:
         print(format_table(summary))
     print(f"output: {args.out.resolve()}")

@@ -1,0 +1,115 @@
+"""Open-loop steering: the tilt's limits and refusals, the screws' tilt hold, the jam rule, the command."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from bore_control.steering import TiltHold, plan_steer, steer_problems, tilt_offsets
+from bore_description.params import load_robot_params, with_overrides
+from bore_description.screw_platform import ScrewPlatform
+from bore_sim.mission.steer import jam_reason, parse_steer
+
+ROBOT = load_robot_params()
+INDEPENDENT = with_overrides(ROBOT, dpm__screws="independent", bpm__screws="independent")
+
+
+@pytest.mark.unit
+def test_the_steer_option_is_two_angles() -> None:
+    assert parse_steer("2,0") == (2.0, 0.0)
+    assert parse_steer(" -1.5 , 0.5 ") == (-1.5, 0.5)
+    for bad in ("2", "2,0,1", "a,b", "nan,0"):
+        with pytest.raises(ValueError, match="--steer"):
+            parse_steer(bad)
+
+
+@pytest.mark.unit
+def test_a_steer_is_refused_with_its_rule_and_values() -> None:
+    assert steer_problems(INDEPENDENT, math.radians(2.0), 0.0) == []
+    (coupled, *_) = steer_problems(ROBOT, math.radians(2.0), 0.0)
+    assert "--steer needs independent screws: dpm.screws = 'coupled'" in coupled
+    # 9 deg: within the screws' 13.6 deg toward a screw, beyond the EHM's 7.5 deg of clearance.
+    (clearance,) = steer_problems(INDEPENDENT, math.radians(9.0), 0.0)
+    assert "beyond the tunnel's clearance" in clearance and "9 deg" in clearance and "7.5" in clearance
+    # 20 deg: beyond what the strokes allow (and the clearance).
+    problems = steer_problems(INDEPENDENT, math.radians(20.0), 0.0)
+    assert any("beyond what its screws' stroke allows" in p and "20 deg" in p for p in problems)
+
+
+@pytest.mark.unit
+def test_the_predicted_arc_and_the_bpm_follow() -> None:
+    """R = (d + L) / alpha with d = 75 + 50 + 10 mm (FAM half, DPM rear, mid-stroke) and L = 50 + 120 +
+    30 mm; the BPM turns by alpha D / (d + L), D = 75 + 100 + 10 + 75 mm."""
+    steer = plan_steer(INDEPENDENT, math.radians(2.0), 0.0)
+    assert steer.predicted_radius == pytest.approx(0.335 / math.radians(2.0))
+    assert steer.bpm_pitch == pytest.approx(math.radians(2.0) * 0.260 / 0.335)
+    assert steer.yaw == steer.bpm_yaw == 0.0
+
+
+@pytest.mark.unit
+def test_the_tilt_hold_moves_the_screws_apart_and_keeps_the_mean() -> None:
+    platform = ScrewPlatform.from_params(INDEPENDENT, "dpm")
+    hold = TiltHold(platform, math.radians(2.0), 0.0, gain=2.0)
+    level = [0.005, 0.005, 0.005]
+    speeds = hold.velocities(1e-3, level)
+    assert sum(speeds) / 3 == pytest.approx(1e-3)  # the extension follows the position law
+    assert speeds[0] > 1e-3 > speeds[1] == pytest.approx(speeds[2])  # the top screw ahead: nose down
+    held = [0.005 + o for o in tilt_offsets(platform, math.radians(2.0), 0.0)]
+    assert hold.velocities(0.0, held) == pytest.approx([0.0, 0.0, 0.0], abs=1e-12)
+    assert platform.pose(held).pitch == pytest.approx(math.radians(2.0))
+
+
+class _World:
+    time = 12.5
+
+    def __init__(self, contacts: dict[str, float]) -> None:
+        self._contacts = contacts
+
+    def hull_contacts(self) -> dict[str, float]:
+        return self._contacts
+
+
+@pytest.mark.unit
+def test_a_hull_pressed_beyond_what_the_pms_can_drag_is_a_jam() -> None:
+    mu = 0.3
+    assert jam_reason(_World({"ehm_link": 3000.0}), ROBOT, mu) == ""  # 900 N of friction < 1000 N
+    reason = jam_reason(_World({"ehm_link": 4000.0}), ROBOT, mu)
+    assert reason.startswith("jam: ehm_link hull on the bore wall with 4000 N")
+    assert "1200 N > the PMs' 1000 N" in reason
+
+
+@pytest.mark.mission
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--steer", "2,0"], "--steer needs independent screws: dpm.screws = 'coupled'"),
+        (["--screws", "independent", "--steer", "9,0"], "beyond the tunnel's clearance for the EHM body"),
+        (["--screws", "independent", "--steer", "2"], "expected PITCH_DEG,YAW_DEG"),
+    ],
+)
+def test_the_command_refuses_a_bad_steer_before_it_starts(
+    tmp_path: Path, args: list[str], message: str
+) -> None:
+    out = subprocess.run(
+        [sys.executable, "-m", "bore_sim.mission.inprocess", "--out", str(tmp_path), "--cycles", "1", *args],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert out.returncode == 2, out.stderr
+    assert message in out.stderr
+    assert not (tmp_path / "summary.json").exists()
+
+
+@pytest.mark.unit
+def test_the_direction_of_a_bored_line() -> None:
+    from bore_sim.mission.steer import bore_direction
+
+    s = np.linspace(0.0, 0.15, 50)
+    line = np.column_stack((0.6 + s * math.cos(math.radians(2.0)), 0.0 * s, -s * math.sin(math.radians(2.0))))
+    pitch, yaw = bore_direction(line)
+    assert math.degrees(pitch) == pytest.approx(2.0) and yaw == pytest.approx(0.0, abs=1e-12)
