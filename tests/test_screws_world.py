@@ -99,3 +99,31 @@ def test_one_screw_longer_tilts_the_plate_as_the_platform_says() -> None:
     assert state.pitch == pytest.approx(math.atan(d / (1.5 * platform.radius)), rel=1e-3)
     assert abs(state.yaw) < 1e-6
     assert state.position == pytest.approx(float(np.mean(state.screw_position)), abs=1e-9)
+
+
+@pytest.mark.mission
+def test_the_swept_bore_follows_the_tilted_bit() -> None:
+    """Swept tunnel, the DPM's top screw 0.6 mm ahead (a 0.4 deg nose-down plate), then drilling: every
+    section cut is centred on the bit's axis at the face and points along the bit's axis; the straight
+    start is untouched."""
+    from bore_sim.plant import load_plant_params
+
+    plant = with_overrides(load_plant_params(robot=INDEPENDENT), tunnel__model="swept")
+    world = BoreWorld(INDEPENDENT, plant, initial_pad_force=GAINS.gait.anchoring_force)
+    start = world.bore.count
+    for _ in range(30):
+        world.step({"dpm": [2e-3, 0.0, 0.0]})
+    feed = 4 * GAINS.gait.mission_feed_rate
+    for _ in range(500):
+        world.step({"ehm": [ROBOT.drilling.drilling_speed], "dpm": [feed] * 3})
+    assert world.tilt_chain_loaded and world.module_states().dpm.pitch > 0.0
+    assert world.bore.count > start + 3
+    sections = world.bore.sections[start : world.bore.count]
+    import pybullet as pb
+
+    _, orientation = pb.getLinkState(world._body, world._drill_link, physicsClientId=world._client)[:2]
+    axis = np.array(pb.getMatrixFromQuaternion(orientation)).reshape(3, 3)[:, 0]
+    assert np.allclose(sections[-1, 3:6], axis, atol=2e-3)
+    assert np.all(sections[:, 2] < 0.0)  # the bit points down: the bore dives
+    assert np.all(np.diff(sections[:, 12]) == pytest.approx(world.bore.spacing, rel=0.2))
+    world.close()

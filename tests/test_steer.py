@@ -113,3 +113,30 @@ def test_the_direction_of_a_bored_line() -> None:
     line = np.column_stack((0.6 + s * math.cos(math.radians(2.0)), 0.0 * s, -s * math.sin(math.radians(2.0))))
     pitch, yaw = bore_direction(line)
     assert math.degrees(pitch) == pytest.approx(2.0) and yaw == pytest.approx(0.0, abs=1e-12)
+
+
+@pytest.mark.mission
+def test_a_steered_cycle_dives_and_reports_its_bore(tmp_path: Path) -> None:
+    """One cycle with a 2 deg pitch: DONE (exit 0, every tick anchored), the summary's steer, bore_path
+    and curvature_radius_m, bore_path.png; the bored axis runs down (pitch > 0) and not sideways."""
+    import json
+
+    out = subprocess.run(
+        [
+            *(sys.executable, "-m", "bore_sim.mission.inprocess", "--out", str(tmp_path), "--cycles", "1"),
+            *("--screws", "independent", "--steer", "2,0", "--plots", "--quiet"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=1200,
+    )
+    assert out.returncode == 0, out.stderr[-2000:]
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["ticks_without_held_anchor"] == 0
+    steer = summary["steer"]
+    assert steer["pitch_deg"] == 2.0 and steer["predicted_radius_m"] == pytest.approx(9.597, abs=1e-3)
+    assert steer["bore_pitch_deg"] > 0.5 and abs(steer["bore_yaw_deg"]) < 0.1
+    path = np.array(summary["bore_path"])
+    assert path.shape[1] == 3 and path[-1, 0] - path[0, 0] > 0.015 and path[-1, 2] < -1e-3
+    assert "curvature_radius_m" in summary
+    assert (tmp_path / "bore_path.png").stat().st_size > 0
