@@ -58,6 +58,10 @@ class InProcessResult:
     wall_deadline_reached: bool = False
     #: every SAFE_HOLD and resume of the gait (:func:`hold_events`), the summary's ``holds``
     holds: list[dict[str, Any]] | None = None
+    #: the bored axis the robot cut (m, tunnel frame; the swept bore's sections from the start's face)
+    bore_path: Any = None
+    #: a steered run's set-up (``bore_sim.mission.steer.SteeredRun``), None otherwise
+    steered: Any = None
 
 
 def hold_events(log: list[tuple[float, str, Any, str]], rate: float) -> list[dict[str, Any]]:
@@ -95,6 +99,7 @@ def build(
     robot: RobotParams | None = None,
     gains: Gains | None = None,
     plant: PlantParams | None = None,
+    steer: Any = None,
 ) -> tuple[Any, Any, Any, dict[str, Any], float]:
     """World, gait, parameters and controllers, configured like bringup configures the nodes.
 
@@ -151,7 +156,12 @@ def build(
         world.close()
         raise ParameterError(problems, "mission")
     force = gains.gait.anchoring_force
-    controllers = {m: make_module_controller(m, robot, gains, 1.0 / rate, force) for m in MODULES}
+    tilts = (
+        {} if steer is None else {"dpm": (steer.pitch, steer.yaw), "bpm": (steer.bpm_pitch, steer.bpm_yaw)}
+    )
+    controllers = {
+        m: make_module_controller(m, robot, gains, 1.0 / rate, force, tilts.get(m)) for m in MODULES
+    }
     return world, gait, (robot, gains), controllers, rate
 
 
@@ -167,6 +177,7 @@ def run_mission(
     command_repeat_ticks: int | None = None,
     attitude: bool = False,
     wall_deadline: float | None = None,
+    steer_pitch_yaw_deg: tuple[float, float] | None = None,
     **overrides: Any,
 ) -> InProcessResult:
     """Run the mission to DONE (or ``max_sim_time``); ``robot``/``gains``/``plant`` as in :func:`build`.
@@ -188,9 +199,31 @@ def run_mission(
         safe_hold_activation,
     )
     from bore_sim.lockstep_barrier import LockstepBarrier
-    from bore_sim.world import MODULE_JOINTS, check_command, joint_speed_limits
+    from bore_sim.world import check_command, joint_speed_limits, module_joints
 
-    world, gait, (robot, gains), controllers, rate = build(robot=robot, gains=gains, plant=plant, **overrides)
+    steered = None
+    if steer_pitch_yaw_deg is not None:
+        from bore_control.config import ParameterError, load_gains, load_robot_params, with_overrides
+        from bore_control.steering import configure
+        from bore_sim.mission.steer import SteeredRun
+        from bore_sim.plant import load_plant_params
+
+        robot = robot if robot is not None else load_robot_params()
+        plant = plant if plant is not None else load_plant_params(robot=robot)
+        steer, gains, margin, problems = configure(
+            robot, gains if gains is not None else load_gains(), *steer_pitch_yaw_deg
+        )
+        if problems:
+            raise ParameterError(problems, "--steer")
+        plant = with_overrides(plant, tunnel__model="swept")  # the bore the tilted head cuts
+        steered = SteeredRun(steer, gains, plant, margin)
+    world, gait, (robot, gains), controllers, rate = build(
+        robot=robot, gains=gains, plant=plant, steer=None if steered is None else steered.steer, **overrides
+    )
+    if steered is not None:
+        from bore_sim.mission.steer import jam_reason
+
+        mu_body = world.plant.soil.body_friction_coefficient
     dt = 1.0 / rate
     limits = joint_speed_limits(robot)
     parsed, problems = parse_faults(t for t in faults.split(";") if t.strip())
@@ -198,7 +231,8 @@ def run_mission(
     if problems or bad:
         raise ValueError(f"faults = {faults!r}: in-process only drop:/<module>/command=F ({problems or bad})")
     links = {m: LinkFaults(parsed, f"/{m}/command", dt, fault_seed) for m in MODULES}
-    hold = {m: (0.0,) * len(MODULE_JOINTS[m]) for m in MODULES}
+    joints = module_joints(robot)
+    hold = {m: (0.0,) * len(joints[m]) for m in MODULES}
     repeat = COMMAND_REPEAT_TICKS if command_repeat_ticks is None else command_repeat_ticks
     barrier = LockstepBarrier(MODULES, hold, repeat)
     builder = RecordBuilder(dt)
@@ -270,7 +304,7 @@ def run_mission(
                 if links[m].enabled and links[m].drop(k, now):
                     barrier.answer(m, None)
                     continue
-                check = check_command(m, MODULE_JOINTS[m], values, limits)
+                check = check_command(m, joints[m], values, limits, joints)
                 barrier.answer(m, check.velocities if check.velocities is not None else hold[m])
             commands = barrier.take()
             if record:
@@ -297,11 +331,17 @@ def run_mission(
                 stopped, reason = True, gait.stop_reason
                 break
             world.step(commands)
+            if steered is not None:
+                reason = jam_reason(world, robot, mu_body)
+                if reason:
+                    stopped = True
+                    break
             last = act
             k += 1
     finally:
         gc.unfreeze()
     wall = time.perf_counter() - t0
+    bore_path = world.bore.cut()
     world.close()
     if not reached and not stopped:
         reason = f"max_sim_time {max_sim_time:g} s reached in state {GaitState(gait.state).name}"
@@ -319,6 +359,8 @@ def run_mission(
         pitch=pitch,
         wall_deadline_reached=late,
         holds=hold_events(gait.hold_log, rate),
+        bore_path=bore_path,
+        steered=steered,
     )
 
 
@@ -365,6 +407,19 @@ def main(argv: list[str] | None = None) -> int:
         help="the soil face under a bit that does not cut (plant.yaml face.law, default: the file's, "
         "elastoplastic)",
     )
+    p.add_argument(
+        "--screws",
+        choices=("coupled", "independent"),
+        help="the PMs' lead screws (robot.yaml dpm/bpm.screws): coupled (one joint, the paper) or "
+        "independent (each screw its own; default: the file's, coupled)",
+    )
+    p.add_argument(
+        "--steer",
+        metavar="PITCH_DEG,YAW_DEG",
+        help="open-loop steering: the DPM holds this head tilt while drilling, the BPM follows (needs "
+        "--screws independent; the bore is the swept one); summary.json gains steer, bore_path, "
+        "curvature_radius_m",
+    )
     p.add_argument("--plots", action="store_true", help="mission figures and slip_mechanism.png (cycle 1)")
     p.add_argument("--quiet", action="store_true")
     add_gait_option(p)
@@ -372,8 +427,19 @@ def main(argv: list[str] | None = None) -> int:
     from bore_control.config import ParameterError, load_robot_params, with_overrides
     from bore_sim.plant import load_plant_params
 
+    steer = None
+    if args.steer is not None:
+        from bore_sim.mission.steer import parse_steer
+
+        try:
+            steer = parse_steer(args.steer)
+        except ValueError as exc:
+            print(f"inprocess: refusing to start, bad configuration: {exc}", file=sys.stderr)
+            return EXIT_BAD_PARAMETERS
     try:
         robot = load_robot_params()
+        if args.screws is not None:
+            robot = with_overrides(robot, dpm__screws=args.screws, bpm__screws=args.screws)
         plant = load_plant_params(robot=robot)
         if args.face_sliding_mass is not None:
             plant = with_overrides(plant, drilling__face_sliding_mass=args.face_sliding_mass)
@@ -390,6 +456,7 @@ def main(argv: list[str] | None = None) -> int:
             initial_pad_force=args.initial_pad_force,
             gait_mode=args.gait,
             attitude=args.plots,
+            steer_pitch_yaw_deg=steer,
         )
     except ParameterError as exc:
         print(f"inprocess: refusing to start, bad configuration: {exc}", file=sys.stderr)
@@ -403,6 +470,10 @@ def main(argv: list[str] | None = None) -> int:
     summary["peak_rss_mb"] = round(vm_hwm_kb() / 1024.0, 1)
     summary["run"] = {"mode": "inprocess", "ticks": res.ticks}
     summary["holds"] = res.holds or []
+    if res.steered is not None:
+        from bore_sim.mission.steer import steer_summary
+
+        summary.update(steer_summary(res.bore_path, res.steered))
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     if args.plots:
@@ -411,6 +482,9 @@ def main(argv: list[str] | None = None) -> int:
         plot_all(res.record, args.out)
         mu = args.friction if args.friction is not None else plant.soil.friction_coefficient
         plot_slip_mechanism(res.record, args.out / "slip_mechanism.png", mu, cycle=0, pitch=res.pitch)
+        from bore_sim.mission.steer import plot_bore_path
+
+        plot_bore_path(res.bore_path, args.out / "bore_path.png", f"steer {args.steer or '0,0'} deg")
     if not args.quiet:
         print(format_table(summary))
     print(f"output: {args.out.resolve()}")
