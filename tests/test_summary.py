@@ -169,3 +169,35 @@ def test_drill_command_is_in_the_record() -> None:
     rec = b.build()
     assert np.array_equal(rec.drill.command_velocity, [np.nan, 10.0, 20.0, 20.0, 40.0, 40.0], equal_nan=True)
     assert np.array_equal(rec.slice(3).drill.command_velocity, [np.nan, 10.0, 20.0], equal_nan=True)
+
+
+def test_stopped_bit_face_force_counts_only_a_bit_that_stood_still_for_the_dwell() -> None:
+    """The face force on a stopped bit, per state: only ticks at which the bit had not turned for
+    STOPPED_BIT_DWELL count, so a spin-down's load (and a brief turn's) is left out."""
+    from bore_sim.mission.record import STATE_NAMES
+    from bore_sim.mission.summary import STOPPED_BIT_DWELL, stopped_bit_face_force
+
+    rec = synthetic(cycles=2).build()
+    n = rec.n
+    dwell = round(STOPPED_BIT_DWELL / rec.dt)
+    speed = np.zeros(n)
+    speed[:20] = 6.0  # turning, then stopped from tick 20 ...
+    speed[150] = 0.5  # ... until a brief turn at tick 150, which restarts the dwell
+    force = 100.0 * np.exp(-np.arange(n) / 40.0) + 8.0
+    rec.drill.speed[:] = speed
+    rec.drill.feed_force[:] = force
+    settled = np.zeros(n, bool)
+    settled[20 + dwell : 150] = True
+    settled[151 + dwell :] = True
+    window = slice(0, n)
+    out = stopped_bit_face_force(rec, window)
+    expected = {STATE_NAMES[int(s)]: int(s) for s in np.unique(rec.state[settled])}
+    assert len(expected) >= 2 and set(out) == set(expected)
+    for name, figures in out.items():
+        f = force[settled & (rec.state == expected[name])]
+        mean = round(float(f.mean()), 2)
+        assert figures == {"max": round(float(f.max()), 2), "mean": mean, "ticks": f.size}
+    assert sum(v["ticks"] for v in out.values()) == int(np.count_nonzero(settled))
+    # A bit that never stood still for the dwell: nothing to report.
+    rec.drill.speed[::50] = 1.0
+    assert stopped_bit_face_force(rec, window) == {}

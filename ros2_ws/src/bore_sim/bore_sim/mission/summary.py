@@ -132,6 +132,37 @@ def feed_summary(rec: MissionRecord, window: slice, limits: Mapping[str, float])
     return out
 
 
+#: the bit counts as stopped below this speed (rad/s) ...
+STOPPED_BIT_SPEED = 1e-3
+#: ... once it has been stopped this long (s): the face force it then sees is what the face holds on a
+#: bit that does not cut (the elastic part, for the elastoplastic face), not a spin-down's transient
+STOPPED_BIT_DWELL = 1.0
+
+
+def stopped_bit_face_force(rec: MissionRecord, window: slice) -> dict[str, dict[str, float | None]]:
+    """Per gait state: the largest and the mean face force (N) over the ticks of ``window`` at which
+    the bit had stood still (|speed| < :data:`STOPPED_BIT_SPEED`) for at least
+    :data:`STOPPED_BIT_DWELL`, and the number of such ticks (states without one are left out)."""
+    speed = rec.drill.speed[window]
+    force = rec.drill.feed_force[window]
+    state = rec.state[window]
+    still = np.abs(np.nan_to_num(speed, nan=np.inf)) < STOPPED_BIT_SPEED
+    dwell = max(1, round(STOPPED_BIT_DWELL / rec.dt))
+    settled = np.zeros(still.size, bool)
+    for a, b in _runs(still):
+        settled[a + dwell : b] = True
+    settled &= np.isfinite(force)
+    out: dict[str, dict[str, float | None]] = {}
+    for s in np.unique(state[settled]):
+        f = force[settled & (state == s)]
+        out[STATE_NAMES.get(int(s), str(int(s)))] = {
+            "max": _r(np.max(f), 2),
+            "mean": _r(np.mean(f), 2),
+            "ticks": int(f.size),
+        }
+    return out
+
+
 def compute_summary(
     rec: MissionRecord,
     *,
@@ -283,6 +314,7 @@ def compute_summary(
     out["mean_feed_force_drilling_n"] = (
         _r(np.nanmean(ff[drilling]), 2) if np.any(drilling) and np.isfinite(ff[drilling]).any() else None
     )
+    out["stopped_bit_face_force_n"] = stopped_bit_face_force(rec, win)
     if stroke_max is not None and pad_tangential_stiffness is not None:
         from bore_sim.mission.slip_budget import slip_budget
 
@@ -302,6 +334,8 @@ def compute_summary(
         "its activation was hold (0) or engage (1), mm, + toward the face",
         "anchor_held_every_tick": f"from the first tick an anchor held, at every tick at least one "
         f"anchor had both pads >= {holding_force:g} N",
+        "stopped_bit_face_force_n": f"per gait state, max and mean face force over the ticks at which the "
+        f"bit had stood still (|speed| < {STOPPED_BIT_SPEED:g} rad/s) for >= {STOPPED_BIT_DWELL:g} s",
         "tick_alignment": "state at tick k = activation of tick k-1 (what the controllers applied at tick k)",
     }
     return out
@@ -405,6 +439,12 @@ def format_table(summary: dict[str, Any]) -> str:
         f"anchor held every tick (>= {summary.get('holding_force_n'):g} N)",
         f"{summary.get('anchor_held_every_tick')} (ticks without: {without})",
     )
+    stopped = summary.get("stopped_bit_face_force_n")
+    if stopped:
+        row(
+            "face force on the stopped bit, max",
+            ", ".join(f"{state} {v['max']} N" for state, v in stopped.items()),
+        )
     row("body-wall contact ticks", summary.get("body_wall_contact_ticks"))
     row("command timeouts", summary.get("command_timeouts"))
     peak = summary.get("peak_pad_force_n", {})
