@@ -13,7 +13,7 @@ def test_equal_screws_give_the_coupled_mission_to_a_nanometre() -> None:
     """Both PMs on three screws each, the propulsion controllers sending the law's speed to all three:
     every module's position on every tick within 1e-9 m (1e-6 mm) of the coupled screws' mission, so
     the advancement too, and the same ticks to DONE."""
-    from bore_sim.mission.inprocess import run_mission
+    from bore_bringup.inprocess import run_mission
 
     robot = load_robot_params()
     independent = with_overrides(robot, dpm__screws="independent", bpm__screws="independent")

@@ -95,7 +95,7 @@ def test_the_command_refuses_a_bad_steer_before_it_starts(
     tmp_path: Path, args: list[str], message: str
 ) -> None:
     out = subprocess.run(
-        [sys.executable, "-m", "bore_sim.mission.inprocess", "--out", str(tmp_path), "--cycles", "1", *args],
+        [sys.executable, "-m", "bore_bringup.inprocess", "--out", str(tmp_path), "--cycles", "1", *args],
         capture_output=True,
         text=True,
         timeout=300,
@@ -123,7 +123,7 @@ def test_a_steered_cycle_dives_and_reports_its_bore(tmp_path: Path) -> None:
 
     out = subprocess.run(
         [
-            *(sys.executable, "-m", "bore_sim.mission.inprocess", "--out", str(tmp_path), "--cycles", "1"),
+            *(sys.executable, "-m", "bore_bringup.inprocess", "--out", str(tmp_path), "--cycles", "1"),
             *("--screws", "independent", "--steer", "2,0", "--plots", "--quiet"),
         ],
         capture_output=True,
