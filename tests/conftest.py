@@ -193,6 +193,17 @@ def pytest_xdist_make_scheduler(config: pytest.Config, log: Any) -> Any:
     return MissionsInTurn(config, log)
 
 
+def _run_once_root(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The session's temporary root, the same for every pytest-xdist worker."""
+    base = tmp_path_factory.getbasetemp()
+    return base.parent if _worker_index() is not None else base  # workers' temp dirs share a parent
+
+
+def run_once_folder(tmp_path_factory: pytest.TempPathFactory, name: str) -> Path:
+    """The folder :func:`run_once` gave ``produce`` for ``name`` (call it after run_once)."""
+    return _run_once_root(tmp_path_factory) / f"run-once-{name}"
+
+
 def run_once(tmp_path_factory: pytest.TempPathFactory, name: str, produce: Callable[[Path], dict]) -> dict:
     """``produce(folder)`` once per test session, also across pytest-xdist workers.
 
@@ -203,8 +214,7 @@ def run_once(tmp_path_factory: pytest.TempPathFactory, name: str, produce: Calla
     import fcntl
     import json
 
-    base = tmp_path_factory.getbasetemp()
-    root = base.parent if _worker_index() is not None else base  # workers' temp dirs share a parent
+    root = _run_once_root(tmp_path_factory)
     result = root / f"run-once-{name}.json"
     with open(root / f"run-once-{name}.lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
@@ -529,6 +539,11 @@ def _inprocess_summary(tmp_path_factory: pytest.TempPathFactory, name: str, **ov
 
         res = run_mission(**overrides)
         robot, gains = res.parameters
+        import numpy as np
+
+        # the per-tick module positions beside it, for the tests that compare trajectories
+        tracks = {m: np.asarray(track) for m, track in res.record.positions.items()}
+        np.savez(_folder / "positions.npz", ticks=np.asarray(res.ticks), **tracks)
         return mission_summary(res.record, robot, gains, cycles_target=gains.gait.cycles)
 
     return run_once(tmp_path_factory, name, produce)
@@ -571,6 +586,17 @@ def inprocess_default_summary(tmp_path_factory: pytest.TempPathFactory) -> dict:
     """The default mission (gains.yaml's cycles) of the in-process loop: the reference of
     ``default_run``."""
     return _inprocess_summary(tmp_path_factory, "inprocess-default")
+
+
+@pytest.fixture(scope="session")
+def inprocess_default_positions(
+    tmp_path_factory: pytest.TempPathFactory, inprocess_default_summary: dict
+) -> dict[str, Any]:
+    """Every module's position (m) on every tick of the in-process default mission, and ``ticks``."""
+    import numpy as np
+
+    with np.load(run_once_folder(tmp_path_factory, "inprocess-default") / "positions.npz") as data:
+        return {k: data[k] for k in data.files}
 
 
 @pytest.fixture(scope="session")
