@@ -99,6 +99,7 @@ def _monte_carlo(
     return heading_err, lateral_err, estimators
 
 
+@pytest.mark.mission  # a seeded Monte Carlo of seconds: not a unit test's second
 def test_a_random_constant_bias_stays_inside_two_sigma_and_grows_as_the_model_says() -> None:
     """200 runs, each with its own turn-on bias (sigma 1e-3 rad/s) and nothing else: the covariance's
     heading sigma is sigma_b t (linear), its lateral sigma sigma_b v t^2 / 2 (quadratic); ~95 % of the
@@ -118,6 +119,7 @@ def test_a_random_constant_bias_stays_inside_two_sigma_and_grows_as_the_model_sa
     assert np.var(lateral) / p[1, 1] == pytest.approx(1.0, abs=0.25)
 
 
+@pytest.mark.mission  # a seeded Monte Carlo of seconds: not a unit test's second
 def test_the_covariance_matches_the_spread_with_white_noise_bias_walk_and_encoder_noise() -> None:
     """The same with every error source on, each strong enough to count."""
     noise = ImuNoise(
@@ -160,6 +162,7 @@ def test_head_advance_counts_what_the_held_anchor_lets_move_the_head() -> None:
     assert anchor_holds([250.0, 200.0], 200.0) and not anchor_holds([250.0, 199.9], 200.0)
 
 
+@pytest.mark.mission  # a seeded Monte Carlo of seconds: not a unit test's second
 def test_the_imu_noise_is_reproducible_and_has_its_densities() -> None:
     noise = ImuNoise(0.01, 1e-3, 0.05, 0.02, 1e-3)
     rates, accels = np.zeros((20000, 3)), np.tile([0.0, 0.0, 9.81], (20000, 1))
