@@ -20,7 +20,7 @@ from pathlib import Path
 
 import pytest
 from bore_bringup.processes import NodeSpec, Supervisor, process_tree
-from bore_bringup.shm import zombies
+from bore_bringup.shm import lock_owners, zombies
 
 pytestmark = pytest.mark.ros
 
@@ -51,22 +51,6 @@ def _wait_nodes(domain: str, names: set[str], timeout: float = 120.0) -> subproc
             return listed
 
 
-def _lock_owners(port: str) -> set[int]:
-    """The pids holding a flock on the lock files of ``port`` (from /proc/locks, by inode)."""
-    inodes = set()
-    for suffix in ("_el", "_sl"):
-        try:
-            inodes.add(os.stat(f"/dev/shm/{port}{suffix}").st_ino)
-        except OSError:
-            pass
-    owners = set()
-    for line in Path("/proc/locks").read_text().splitlines():
-        fields = line.split()
-        if len(fields) > 5 and fields[1] == "FLOCK" and int(fields[5].rsplit(":", 1)[-1]) in inodes:
-            owners.add(int(fields[4]))
-    return owners
-
-
 def _foreign_lines(stderr: str, ours: set[int]) -> tuple[list[str], list[str]]:
     """(lines of ours, lines of foreign holders): a ``Failed init_port fastrtps_portN`` line whose
     port's lock a process outside this test holds (another checkout's graph on a shared machine, with
@@ -74,7 +58,7 @@ def _foreign_lines(stderr: str, ours: set[int]) -> tuple[list[str], list[str]]:
     mine, foreign = [], []
     for line in stderr.splitlines():
         m = re.search(r"Failed init_port (fastrtps_port\d+)", line)
-        owners = _lock_owners(m.group(1)) if m else set()
+        owners = lock_owners(m.group(1)) if m else set()
         (foreign if owners and not owners & ours else mine).append(line)
     return mine, foreign
 
@@ -108,8 +92,16 @@ def test_ros2_calls_stay_clean_while_graphs_restart_killed_nodes(tmp_path: Path)
             # are shared by every domain, and another test's graph may be starting a node).
             keepers = set(sup.port_keeper.pids())
             for port in sup.held_ports:
-                owners = _lock_owners(port)
-                assert owners, (port, "no live owner")
+                owners = lock_owners(port)
+                if not owners:
+                    # Its owner at the take-over was a participant elsewhere that has ended since
+                    # (the take-over re-takes those that end before it returns): only that may leave
+                    # a port without an owner.
+                    then = sup.port_keeper.owners[port]
+                    assert then and not then & keepers, (port, then, "no live owner")
+                    assert not any(Path(f"/proc/{pid}").exists() for pid in then), (port, then)
+                    print(f"{port}: its outside owner {sorted(then)} ended after the take-over")
+                    continue
                 assert not owners & siblings, (port, owners, "taken by a controller of the graph")
                 if not owners <= keepers:
                     print(f"{port}: taken by a participant outside this test ({sorted(owners - keepers)})")

@@ -41,13 +41,16 @@ import time
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 
-from bore_bringup.shm import _PORT, SHM_DIR, zombies
+from bore_bringup.shm import _PORT, SHM_DIR, lock_owners, zombies
 
 #: The dead participant's lease at its peers (tools/ros2cli/fastdds_discovery.xml: 10 s) and a margin.
 KEEP_FOR_S = 15.0
 #: Placeholders created per restart at most (each takes the lowest free ports; gaps below the
 #: zombies take one each).
 MAX_PLACEHOLDERS = 16
+#: Rounds of take-over per restart: a metatraffic port that a participant elsewhere on the machine
+#: took while the placeholders started is a zombie again if that participant has ended since.
+TAKE_OVER_ROUNDS = 3
 
 
 #: A placeholder's program: one participant (a hidden node, never spun) until its stdin closes.
@@ -122,15 +125,32 @@ class PortKeeper:
         self._kept: list[tuple[float, _Placeholder]] = []  # (release time, placeholder)
         self._count = 0
         self.taken: list[str] = []  # every port taken over
+        self.owners: dict[str, set[int]] = {}  # port -> the pids that held it when taken over
 
     def take_over(self, names: Iterable[str]) -> list[str]:
-        """Take the zombie ports among ``names``; returns those now owned by a placeholder.
+        """Take the zombie ports among ``names``; returns those now owned by a live participant.
 
         Each new placeholder opens the lowest free ports: where a lower number is free (a gap left
         by a participant that ended normally) it takes that one, so the placeholders stay until the
-        zombies are taken (at most ``MAX_PLACEHOLDERS``), and those that got no zombie go then."""
+        zombies are taken (at most ``MAX_PLACEHOLDERS``), and those that got no zombie go then. A
+        metatraffic port can be taken meanwhile by a participant created elsewhere on the machine
+        (every domain shares them): if that one has already ended, its port is a zombie again and is
+        taken over again (``TAKE_OVER_ROUNDS``). ``owners`` keeps who held each port at the end."""
         self.expire()
         ports = [n for n in zombies(names, self.shm_dir) if _PORT.match(n)]
+        taken: list[str] = []
+        for _ in range(TAKE_OVER_ROUNDS):
+            got = self._take_over_once(ports)
+            taken += [p for p in got if p not in taken]
+            ports = zombies(taken, self.shm_dir)  # taken by a participant that has ended since
+            if not ports:
+                break
+        for port in taken:
+            self.owners[port] = lock_owners(port, self.shm_dir)
+        self.taken += taken
+        return taken
+
+    def _take_over_once(self, ports: list[str]) -> list[str]:
         taken: list[str] = []
         useless: list[_Placeholder] = []
         for _ in range(MAX_PLACEHOLDERS if ports else 0):
@@ -152,7 +172,6 @@ class PortKeeper:
                 break
         for placeholder in useless:
             placeholder.close()
-        self.taken += taken
         return taken
 
     def kept(self) -> int:

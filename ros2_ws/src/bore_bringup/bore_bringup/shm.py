@@ -52,6 +52,27 @@ def _locked(path: Path) -> bool:
     return False
 
 
+def lock_owners(name: str, shm_dir: Path = SHM_DIR) -> set[int]:
+    """The pids holding a flock on the lock files of segment or port ``name`` (/proc/locks, by inode)."""
+    family = _family(name)
+    inodes = set()
+    for lock in family[0] if family else ():
+        try:
+            inodes.add(os.stat(shm_dir / lock).st_ino)
+        except OSError:
+            pass
+    owners: set[int] = set()
+    try:
+        lines = Path("/proc/locks").read_text().splitlines()
+    except OSError:
+        return owners
+    for line in lines:
+        fields = line.split()
+        if len(fields) > 5 and fields[1] == "FLOCK" and int(fields[5].rsplit(":", 1)[-1]) in inodes:
+            owners.add(int(fields[4]))
+    return owners
+
+
 def _family(name: str) -> tuple[list[str], list[str]] | None:
     """(lock files, all files) of a segment or port name, None for anything else."""
     if _SEGMENT.match(name):
