@@ -593,9 +593,21 @@ def inprocess_default_positions(
     tmp_path_factory: pytest.TempPathFactory, inprocess_default_summary: dict
 ) -> dict[str, Any]:
     """Every module's position (m) on every tick of the in-process default mission, and ``ticks``."""
+    return _positions(tmp_path_factory, "inprocess-default")
+
+
+@pytest.fixture(scope="session")
+def inprocess_quick_positions(
+    tmp_path_factory: pytest.TempPathFactory, inprocess_quick_summary: dict
+) -> dict[str, Any]:
+    """Every module's position (m) on every tick of the in-process quick cycle, and ``ticks``."""
+    return _positions(tmp_path_factory, "inprocess-quick-cycle")
+
+
+def _positions(tmp_path_factory: pytest.TempPathFactory, name: str) -> dict[str, Any]:
     import numpy as np
 
-    with np.load(run_once_folder(tmp_path_factory, "inprocess-default") / "positions.npz") as data:
+    with np.load(run_once_folder(tmp_path_factory, name) / "positions.npz") as data:
         return {k: data[k] for k in data.files}
 
 
