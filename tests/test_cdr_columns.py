@@ -25,7 +25,7 @@ def _header(tick: int, frame: str = "tunnel") -> object:
 
 def _status(tick: int, lost: list[str], timed_out: list[str]) -> object:
     return T["bore_msgs/msg/SimStatus"](
-        _header(tick), tick, 0, tick // 7, 0, 0, len(timed_out) + tick // 50, timed_out, 3.5, lost, 0, 0
+        _header(tick), tick, 0, tick // 7, 0, 0, len(timed_out) + tick // 50, timed_out, 3.5, lost, 0, 0, ""
     )
 
 

@@ -15,6 +15,7 @@
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>tf2_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
   <exec_depend>simulation_interfaces</exec_depend>
   <exec_depend>bore_msgs</exec_depend>
   <exec_depend>bore_description</exec_depend>

@@ -49,7 +49,7 @@ from bore_bringup.runner import Bringup
 def parser() -> argparse.ArgumentParser:
     from bore_common.timeouts import COMMAND_TIMEOUT, STARTUP_TIMEOUT
 
-    from bore_bringup.inprocess import add_gait_option
+    from bore_bringup.inprocess import add_gait_option, add_steer_options
 
     p = argparse.ArgumentParser(
         prog="bringup",
@@ -81,6 +81,7 @@ def parser() -> argparse.ArgumentParser:
         type=float,
         help="mission feed rate, m/s (default and range: gains.yaml gait.mission_feed_rate)",
     )
+    add_steer_options(p)
     p.add_argument("--clock-mode", choices=("lockstep", "realtime"), default="lockstep")
     p.add_argument(
         "--control-rate", type=float, help="control rate, Hz (default and range: gains.yaml control_rate)"
@@ -247,6 +248,14 @@ def main(argv: list[str] | None = None) -> int:
         print(f"bringup: {exc}", file=sys.stderr)
         return EXIT_BAD_PARAMETERS
     commands, problems = node_command_problems(args.node_command)
+    steer = None
+    if args.steer is not None:
+        from bore_sim.mission.steer import parse_steer
+
+        try:
+            steer = parse_steer(args.steer)
+        except ValueError as exc:
+            problems.append(str(exc))
     if args.composed and commands:
         problems.append("--node-command: needs the nodes in processes (drop --composed)")
     if problems:
@@ -267,6 +276,8 @@ def main(argv: list[str] | None = None) -> int:
         fault_seed=args.fault_seed,
         restart=args.restart,
         max_restarts=args.max_restarts,
+        screws=args.screws,
+        steer=steer,
         extra_parameters=extra,
         node_commands=commands,
     )
@@ -296,6 +307,7 @@ def main(argv: list[str] | None = None) -> int:
             args.plant_config,
             gains_overrides=gains_overrides,
             plant_overrides=plant_overrides,
+            robot_overrides=cfg.robot_overrides(),
         )
         # this process (validate, resolved, composed nodes) and every node started
         os.environ.update(env)
@@ -316,6 +328,10 @@ def main(argv: list[str] | None = None) -> int:
     # every node reads; no node parameter repeats them. Each option was checked alone and with the
     # others by validate(), so writing them is not expected to fail.
     changes = {f: option_overrides(f, **cfg.file_options()) for f in ("gains", "plant")}
+    if not problems and cfg.steer is not None:
+        # --steer: the PMs' stroke ends moved in for the tilted screws, the swept bore (as in-process)
+        changes["gains"].update(cfg.steer_setup()[1])
+        changes["plant"].update(cfg.steer_plant_overrides())
     if not problems and any(changes.values()):
         problems = write_config(changes["gains"], changes["plant"])
     if problems:

@@ -111,6 +111,18 @@ def _validated(path: Path, data: Any, from_dict: Any, problems: list[str]) -> An
         return None
 
 
+def _overridden(path: Path, params: Any, overrides: dict[str, Any] | None, problems: list[str]) -> Any:
+    """``params`` (of the file ``path``; None: it was bad) with ``overrides`` applied, or None with
+    the problems named after the file."""
+    if params is None or not overrides:
+        return params
+    try:
+        return config.with_overrides(params, **overrides)
+    except config.ParameterError as exc:
+        problems.extend(_named(path, p) for p in exc.problems)
+        return None
+
+
 def prepare_config(
     robot: Path | None,
     gains: Path | None,
@@ -119,6 +131,7 @@ def prepare_config(
     plant: Path | None = None,
     gains_overrides: dict[str, Any] | None = None,
     plant_overrides: dict[str, Any] | None = None,
+    robot_overrides: dict[str, Any] | None = None,
 ) -> tuple[dict[str, str], list[str]]:
     """Validate the given files (None: the effective default, ``$BORE_ROBOT_CONFIG`` /
     ``$BORE_GAINS_CONFIG`` / ``$BORE_PLANT_CONFIG`` or the packaged file; no soil file: plant.yaml's
@@ -129,7 +142,8 @@ def prepare_config(
     :data:`bore_sim.plant.PLANT_ENV` to the files written into ``out_dir/config/``.
     ``gains_overrides``: :func:`bore_control.config.with_overrides` changes applied to the gains
     before they are checked and written (a command-line option such as ``--gait``);
-    ``plant_overrides`` the same for the plant, after the soil file.
+    ``plant_overrides`` the same for the plant, after the soil file; ``robot_overrides`` for the robot
+    (``--screws``).
     """
     problems: list[str] = []
     robot_path = Path(robot) if robot is not None else config.robot_file()
@@ -139,13 +153,9 @@ def prepare_config(
     robot_params = _validated(
         robot_path, _read(robot_path, problems), config.robot_params_from_dict, problems
     )
+    robot_params = _overridden(robot_path, robot_params, robot_overrides, problems)
     gains_params = _validated(gains_path, _read(gains_path, problems), config.gains_from_dict, problems)
-    if gains_params is not None and gains_overrides:
-        try:
-            gains_params = config.with_overrides(gains_params, **gains_overrides)
-        except config.ParameterError as exc:
-            problems.extend(_named(gains_path, p) for p in exc.problems)
-            gains_params = None
+    gains_params = _overridden(gains_path, gains_params, gains_overrides, problems)
     plant_data = _read(plant_path, problems)
     plant_params = _validated(plant_path, plant_data, plant_config.plant_params_from_dict, problems)
     if soil is not None:
@@ -159,12 +169,8 @@ def prepare_config(
                 plant_params = plant_config.plant_params_from_dict(merged, str(soil_path))
             except config.ParameterError as exc:
                 problems.extend(f"{soil_path}: {p} (applied to {plant_path})" for p in exc.problems)
-    if plant_params is not None and plant_overrides and not problems:
-        try:
-            plant_params = config.with_overrides(plant_params, **plant_overrides)
-        except config.ParameterError as exc:
-            problems.extend(_named(plant_path, p) for p in exc.problems)
-            plant_params = None
+    if not problems:
+        plant_params = _overridden(plant_path, plant_params, plant_overrides, problems)
     if robot_params is not None and plant_params is not None:
         # The plant's cross checks need the robot (the soil's clearance is the robot's geometry).
         where = f"{soil} applied to {plant_path}" if soil is not None else str(plant_path)
@@ -186,7 +192,10 @@ def prepare_config(
     config_dir.mkdir(parents=True, exist_ok=True)
     robot_out, gains_out = config_dir / "robot.yaml", config_dir / "gains.yaml"
     plant_out = config_dir / "plant.yaml"
-    _dump(robot_out, [f"Effective robot parameters of this run, from {robot_path.resolve()}"], robot_params)
+    robot_header = [f"Effective robot parameters of this run, from {robot_path.resolve()}"]
+    if robot_overrides:
+        robot_header.append("with " + _listed(robot_overrides))
+    _dump(robot_out, robot_header, robot_params)
     gains_header = [f"Effective gains of this run, from {gains_path.resolve()}"]
     if gains_overrides:
         gains_header.append("with " + _listed(gains_overrides))

@@ -69,6 +69,15 @@ def node_specs(cfg: MissionConfig) -> list[NodeSpec]:
             sim["fault_seed"] = int(cfg.fault_seed)
     # The gait's wall-time watchdog must not fire while the lockstep graph waits out a dead node.
     gait: dict[str, Any] = {"input_wall_timeout": 2.0 * wait + 1.0} if lockstep and wait is not None else {}
+    # --steer: the PMs' controllers hold the tilts (the DPM's and the BPM's that follows), the simulator
+    # stops a jammed bore (the in-process loop's check); the swept bore and the stroke margin are in
+    # the run's files.
+    steer = cfg.steer_setup()[0] if cfg.steer is not None else None
+    tilts = (
+        {} if steer is None else {"dpm": (steer.pitch, steer.yaw), "bpm": (steer.bpm_pitch, steer.bpm_yaw)}
+    )
+    if steer is not None:
+        sim["stop_on_jam"] = True
     specs = [
         NodeSpec(SIMULATOR, "bore_sim", "simulator", "bore_sim.simulator_node", sim),
         NodeSpec(GAIT, "bore_control", "gait_state_machine", "bore_control.gait_node", gait),
@@ -80,6 +89,8 @@ def node_specs(cfg: MissionConfig) -> list[NodeSpec]:
             params["activation_wait"] = wait
         if m != "ehm":
             params = {"module": m, **params}
+        if m in tilts:
+            params["tilt_pitch"], params["tilt_yaw"] = (float(v) for v in tilts[m])
         if node_faults:
             params["faults"] = node_faults
             if cfg.fault_seed:

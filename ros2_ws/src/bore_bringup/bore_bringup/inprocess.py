@@ -341,7 +341,11 @@ def run_mission(
     finally:
         gc.unfreeze()
     wall = time.perf_counter() - t0
-    bore_path = world.bore.cut()
+    from bore_sim.bore_drawing import bored_axis
+
+    # the bored axis (the swept bore's cut sections; a straight tunnel's x axis to the face), as
+    # the simulator's /bore/path
+    bore_path = bored_axis(world.bore, world.face_position, world.plant.tunnel.model == "swept")[0]
     world.close()
     if not reached and not stopped:
         reason = f"max_sim_time {max_sim_time:g} s reached in state {GaitState(gait.state).name}"
@@ -379,6 +383,24 @@ def add_gait_option(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def add_steer_options(parser: argparse.ArgumentParser) -> None:
+    """``--screws coupled|independent`` (robot.yaml dpm/bpm.screws) and ``--steer PITCH_DEG,YAW_DEG``
+    (open-loop steering), the in-process loop's and bringup's."""
+    parser.add_argument(
+        "--screws",
+        choices=("coupled", "independent"),
+        help="the PMs' lead screws (robot.yaml dpm/bpm.screws): coupled (one joint, the paper) or "
+        "independent (each screw its own; default: the file's, coupled)",
+    )
+    parser.add_argument(
+        "--steer",
+        metavar="PITCH_DEG,YAW_DEG",
+        help="open-loop steering: the DPM holds this head tilt while drilling, the BPM follows (needs "
+        "--screws independent; the bore is the swept one); summary.json gains steer, bore_path, "
+        "curvature_radius_m",
+    )
+
+
 def main(argv: list[str] | None = None) -> int:
     from bore_bringup.processes import vm_hwm_kb
     from bore_bringup.summary import format_table, mission_summary
@@ -407,19 +429,7 @@ def main(argv: list[str] | None = None) -> int:
         help="the soil face under a bit that does not cut (plant.yaml face.law, default: the file's, "
         "elastoplastic)",
     )
-    p.add_argument(
-        "--screws",
-        choices=("coupled", "independent"),
-        help="the PMs' lead screws (robot.yaml dpm/bpm.screws): coupled (one joint, the paper) or "
-        "independent (each screw its own; default: the file's, coupled)",
-    )
-    p.add_argument(
-        "--steer",
-        metavar="PITCH_DEG,YAW_DEG",
-        help="open-loop steering: the DPM holds this head tilt while drilling, the BPM follows (needs "
-        "--screws independent; the bore is the swept one); summary.json gains steer, bore_path, "
-        "curvature_radius_m",
-    )
+    add_steer_options(p)
     p.add_argument("--plots", action="store_true", help="mission figures and slip_mechanism.png (cycle 1)")
     p.add_argument("--quiet", action="store_true")
     add_gait_option(p)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -32,6 +33,8 @@ class MissionConfig:
     fault_seed: int = 0
     restart: str | None = None  # never | on-failure; None: on-failure if a kill fault is given
     max_restarts: int = 3  # per node
+    screws: str | None = None  # robot.yaml dpm/bpm.screws: coupled | independent (None: the file's)
+    steer: tuple[float, float] | None = None  # --steer PITCH_DEG,YAW_DEG: open-loop head tilt (deg)
     extra_parameters: dict[str, dict[str, Any]] = field(default_factory=dict)  # node name -> params
     node_commands: dict[str, list[str]] = field(default_factory=dict)  # node name -> command (wrappers)
 
@@ -82,9 +85,42 @@ class MissionConfig:
                 f"--anchoring-force {self.anchoring_force:g}: below the holding force "
                 f"{gains.gait.holding_force:g} N of gains.yaml, the anchors could never count as held"
             )
+        if self.screws not in (None, "coupled", "independent"):
+            problems.append(f"--screws {self.screws!r}: expected coupled or independent")
         if not problems:
             problems += self._combination_problems(robot, gains)
+        if not problems and self.steer is not None:
+            problems += self.steer_setup()[3]
         return problems
+
+    def robot_overrides(self) -> dict[str, Any]:
+        """The robot.yaml changes the options make (``--screws``: both PMs')."""
+        return {"dpm__screws": self.screws, "bpm__screws": self.screws} if self.screws is not None else {}
+
+    def steer_setup(self) -> tuple[Any, dict[str, Any], float, list[str]]:
+        """``--steer`` on the run's files (the robot's screws and the gains with the options applied):
+        (bore_control.steering's ``Steer`` or None, the gains changes it makes, the PMs' stroke margin
+        in m, the problems: each rule with its values, as the in-process loop refuses them)."""
+        if self.steer is None:
+            return None, {}, 0.0, []
+        from bore_control.config import load_gains, load_robot_params, with_overrides
+        from bore_control.steering import configure
+
+        changes = option_overrides("gains", **self.file_options())
+        gains = with_overrides(load_gains(), **changes) if changes else load_gains()
+        steer, steered_gains, margin, problems = configure(load_robot_params(), gains, *self.steer)
+        if problems:
+            return None, {}, margin, problems
+        moved = {
+            f"gait__{f.name}": getattr(steered_gains.gait, f.name)
+            for f in dataclasses.fields(gains.gait)
+            if getattr(steered_gains.gait, f.name) != getattr(gains.gait, f.name)
+        }
+        return steer, moved, margin, []
+
+    def steer_plant_overrides(self) -> dict[str, Any]:
+        """A steered run bores the swept bore (plant.yaml tunnel.model), as in-process."""
+        return {"tunnel__model": "swept"} if self.steer is not None else {}
 
     def _combination_problems(self, robot: Any, gains: Any) -> list[str]:
         """The files' cross checks with the options applied (each option alone is in range)."""

@@ -114,7 +114,18 @@ class Report:
             summary["parameter_changes"] = parameter_changes(bag, dt)
         except Exception as exc:  # noqa: BLE001 - reported, the rest of the summary stands
             summary["parameter_changes"] = {"error": f"{type(exc).__name__}: {exc}"}
+        bore = self._bore_path(bag, summary, dt)
+        if self.mission.cfg.steer is not None and bore is not None:
+            summary.update(self._steer_summary(bore))
         (self.mission.out / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=False) + "\n")
+        if write_plots and bore is not None:
+            try:
+                from bore_sim.mission.steer import plot_bore_path
+
+                steer = self.mission.cfg.steer
+                plot_bore_path(bore, self.mission.out / "bore_path.png", f"steer {_steer_text(steer)} deg")
+            except Exception as exc:  # noqa: BLE001
+                self.mission.error(f"could not plot the bore: {type(exc).__name__}: {exc}")
         if write_plots:
             try:
                 from bore_sim.mission.plots import plot_all
@@ -139,6 +150,27 @@ class Report:
             print(format_table(summary), file=self.mission.stream, flush=True)
         print(f"output: {self.mission.out.resolve()}", file=self.mission.stream, flush=True)
         return code
+
+    def _bore_path(self, bag: Path, summary: dict[str, Any], dt: float) -> Any:
+        """The bored axis at the mission's end tick (the in-process loop's ``bore_path``), from the
+        bag's /bore/path; None without one."""
+        from bore_sim.mission.bagio import read_bore_path
+
+        end = summary.get("mission_end_tick")
+        try:
+            return read_bore_path(bag, None if end is None else end * dt)
+        except Exception as exc:  # noqa: BLE001 - reported, the rest of the summary stands
+            self.mission.error(f"could not read /bore/path: {type(exc).__name__}: {exc}")
+            return None
+
+    def _steer_summary(self, bore: Any) -> dict[str, Any]:
+        """summary.json's ``steer``, ``bore_path`` and ``curvature_radius_m``, as the in-process loop's."""
+        from bore_control.config import load_gains
+        from bore_sim.mission.steer import SteeredRun, steer_summary
+        from bore_sim.plant import load_plant_params
+
+        steer, _changes, margin, _problems = self.mission.cfg.steer_setup()
+        return steer_summary(bore, SteeredRun(steer, load_gains(), load_plant_params(), margin))
 
     def _node_records(self) -> dict[str, dict[str, Any]]:
         """Per node: its executable (``package/executable``, or ``--node-command`` when another
@@ -195,3 +227,8 @@ class Report:
             "outages": lost,
             "invariants": invariants,
         }
+
+
+def _steer_text(steer: tuple[float, float] | None) -> str:
+    """``--steer`` as the in-process loop titles bore_path.png ("0,0" without one)."""
+    return "0,0" if steer is None else f"{steer[0]:g},{steer[1]:g}"

@@ -342,6 +342,16 @@ class Bringup:
                 cause = HoldCause(status.hold_cause).name
                 self.error(f"mission stopped in SAFE_HOLD ({cause}): {self.stopped_reason}")
                 return EXIT_STOPPED
+            sim_stop = self._simulator_stop()
+            if sim_stop:
+                # The simulator stopped stepping (a jam of a steered run): nothing more would move.
+                self.t_mission_end = time.monotonic()
+                self.cpu_at_end = self._cpu_snapshot()
+                self._progress(status, positions, x0, force=True)
+                self._end_progress_line()
+                self.stopped_reason = sim_stop
+                self.error(f"mission stopped by the simulator: {sim_stop}")
+                return EXIT_STOPPED
             if self.supervisor is not None and time.monotonic() >= next_sample:
                 self.supervisor.sample_memory()  # peak RSS and CPU of every node, every 2 s
                 next_sample = time.monotonic() + 2.0
@@ -355,6 +365,15 @@ class Bringup:
                 )
                 return EXIT_WALL_TIME
             self.wake.wait(0.1)
+
+    def _simulator_stop(self) -> str:
+        """Why the simulator stopped stepping ('' while it steps: /sim/status.stopped_reason)."""
+        if self.cfg.steer is None:  # only a steered run's simulator stops on its own (stop_on_jam)
+            return ""
+        from bore_msgs.msg import SimStatus
+
+        sim = self.recorder.latest("/sim/status", SimStatus)
+        return sim.stopped_reason if sim is not None else ""
 
     def resume_gait(self, timeout: float = 20.0) -> tuple[bool, str]:
         """/gait/resume until it succeeds (a restarted gait refuses while its inputs are stale)."""

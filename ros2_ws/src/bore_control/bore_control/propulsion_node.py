@@ -5,7 +5,9 @@ Subscribes ``/<module>/state`` (bore_msgs/PropulsionState) and ``/gait/activatio
 stamped with the state's tick (lockstep protocol of docs/DESIGN.md). In DRILLING the DPM's speed
 is limited to ``Activation.feed_rate``; with ``propulsion_enabled`` false the module holds.
 Parameters: ``module``, the propulsion gains (``kp``, ``ki``, ``kd``, ``derivative_filter_tau``),
-``pm_safety_threshold``, ``control_rate``, ``activation_wait``, ``lockstep``; defaults from gains.yaml.
+``pm_safety_threshold``, ``control_rate``, ``activation_wait``, ``lockstep``; defaults from gains.yaml;
+``tilt_pitch``, ``tilt_yaw`` (rad, 0: level): the plate tilt that independent screws hold (joints
+``<module>_screw_1..3_joint``), set by ``bringup --steer``.
 """
 
 from __future__ import annotations
@@ -47,14 +49,40 @@ class PropulsionControllerNode(LockstepController):
         if threshold != self.gains.gait.pm_safety_threshold:
             changes["gait__pm_safety_threshold"] = float(threshold)
         self.gains = with_overrides(self.gains, **changes) if changes else self.gains
+        self.tilt = self._declare_tilt()
         self.controller = self.build_controller(self.gains)
         self.law = self.controller.law
 
     LIVE_SECTION = "propulsion"
     LIVE_EXTRA = {"pm_safety_threshold": "gait__pm_safety_threshold"}
 
+    def _declare_tilt(self) -> tuple[float, float] | None:
+        """``tilt_pitch``, ``tilt_yaw`` (rad): the plate tilt the independent screws hold (``bringup
+        --steer``; bore_control.steering), within the largest tilt the screws' stroke allows (toward a
+        screw, at mid-stroke; bringup refuses a tilt beyond the limit of its own direction)."""
+        from bore_description.params import value_range
+        from bore_description.screw_platform import ScrewPlatform
+
+        platform = ScrewPlatform.from_params(self.robot, self.module)
+        limit = platform.stroke_tilt_limit(float(platform.angles[0]))
+        tilt = tuple(
+            float(
+                declare(
+                    self,
+                    f"tilt_{name}",
+                    0.0,
+                    f"rad: the front plate's {name} the three screws hold (REP 103; 0: level; needs "
+                    "independent screws)",
+                    meta=value_range(-limit, limit),
+                    read_only=True,
+                )
+            )
+            for name in ("pitch", "yaw")
+        )
+        return tilt if any(tilt) else None
+
     def build_controller(self, gains: Gains) -> PropulsionController:
-        return PropulsionController(self.robot, gains, self.module, self.dt)
+        return PropulsionController(self.robot, gains, self.module, self.dt, self.tilt)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -15,3 +15,4 @@ float64 real_time_factor        # sim seconds per wall second over the last seco
 string[] lost_modules           # lockstep: modules that missed a wait and are waited for only briefly
 uint64 dropped_commands         # commands lost to an injected drop fault (bore_common.faults)
 uint64 repeated_commands        # missing commands (lost or late) replaced by the module's last one (command_repeat_ticks)
+string stopped_reason           # why the simulator stopped stepping ("" while it steps): a jam (stop_on_jam)

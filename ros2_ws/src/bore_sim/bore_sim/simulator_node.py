@@ -4,9 +4,10 @@ Publishes /clock, /joint_states, /<module>/state (five modules), /sim/module_pos
 /sim/status; subscribes /<module>/command (bore_msgs/VelocityCommand); services /sim/start and,
 through :class:`~bore_sim.simulation_services.SimulationServices`, /sim/reset and the
 simulation_interfaces set (play, pause, step, stop, reset, features).
-Robot model: /robot_description (the URDF it loaded), /tf_static (fixed joints) and /sim/markers
-(tunnel wall and soil face, redrawn as the face recedes) latched; /tf (base pose and moving joints,
-:mod:`bore_sim.robot_tf`) every ``control_rate / tf_rate``-th tick.
+Robot model and bore, through :class:`~bore_sim.sim_visuals.SimVisuals`: /robot_description (the URDF
+it loaded), /tf_static (fixed joints), /sim/markers (the bore's wall and the soil face, redrawn as the
+face recedes) and /bore/path (the bored axis, when a section was cut) latched; /tf (base pose and
+moving joints, :mod:`bore_sim.robot_tf`) every ``control_rate / tf_rate``-th tick.
 
 Lockstep (default, DESIGN.md): publish tick k, wait for the five commands of tick k, step. The
 wait is event-driven: each command callback checks completion; a one-shot wall-clock timer
@@ -40,8 +41,10 @@ Parameters (each declared with its description and valid range; ``ros2 param des
 the environment's or packaged files), ``youngs_modulus`` (0) and ``friction_coefficient`` (< 0:
 the plant file's soil), ``max_sim_time`` (0: never), ``initial_pad_travel`` (< 0: at
 ``initial_pad_force``), ``initial_pad_force`` (0 N: the pads touch the wall; bringup sets the gait's
-anchoring force), ``face_gap``, ``disturbance``, ``tf_rate``, ``wait_for_controllers``, ``autostart``
-(false: wait for /sim/start) and ``startup_timeout`` (0: wait for the graph forever). The simulator reads
+anchoring force), ``face_gap``, ``disturbance``, ``tf_rate``, ``bore_path_period`` (/bore/path at most this
+often, sim s), ``stop_on_jam`` (a steered run: stop stepping on a jam, /sim/status.stopped_reason),
+``wait_for_controllers``, ``autostart`` (false: wait for /sim/start) and ``startup_timeout`` (0: wait for
+the graph forever). The simulator reads
 no controller's file: the values of gains.yaml it needs come as these parameters.
 
 Hot path: messages are built once and refilled in place; no per-tick logging. ``main`` spins the
@@ -67,10 +70,11 @@ from bore_common.node_common import (
     run,
     steady_clock,
 )
-from bore_common.qos import CLOCK_QOS, LATCHED_QOS, STATE_QOS
+from bore_common.qos import CLOCK_QOS, STATE_QOS
 from bore_common.stamps import stamp_seconds, to_stamp
 from bore_common.timeouts import COMMAND_REPEAT_TICKS, COMMAND_TIMEOUT, LOST_COMMAND_WAIT, STARTUP_TIMEOUT
 from bore_description.params import MODULES, load_robot_params, value_range, with_overrides
+from bore_description.urdf import independent_modules, screw_joint_names
 from bore_msgs.msg import (
     AnchorState,
     DrillState,
@@ -79,20 +83,17 @@ from bore_msgs.msg import (
     SimStatus,
     VelocityCommand,
 )
-from geometry_msgs.msg import TransformStamped
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import String
 from std_srvs.srv import Trigger
-from tf2_msgs.msg import TFMessage
-from visualization_msgs.msg import Marker, MarkerArray
 
 from bore_sim.lockstep_barrier import COMPLETE, LOST_ONLY, STARTUP, LockstepBarrier
+from bore_sim.mission.steer import jam_reason
 from bore_sim.plant import load_plant_params
-from bore_sim.robot_tf import TUNNEL_FRAME, RobotTf
+from bore_sim.sim_visuals import SimVisuals
 from bore_sim.simulation_services import SimulationServices
 from bore_sim.world import BoreWorld, check_command, joint_speed_limits
 
@@ -197,6 +198,20 @@ class SimulatorNode(Node):
             "/tf rate, Hz of sim time (decimated from the control rate; 0: no /tf)",
             value_range(0.0, 10000.0),
         )
+        bore_path_period = declare(
+            self,
+            "bore_path_period",
+            0.1,
+            "/bore/path: sim s at least between two messages (one goes out when a section was cut)",
+            value_range(0.0, 3600.0),
+        )
+        self.stop_on_jam = declare(
+            self,
+            "stop_on_jam",
+            False,
+            "stop stepping when a hull is pressed on the bore wall harder than the PMs can drag it "
+            "(/sim/status.stopped_reason; bringup --steer sets it, as the in-process loop checks it)",
+        )
         self.wait_for_graph = declare(
             self, "wait_for_controllers", True, "lockstep: publish tick 0 once all command publishers exist"
         )
@@ -232,7 +247,8 @@ class SimulatorNode(Node):
         for line in self.world.damping_report:
             self.get_logger().info(line)
         self.limits = joint_speed_limits(robot)
-        self._setup_model_topics(tf_rate, control_rate)
+        # /robot_description, /tf_static, /tf, /sim/markers and /bore/path: a collaborator of their own.
+        self.visuals = SimVisuals(self, self.world, tf_rate, control_rate, bore_path_period)
         # The joints each module's command names (a PM with independent screws: its three screws).
         self.hold = {m: (0.0,) * len(self.world.module_joints[m]) for m in MODULES}
         self._setup_faults(fault_text, fault_seed, 1.0 / control_rate)
@@ -266,7 +282,14 @@ class SimulatorNode(Node):
         )
         self.msg_clock = Clock()
         self.msg_joints = JointState()
-        self.msg_joints.name = list(self.world.joint_states().name)
+        # /joint_states: the URDF's joints (what robot_state_publisher needs for /tf: with independent
+        # screws the serial chain's extension, yaw and pitch) and, beside them, each independent PM's
+        # three screws (length m, rate m/s, axial force N), which are no URDF joint and which
+        # robot_state_publisher skips; coupled screws: the URDF's joints only, as before.
+        self.screw_modules = independent_modules(robot)
+        self.msg_joints.name = list(self.world.joint_states().name) + [
+            n for m in self.screw_modules for n in screw_joint_names(m)
+        ]
         self.msg_state = {
             "ehm": DrillState(),
             "dpm": PropulsionState(module="dpm"),
@@ -290,6 +313,7 @@ class SimulatorNode(Node):
         self._rtf = 0.0
         self._rtf_mark = (time.monotonic(), 0.0)
         self.finished = False
+        self.stopped_reason = ""  # a jam (stop_on_jam): the world stands, the node stays up
         self.done = Future()  # completed when max_sim_time is reached
         # Commands: the lockstep barrier, and the latest command of each module in real time.
         self.barrier = LockstepBarrier(MODULES, self.hold, repeat_ticks)
@@ -327,86 +351,6 @@ class SimulatorNode(Node):
             f"simulator ready: {self.clock_mode}, physics {physics_rate:g} Hz, control {control_rate:g} Hz, "
             f"{self.world.substeps} substeps per tick, command_timeout {self.command_timeout:g} s"
         )
-
-    def _setup_model_topics(self, tf_rate: float, control_rate: float) -> None:
-        """/robot_description, /tf_static and the /sim/markers (latched), /tf on every k-th tick."""
-        self.robot_tf = RobotTf(self.world.urdf)
-        self.tf_every = max(1, round(control_rate / tf_rate)) if tf_rate > 0.0 else 0
-        pub_description = self.create_publisher(
-            String, "/robot_description", LATCHED_QOS, event_callbacks=no_pub_events()
-        )
-        pub_description.publish(String(data=self.world.urdf))
-        self.pub_tf_static = self.create_publisher(
-            TFMessage, "/tf_static", LATCHED_QOS, event_callbacks=no_pub_events()
-        )
-        self.pub_tf = self.create_publisher(TFMessage, "/tf", STATE_QOS, event_callbacks=no_pub_events())
-        self.pub_markers = self.create_publisher(
-            MarkerArray, "/sim/markers", LATCHED_QOS, event_callbacks=no_pub_events()
-        )
-        # /tf: one prebuilt message, refilled in place (the hot path); joint indices resolved once.
-        names = list(self.world.joint_states().name)
-        self._tf_joint_rows = [names.index(n) for n in self.robot_tf.joint_names]
-        self.msg_tf = TFMessage()
-        for parent, child in self.robot_tf.frames():
-            t = TransformStamped()
-            t.header.frame_id, t.child_frame_id = parent, child
-            self.msg_tf.transforms.append(t)
-        self._marker_face = math.nan
-        self.tf_seconds = 0.0  # wall time spent on /tf and /sim/markers (the cost stated in the README)
-        self.tf_published = 0
-
-    def _publish_static_tf(self, sec: int, nsec: int) -> None:
-        msg = TFMessage()
-        for parent, child, xyz, rot in self.robot_tf.static():
-            t = TransformStamped()
-            t.header.stamp.sec, t.header.stamp.nanosec = sec, nsec
-            t.header.frame_id, t.child_frame_id = parent, child
-            tr, q = t.transform.translation, t.transform.rotation
-            tr.x, tr.y, tr.z = xyz
-            q.x, q.y, q.z, q.w = rot
-            msg.transforms.append(t)
-        self.pub_tf_static.publish(msg)
-
-    def _publish_tf(self, sec: int, nsec: int, position: list[float]) -> None:
-        t0 = time.perf_counter()
-        base_position, base_orientation = self.world.base_pose()
-        q = [position[i] for i in self._tf_joint_rows]
-        for t, (xyz, rot) in zip(
-            self.msg_tf.transforms, self.robot_tf.moving(q, base_position, base_orientation), strict=True
-        ):
-            t.header.stamp.sec, t.header.stamp.nanosec = sec, nsec
-            tr, r = t.transform.translation, t.transform.rotation
-            tr.x, tr.y, tr.z = xyz
-            r.x, r.y, r.z, r.w = rot
-        self.pub_tf.publish(self.msg_tf)
-        face = self.world.face_position
-        if not abs(face - self._marker_face) < 0.5e-3:  # the face receded (or first time): redraw
-            self._publish_markers(sec, nsec, face)
-        self.tf_seconds += time.perf_counter() - t0
-        self.tf_published += 1
-
-    def _publish_markers(self, sec: int, nsec: int, face: float) -> None:
-        """The bored tunnel (translucent cylinder from behind the robot to the face) and the soil face."""
-        self._marker_face = face
-        lay = self.world.layout
-        back = -2.0 * lay.half_lengths["bam_link"] - 0.5  # half a metre of tunnel behind the robot
-        msgs = []
-        for mid, ns, x0, x1, radius, rgba in (
-            (0, "tunnel_wall", back, face, lay.bore_radius, (0.55, 0.45, 0.35, 0.25)),
-            (1, "soil_face", face, face + 0.02, lay.bore_radius + 0.05, (0.45, 0.32, 0.20, 0.9)),
-        ):
-            m = Marker()
-            m.header.frame_id = TUNNEL_FRAME
-            m.header.stamp.sec, m.header.stamp.nanosec = sec, nsec
-            m.ns, m.id, m.type, m.action = ns, mid, Marker.CYLINDER, Marker.ADD
-            # a marker cylinder runs along its z: turn it onto the tunnel's x axis
-            m.pose.position.x = 0.5 * (x0 + x1)
-            m.pose.orientation.y = m.pose.orientation.w = math.sqrt(0.5)
-            m.scale.x = m.scale.y = 2.0 * radius
-            m.scale.z = x1 - x0
-            m.color.r, m.color.g, m.color.b, m.color.a = rgba
-            msgs.append(m)
-        self.pub_markers.publish(MarkerArray(markers=msgs))
 
     def _setup_faults(self, text: str, seed: int, dt: float) -> None:
         from bore_common.faults import COMMAND_TOPICS, DelayLine, LinkFaults, max_delay_ticks, parse_faults
@@ -503,9 +447,10 @@ class SimulatorNode(Node):
         for line in self.delay_lines.values():
             line.clear()
         self.finished = False
+        self.stopped_reason = ""
         if self.done.done():
             self.done = Future()
-        self._marker_face = math.nan
+        self.visuals.reset()
         if self.started:
             self._publish([])
 
@@ -632,9 +577,18 @@ class SimulatorNode(Node):
         self.answers = self.barrier.answers
         if self.max_sim_time > 0.0 and self.world.time >= self.max_sim_time - 1e-12:
             self.finished = True
+        if self.stop_on_jam:
+            self.stopped_reason = jam_reason(
+                self.world, self.world.robot, self.world.plant.soil.body_friction_coefficient
+            )
+            if self.stopped_reason:
+                # The bore jams: nothing more would move. Stepping stops, the node stays up for the
+                # bringup that reads the reason in /sim/status and ends the mission (exit 6).
+                self.finished = True
+                self.get_logger().error(f"stopped at tick {self.world.tick}: {self.stopped_reason}")
         self._publish(timed_out)
         self.sim.tick_done(self.world.tick, self.finished)
-        if self.finished and not self.done.done():
+        if self.finished and not self.stopped_reason and not self.done.done():
             self.done.set_result(self.world.tick)
 
     # ------------------------------------------------------------------ publishing
@@ -651,9 +605,15 @@ class SimulatorNode(Node):
         self.pub_clock.publish(c)
         js = self.msg_joints
         js.header.stamp.sec, js.header.stamp.nanosec = sec, nsec
-        js.position = s.joints.position
-        js.velocity = s.joints.velocity
-        js.effort = s.joints.effort
+        if self.screw_modules:
+            screws = [getattr(s, m) for m in self.screw_modules]
+            js.position = s.joints.position + [v for p in screws for v in p.screw_position]
+            js.velocity = s.joints.velocity + [v for p in screws for v in p.screw_velocity]
+            js.effort = s.joints.effort + [v for p in screws for v in p.screw_force]
+        else:
+            js.position = s.joints.position
+            js.velocity = s.joints.velocity
+            js.effort = s.joints.effort
         d = self.msg_state["ehm"]
         d.header.stamp.sec, d.header.stamp.nanosec = sec, nsec
         d.tick = tick
@@ -675,6 +635,12 @@ class SimulatorNode(Node):
                 st.actuator_force,
                 st.axial_position,
             )
+            p.screw_position, p.screw_velocity, p.screw_force = (
+                st.screw_position,
+                st.screw_velocity,
+                st.screw_force,
+            )
+            p.pitch, p.yaw = st.pitch, st.yaw
         for m, st in (("fam", s.fam), ("bam", s.bam)):
             a = self.msg_state[m]
             a.header.stamp.sec, a.header.stamp.nanosec = sec, nsec
@@ -716,6 +682,7 @@ class SimulatorNode(Node):
         st.dropped_commands = self.dropped_commands()
         st.repeated_commands = self.barrier.repeated
         st.real_time_factor = self._rtf
+        st.stopped_reason = self.stopped_reason
         # States first (they trigger the controllers), then the rest.
         if arm:
             for m in MODULES:
@@ -723,10 +690,7 @@ class SimulatorNode(Node):
         self.pub_joints.publish(js)
         self.pub_positions.publish(pos)
         self.pub_status.publish(st)
-        if tick == 0:
-            self._publish_static_tf(sec, nsec)
-        if self.tf_every and tick % self.tf_every == 0:
-            self._publish_tf(sec, nsec, s.joints.position)
+        self.visuals.publish(tick, s.time, sec, nsec, s.joints.position)
         if arm and self.clock_mode == "lockstep" and not self.finished:
             kind = self.barrier.wait_kind()
             if kind == LOST_ONLY:

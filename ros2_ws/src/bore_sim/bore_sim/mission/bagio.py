@@ -7,6 +7,7 @@ decode them) and a bag can be read back on a machine without ROS.
 
 from __future__ import annotations
 
+import struct
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
@@ -63,6 +64,35 @@ def topic_counts(bag: str | Path) -> dict[str, int]:
 def topic_types(bag: str | Path) -> dict[str, str]:
     with Reader(Path(bag)) as reader:
         return {c.topic: c.msgtype for c in reader.connections}
+
+
+BORE_PATH_TOPIC = "/bore/path"
+
+
+def read_bore_path(bag: str | Path, until_s: float | None = None) -> Any:
+    """The bored axis ((n, 3) numpy array, m, tunnel frame) of the last /bore/path message stamped at or
+    before ``until_s`` sim seconds (None: the last one); None when the bag holds none. The simulator
+    publishes the path when a section was cut (bore_sim.sim_visuals), so at the mission's end tick
+    this is the bore the in-process loop reports."""
+    import numpy as np
+
+    store = make_typestore()
+    limit = None if until_s is None else round(until_s * 1e9)
+    last: Any = None
+    with Reader(Path(bag)) as reader:
+        conns = [c for c in reader.connections if c.topic == BORE_PATH_TOPIC]
+        for conn, _t, raw in reader.messages(connections=conns):
+            # the header's stamp leads the message, after the 4-byte CDR encapsulation: read only it
+            order = "<" if raw[1] == 1 else ">"
+            sec, nsec = struct.unpack_from(f"{order}iI", raw, 4)
+            if limit is None or sec * 1_000_000_000 + nsec <= limit:
+                last = (raw, conn.msgtype)
+    if last is None:
+        return None
+    msg = store.deserialize_cdr(*last)
+    return np.array([[p.pose.position.x, p.pose.position.y, p.pose.position.z] for p in msg.poses]).reshape(
+        -1, 3
+    )
 
 
 SUMMARY_TOPICS = (

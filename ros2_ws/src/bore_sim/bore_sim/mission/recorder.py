@@ -68,6 +68,8 @@ KNOWN_TOPICS: dict[str, tuple[str, QoSProfile]] = {
     "/tf_static": ("tf2_msgs/msg/TFMessage", LATCHED_QOS),
     "/tf": ("tf2_msgs/msg/TFMessage", STATE_QOS),
     "/sim/markers": ("visualization_msgs/msg/MarkerArray", LATCHED_QOS),
+    # The bored axis (latched, a message per cut section at most: bore_sim.sim_visuals).
+    "/bore/path": ("nav_msgs/msg/Path", LATCHED_QOS),
     # Every parameter set on a running node (live gains), with rclpy's QoS of the topic.
     "/parameter_events": ("rcl_interfaces/msg/ParameterEvent", qos_profile_parameter_events),
 }
