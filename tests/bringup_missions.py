@@ -4,7 +4,9 @@ also when its readers run on two pytest-xdist workers.
 - ``default_run``: the paper's default mission (3 cycles, 250 N, 0.2 mm/s feed, ~300 s sim), every node
   its own process: the one 3-cycle graph mission, whose bag every test of a graph bag reads;
 - ``composed_run``: the quick cycle (:data:`QUICK_CYCLE`) ``--composed`` (all nodes in one process,
-  still over ROS topics).
+  still over ROS topics);
+- ``steered_mission`` (test_steer_graph_e2e.py): the quick cycle steered (:data:`STEER_OPTIONS`),
+  composed.
 
 The fixtures (session-scoped) are in conftest.py; this module holds what they and the tests share.
 """
@@ -36,10 +38,16 @@ QUICK_FEED_RATE = 4.0e-4
 #: ``inprocess_quick_summary``).
 QUICK_CYCLE = ("--cycles", "1", "--feed-rate", f"{QUICK_FEED_RATE:g}")
 
+#: The options of the steered quick cycle (open-loop steering, 2 deg of pitch; its in-process
+#: reference: the same options of ``python -m bore_bringup.inprocess``).
+STEER_OPTIONS = ("--screws", "independent", "--steer", "2,0")
+
 #: The missions by name: their bringup options.
 MISSIONS = {
     "default_mission": (),
     "composed_mission": (*QUICK_CYCLE, "--composed", "--no-plots", "--quiet"),
+    # figures on (bore_path.png), no video: the video is the default mission's test
+    "steered_mission": (*QUICK_CYCLE, *STEER_OPTIONS, "--composed", "--no-video", "--quiet"),
 }
 
 

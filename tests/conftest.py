@@ -162,6 +162,7 @@ MISSION_FILES = (
     "test_faults_e2e.py",
     "test_bringup_one_cycle_e2e.py",
     "test_own_controller_e2e.py",
+    "test_steer_graph_e2e.py",
 )
 
 

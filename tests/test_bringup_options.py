@@ -101,3 +101,53 @@ def test_file_options_reach_the_nodes_through_the_effective_files_only(tmp_path)
     assert set(env.values()) == {
         str((tmp_path / "config" / n).resolve()) for n in ("robot.yaml", "gains.yaml", "plant.yaml")
     }
+
+
+def test_steer_reaches_the_nodes_as_the_in_process_loop_configures_it(tmp_path, monkeypatch) -> None:
+    """``bringup --screws independent --steer 2,0``: the robot's screws, the PMs' moved stroke ends and
+    the swept bore go into the effective files; the tilts into the propulsion controllers' parameters
+    (the simulator gets none of bore_control's, only ``stop_on_jam``); the refusals are the in-process
+    loop's words."""
+    import math
+
+    import yaml
+    from bore_bringup.config_files import prepare_config
+    from bore_bringup.graph import node_specs
+    from bore_bringup.options import MissionConfig
+    from bore_control.config import gains_from_dict, load_gains, load_robot_params
+    from bore_control.steering import configure, steer_problems
+
+    coupled = MissionConfig(steer=(2.0, 0.0)).validate()
+    assert coupled == steer_problems(load_robot_params(), math.radians(2.0), 0.0) and coupled
+    cfg = MissionConfig(cycles=1, screws="independent", steer=(2.0, 0.0))
+    steer, changes, margin, problems = cfg.steer_setup()
+    env, written = prepare_config(
+        None,
+        None,
+        None,
+        tmp_path,
+        gains_overrides=changes,
+        plant_overrides=cfg.steer_plant_overrides(),
+        robot_overrides=cfg.robot_overrides(),
+    )
+    assert written == []
+    for key, value in env.items():
+        monkeypatch.setenv(key, value)
+    assert cfg.validate() == []
+    robot = load_robot_params()
+    assert robot.dpm.screws == robot.bpm.screws == "independent"
+    expected, expected_gains, expected_margin, _ = configure(robot, load_gains(), 2.0, 0.0)
+    gains = gains_from_dict(yaml.safe_load((tmp_path / "config" / "gains.yaml").read_text()), "gains")
+    assert gains.gait == expected_gains.gait and margin == expected_margin > 1e-3
+    assert "model: swept" in (tmp_path / "config" / "plant.yaml").read_text()
+    specs = {s.name: s.parameters for s in node_specs(cfg)}
+    assert (specs["dpm_controller"]["tilt_pitch"], specs["dpm_controller"]["tilt_yaw"]) == (
+        expected.pitch,
+        0.0,
+    )
+    assert specs["bpm_controller"]["tilt_pitch"] == expected.bpm_pitch
+    assert specs["simulator"]["stop_on_jam"] is True
+    assert not {"tilt_pitch", "tilt_yaw"} & set(specs["simulator"])
+    assert MissionConfig(screws="independent", steer=(9.0, 0.0)).validate() == steer_problems(
+        robot, math.radians(9.0), 0.0
+    )

@@ -108,7 +108,9 @@ class MissionConfig:
 
         changes = option_overrides("gains", **self.file_options())
         gains = with_overrides(load_gains(), **changes) if changes else load_gains()
-        steer, steered_gains, margin, problems = configure(load_robot_params(), gains, *self.steer)
+        robot = load_robot_params()
+        robot = with_overrides(robot, **self.robot_overrides()) if self.screws is not None else robot
+        steer, steered_gains, margin, problems = configure(robot, gains, *self.steer)
         if problems:
             return None, {}, margin, problems
         moved = {

@@ -1,0 +1,117 @@
+"""End to end, open-loop steering in the graph: ``bringup --screws independent --steer 2,0`` (the quick
+cycle, every node in one process over ROS topics) is the in-process loop's computation, and its bag
+shows the steered robot: /bore/path, the screws on /joint_states, the curved tunnel on /sim/markers.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from bore_bringup.summary import comparable
+from bringup_missions import QUICK_CYCLE, STEER_OPTIONS, assert_no_tick_timed_out, bringup_mission
+
+pytestmark = [pytest.mark.e2e, pytest.mark.timeout(1800)]
+
+
+@pytest.fixture(scope="module")
+def steered_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subprocess.CompletedProcess, dict]:
+    return bringup_mission(tmp_path_factory, "steered_mission")
+
+
+@pytest.fixture(scope="module")
+def steered_inprocess(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+    out = tmp_path_factory.mktemp("steered-inprocess")
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "bore_bringup.inprocess",
+            "--out",
+            str(out),
+            *QUICK_CYCLE,
+            *STEER_OPTIONS,
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return json.loads((out / "summary.json").read_text())
+
+
+def _bag(out: Path, topics: tuple[str, ...]) -> dict[str, list[Any]]:
+    from bore_sim.mission.bagio import make_typestore
+    from rosbags.rosbag2 import Reader
+
+    store = make_typestore()
+    msgs: dict[str, list[Any]] = {t: [] for t in topics}
+    with Reader(out / "bag") as reader:
+        conns = [c for c in reader.connections if c.topic in topics]
+        for conn, _t, raw in reader.messages(connections=conns):
+            msgs[conn.topic].append(store.deserialize_cdr(raw, conn.msgtype))
+    return msgs
+
+
+def test_steered_graph_equals_the_in_process_loop(steered_run: tuple, steered_inprocess: dict) -> None:
+    """The same computation: every figure of the summary, the bored axis and its radius included."""
+    out, proc, graph = steered_run
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert_no_tick_timed_out(steered_run)
+    assert graph["reached_done"] and graph["cycles_completed"] == 1
+    assert graph["advancement_mm"] == steered_inprocess["advancement_mm"]
+    assert graph["bore_path"] == steered_inprocess["bore_path"] and len(graph["bore_path"]) > 10
+    assert graph["steer"]["pitch_deg"] == 2.0 and graph["curvature_radius_m"] is not None
+    assert comparable(graph) == comparable(steered_inprocess)
+    assert (out / "bore_path.png").stat().st_size > 0
+    # the tilts reached the propulsion controllers as their parameters
+    nodes = graph["run"]["nodes"]
+    assert nodes["dpm_controller"]["parameters"]["tilt_pitch"] == pytest.approx(math.radians(2.0), abs=1e-15)
+    assert nodes["bpm_controller"]["parameters"]["tilt_pitch"] == pytest.approx(
+        math.radians(graph["steer"]["bpm_pitch_deg"]), abs=1e-8
+    )
+    assert nodes["simulator"]["parameters"]["stop_on_jam"] is True
+
+
+def test_steered_bag_shows_the_bore_and_the_screws(steered_run: tuple) -> None:
+    """/bore/path (latched, frame tunnel, only when a section was cut), the three screws of each PM on
+    /joint_states beside the tilt chain's joints, the swept bore as a tube on /sim/markers."""
+    out, _proc, graph = steered_run
+    msgs = _bag(out, ("/bore/path", "/joint_states", "/sim/markers"))
+    paths = msgs["/bore/path"]
+    assert paths and all(p.header.frame_id == "tunnel" for p in paths)
+    counts = [len(p.poses) for p in paths]
+    assert counts == sorted(counts) and len(set(counts)) == len(counts), (
+        "a message only when a section was cut"
+    )
+    ticks = graph["run"]["topic_counts"]["/sim/module_positions"]
+    assert len(paths) < ticks / 20, (len(paths), ticks)
+    dt = 1.0 / graph["run"]["mission"]["control_rate_hz"]
+    end = graph["mission_end_tick"] * dt
+    last = [p for p in paths if p.header.stamp.sec + 1e-9 * p.header.stamp.nanosec <= end + 1e-9][-1]
+    axis = np.array([[q.pose.position.x, q.pose.position.y, q.pose.position.z] for q in last.poses])
+    assert np.round(axis, 7).tolist() == graph["bore_path"]
+    js = msgs["/joint_states"][-1]
+    names = list(js.name)
+    for m in ("dpm", "bpm"):
+        screws = [names.index(f"{m}_screw_{i}_joint") for i in (1, 2, 3)]
+        chain = [names.index(f"{m}_{j}") for j in ("joint", "yaw_joint", "pitch_joint")]
+        assert min(screws) > max(chain)  # beside the URDF's joints, after them
+        lengths = np.asarray(js.position)[screws]
+        # the plate's extension is the screws' mean (screw_platform), and the DPM's plate is tilted
+        assert float(lengths.mean()) == pytest.approx(float(js.position[chain[0]]), abs=1e-9)
+        assert float(np.ptp(lengths)) > 1e-3
+    wall = [mk for mk in msgs["/sim/markers"][-1].markers if mk.ns == "tunnel_wall"]
+    assert len(wall) == 1 and wall[0].type == 11 and len(wall[0].points) % 3 == 0  # TRIANGLE_LIST
+    z = np.array([p.z for p in wall[0].points])
+    from bore_description.params import load_robot_params
+
+    radius = 0.5 * load_robot_params().geometry.drill_diameter
+    assert z.min() < -radius - 1e-4, "the tube follows the bore below the start's axis"
