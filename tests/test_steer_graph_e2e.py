@@ -115,3 +115,20 @@ def test_steered_bag_shows_the_bore_and_the_screws(steered_run: tuple) -> None:
 
     radius = 0.5 * load_robot_params().geometry.drill_diameter
     assert z.min() < -radius - 1e-4, "the tube follows the bore below the start's axis"
+
+
+def test_steered_bag_is_drawn_from_above_and_from_the_side(steered_run: tuple, tmp_path: Path) -> None:
+    """robot_view draws each instant from above and from the side (the tilted head, the bored axis),
+    and the mission video shows the bore from above and from the side."""
+    from bore_sim.mission.bagio import read_bore_path, read_record
+    from bore_sim.mission.robot_view import VIEWS, render
+    from bore_sim.mission.video import render_video
+    from PIL import Image
+
+    out, _proc, graph = steered_run
+    view = render(out / "bag", tmp_path / "view.png", instants=2)
+    assert [v[1] for v in VIEWS] == [1, 2] and Image.open(view).size[1] > 800  # y and z, 4 panels stacked
+    rec = read_record(out / "bag", 1.0 / graph["run"]["mission"]["control_rate_hz"])
+    bore = read_bore_path(out / "bag")
+    path, frames = render_video(rec, tmp_path, fps=10.0, speed=200.0, force_gif=True, bore=bore)
+    assert frames >= 2 and path.stat().st_size > 0

@@ -143,7 +143,7 @@ class Report:
                 from bore_sim.mission.video import render_video
 
                 end = min(rec.n, (summary["mission_end_tick"] or rec.n) + 1 - int(rec.tick[0]))
-                render_video(rec.slice(end), self.mission.out)
+                render_video(rec.slice(end), self.mission.out, bore=bore)
             except Exception as exc:  # noqa: BLE001
                 self.mission.error(f"could not render the video: {type(exc).__name__}: {exc}")
         if not self.mission.quiet:
