@@ -329,3 +329,45 @@ def test_services_without_controllers_and_under_a_gait(ros) -> None:
         for n in (sim, node, responder):
             if n is not None:
                 n.destroy_node()
+
+
+def test_a_jam_stops_the_stepping_and_names_the_contact(ros) -> None:
+    """``stop_on_jam`` (bringup --steer): a hull pressed on the wall harder than the PMs can drag it
+    ends the stepping at that tick with the in-process loop's reason in /sim/status.stopped_reason; the
+    node stays up (bringup reads the reason and stops the mission, exit 6)."""
+    from bore_sim.mission.steer import jam_reason
+    from bore_sim.simulator_node import SimulatorNode
+
+    sim = SimulatorNode(
+        parameter_overrides=[
+            Parameter("wait_for_controllers", value=False),
+            Parameter("command_timeout", value=0.05),
+            Parameter("first_command_timeout", value=0.05),  # nobody answers: a tick per timeout
+            Parameter("stop_on_jam", value=True),
+        ]
+    )
+    # the world reports a hull contact from tick 3 on (the contact law is the world's tests')
+    sim.world.hull_contacts = lambda: {"fam_link": 2.0e4} if sim.world.tick >= 3 else {}
+    node = rclpy.create_node("jam_watcher")
+    statuses: list[SimStatus] = []
+    node.create_subscription(SimStatus, "/sim/status", statuses.append, STATE_QOS)
+    executor = SingleThreadedExecutor()
+    executor.add_node(sim)
+    executor.add_node(node)
+    deadline = time.monotonic() + 60.0
+    while not (statuses and statuses[-1].stopped_reason) and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.1)
+    assert statuses and statuses[-1].stopped_reason, "no stop"
+    stop = statuses[-1]
+    assert stop.tick == 3 and not any(s.stopped_reason for s in statuses[:-1])
+    assert stop.stopped_reason == jam_reason(
+        sim.world, sim.world.robot, sim.world.plant.soil.body_friction_coefficient
+    )
+    assert stop.stopped_reason.startswith("jam: fam_link hull on the bore wall with 20000 N")
+    for _ in range(20):  # a timeout would have stepped by now: nothing is waited for any more
+        executor.spin_once(timeout_sec=0.05)
+    assert sim.world.tick == 3 and statuses[-1].tick == 3 and not sim.done.done()
+    executor.shutdown()
+    sim.world.close()
+    sim.destroy_node()
+    node.destroy_node()
