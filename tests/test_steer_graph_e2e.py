@@ -108,6 +108,30 @@ def test_steered_bag_shows_the_bore_and_the_screws(steered_run: tuple) -> None:
         # the plate's extension is the screws' mean (screw_platform), and the DPM's plate is tilted
         assert float(lengths.mean()) == pytest.approx(float(js.position[chain[0]]), abs=1e-9)
         assert float(np.ptp(lengths)) > 1e-3
+    # /tf is what robot_state_publisher would make of /joint_states and the URDF: the tilt chain's joints
+    # place the links (the screws, no URDF joints, are skipped), the base pose is /tf's own
+    from bore_sim.robot_tf import RobotTf
+
+    urdf = _bag(out, ("/robot_description",))["/robot_description"][0].data
+    robot_tf = RobotTf(urdf)
+    tf = _bag(out, ("/tf",))["/tf"][-1]
+    stamp = tf.transforms[0].header.stamp
+    same = [
+        j
+        for j in msgs["/joint_states"]
+        if (j.header.stamp.sec, j.header.stamp.nanosec) == (stamp.sec, stamp.nanosec)
+    ]
+    base = tf.transforms[0].transform
+    expected = robot_tf.moving(
+        robot_tf.positions_in_order(list(same[0].name), list(same[0].position)),
+        (base.translation.x, base.translation.y, base.translation.z),
+        (base.rotation.x, base.rotation.y, base.rotation.z, base.rotation.w),
+    )
+    for t, (xyz, rot) in zip(tf.transforms, expected, strict=True):
+        a = t.transform
+        assert (a.translation.x, a.translation.y, a.translation.z) == pytest.approx(xyz, abs=1e-12)
+        assert (a.rotation.x, a.rotation.y, a.rotation.z, a.rotation.w) == pytest.approx(rot, abs=1e-12)
+    assert "dpm_pitch_joint" in robot_tf.joint_names and "dpm_screw_1_joint" not in robot_tf.joint_names
     wall = [mk for mk in msgs["/sim/markers"][-1].markers if mk.ns == "tunnel_wall"]
     assert len(wall) == 1 and wall[0].type == 11 and len(wall[0].points) % 3 == 0  # TRIANGLE_LIST
     z = np.array([p.z for p in wall[0].points])
