@@ -69,3 +69,31 @@ def test_marker_orientations_take_their_axis_to_the_bore_axis(axis: tuple) -> No
     a = np.array(axis)
     assert quat_rotate(quaternion_x_to(a), (1.0, 0.0, 0.0)) == pytest.approx(axis, abs=1e-12)
     assert quat_rotate(quaternion_z_to(a), (0.0, 0.0, 1.0)) == pytest.approx(axis, abs=1e-12)
+
+
+def test_redraws_reuse_what_was_cut_and_stay_exact() -> None:
+    """SimVisuals keeps the cut sections' poses and the tube's segments between redraws: each redraw
+    is still exactly the pure functions' drawing of the bore as it stands."""
+    from types import SimpleNamespace
+
+    from bore_sim.sim_visuals import SimVisuals
+
+    bore = BorePath(-0.3, 0.1, 5e-4)
+    world = SimpleNamespace(bore=bore, layout=SimpleNamespace(bore_radius=0.095), face_position=0.1)
+    visuals = SimVisuals.__new__(SimVisuals)  # its drawing only: no node, no publishers
+    visuals.world, visuals.swept = world, True
+    visuals.reset()
+    c = np.array([0.1, 0.0, 0.0])
+    for k in range(120):
+        a = math.radians(2.0) if k % 40 < 4 else 0.0  # a staircase: a short turn every 20 mm
+        axis = np.array([math.cos(a), 0.0, -math.sin(a)])
+        c = c + 5e-4 * axis
+        bore.append(c, axis)
+        world.face_position = float(c[0])
+        wall = visuals.markers(0, 0, world.face_position).markers[0]
+        drawn = np.array([(p.x, p.y, p.z) for p in wall.points])
+        assert np.array_equal(drawn, tube_triangles(drawn_sections(bore, world.face_position, True), 0.095))
+        path = visuals.bore_path(0, k)
+        poses = np.array([(q.pose.position.x, q.pose.position.y, q.pose.position.z) for q in path.poses])
+        assert np.array_equal(poses, bored_axis(bore, world.face_position, True)[0])
+    assert len(visuals._segments) == len(drawn_sections(bore, world.face_position, True)) - 1

@@ -50,16 +50,17 @@ def drawn_sections(bore: BorePath, face_position: float, swept: bool) -> np.ndar
         end[0] = face_position
         rows = np.vstack([rows, end])
     keep = [0]
-    last = rows[0]
     cos_turn = math.cos(DRAW_TURN)
-    for k in range(1, len(rows) - 1):
-        c, t = rows[k, 0:3], rows[k, 3:6]
-        d = c - last[0:3]
-        along = float(d @ last[3:6])
-        off = math.sqrt(max(0.0, float(d @ d) - along * along))
-        if float(t @ last[3:6]) < cos_turn or off > DRAW_OFFSET or along > DRAW_SPACING:
+    table = rows[:, 0:6].tolist()  # plain floats: the scan is a few thousand rows per redraw
+    cx, cy, cz, tx, ty, tz = table[0]
+    for k in range(1, len(table) - 1):
+        x, y, z, ax, ay, az = table[k]
+        dx, dy, dz = x - cx, y - cy, z - cz
+        along = dx * tx + dy * ty + dz * tz
+        off2 = dx * dx + dy * dy + dz * dz - along * along
+        if ax * tx + ay * ty + az * tz < cos_turn or off2 > DRAW_OFFSET * DRAW_OFFSET or along > DRAW_SPACING:
             keep.append(k)
-            last = rows[k]
+            cx, cy, cz, tx, ty, tz = x, y, z, ax, ay, az
     keep.append(len(rows) - 1)
     return rows[keep]
 

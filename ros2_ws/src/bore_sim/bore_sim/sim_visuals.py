@@ -85,6 +85,10 @@ class SimVisuals:
         self._marker_face = math.nan
         self._path_key = -1
         self._path_time = -math.inf
+        # What a redraw reuses (building the messages' points costs far more than their numbers): the
+        # cut sections' poses, which never change once cut, and each tube segment's points by its rings.
+        self._cut_poses: list[PoseStamped] = []
+        self._segments: dict[bytes, list[Point]] = {}
 
     def publish(self, tick: int, sim_time: float, sec: int, nsec: int, joint_positions: list[float]) -> None:
         """What tick ``tick`` (at ``sim_time`` s, stamp ``sec``, ``nsec``) adds to the picture."""
@@ -145,21 +149,30 @@ class SimVisuals:
         return int(math.floor((self.world.face_position - bore.cut()[-1, 0]) / bore.spacing))
 
     def bore_path(self, sec: int, nsec: int) -> Path:
-        """/bore/path: the bored axis (:func:`bore_sim.bore_drawing.bored_axis`) as poses."""
+        """/bore/path: the bored axis (:func:`bore_sim.bore_drawing.bored_axis`) as poses, each stamped
+        when it was first published (a cut section's pose never changes)."""
         points, axes = bored_axis(self.world.bore, self.world.face_position, self.swept)
         path = Path()
         path.header.frame_id = TUNNEL_FRAME
         path.header.stamp.sec, path.header.stamp.nanosec = sec, nsec
-        poses = []
-        for p, a in zip(points.tolist(), axes, strict=True):
-            pose = PoseStamped()
-            pose.header = path.header
-            pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = p
-            o = pose.pose.orientation
-            o.x, o.y, o.z, o.w = quaternion_x_to(a)
-            poses.append(pose)
-        path.poses = poses
+        cut = self.world.bore.count - self.world.bore.straight_count + 1  # rows that are cut sections
+        cached = self._cut_poses
+        for k in range(len(cached), cut):
+            cached.append(self._pose(points[k], axes[k], sec, nsec))
+        # the straight model's last point is the face now: built afresh
+        path.poses = cached + [self._pose(points[k], axes[k], sec, nsec) for k in range(cut, len(points))]
         return path
+
+    @staticmethod
+    def _pose(point: Any, axis: Any, sec: int, nsec: int) -> PoseStamped:
+        pose = PoseStamped()
+        pose.header.frame_id = TUNNEL_FRAME
+        pose.header.stamp.sec, pose.header.stamp.nanosec = sec, nsec
+        p = pose.pose.position
+        p.x, p.y, p.z = (float(v) for v in point)
+        o = pose.pose.orientation
+        o.x, o.y, o.z, o.w = quaternion_x_to(axis)
+        return pose
 
     def markers(self, sec: int, nsec: int, face: float) -> MarkerArray:
         """The bore's wall (translucent, from behind the robot to the face) and the soil face."""
@@ -188,7 +201,18 @@ class SimVisuals:
         wall.type = Marker.TRIANGLE_LIST
         wall.pose.orientation.w = 1.0
         wall.scale.x = wall.scale.y = wall.scale.z = 1.0
-        wall.points = [Point(x=x, y=y, z=z) for x, y, z in tube_triangles(sections, lay.bore_radius).tolist()]
+        segments: dict[bytes, list[Point]] = {}
+        points: list[Point] = []
+        for k in range(len(sections) - 1):
+            rings = sections[k : k + 2]
+            key = rings.tobytes()
+            done = self._segments.get(key)
+            if done is None:
+                done = [Point(x=x, y=y, z=z) for x, y, z in tube_triangles(rings, lay.bore_radius).tolist()]
+            segments[key] = done
+            points += done
+        self._segments = segments  # only the segments drawn now: the replaced last one is dropped
+        wall.points = points
         last = sections[-1]
         centre = last[0:3] + 0.01 * last[3:6]  # the face's slab just ahead of the last section
         soil.pose.position.x, soil.pose.position.y, soil.pose.position.z = centre.tolist()
