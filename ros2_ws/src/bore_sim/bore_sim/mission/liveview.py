@@ -36,7 +36,7 @@ from websockets.sync.server import Server, ServerConnection, serve
 from bore_sim.mission.bagio import make_typestore
 
 # Topic -> ROS 2 type served to Foxglove: the robot model, the transforms, the module states, the
-# joint states and the gait status.
+# joint states, the gait status, the tunnel's markers and the bored axis.
 LIVE_TOPICS: dict[str, str] = {
     "/robot_description": "std_msgs/msg/String",
     "/tf_static": "tf2_msgs/msg/TFMessage",
@@ -48,8 +48,10 @@ LIVE_TOPICS: dict[str, str] = {
     "/bam/state": "bore_msgs/msg/AnchorState",
     "/joint_states": "sensor_msgs/msg/JointState",
     "/gait/status": "bore_msgs/msg/GaitStatus",
+    "/sim/markers": "visualization_msgs/msg/MarkerArray",
+    "/bore/path": "nav_msgs/msg/Path",
 }
-LATCHED = ("/robot_description", "/tf_static", "/gait/status")
+LATCHED = ("/robot_description", "/tf_static", "/gait/status", "/sim/markers", "/bore/path")
 DEFAULT_PORT = 8765
 #: What foxglove-sdk's server accepts, and the names a client may offer (the same protocol).
 SDK_SUBPROTOCOL = "foxglove.sdk.v1"
