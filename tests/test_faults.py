@@ -473,7 +473,7 @@ def test_commands_the_simulator_had_but_the_bag_has_not_are_counted(tmp_path: An
         }
         for k in range(40):
             late = ["dpm"] if k - 1 in lost else []
-            st = T["bore_msgs/msg/SimStatus"](header(k), k, 0, 0, 0, 0, 0, late, 1.0, [], 0, 0)
+            st = T["bore_msgs/msg/SimStatus"](header(k), k, 0, 0, 0, 0, 0, late, 1.0, [], 0, 0, "")
             writer.write(status, k, bytes(store.serialize_cdr(st, "bore_msgs/msg/SimStatus")))
             for m in modules:
                 if (m == "dpm" and k in lost) or (m, k) in unrecorded:
