@@ -178,7 +178,8 @@ def test_cut_rate_follows_the_bit_speed_over_the_soil() -> None:
             world.set_external_load("bam_link", (push * min(1.0, (k + 1) / 50), 0.0, 0.0))
             world.step({})
         face0 = world.face_position
-        pb.resetBaseVelocity(world._body, (0.0, 0.0, 0.0), (roll, 0.0, 0.0), physicsClientId=world._client)
+        engine = world.engine
+        pb.resetBaseVelocity(engine.body, (0.0, 0.0, 0.0), (roll, 0.0, 0.0), physicsClientId=engine.client)
         expected = 0.0
         for _ in range(3):
             world.step({})

@@ -121,7 +121,7 @@ def test_the_swept_bore_follows_the_tilted_bit() -> None:
     sections = world.bore.sections[start : world.bore.count]
     import pybullet as pb
 
-    _, orientation = pb.getLinkState(world._body, world._drill_link, physicsClientId=world._client)[:2]
+    _, orientation = world.engine.link_poses([world._drill_link])[0]
     axis = np.array(pb.getMatrixFromQuaternion(orientation)).reshape(3, 3)[:, 0]
     assert np.allclose(sections[-1, 3:6], axis, atol=2e-3)
     assert np.all(sections[:, 2] < 0.0)  # the bit points down: the bore dives

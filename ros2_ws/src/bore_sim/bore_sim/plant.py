@@ -99,6 +99,7 @@ class WorldParams:
     """Numerical bounds of the simulator's explicit contact forces."""
 
     damping_stability_ratio: float = within_open(0.0, 2.0)
+    engine: str = choice("pybullet", "mujoco")  # the multibody engine (bore_sim.engines)
 
 
 @dataclass(frozen=True)

@@ -80,7 +80,6 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
-import pybullet as pb
 from bore_description.params import RobotParams
 from bore_description.screw_platform import ScrewPlatform
 from bore_description.urdf import (
@@ -135,7 +134,6 @@ from bore_sim.dynamics.substep import (
     P_MOMENT_PER_FORCE,
     P_REGULARISATION_SPEED,
     P_WIDTH,
-    ROW_WIDTH,
     S_FN,
     S_FT0,
     S_FT1,
@@ -153,6 +151,8 @@ from bore_sim.dynamics.substep import (
     substep_forces,
     substep_kinematics,
 )
+from bore_sim.engines import make_engine
+from bore_sim.engines.base import CarriedState
 from bore_sim.plant import PlantParams, load_plant_params
 
 MODULE_JOINTS: dict[str, tuple[str, ...]] = {
@@ -567,9 +567,10 @@ class BoreWorld:
             coupled = replace(coupled, **{module: replace(robot.propulsion(module), screws="coupled")})
         self._urdf.write_text(generate_urdf(coupled))  # = self.urdf with coupled screws
         self._urdf_tilted.write_text(self.urdf)
-        self._body = None
         self._drill_command = 0.0
-        self._client = pb.connect(pb.DIRECT)
+        # The multibody engine (plant.yaml world.engine); the laws above stay in this module's kernels.
+        self.engine = make_engine(plant.world.engine, self.dt, robot.gravity)
+        self._loaded = False
         self._build_points()
         self.reset()
 
@@ -719,67 +720,48 @@ class BoreWorld:
         return lines
 
     def _load_body(self, tilted: bool) -> None:
-        """Load the robot into PyBullet: the coupled model, or (``tilted``) the URDF with the serial tilt
-        chains of the independent PMs. Replacing a loaded body carries its state over: base pose and
-        velocity, every joint's position and velocity (the new tilt joints level and at rest)."""
-        c = self._client
+        """Load the robot into the engine: the coupled model, or (``tilted``) the URDF with the serial
+        tilt chains of the independent PMs. Replacing a loaded body carries its state over: base pose
+        and velocity, every joint's position and velocity (the new tilt joints level and at rest)."""
+        engine = self.engine
         carried = None
-        if getattr(self, "_body", None) is not None and tilted:
+        if self._loaded and tilted:
             old = self._joint_tuples()
-            carried = (
-                pb.getBasePositionAndOrientation(self._body, physicsClientId=c),
-                pb.getBaseVelocity(self._body, physicsClientId=c),
+            position, orientation, linear, angular = engine.base_state()
+            carried = CarriedState(
+                position,
+                orientation,
+                linear,
+                angular,
                 {n: (s[0], s[1]) for n, s in zip(self.joint_names, old, strict=True)},
             )
             loads = {name: self._loads.pop(i) for name, i in self._link_index.items() if i in self._loads}
-            pb.removeBody(self._body, physicsClientId=c)
         self._tilt_loaded = tilted
         self._pb_joint_names = self.joint_names if tilted else JOINT_NAMES
-        self._body = pb.loadURDF(
-            str(self._urdf_tilted if tilted else self._urdf),
-            basePosition=(0.0, 0.0, 0.0) if carried is None else carried[0][0],
-            baseOrientation=(0.0, 0.0, 0.0, 1.0) if carried is None else carried[0][1],
-            useFixedBase=False,
-            flags=pb.URDF_USE_INERTIA_FROM_FILE,
-            physicsClientId=c,
+        engine.load(
+            self._urdf_tilted if tilted else self._urdf,
+            self._pb_joint_names,
+            self._fetch_links,
+            initial=self._initial,
+            carried=carried,
         )
-        b = self._body
-        names = {}
-        for i in range(pb.getNumJoints(b, physicsClientId=c)):
-            info = pb.getJointInfo(b, i, physicsClientId=c)
-            names[info[12].decode()] = i
-            names[info[1].decode()] = i
-        self._link_index = {name: names[name] for name in self._fetch_links}
-        self._fetch_indices = [self._link_index[n] for n in self._fetch_links]
-        self._joint_index = [names[n] for n in self._pb_joint_names]
+        self._loaded = True
+        self._link_index = dict(zip(self._fetch_links, engine.link_ids(self._fetch_links), strict=True))
+        self._base_id = engine.link_ids(["bam_link"])[0]
         self._drill_link = self._link_index["drill_link"]
         self._module_link_indices = [self._link_index[MODULE_LINKS[m]] for m in ("ehm", "dpm", "fam", "bpm")]
-        self._pt_link = [-1 if row == 0 else self._link_index[self._fetch_links[row - 1]] for row in self._li]
+        self._pt_link = [
+            self._base_id if row == 0 else self._link_index[self._fetch_links[row - 1]] for row in self._li
+        ]
         self._point_link = np.array(self._pt_link, dtype=np.int64)
-        for i in [-1, *range(pb.getNumJoints(b, physicsClientId=c))]:
-            pb.changeDynamics(
-                b,
-                i,
-                linearDamping=0.0,
-                angularDamping=0.0,
-                jointDamping=0.0,
-                maxJointVelocity=1e3,
-                physicsClientId=c,
-            )
-        pb.changeDynamics(b, -1, activationState=pb.ACTIVATION_STATE_DISABLE_SLEEPING, physicsClientId=c)
-        for name, j in zip(self._pb_joint_names, self._joint_index, strict=True):
-            position, velocity = (self._initial[name], 0.0) if carried is None else carried[2][name]
-            pb.resetJointState(b, j, position, velocity, physicsClientId=c)
         if carried is not None:
-            pb.resetBaseVelocity(b, carried[1][0], carried[1][1], physicsClientId=c)
             self._loads.update({self._link_index[name]: load for name, load in loads.items()})
-        # Motors: disable the default velocity motors, then our servos.
+        # The servos (the drill's is a velocity servo).
         t = self.robot.transmission
         names = self._pb_joint_names
         self._servo_joints = [n for n in names if n != "drill_joint"]
         self._servo_kp = [0.2] * len(self._servo_joints)
         self._servo_kd = [1.0] * len(self._servo_joints)
-        self._servo_index = [self._joint_index[names.index(n)] for n in self._servo_joints]
         self._servo_force = [
             t.anchor_max_force if "pad" in n else t.propulsion_max_force for n in self._servo_joints
         ]
@@ -821,15 +803,8 @@ class BoreWorld:
                 if joint is not None:
                     copy.append((i, self._servo_joints.index(joint)))
         self._copy_cols = np.array(copy, dtype=np.int64).reshape(-1, 2)
-        self._drill_index = self._joint_index[names.index("drill_joint")]
-        pb.setJointMotorControl2(
-            b,
-            self._drill_index,
-            pb.VELOCITY_CONTROL,
-            targetVelocity=0.0 if carried is None else self._drill_command,
-            force=self._drill_torque,
-            physicsClientId=c,
-        )
+        engine.configure_servos(self._servo_joints, self._servo_kp, self._servo_kd, self._servo_force)
+        engine.set_drill("drill_joint", 0.0 if carried is None else self._drill_command, self._drill_torque)
         self._servo_sent: tuple[list[float], list[float]] | None = None
         self._pb_targets = np.zeros((self.substeps, len(self._servo_joints)))
         self._pb_velocities = np.zeros((self.substeps, len(self._servo_joints)))
@@ -837,12 +812,9 @@ class BoreWorld:
         self._apply_servos(force=True)
 
     def reset(self) -> None:
-        """Back to the initial state (a fresh PyBullet world: bit-identical reruns)."""
-        c = self._client
-        pb.resetSimulation(physicsClientId=c)
-        pb.setGravity(0.0, 0.0, -self.robot.gravity, physicsClientId=c)
-        pb.setTimeStep(self.dt, physicsClientId=c)
-        pb.setPhysicsEngineParameter(numSubSteps=0, deterministicOverlappingPairs=1, physicsClientId=c)
+        """Back to the initial state (a fresh engine world: bit-identical reruns)."""
+        self.engine.reset()
+        self._loaded = False
         # The servo plan runs on the commanded coordinates (pads, coupled PM joints, independent
         # screws: _servo_names); PyBullet's servos are the loaded model's joints (_servo_joints).
         self._servo_names = []
@@ -865,7 +837,6 @@ class BoreWorld:
         # 1e-6 rad only, so the tilt chain is loaded when a plate first tilts: until then a PM with
         # independent screws commanded equal is the coupled joint, bit for bit.
         self._load_body(tilted=False)
-        b = self._body
         # Contact memories and world scalars of the substep kernel.
         n = len(self._pts.kind)
         self._ps = np.zeros((n, S_WIDTH))
@@ -882,10 +853,9 @@ class BoreWorld:
         self.tick = 0
         self._body_contact_ticks = 0
         self._body_contact_now = False
-        tip = pb.getLinkState(
-            b, self._link_index["drill_link"], computeForwardKinematics=1, physicsClientId=c
-        )
-        self.face_position = tip[0][0] + self.layout.half_lengths["drill_link"] + self.face_gap
+        rows, _ = self.engine.read_links()  # forward kinematics of the initial pose
+        tip_x = float(rows[self._drill_row, 0])
+        self.face_position = tip_x + self.layout.half_lengths["drill_link"] + self.face_gap
         self._joints = None
         self._loads = {}
         # The bore: the tunnel the robot stands in (straight, from a metre behind the BAM base to the
@@ -907,7 +877,7 @@ class BoreWorld:
         """Swept bore: per section spacing of face advance, the section the bit has cut: on its axis
         where it meets the face (the tip less its indentation into the face), along its axis."""
         while self.bore.due(self.face_position):
-            state = pb.getLinkState(self._body, self._drill_link, physicsClientId=self._client)
+            state = self.engine.link_poses([self._drill_link])[0]
             x, y, z, w = state[1]
             axis = (1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y + z * w), 2.0 * (x * z - y * w))
             half = self.layout.half_lengths["drill_link"]
@@ -976,9 +946,7 @@ class BoreWorld:
         return self._body_contact_ticks
 
     def close(self) -> None:
-        if self._client is not None and pb.isConnected(self._client):
-            pb.disconnect(self._client)
-        self._client = None
+        self.engine.close()
         self._tmp.cleanup()
 
     def __del__(self) -> None:  # pragma: no cover - best effort
@@ -1037,43 +1005,21 @@ class BoreWorld:
         if sent == self._servo_sent and not force:
             return
         self._servo_sent = sent
-        pb.setJointMotorControlArray(
-            self._body,
-            self._servo_index,
-            pb.POSITION_CONTROL,
-            targetPositions=targets,
-            targetVelocities=velocities,
-            forces=self._servo_force,
-            positionGains=self._servo_kp,
-            velocityGains=self._servo_kd,
-            physicsClientId=self._client,
-        )
+        self.engine.send_servos(targets, velocities)
 
     def _read_state(self) -> None:
         """Link states (forward kinematics recomputed) and drill speed for a substep's contacts.
 
-        Read at the substep, after any test load: the forward kinematics updates PyBullet's
-        cached link transforms, which the loads and the module states read as stepped.
+        Read at the substep, after any test load: the forward kinematics updates the engine's
+        link transforms, which the loads and the module states read as stepped.
         """
-        c = self._client
-        b = self._body
-        base_pos, base_orn = pb.getBasePositionAndOrientation(b, physicsClientId=c)
-        base_v, base_w = pb.getBaseVelocity(b, physicsClientId=c)
-        states = pb.getLinkStates(b, self._fetch_indices, 1, 1, physicsClientId=c)
-        self._drive_torque = pb.getJointState(b, self._drill_index, physicsClientId=c)[3]
-        # One flat list, then one array: much cheaper than numpy parsing nested sequences.
-        flat = list(base_pos + base_orn + base_v + base_w)
-        for s in states:
-            flat += s[0]
-            flat += s[1]
-            flat += s[6]
-            flat += s[7]
-        self._a = np.array(flat).reshape(-1, ROW_WIDTH)
+        self._a, self._drive_torque = self.engine.read_links()
 
     def _joint_tuples(self) -> tuple:
-        """PyBullet's joint states in :attr:`joint_names` order (a tilt joint not loaded: level, at rest)."""
+        """The engine's joint states in :attr:`joint_names` order (a tilt joint not loaded: level, at
+        rest)."""
         if self._joints is None:
-            states = pb.getJointStates(self._body, self._joint_index, physicsClientId=self._client)
+            states = self.engine.joint_states()
             if len(states) != len(self.joint_names):
                 by_name = dict(zip(self._pb_joint_names, states, strict=True))
                 level = (0.0, 0.0, (0.0,) * 6, 0.0)
@@ -1096,8 +1042,6 @@ class BoreWorld:
                 if math.isfinite(v):
                     lim = self.speed_limits[name]
                     cmd[name] = min(lim, max(-lim, v))
-        c = self._client
-        b = self._body
         # Servo targets of every substep: integrated, kept within limits and a tick's travel.
         joints = self._joint_tuples()
         if self.tilted_modules:
@@ -1136,25 +1080,18 @@ class BoreWorld:
         else:
             targets = self._plan_targets.tolist()
             velocities = self._plan_velocities.tolist()
-        b = self._body  # replaced when a plate first tilts
         self._drill_command = cmd["drill_joint"]
-        pb.setJointMotorControl2(
-            b,
-            self._drill_index,
-            pb.VELOCITY_CONTROL,
-            targetVelocity=cmd["drill_joint"],
-            force=self._drill_torque,
-            physicsClientId=c,
-        )
+        engine = self.engine  # its body is replaced when a plate first tilts
+        engine.set_drill("drill_joint", cmd["drill_joint"], self._drill_torque)
         self._ws[W_BODY] = 0.0
         last = self.substeps - 1
         send = self._send_servos
         forces_of = self._apply_contact_forces
-        step = pb.stepSimulation
+        step = engine.step
         for k in range(self.substeps):
             send(targets[k], velocities[k])
             forces_of(k == last)
-            step(physicsClientId=c)
+            step()
         self._joints = None  # joint states: read on demand, once per tick
         if self._swept:
             self._extend_bore()
@@ -1165,7 +1102,7 @@ class BoreWorld:
 
     def set_external_load(self, link: str, force: Sequence[float] | None) -> None:
         """A constant world-frame force (N) at ``link``'s CoM every substep (tests); None clears it."""
-        index = -1 if link == "bam_link" else self._link_index.get(link)
+        index = self._base_id if link == "bam_link" else self._link_index.get(link)
         if index is None:
             raise ValueError(f"link {link!r}: unknown, valid links bam_link, {', '.join(self._link_index)}")
         if force is None:
@@ -1178,16 +1115,9 @@ class BoreWorld:
 
         ``last``: the tick's last substep, where the message-level lateral offset is taken.
         """
-        c = self._client
-        b = self._body
-        apply = pb.applyExternalForce
-        frame = pb.WORLD_FRAME
+        engine = self.engine
         for index, load in self._loads.items():
-            if index == -1:
-                at = pb.getBasePositionAndOrientation(b, physicsClientId=c)[0]
-            else:
-                at = pb.getLinkState(b, index, physicsClientId=c)[0]
-            apply(b, index, load, at, frame, physicsClientId=c)
+            engine.apply_load(index, load)
         self._read_state()
         a = self._a
         kin, depth = self._kin, self._depth
@@ -1229,32 +1159,21 @@ class BoreWorld:
             self._face_normal,
             self._frame,
         )
-        if not (face or m):
-            return
-        forces = self._out_force[: m + 2].tolist()
-        points = self._out_point[: m + 2].tolist()
-        if face:
-            drill_link = self._drill_link
-            apply(b, drill_link, forces[0], points[0], frame, physicsClientId=c)
-            if torque:
-                pb.applyExternalTorque(b, drill_link, forces[1], frame, physicsClientId=c)
-        if m:
-            links = self._out_link[2 : m + 2].tolist()
-            for i in range(m):
-                apply(b, links[i], forces[i + 2], points[i + 2], frame, physicsClientId=c)
+        if face or m:
+            engine.apply_forces(
+                face, torque, m, self._out_force, self._out_point, self._out_link, self._drill_link
+            )
 
     # ------------------------------------------------------------------ state
 
     def base_pose(self) -> tuple[tuple[float, float, float], tuple[float, float, float, float]]:
         """Position and orientation (x, y, z, w) of the free-floating base link in the tunnel frame."""
-        return pb.getBasePositionAndOrientation(self._body, physicsClientId=self._client)
+        return self.engine.link_poses([self._base_id])[0]
 
     def module_pitch(self) -> dict[str, float]:
         """Pitch (rad, rotation about the tunnel frame's y axis, nose down +) of each module's body,
         from the links as stepped: the attitude the cantilevered modules take under load."""
-        c, b = self._client, self._body
-        orns = [s[1] for s in pb.getLinkStates(b, self._module_link_indices, physicsClientId=c)]
-        orns.append(pb.getBasePositionAndOrientation(b, physicsClientId=c)[1])
+        orns = [pose[1] for pose in self.engine.link_poses([*self._module_link_indices, self._base_id])]
         out = {}
         for m, (x, y, z, w) in zip(("ehm", "dpm", "fam", "bpm", "bam"), orns, strict=True):
             out[m] = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
@@ -1299,17 +1218,14 @@ class BoreWorld:
         jp = dict(zip(self.joint_names, joints.position, strict=True))
         jv = dict(zip(self.joint_names, joints.velocity, strict=True))
         je = dict(zip(self.joint_names, joints.effort, strict=True))
-        c = self._client
-        b = self._body
-        # The links as stepped (no forward kinematics: the cached transforms the step left).
-        base = pb.getBasePositionAndOrientation(b, physicsClientId=c)[0]
-        links = pb.getLinkStates(b, self._module_link_indices, physicsClientId=c)
+        # The links as stepped (no forward kinematics: the transforms the step left).
+        poses = self.engine.link_poses([*self._module_link_indices, self._base_id])
         x = {
-            "ehm": links[0][0][0],
-            "dpm": links[1][0][0],
-            "fam": links[2][0][0],
-            "bpm": links[3][0][0],
-            "bam": base[0],
+            "ehm": poses[0][0][0],
+            "dpm": poses[1][0][0],
+            "fam": poses[2][0][0],
+            "bpm": poses[3][0][0],
+            "bam": poses[4][0][0],
         }
 
         def anchor(module: str, first: int) -> AnchorStateData:

@@ -68,6 +68,9 @@ world:
   # 187.5 N s/m per point; the bristle damping stated above (500 N s/m per point) is limited to it too, and the
   # simulator reports both limits when it starts (BoreWorld.damping_report).
   damping_stability_ratio: 0.5
+  # The multibody engine under the plant's laws (bore_sim.engines; --engine on bringup and inprocess):
+  # pybullet (every result so far) or mujoco (the same URDF, servo law and laws; faster per substep).
+  engine: pybullet
 
 # The tunnel (bore_sim.dynamics.bore_path). straight: the tunnel frame's x axis, the paper's (every
 # result before steering); swept: the path the bit has cut, a cross-section (the bit's tip and axis)
