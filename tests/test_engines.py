@@ -244,3 +244,17 @@ def test_mujoco_engine_imports_no_gl() -> None:
     backends = ("mujoco.glfw", "mujoco.egl", "mujoco.osmesa", "mujoco.viewer")
     gl = [m for m in sys.modules if m.split(".")[0] in ("glfw", "OpenGL") or m.startswith(backends)]
     assert not gl, gl
+
+
+def test_a_sweep_can_vary_the_engine(tmp_path: Path) -> None:
+    """``world.engine`` is a sweep key like any plant.yaml entry: a grid over both engines gives one
+    point per engine, each point's plant naming it; an unknown engine is refused with the choices."""
+    from bore_tools.sweep.study import StudyError, load_study
+
+    study = tmp_path / "engines.yaml"
+    study.write_text("cycles: 1\ngrid:\n  world.engine: [pybullet, mujoco]\n")
+    points = load_study(study).points
+    assert [p.plant["world"]["engine"] for p in points] == ["pybullet", "mujoco"]
+    study.write_text("cycles: 1\ngrid:\n  world.engine: [pybullet, bullet3]\n")
+    with pytest.raises(StudyError, match="bullet3"):
+        load_study(study)

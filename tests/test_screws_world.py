@@ -19,8 +19,11 @@ INDEPENDENT = with_overrides(ROBOT, dpm__screws="independent", bpm__screws="inde
 GAINS = load_gains()
 
 
-def _world(robot):
-    return BoreWorld(robot, initial_pad_force=GAINS.gait.anchoring_force)
+def _world(robot, engine: str = "pybullet"):
+    from bore_sim.plant import load_plant_params
+
+    plant = with_overrides(load_plant_params(robot=robot), world__engine=engine)
+    return BoreWorld(robot, plant, initial_pad_force=GAINS.gait.anchoring_force)
 
 
 @pytest.mark.unit
@@ -81,10 +84,12 @@ def test_equal_screws_move_the_plant_as_the_coupled_joint() -> None:
 
 
 @pytest.mark.mission
-def test_one_screw_longer_tilts_the_plate_as_the_platform_says() -> None:
+@pytest.mark.parametrize("engine", ["pybullet", "mujoco"])
+def test_one_screw_longer_tilts_the_plate_as_the_platform_says(engine: str) -> None:
     """Screw 1 (at the top) driven alone for 40 ticks: the DPM's front plate pitches about the line
-    through screws 2 and 3, by atan(d / (3 r / 2)), nose down (the top nut ahead: a positive pitch)."""
-    world = _world(INDEPENDENT)
+    through screws 2 and 3, by atan(d / (3 r / 2)), nose down (the top nut ahead: a positive pitch);
+    on either engine (the tilt chain loaded through the engine seam, the state carried over)."""
+    world = _world(INDEPENDENT, engine)
     v = 2e-3
     for _ in range(40):
         world.step({"dpm": [v, 0.0, 0.0]})
@@ -102,13 +107,14 @@ def test_one_screw_longer_tilts_the_plate_as_the_platform_says() -> None:
 
 
 @pytest.mark.mission
-def test_the_swept_bore_follows_the_tilted_bit() -> None:
+@pytest.mark.parametrize("engine", ["pybullet", "mujoco"])
+def test_the_swept_bore_follows_the_tilted_bit(engine: str) -> None:
     """Swept tunnel, the DPM's top screw 0.6 mm ahead (a 0.4 deg nose-down plate), then drilling: every
     section cut is centred on the bit's axis at the face and points along the bit's axis; the straight
     start is untouched."""
     from bore_sim.plant import load_plant_params
 
-    plant = with_overrides(load_plant_params(robot=INDEPENDENT), tunnel__model="swept")
+    plant = with_overrides(load_plant_params(robot=INDEPENDENT), tunnel__model="swept", world__engine=engine)
     world = BoreWorld(INDEPENDENT, plant, initial_pad_force=GAINS.gait.anchoring_force)
     start = world.bore.count
     for _ in range(30):

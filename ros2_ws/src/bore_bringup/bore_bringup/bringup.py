@@ -49,7 +49,7 @@ from bore_bringup.runner import Bringup
 def parser() -> argparse.ArgumentParser:
     from bore_common.timeouts import COMMAND_TIMEOUT, STARTUP_TIMEOUT
 
-    from bore_bringup.inprocess import add_gait_option
+    from bore_bringup.inprocess import add_engine_option, add_gait_option
 
     p = argparse.ArgumentParser(
         prog="bringup",
@@ -81,6 +81,7 @@ def parser() -> argparse.ArgumentParser:
         type=float,
         help="mission feed rate, m/s (default and range: gains.yaml gait.mission_feed_rate)",
     )
+    add_engine_option(p)
     p.add_argument("--clock-mode", choices=("lockstep", "realtime"), default="lockstep")
     p.add_argument(
         "--control-rate", type=float, help="control rate, Hz (default and range: gains.yaml control_rate)"
@@ -259,6 +260,7 @@ def main(argv: list[str] | None = None) -> int:
         friction=args.friction,
         feed_rate=args.feed_rate,
         gait=args.gait,
+        engine=args.engine,
         clock_mode=args.clock_mode,
         control_rate=args.control_rate,
         physics_rate=args.physics_rate,

@@ -35,6 +35,7 @@ FILE_OPTIONS: dict[str, tuple[str, str, type]] = {
     "friction": ("plant", "soil__friction_coefficient", float),
     "youngs_modulus": ("plant", "soil__youngs_modulus_composite", float),
     "gait": ("gains", "gait__mode", str),
+    "engine": ("plant", "world__engine", str),
 }
 
 

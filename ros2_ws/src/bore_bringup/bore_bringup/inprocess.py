@@ -62,6 +62,8 @@ class InProcessResult:
     bore_path: Any = None
     #: a steered run's set-up (``bore_sim.mission.steer.SteeredRun``), None otherwise
     steered: Any = None
+    #: wall seconds of the loop's parts over the mission (world, gait, controllers, record)
+    section_wall_s: dict[str, float] | None = None
 
 
 def hold_events(log: list[tuple[float, str, Any, str]], rate: float) -> list[dict[str, Any]]:
@@ -95,6 +97,7 @@ def build(
     control_rate: float | None = None,
     physics_rate: float | None = None,
     gait_mode: str | None = None,
+    engine: str | None = None,
     initial_pad_force: float | None = None,
     robot: RobotParams | None = None,
     gains: Gains | None = None,
@@ -131,6 +134,7 @@ def build(
         friction=friction,
         youngs_modulus=youngs_modulus,
         gait=gait_mode,
+        engine=engine,
     )
     problems = option_problems(file_gains, plant, **options)
     if problems:
@@ -138,7 +142,8 @@ def build(
     g = option_overrides("gains", **options)
     if g:
         gains = with_overrides(gains, **g)
-    p = option_overrides("plant", friction=friction)  # the modulus is the world's (as the simulator's)
+    # the modulus is the world's (as the simulator's)
+    p = option_overrides("plant", friction=friction, engine=engine)
     if p:
         plant = with_overrides(plant, **p)
     rate = gains.control_rate
@@ -251,6 +256,8 @@ def run_mission(
     # unfrozen at the end, so repeated missions in one process (a sweep worker) leak nothing.
     gc.collect()
     gc.freeze()
+    clock = time.perf_counter
+    spent = dict.fromkeys(("world", "gait", "controllers", "record"), 0.0)
     t0 = time.perf_counter()
     k = 0
     reached = False
@@ -263,7 +270,10 @@ def run_mission(
                 late, stopped = True, True
                 reason = f"wall-time deadline reached at tick {k} in state {GaitState(gait.state).name}"
                 break
+            t_world = clock()
             st = world.module_states()
+            t_gait = clock()
+            spent["world"] += t_gait - t_world
             now = rounded_seconds(st.time)
             states = {"ehm": st.ehm, "dpm": st.dpm, "fam": st.fam, "bpm": st.bpm, "bam": st.bam}
             # --- gait (gait_node._on_*: inputs, then one step when all five states of tick k are in)
@@ -288,6 +298,8 @@ def run_mission(
                 inputs.stamps[i] = now
             out = gait.step(inputs, now)
             act = activation_view(k, out)
+            t_controllers = clock()
+            spent["gait"] += t_controllers - t_gait
             # --- controllers (LockstepController._answer): the activation of tick k-1, HOLD at k = 0
             raw: dict[str, list[float]] = {}
             for m in MODULES:
@@ -307,6 +319,8 @@ def run_mission(
                 check = check_command(m, joints[m], values, limits, joints)
                 barrier.answer(m, check.velocities if check.velocities is not None else hold[m])
             commands = barrier.take()
+            t_record = clock()
+            spent["controllers"] += t_record - t_controllers
             if record:
                 builder.add_positions_msg(k, st.positions)
                 builder.add_activation_msg(k, act)
@@ -322,6 +336,8 @@ def run_mission(
                 if pitch is not None:
                     for m, value in world.module_pitch().items():
                         pitch[m].append(value)
+            t_step = clock()
+            spent["record"] += t_step - t_record
             if last is not None and last.state == GaitState.DONE:
                 reached = True  # tick k is the first with DONE in force: the summary's window ends here
                 break
@@ -331,6 +347,7 @@ def run_mission(
                 stopped, reason = True, gait.stop_reason
                 break
             world.step(commands)
+            spent["world"] += clock() - t_step
             if steered is not None:
                 reason = jam_reason(world, robot, mu_body)
                 if reason:
@@ -361,6 +378,7 @@ def run_mission(
         holds=hold_events(gait.hold_log, rate),
         bore_path=bore_path,
         steered=steered,
+        section_wall_s=spent,
     )
 
 
@@ -376,6 +394,15 @@ def add_gait_option(parser: argparse.ArgumentParser) -> None:
         "pad, independent PM position PIDs, nothing else) or load-aware (the project's: every switch "
         "of docs/deviations.md at its improved value); sets gains.yaml gait.mode and every switch "
         "(default: the file's, paper)",
+    )
+
+
+def add_engine_option(parser: argparse.ArgumentParser) -> None:
+    """``--engine``: the world's multibody engine (plant.yaml world.engine), shared by bringup."""
+    parser.add_argument(
+        "--engine",
+        help="the plant's multibody engine: pybullet or mujoco (default and choices: plant.yaml "
+        "world.engine)",
     )
 
 
@@ -423,6 +450,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--plots", action="store_true", help="mission figures and slip_mechanism.png (cycle 1)")
     p.add_argument("--quiet", action="store_true")
     add_gait_option(p)
+    add_engine_option(p)
     args = p.parse_args(argv)
     from bore_control.config import ParameterError, load_robot_params, with_overrides
     from bore_sim.plant import load_plant_params
@@ -455,6 +483,7 @@ def main(argv: list[str] | None = None) -> int:
             feed_rate=args.feed_rate,
             initial_pad_force=args.initial_pad_force,
             gait_mode=args.gait,
+            engine=args.engine,
             attitude=args.plots,
             steer_pitch_yaw_deg=steer,
         )
@@ -468,7 +497,13 @@ def main(argv: list[str] | None = None) -> int:
     sim = summary["sim_time_s"] or 0.0
     summary["real_time_factor"] = round(sim / res.wall_time_s, 3) if res.wall_time_s > 0 else None
     summary["peak_rss_mb"] = round(vm_hwm_kb() / 1024.0, 1)
-    summary["run"] = {"mode": "inprocess", "ticks": res.ticks}
+    summary["run"] = {"mode": "inprocess", "ticks": res.ticks, "engine": args.engine or plant.world.engine}
+    # Where the loop's wall time goes, per tick: the world (its states and step), the gait, the
+    # controllers (with the command checks and the lockstep barrier) and the record.
+    ticks = max(res.ticks, 1)
+    summary["run"]["wall_ms_per_tick"] = {
+        part: round(1e3 * seconds / ticks, 4) for part, seconds in (res.section_wall_s or {}).items()
+    }
     summary["holds"] = res.holds or []
     if res.steered is not None:
         from bore_sim.mission.steer import steer_summary

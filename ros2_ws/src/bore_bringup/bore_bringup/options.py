@@ -24,6 +24,7 @@ class MissionConfig:
     friction: float | None = None
     feed_rate: float | None = None
     gait: str | None = None  # gains.yaml gait.mode: paper | load-aware
+    engine: str | None = None  # plant.yaml world.engine: pybullet | mujoco
     clock_mode: str = "lockstep"
     control_rate: float | None = None
     physics_rate: float | None = None

@@ -10,10 +10,15 @@ Each runs in its own process(es); wall time is the mission's (gait start to DONE
 included; start-up is printed apart), real-time factor = sim time / wall time, peak resident
 memory = the sum of the peak RSS (VmHWM) of every process of the mode. The last line is JSON:
 ``{"rtf_graph", "rtf_composed", "rtf_inprocess", "graph_over_inprocess", "rss_mb",
-"cpu_ms_per_tick_graph", ...}``. Targets on the 2-core machine: (a) >= 3x, (b) >= 3x, (c) >= 25x,
-all < 1 GB. The graph and composed modes also print the CPU milliseconds per tick of each process
-(bringup's row is the recorder, the services and the supervisor; composed: every node), measured
-from the mission's start to DONE, so a regression shows where it is.
+"cpu_ms_per_tick_graph", ..., "rtf_inprocess_by_engine", ...}``. Targets on the 2-core machine:
+(a) >= 3x, (b) >= 3x, (c) >= 25x, all < 1 GB. The graph and composed modes also print the CPU
+milliseconds per tick of each process (bringup's row is the recorder, the services and the supervisor;
+composed: every node), measured from the mission's start to DONE, so a regression shows where it is.
+
+``--engine pybullet|mujoco|both`` (default: plant.yaml world.engine): the plant's multibody engine;
+``both`` runs every mode on each engine back to back (PyBullet first) and prints them side by side;
+the JSON's ``rtf_<mode>`` are then PyBullet's and ``rtf_<mode>_by_engine`` holds both. The in-process
+mode also prints where its loop's wall time goes per tick (world, gait, controllers, record).
 
 Faults: ``--fault SPEC`` (repeatable), ``--fault-seed``, ``--restart``, ``--command-timeout`` go to
 bringup in the graph and composed modes (kill faults need the graph: in composed mode they are
@@ -100,6 +105,7 @@ def run_mode(mode: str, out: Path, extra: list[str], timeout: float, domain_id: 
         cycles_completed=s.get("cycles_completed"),
         reached_done=s.get("reached_done"),
         cpu_ms_per_tick=(s.get("run") or {}).get("cpu_ms_per_tick"),
+        wall_ms_per_tick=(s.get("run") or {}).get("wall_ms_per_tick"),
     )
     if proc.returncode != 0:
         result["error"] = proc.stderr[-2000:]
@@ -298,8 +304,41 @@ def soak(out: Path, kills: int, seed: int, cycles: int | None, timeout: float, d
     return 0 if ok else 1
 
 
+def _print_result(
+    label: str, mode: str, r: dict[str, Any], results: dict[str, Any], floor_ticks: int, domain: int
+) -> None:
+    """One mode's row (and the graph's floor, the CPU or wall-time tables)."""
+    if "rtf" not in r:
+        print(f"  {label:<10} failed (exit {r['exit_code']}): {r.get('error', '')[-500:]}", flush=True)
+        return
+    ok = (r["rtf"] or 0) >= TARGETS[mode] and (r["rss_mb"] or 0) < RSS_LIMIT_MB
+    print(
+        f"  {label:<10} wall {r['wall_time_s']:8.2f} s  sim {r['sim_time_s']:8.2f} s  "
+        f"rtf {r['rtf']:6.2f}x (target {TARGETS[mode]:g}x)  peak RSS {r['rss_mb']:7.1f} MB  "
+        f"start-up {r.get('startup_wall_time_s') or 0:5.2f} s  advance {r['advancement_mm']} mm  "
+        f"{'ok' if ok else 'MISSED'}",
+        flush=True,
+    )
+    if mode == "graph" and floor_ticks and r.get("cpu_ms_per_tick") and "floor" not in results:
+        floor = _floor(floor_ticks, domain)
+        if floor is not None:
+            results["floor"] = floor
+            print(
+                f"  floor      {floor['wall_ms_per_tick']:.3f} ms per tick wall, rtf "
+                f"{floor['real_time_factor']:.2f}x ({floor_ticks} ticks, lockstep_floor)",
+                flush=True,
+            )
+    if r.get("cpu_ms_per_tick"):
+        floor_cpu = results.get("floor", {}).get("cpu_ms_per_tick") if mode == "graph" else None
+        print(format_cpu_table(r["cpu_ms_per_tick"], floor_cpu), flush=True)
+    if r.get("wall_ms_per_tick"):
+        parts = ", ".join(f"{k} {v:.3f}" for k, v in r["wall_ms_per_tick"].items())
+        print(f"    wall per tick (ms): {parts}", flush=True)
+
+
 def main(argv: list[str] | None = None) -> int:
     from bore_bringup.inprocess import add_gait_option
+    from bore_sim.engines import ENGINES
 
     p = argparse.ArgumentParser(prog="bench", description=__doc__.split("\n\n")[0])
     p.add_argument("--out", type=Path, help="folder for the runs (default runs/bench-<timestamp>)")
@@ -308,6 +347,11 @@ def main(argv: list[str] | None = None) -> int:
     )
     p.add_argument("--cycles", type=int, help="gait cycles (default and range: gains.yaml gait.cycles)")
     add_gait_option(p)
+    p.add_argument(
+        "--engine",
+        choices=(*ENGINES, "both"),
+        help="the plant's multibody engine, or both back to back (default: plant.yaml world.engine)",
+    )
     p.add_argument("--timeout", type=float, default=3600.0, help="wall seconds per mode")
     p.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID of the runs (default: picked from the pid)")
     p.add_argument("--fault", action="append", default=[], metavar="SPEC", help="fault, as bringup's")
@@ -383,39 +427,28 @@ def main(argv: list[str] | None = None) -> int:
     # A domain of its own (unless given): another graph on the machine must not mix with the runs.
     domain = args.domain_id if args.domain_id is not None else 20 + os.getpid() % 80
     results: dict[str, dict[str, Any]] = {}
+    by_engine: dict[str, dict[str, dict[str, Any]]] = {}  # mode -> engine -> result
+    engines: list[str | None] = (
+        [None] if args.engine is None else (list(ENGINES) if args.engine == "both" else [args.engine])
+    )
     print(f"bench: ROS_DOMAIN_ID={domain}, runs in {out}", flush=True)
     for mode in modes:
         if mode == "inprocess" and args.fault:
             print("bench: inprocess skipped: fault injection needs the ROS graph (no messages to lose)")
             continue
-        print(f"bench: {mode} ...", flush=True)
-        r = run_mode(
-            mode, out / mode, extra + (fault_args if mode != "inprocess" else []), args.timeout, domain
-        )
-        results[mode] = r
-        if "rtf" in r:
-            ok = (r["rtf"] or 0) >= TARGETS[mode] and (r["rss_mb"] or 0) < RSS_LIMIT_MB
-            print(
-                f"  {mode:<10} wall {r['wall_time_s']:8.2f} s  sim {r['sim_time_s']:8.2f} s  "
-                f"rtf {r['rtf']:6.2f}x (target {TARGETS[mode]:g}x)  peak RSS {r['rss_mb']:7.1f} MB  "
-                f"start-up {r.get('startup_wall_time_s') or 0:5.2f} s  advance {r['advancement_mm']} mm  "
-                f"{'ok' if ok else 'MISSED'}",
-                flush=True,
+        for engine in engines:
+            label = mode if engine is None else f"{mode}:{engine}"
+            print(f"bench: {label} ...", flush=True)
+            folder = out / (mode if len(engines) == 1 else f"{mode}-{engine}")
+            options = extra + (fault_args if mode != "inprocess" else [])
+            r = run_mode(
+                mode, folder, options + ([] if engine is None else ["--engine", engine]), args.timeout, domain
             )
-            if mode == "graph" and args.floor_ticks and r.get("cpu_ms_per_tick"):
-                floor = _floor(args.floor_ticks, domain)
-                if floor is not None:
-                    results["floor"] = floor
-                    print(
-                        f"  floor      {floor['wall_ms_per_tick']:.3f} ms per tick wall, rtf "
-                        f"{floor['real_time_factor']:.2f}x ({args.floor_ticks} ticks, lockstep_floor)",
-                        flush=True,
-                    )
-            if r.get("cpu_ms_per_tick"):
-                floor_cpu = results.get("floor", {}).get("cpu_ms_per_tick") if mode == "graph" else None
-                print(format_cpu_table(r["cpu_ms_per_tick"], floor_cpu), flush=True)
-        else:
-            print(f"  {mode:<10} failed (exit {r['exit_code']}): {r.get('error', '')[-500:]}", flush=True)
+            if engine is not None:
+                r["engine"] = engine
+                by_engine.setdefault(mode, {})[engine] = r
+            results.setdefault(mode, r)  # the first engine's (PyBullet's with both): the keys as before
+            _print_result(label, mode, r, results, args.floor_ticks, domain)
 
     def rtf(mode: str) -> float | None:
         return results.get(mode, {}).get("rtf")
@@ -424,6 +457,15 @@ def main(argv: list[str] | None = None) -> int:
     floor = results.pop("floor", None)
     rss = [r.get("rss_mb") for r in results.values() if r.get("rss_mb") is not None]
     line = {
+        **{
+            f"rtf_{mode}_by_engine": {e: r.get("rtf") for e, r in runs.items()}
+            for mode, runs in by_engine.items()
+        },
+        **{
+            f"{mode}_wall_ms_per_tick_by_engine": {e: r.get("wall_ms_per_tick") for e, r in runs.items()}
+            for mode, runs in by_engine.items()
+            if mode == "inprocess"
+        },
         "rtf_graph": g,
         "rtf_composed": c,
         "rtf_inprocess": i,
@@ -442,10 +484,12 @@ def main(argv: list[str] | None = None) -> int:
 
     line["contact_cost"] = contact_cost()  # the wall contacts per tick, straight and curved bore
     (out / "bench.json").write_text(
-        json.dumps({"results": results, "floor": floor, "line": line}, indent=2) + "\n"
+        json.dumps({"results": results, "by_engine": by_engine, "floor": floor, "line": line}, indent=2)
+        + "\n"
     )
     print(json.dumps(line), flush=True)
-    return 0 if all(r.get("reached_done") for r in results.values()) else 1
+    everything = [r for runs in by_engine.values() for r in runs.values()] or list(results.values())
+    return 0 if all(r.get("reached_done") for r in everything) else 1
 
 
 if __name__ == "__main__":
