@@ -192,7 +192,7 @@ def test_mujoco_link_rows_match_pybullet_link_states() -> None:
             assert np.abs(rows[0] - rows[1]).max() < 1e-9
 
 
-def _golden_script(engine: str) -> np.ndarray:
+def _golden_script(engine: str, fused: bool = True) -> np.ndarray:
     """tests/test_world.py's golden script (drilling, release, re-contact, propulsion, a pull)."""
     pad = ROBOT.transmission.anchor_motor_max_speed * ROBOT.transmission.anchor_ratio
 
@@ -207,6 +207,8 @@ def _golden_script(engine: str) -> np.ndarray:
 
     plant = with_overrides(load_plant_params(), world__engine=engine)
     world = BoreWorld(ROBOT, plant, initial_pad_force=GAINS.gait.anchoring_force)
+    if not fused:
+        world.engine.fused_tick = False  # the world's own substep loop
     out = []
     for k in range(150):
         world.set_external_load("fam_link", (-150.0, 0.0, 0.0) if 100 <= k < 130 else None)
@@ -225,6 +227,12 @@ def test_the_golden_script_agrees_between_engines() -> None:
     difference = np.abs(_golden_script("mujoco") - _golden_script("pybullet"))
     assert difference[29::30].max() < 5e-6, difference[29::30].max()
     assert difference.max() < 2.5e-5, difference.max()
+
+
+def test_mujocos_fused_tick_is_the_substep_loop() -> None:
+    """MuJoCo runs a tick in one compiled call: the same numbers, bit for bit, as the world's substep
+    loop through the engine's methods."""
+    assert np.array_equal(_golden_script("mujoco"), _golden_script("mujoco", fused=False))
 
 
 def test_engine_is_checked_at_load_time() -> None:

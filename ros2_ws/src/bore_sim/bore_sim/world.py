@@ -1,13 +1,14 @@
-"""PyBullet world of the bore propagator: the robot in its tunnel, the soil face, the contacts.
+"""The world of the bore propagator: the robot in its tunnel, the soil face, the contacts.
 
-Pure core of the simulator (PyBullet DIRECT, numpy; no rclpy). Frames: tunnel frame = world,
+Pure core of the simulator (numpy; no rclpy; the multibody engine behind :mod:`bore_sim.engines`:
+PyBullet DIRECT by default, or MuJoCo, plant.yaml ``world.engine``). Frames: tunnel frame = world,
 REP 103, x along the tunnel axis toward the face, z up, gravity -z, origin on the tunnel axis at
 the BAM base's start position. Every number comes from robot.yaml (bore_description) and
 plant.yaml (:mod:`bore_sim.plant`: soil, cutting law, damping bound); the caller gives the initial
 pad force (the gait's anchoring force), so the plant reads no controller parameter.
 
-What is modelled, per physics substep (all forces explicit, ``applyExternalForce``; the laws are
-:mod:`bore_sim.dynamics.substep`'s kernels, this module steps PyBullet and applies what they return):
+What is modelled, per physics substep (all forces explicit wrenches; the laws are
+:mod:`bore_sim.dynamics.substep`'s kernels, this module steps the engine and applies what they return):
 
 * **The tunnel** (plant.yaml ``tunnel:``, :mod:`bore_sim.dynamics.bore_path`): the bore's cut
   cross-sections, straight along x from a metre behind the BAM base to the face; with ``swept`` a
@@ -1075,23 +1076,28 @@ class BoreWorld:
                 self._pb_targets,
                 self._pb_velocities,
             )
-            targets = self._pb_targets.tolist()
-            velocities = self._pb_velocities.tolist()
+            plan_targets, plan_velocities = self._pb_targets, self._pb_velocities
         else:
-            targets = self._plan_targets.tolist()
-            velocities = self._plan_velocities.tolist()
+            plan_targets, plan_velocities = self._plan_targets, self._plan_velocities
         self._drill_command = cmd["drill_joint"]
         engine = self.engine  # its body is replaced when a plate first tilts
         engine.set_drill("drill_joint", cmd["drill_joint"], self._drill_torque)
         self._ws[W_BODY] = 0.0
-        last = self.substeps - 1
-        send = self._send_servos
-        forces_of = self._apply_contact_forces
-        step = engine.step
-        for k in range(self.substeps):
-            send(targets[k], velocities[k])
-            forces_of(k == last)
-            step()
+        if engine.fused_tick:
+            # The engine runs the tick's substeps with the same kernels in one call (no Python per substep).
+            self._a, self._drive_torque = engine.run_tick(
+                plan_targets, plan_velocities, self._substep_arrays(), self._load_rows()
+            )
+        else:
+            targets, velocities = plan_targets.tolist(), plan_velocities.tolist()
+            last = self.substeps - 1
+            send = self._send_servos
+            forces_of = self._apply_contact_forces
+            step = engine.step
+            for k in range(self.substeps):
+                send(targets[k], velocities[k])
+                forces_of(k == last)
+                step()
         self._joints = None  # joint states: read on demand, once per tick
         if self._swept:
             self._extend_bore()
@@ -1109,6 +1115,41 @@ class BoreWorld:
             self._loads.pop(index, None)
         else:
             self._loads[index] = tuple(float(f) for f in force)
+
+    def _substep_arrays(self) -> tuple:
+        """The substep kernels' arrays and constants, as :meth:`_apply_contact_forces` passes them (the
+        order of :data:`bore_sim.engines.base.SUBSTEP_ARRAYS`), for an engine that runs a whole tick."""
+        return (
+            self._pts.link,
+            self._geo,
+            self._ws,
+            self.n_pad_points,
+            self.n_body_points,
+            self._kin,
+            self._depth,
+            *self._arc_args,
+            self.bore.sections,
+            self.bore.count,
+            self._hint,
+            self._frame,
+            self._prm,
+            self._ps,
+            self._drill_row,
+            self._point_link,
+            self._out_force,
+            self._out_point,
+            self._out_link,
+            self._face_normal,
+            self._drill_link,
+        )
+
+    def _load_rows(self) -> np.ndarray:
+        """The test loads as rows (engine link id, fx, fy, fz), in the order they are applied."""
+        rows = np.zeros((len(self._loads), 4))
+        for i, (index, load) in enumerate(self._loads.items()):
+            rows[i, 0] = index
+            rows[i, 1:] = load
+        return rows
 
     def _apply_contact_forces(self, last: bool = True) -> None:
         """Explicit forces of this substep: test loads, soil face, wall contacts (one kernel call).

@@ -42,11 +42,22 @@ class CarriedState:
     joints: Mapping[str, tuple[float, float]]
 
 
+#: What :meth:`Engine.run_tick` gets from the world (``BoreWorld._substep_arrays``): the substep
+#: kernels' arrays and constants (:mod:`bore_sim.dynamics.substep`), in this order.
+SUBSTEP_ARRAYS = (
+    "link", "geo", "ws", "n_pad", "n_body", "kin", "depth", "arc_y", "arc_x", "bore", "bore_count",
+    "hint", "frame", "prm", "ps", "drill_row", "point_link", "out_force", "out_point", "out_link",
+    "face_normal", "drill_link",
+)  # fmt: skip
+
+
 class Engine(ABC):
     """One multibody engine instance (one robot, stepped at a fixed ``dt`` under gravity -z)."""
 
     #: The engine's name, as plant.yaml ``world.engine`` spells it.
     name: str = ""
+    #: Whether :meth:`run_tick` runs a tick's substeps itself (else the world steps substep by substep).
+    fused_tick: bool = False
 
     def __init__(self, dt: float, gravity: float) -> None:
         self.dt = float(dt)
@@ -126,6 +137,15 @@ class Engine(ABC):
     @abstractmethod
     def link_poses(self, links: Sequence[int]) -> list[tuple[Vec3, Quat]]:
         """World poses of ``links`` (ids of :meth:`link_ids`) as the last step left them."""
+
+    def run_tick(
+        self, targets: np.ndarray, velocities: np.ndarray, arrays: tuple, loads: np.ndarray
+    ) -> tuple[np.ndarray, float]:
+        """A whole tick, substep by substep as the world does it (servo targets and velocities of row
+        k, the test ``loads`` rows (link id, force), the link rows read, the substep kernels on
+        ``arrays`` (:data:`SUBSTEP_ARRAYS`), their wrenches, the step), with the same numbers; returns
+        the last substep's link rows and drill torque. Only where :attr:`fused_tick`."""
+        raise NotImplementedError(f"{self.name}: the world steps it substep by substep")
 
     @abstractmethod
     def close(self) -> None:

@@ -20,6 +20,8 @@ torques p / dt go into ``qfrc_applied`` and MuJoCo integrates.
 
 from __future__ import annotations
 
+import ctypes
+import math
 import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -27,11 +29,20 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
-from bore_sim.dynamics.substep import ROW_WIDTH
+from bore_sim.dynamics.substep import ROW_WIDTH, substep_forces, substep_kinematics
 from bore_sim.engines.base import CarriedState, Engine, JointTuple, Quat, Vec3
 
 os.environ.setdefault("MUJOCO_GL", "disable")
 import mujoco  # noqa: E402  (after MUJOCO_GL: no GL context module on headless paths)
+
+# MuJoCo's C functions a tick calls, for the fused tick (:func:`_tick`): the library the bindings use.
+_LIBRARY = ctypes.CDLL(next(Path(mujoco.__file__).parent.glob("libmujoco.so*")).as_posix())
+_MODEL_DATA = ctypes.CFUNCTYPE(None, ctypes.c_int64, ctypes.c_int64)
+_SOLVE = ctypes.CFUNCTYPE(None, ctypes.c_int64, ctypes.c_int64, ctypes.c_int64, ctypes.c_int64, ctypes.c_int)
+_STEP1 = _MODEL_DATA(("mj_step1", _LIBRARY))
+_STEP2 = _MODEL_DATA(("mj_step2", _LIBRARY))
+_FWD_ACCELERATION = _MODEL_DATA(("mj_fwdAcceleration", _LIBRARY))
+_SOLVE_M = _SOLVE(("mj_solveM", _LIBRARY))
 
 # MuJoCo's URDF options: keep every link a body, drop the visuals (no geometry at all).
 _URDF_COMPILER = '<mujoco><compiler fusestatic="false" discardvisual="true" balanceinertia="false"/></mujoco>'
@@ -123,6 +134,45 @@ def _add_point_forces(
 
 
 @njit(cache=True)
+def _solve_free(a: np.ndarray, b: np.ndarray, state: np.ndarray, p: np.ndarray, bound: np.ndarray,
+                free: np.ndarray, chol: np.ndarray, rhs: np.ndarray) -> None:  # fmt: skip
+    """p on the bounds where ``state`` says so, and the rest from A_ff p_f = b_f - A_fc p_c
+    (Cholesky: A = S M^-1 S^T is symmetric positive definite); no allocation."""
+    n = b.shape[0]
+    m = 0
+    for i in range(n):
+        if state[i] != 0:
+            p[i] = state[i] * bound[i]
+        else:
+            free[m] = i
+            m += 1
+    for ii in range(m):
+        i = free[ii]
+        r = b[i]
+        for j in range(n):
+            if state[j] != 0:
+                r -= a[i, j] * p[j]
+        rhs[ii] = r
+        for jj in range(ii + 1):
+            s = a[i, free[jj]]
+            for k in range(jj):
+                s -= chol[ii, k] * chol[jj, k]
+            chol[ii, jj] = math.sqrt(s) if ii == jj else s / chol[jj, jj]
+    for ii in range(m):  # forward, then backward substitution
+        r = rhs[ii]
+        for k in range(ii):
+            r -= chol[ii, k] * rhs[k]
+        rhs[ii] = r / chol[ii, ii]
+    for ii in range(m - 1, -1, -1):
+        r = rhs[ii]
+        for k in range(ii + 1, m):
+            r -= chol[k, ii] * rhs[k]
+        rhs[ii] = r / chol[ii, ii]
+    for ii in range(m):
+        p[free[ii]] = rhs[ii]
+
+
+@njit(cache=True)
 def _servo_impulses(
     minv: np.ndarray,
     dofs: np.ndarray,
@@ -132,52 +182,38 @@ def _servo_impulses(
     qacc0: np.ndarray,
     target: np.ndarray,
     target_velocity: np.ndarray,
-    kp: np.ndarray,
-    kd: np.ndarray,
-    position_servo: np.ndarray,
+    gains: np.ndarray,
     bound: np.ndarray,
     dt: float,
+    work: np.ndarray,
+    state: np.ndarray,
     qfrc_applied: np.ndarray,
     effort: np.ndarray,
 ) -> None:
     """The servos' impulses of this substep (the module doc's box QP, solved by an active set), as
     joint forces into ``qfrc_applied`` (zero elsewhere) and ``effort`` (per dof).
 
-    ``minv`` rows: M^-1 e_j of each servoed dof j; ``position_servo``: 1 where the target position
-    enters (the drill's velocity servo: 0); ``bound``: F dt."""
+    ``minv`` rows: M^-1 e_j of each servoed dof j; ``gains`` rows kp, kd and 1 where the target
+    position enters (0: the drill's velocity servo); ``bound``: F dt; ``work`` (2 n + 4, n) and
+    ``state`` (2 n) scratch."""
     n = dofs.shape[0]
-    a = np.empty((n, n))
-    b = np.empty(n)
+    a = work[:n]
+    chol = work[n : 2 * n]
+    b, p, rhs = work[2 * n], work[2 * n + 1], work[2 * n + 2]
+    free = state[n:]
     for i in range(n):
         d = dofs[i]
         for j in range(n):
-            a[i, j] = minv[j, dofs[i]]
+            a[i, j] = minv[j, d]
         v = qvel[d]
-        goal = kd[i] * target_velocity[i] + (1.0 - kd[i]) * v
-        if position_servo[i] != 0.0:
-            goal += kp[i] * (target[i] - qpos[qpos_adr[i]]) / dt
+        kp, kd = gains[0, i], gains[1, i]
+        goal = kd * target_velocity[i] + (1.0 - kd) * v
+        if gains[2, i] != 0.0:
+            goal += kp * (target[i] - qpos[qpos_adr[i]]) / dt
         b[i] = goal - (v + dt * qacc0[d])
-    # Active set: 0 free, +1 at the upper bound, -1 at the lower.
-    state = np.zeros(n, dtype=np.int64)
-    p = np.zeros(n)
+        state[i] = 0  # active set: 0 free, +1 at the upper bound, -1 at the lower
     for _ in range(4 * n + 4):
-        free = np.nonzero(state == 0)[0]
-        for i in range(n):
-            if state[i] != 0:
-                p[i] = state[i] * bound[i]
-        if free.shape[0] > 0:
-            rhs = b[free].copy()
-            for ii in range(free.shape[0]):
-                for j in range(n):
-                    if state[j] != 0:
-                        rhs[ii] -= a[free[ii], j] * p[j]
-            sub = np.empty((free.shape[0], free.shape[0]))
-            for ii in range(free.shape[0]):
-                for jj in range(free.shape[0]):
-                    sub[ii, jj] = a[free[ii], free[jj]]
-            sol = np.linalg.solve(sub, rhs)
-            for ii in range(free.shape[0]):
-                p[free[ii]] = sol[ii]
+        _solve_free(a, b, state, p, bound, free, chol, rhs)
         changed = False
         for i in range(n):  # free impulses beyond their bound: to the bound
             if state[i] == 0 and abs(p[i]) > bound[i]:
@@ -203,10 +239,60 @@ def _servo_impulses(
         effort[dofs[i]] = p[i] / dt
 
 
+@njit(cache=True)
+def _tick(
+    step1, step2, fwd_acceleration, solve_m, model: int, data: int,
+    xpos, xquat, cvel, subtree_com, xipos, xfrc, qpos, qvel, qacc_smooth, qfrc_applied,
+    bodies, root, rows,
+    targets, velocities, target, target_velocity, minv, unit, dofs, qpos_adr, gains, bound, work, state,
+    effort, drill_dof,  dt,
+    loads,
+    link, geo, ws, n_pad, n_body, kin, depth, arc_y, arc_x, bore, bore_count, hint, frame, prm, ps,
+    drill_row, point_link, out_force, out_point, out_link, face_normal, drill_link,
+) -> float:  # fmt: skip
+    """One tick's substeps as :meth:`MujocoEngine.step` and the world's substep do them, call for
+    call (the same kernels, the same order of every sum): servo targets, the loads, the link rows, the
+    substep kernels, their wrenches, the servo solve, MuJoCo's step. Returns the drill's torque."""
+    n = targets.shape[1]
+    last = targets.shape[0] - 1
+    for k in range(targets.shape[0]):
+        for i in range(n):
+            target[i] = targets[k, i]
+            target_velocity[i] = velocities[k, i]
+        for r in range(loads.shape[0]):
+            b = int(loads[r, 0])
+            xfrc[b, 0] += loads[r, 1]
+            xfrc[b, 1] += loads[r, 2]
+            xfrc[b, 2] += loads[r, 3]
+        step1(model, data)
+        _link_rows(xpos, xquat, cvel, subtree_com, bodies, root, rows)
+        contacts = substep_kinematics(
+            rows, link, geo, ws, n_pad, n_body, k == last, kin, depth, arc_y, arc_x, bore, bore_count,
+            hint, frame,
+        )  # fmt: skip
+        face, torque, count = substep_forces(
+            rows, kin, depth, arc_y, arc_x, contacts, link, geo, prm, ps, ws, n_pad, n_body, drill_row,
+            effort[drill_dof], point_link, out_force, out_point, out_link, face_normal, frame,
+        )  # fmt: skip
+        if face or count:
+            _add_point_forces(xfrc, xipos, face, torque, count, out_force, out_point, out_link, drill_link)
+        qfrc_applied[:] = 0.0
+        fwd_acceleration(model, data)
+        solve_m(model, data, minv.ctypes.data, unit.ctypes.data, unit.shape[0])
+        _servo_impulses(
+            minv, dofs, qpos_adr, qpos, qvel, qacc_smooth, target, target_velocity, gains, bound, dt, work,
+            state, qfrc_applied, effort,
+        )  # fmt: skip
+        step2(model, data)
+        xfrc[:] = 0.0
+    return effort[drill_dof]
+
+
 class MujocoEngine(Engine):
     """The robot as one MuJoCo model (see the module doc)."""
 
     name = "mujoco"
+    fused_tick = True
 
     def __init__(self, dt: float, gravity: float) -> None:
         super().__init__(dt, gravity)
@@ -281,9 +367,10 @@ class MujocoEngine(Engine):
         self._servo_count = len(joints)
         self._servo_qpos = np.array([a[0] for a in adr] + [0], dtype=np.int64)
         self._servo_dofs = np.array([a[1] for a in adr] + [0], dtype=np.int64)
-        self._kp = np.array([*kp, 0.0])
-        self._kd = np.array([*kd, 1.0])
-        self._position_servo = np.array([1.0] * len(joints) + [0.0])
+        self._gains = np.array([[*kp, 0.0], [*kd, 1.0], [1.0] * len(joints) + [0.0]])
+        n = len(joints) + 1
+        self._work = np.zeros((2 * n + 4, n))
+        self._state = np.zeros(2 * n, dtype=np.int64)
         self._bound = np.array([*max_force, 0.0]) * self.dt
         self._target = np.zeros(len(joints) + 1)
         self._target_velocity = np.zeros(len(joints) + 1)
@@ -364,11 +451,11 @@ class MujocoEngine(Engine):
             self._qacc_smooth,
             self._target,
             self._target_velocity,
-            self._kp,
-            self._kd,
-            self._position_servo,
+            self._gains,
             self._bound,
             self.dt,
+            self._work,
+            self._state,
             self._qfrc_applied,
             self._effort,
         )
@@ -376,13 +463,30 @@ class MujocoEngine(Engine):
         self._xfrc.fill(0.0)
         self._fresh = False
 
+    def run_tick(
+        self, targets: np.ndarray, velocities: np.ndarray, arrays: tuple, loads: np.ndarray
+    ) -> tuple[np.ndarray, float]:
+        m, d = self.model, self.data
+        torque = _tick(
+            _STEP1, _STEP2, _FWD_ACCELERATION, _SOLVE_M, m._address, d._address,
+            self._xpos, self._xquat, self._cvel, self._subtree_com, self._xipos, self._xfrc, self._qpos,
+            self._qvel, self._qacc_smooth, self._qfrc_applied,
+            self._rows_bodies, self._base, self._rows,
+            targets, velocities, self._target, self._target_velocity, self._minv, self._unit,
+            self._servo_dofs, self._servo_qpos, self._gains, self._bound, self._work, self._state,
+            self._effort, self._drill_dof, self.dt,
+            loads,
+            *arrays,
+        )  # fmt: skip
+        self._fresh = False
+        return self._rows, torque
+
     def joint_states(self) -> list[JointTuple]:
-        d = self.data
+        positions = self._qpos[self._joint_qpos].tolist()
+        velocities = self._qvel[self._joint_dof].tolist()
+        efforts = self._effort[self._joint_dof].tolist()
         reaction = (0.0,) * 6
-        return [
-            (float(d.qpos[q]), float(d.qvel[v]), reaction, float(self._effort[v]))
-            for q, v in zip(self._joint_qpos, self._joint_dof, strict=True)
-        ]
+        return [(q, v, reaction, e) for q, v, e in zip(positions, velocities, efforts, strict=True)]
 
     def base_state(self) -> tuple[Vec3, Quat, Vec3, Vec3]:
         d = self.data
@@ -400,12 +504,9 @@ class MujocoEngine(Engine):
 
     def link_poses(self, links: Sequence[int]) -> list[tuple[Vec3, Quat]]:
         self._forward()
-        d = self.data
-        out = []
-        for b in links:
-            w, x, y, z = d.xquat[b].tolist()
-            out.append((tuple(d.xpos[b].tolist()), (x, y, z, w)))
-        return out
+        positions = self._xpos[links].tolist()
+        quaternions = self._xquat[links].tolist()
+        return [(tuple(p), (q[1], q[2], q[3], q[0])) for p, q in zip(positions, quaternions, strict=True)]
 
     def close(self) -> None:
         self.model = None
