@@ -64,6 +64,8 @@ class InProcessResult:
     steered: Any = None
     #: wall seconds of the loop's parts over the mission (world, gait, controllers, record)
     section_wall_s: dict[str, float] | None = None
+    #: CPU seconds of this process over the loop (what the wall time would be on an idle core)
+    cpu_time_s: float = 0.0
 
 
 def hold_events(log: list[tuple[float, str, Any, str]], rate: float) -> list[dict[str, Any]]:
@@ -259,6 +261,7 @@ def run_mission(
     clock = time.perf_counter
     spent = dict.fromkeys(("world", "gait", "controllers", "record"), 0.0)
     t0 = time.perf_counter()
+    cpu0 = time.process_time()
     k = 0
     reached = False
     stopped = False
@@ -358,6 +361,7 @@ def run_mission(
     finally:
         gc.unfreeze()
     wall = time.perf_counter() - t0
+    cpu = time.process_time() - cpu0
     bore_path = world.bore.cut()
     world.close()
     if not reached and not stopped:
@@ -379,6 +383,7 @@ def run_mission(
         bore_path=bore_path,
         steered=steered,
         section_wall_s=spent,
+        cpu_time_s=cpu,
     )
 
 
@@ -496,6 +501,10 @@ def main(argv: list[str] | None = None) -> int:
     summary["mission_wall_time_s"] = round(res.wall_time_s, 3)
     sim = summary["sim_time_s"] or 0.0
     summary["real_time_factor"] = round(sim / res.wall_time_s, 3) if res.wall_time_s > 0 else None
+    # On a shared machine the wall time includes the other processes' share of the cores; the loop's
+    # own CPU time does not.
+    summary["mission_cpu_time_s"] = round(res.cpu_time_s, 3)
+    summary["cpu_real_time_factor"] = round(sim / res.cpu_time_s, 3) if res.cpu_time_s > 0 else None
     summary["peak_rss_mb"] = round(vm_hwm_kb() / 1024.0, 1)
     summary["run"] = {"mode": "inprocess", "ticks": res.ticks, "engine": args.engine or plant.world.engine}
     # Where the loop's wall time goes, per tick: the world (its states and step), the gait, the

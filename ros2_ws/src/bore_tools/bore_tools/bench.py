@@ -100,6 +100,7 @@ def run_mode(mode: str, out: Path, extra: list[str], timeout: float, domain_id: 
         wall_time_s=s.get("mission_wall_time_s"),
         startup_wall_time_s=s.get("startup_wall_time_s"),
         rtf=s.get("real_time_factor"),
+        cpu_rtf=s.get("cpu_real_time_factor"),
         rss_mb=s.get("peak_rss_mb"),
         advancement_mm=s.get("advancement_mm"),
         cycles_completed=s.get("cycles_completed"),
@@ -334,6 +335,8 @@ def _print_result(
     if r.get("wall_ms_per_tick"):
         parts = ", ".join(f"{k} {v:.3f}" for k, v in r["wall_ms_per_tick"].items())
         print(f"    wall per tick (ms): {parts}", flush=True)
+    if r.get("cpu_rtf"):
+        print(f"    on its own CPU time: rtf {r['cpu_rtf']:.2f}x (the others' share left out)", flush=True)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -460,6 +463,11 @@ def main(argv: list[str] | None = None) -> int:
         **{
             f"rtf_{mode}_by_engine": {e: r.get("rtf") for e, r in runs.items()}
             for mode, runs in by_engine.items()
+        },
+        **{
+            f"cpu_rtf_{mode}_by_engine": {e: r.get("cpu_rtf") for e, r in runs.items()}
+            for mode, runs in by_engine.items()
+            if mode == "inprocess"
         },
         **{
             f"{mode}_wall_ms_per_tick_by_engine": {e: r.get("wall_ms_per_tick") for e, r in runs.items()}
