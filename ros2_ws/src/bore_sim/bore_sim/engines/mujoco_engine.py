@@ -14,6 +14,12 @@ joints, the impulses p solve A p = v_target - (v + dt a0) within |p_i| <= F_i dt
 exactly by an active set; PyBullet iterates Gauss-Seidel toward the same solution). The joint
 torques p / dt go into ``qfrc_applied`` and MuJoCo integrates.
 
+A whole tick runs in one numba call (:func:`_tick`, ``Engine.run_tick``): it calls MuJoCo's C functions
+(``mj_step1``, ``mj_fwdAcceleration``, ``mj_solveM``, ``mj_step2`` of the library the bindings load,
+through ctypes) and the world's substep kernels in the order the world's own substep loop calls them
+through this engine's methods, so both give the same numbers bit for bit (tests/test_engines.py); the
+Python per substep is gone.
+
 ``MUJOCO_GL`` is set to ``disable`` unless the caller chose a backend: nothing of OpenGL is loaded
 (headless machines, no display).
 """
