@@ -243,6 +243,13 @@ def test_engine_is_checked_at_load_time() -> None:
     data["world"]["engine"] = "bullet3"
     with pytest.raises(ParameterError, match=r"world\.engine.*bullet3.*pybullet, mujoco"):
         plant_params_from_dict(data, "plant.yaml", ROBOT)
+    # --engine of bringup, inprocess and bench: the same check, named as the option
+    from bore_bringup.config_files import option_problems
+
+    assert option_problems(GAINS, load_plant_params(), engine="bullet3") == [
+        "--engine 'bullet3': world.engine = 'bullet3': expected one of pybullet, mujoco"
+    ]
+    assert option_problems(GAINS, load_plant_params(), engine="mujoco") == []
 
 
 def test_mujoco_engine_imports_no_gl() -> None:
