@@ -1,6 +1,7 @@
 """``sim_bench``: how fast the simulator runs.
 
-1. world only: :class:`bore_sim.world.BoreWorld` stepped in-process with hold commands;
+1. world only: :class:`bore_sim.world.BoreWorld` stepped in-process with hold commands (``--engine``:
+   its multibody engine, default plant.yaml ``world.engine``);
 2. lockstep, two processes: ``bore_sim.simulator_node`` as a child process, answered by a minimal
    responder node in this process (one hold command per module per tick, echoing the tick);
 3. lockstep, composed: the simulator node and the responder in this process on one executor.
@@ -22,11 +23,16 @@ from bore_description.params import MODULES
 from bore_sim.world import MODULE_JOINTS
 
 
-def world_rate(ticks: int) -> float:
-    from bore_control.config import load_gains, load_robot_params
+def world_rate(ticks: int, engine: str | None = None) -> float:
+    from bore_control.config import load_gains, load_robot_params, with_overrides
+    from bore_sim.plant import load_plant_params
     from bore_sim.world import BoreWorld
 
-    world = BoreWorld(load_robot_params(), initial_pad_force=load_gains().gait.anchoring_force)
+    robot = load_robot_params()
+    plant = load_plant_params(robot=robot)
+    if engine is not None:
+        plant = with_overrides(plant, world__engine=engine)
+    world = BoreWorld(robot, plant, initial_pad_force=load_gains().gait.anchoring_force)
     world.step({})
     t0 = time.perf_counter()
     for _ in range(ticks):
@@ -178,13 +184,16 @@ def main(argv: list[str] | None = None) -> int:
         "mode", nargs="?", default="all", choices=("all", "world", "lockstep", "composed", "responder")
     )
     parser.add_argument("--seconds", type=float, default=20.0, help="sim seconds per measurement")
+    parser.add_argument(
+        "--engine", choices=("pybullet", "mujoco"), help="world only: the engine (default: plant.yaml's)"
+    )
     args = parser.parse_args(argv)
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     if args.mode == "responder":
         return run_responder()
     ticks = int(round(args.seconds * 100.0))
     if args.mode in ("all", "world"):
-        rtf = world_rate(ticks)
+        rtf = world_rate(ticks, args.engine)
         print(f"world only      : {rtf:6.2f} x real time  ({10.0 / rtf:.3f} ms per 10 ms tick)", flush=True)
     if args.mode in ("all", "lockstep"):
         rtf, timeouts = lockstep_rate(args.seconds, composed=False)
