@@ -62,6 +62,10 @@ class InProcessResult:
     bore_path: Any = None
     #: a steered run's set-up (``bore_sim.mission.steer.SteeredRun``), None otherwise
     steered: Any = None
+    #: wall seconds of the loop's parts over the mission (world, gait, controllers, record)
+    section_wall_s: dict[str, float] | None = None
+    #: CPU seconds of this process over the loop (what the wall time would be on an idle core)
+    cpu_time_s: float = 0.0
 
 
 def hold_events(log: list[tuple[float, str, Any, str]], rate: float) -> list[dict[str, Any]]:
@@ -95,6 +99,7 @@ def build(
     control_rate: float | None = None,
     physics_rate: float | None = None,
     gait_mode: str | None = None,
+    engine: str | None = None,
     initial_pad_force: float | None = None,
     robot: RobotParams | None = None,
     gains: Gains | None = None,
@@ -131,6 +136,7 @@ def build(
         friction=friction,
         youngs_modulus=youngs_modulus,
         gait=gait_mode,
+        engine=engine,
     )
     problems = option_problems(file_gains, plant, **options)
     if problems:
@@ -138,7 +144,8 @@ def build(
     g = option_overrides("gains", **options)
     if g:
         gains = with_overrides(gains, **g)
-    p = option_overrides("plant", friction=friction)  # the modulus is the world's (as the simulator's)
+    # the modulus is the world's (as the simulator's)
+    p = option_overrides("plant", friction=friction, engine=engine)
     if p:
         plant = with_overrides(plant, **p)
     rate = gains.control_rate
@@ -251,7 +258,10 @@ def run_mission(
     # unfrozen at the end, so repeated missions in one process (a sweep worker) leak nothing.
     gc.collect()
     gc.freeze()
+    clock = time.perf_counter
+    spent = dict.fromkeys(("world", "gait", "controllers", "record"), 0.0)
     t0 = time.perf_counter()
+    cpu0 = time.process_time()
     k = 0
     reached = False
     stopped = False
@@ -263,7 +273,10 @@ def run_mission(
                 late, stopped = True, True
                 reason = f"wall-time deadline reached at tick {k} in state {GaitState(gait.state).name}"
                 break
+            t_world = clock()
             st = world.module_states()
+            t_gait = clock()
+            spent["world"] += t_gait - t_world
             now = rounded_seconds(st.time)
             states = {"ehm": st.ehm, "dpm": st.dpm, "fam": st.fam, "bpm": st.bpm, "bam": st.bam}
             # --- gait (gait_node._on_*: inputs, then one step when all five states of tick k are in)
@@ -288,6 +301,8 @@ def run_mission(
                 inputs.stamps[i] = now
             out = gait.step(inputs, now)
             act = activation_view(k, out)
+            t_controllers = clock()
+            spent["gait"] += t_controllers - t_gait
             # --- controllers (LockstepController._answer): the activation of tick k-1, HOLD at k = 0
             raw: dict[str, list[float]] = {}
             for m in MODULES:
@@ -307,6 +322,8 @@ def run_mission(
                 check = check_command(m, joints[m], values, limits, joints)
                 barrier.answer(m, check.velocities if check.velocities is not None else hold[m])
             commands = barrier.take()
+            t_record = clock()
+            spent["controllers"] += t_record - t_controllers
             if record:
                 builder.add_positions_msg(k, st.positions)
                 builder.add_activation_msg(k, act)
@@ -322,6 +339,8 @@ def run_mission(
                 if pitch is not None:
                     for m, value in world.module_pitch().items():
                         pitch[m].append(value)
+            t_step = clock()
+            spent["record"] += t_step - t_record
             if last is not None and last.state == GaitState.DONE:
                 reached = True  # tick k is the first with DONE in force: the summary's window ends here
                 break
@@ -331,6 +350,7 @@ def run_mission(
                 stopped, reason = True, gait.stop_reason
                 break
             world.step(commands)
+            spent["world"] += clock() - t_step
             if steered is not None:
                 reason = jam_reason(world, robot, mu_body)
                 if reason:
@@ -341,6 +361,7 @@ def run_mission(
     finally:
         gc.unfreeze()
     wall = time.perf_counter() - t0
+    cpu = time.process_time() - cpu0
     from bore_sim.bore_drawing import bored_axis
 
     # the bored axis (the swept bore's cut sections; a straight tunnel's x axis to the face), as
@@ -365,6 +386,8 @@ def run_mission(
         holds=hold_events(gait.hold_log, rate),
         bore_path=bore_path,
         steered=steered,
+        section_wall_s=spent,
+        cpu_time_s=cpu,
     )
 
 
@@ -401,6 +424,15 @@ def add_steer_options(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def add_engine_option(parser: argparse.ArgumentParser) -> None:
+    """``--engine``: the world's multibody engine (plant.yaml world.engine), shared by bringup."""
+    parser.add_argument(
+        "--engine",
+        help="the plant's multibody engine: pybullet or mujoco (default and choices: plant.yaml "
+        "world.engine)",
+    )
+
+
 def main(argv: list[str] | None = None) -> int:
     from bore_bringup.processes import vm_hwm_kb
     from bore_bringup.summary import format_table, mission_summary
@@ -433,6 +465,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--plots", action="store_true", help="mission figures and slip_mechanism.png (cycle 1)")
     p.add_argument("--quiet", action="store_true")
     add_gait_option(p)
+    add_engine_option(p)
     args = p.parse_args(argv)
     from bore_control.config import ParameterError, load_robot_params, with_overrides
     from bore_sim.plant import load_plant_params
@@ -465,6 +498,7 @@ def main(argv: list[str] | None = None) -> int:
             feed_rate=args.feed_rate,
             initial_pad_force=args.initial_pad_force,
             gait_mode=args.gait,
+            engine=args.engine,
             attitude=args.plots,
             steer_pitch_yaw_deg=steer,
         )
@@ -477,8 +511,18 @@ def main(argv: list[str] | None = None) -> int:
     summary["mission_wall_time_s"] = round(res.wall_time_s, 3)
     sim = summary["sim_time_s"] or 0.0
     summary["real_time_factor"] = round(sim / res.wall_time_s, 3) if res.wall_time_s > 0 else None
+    # On a shared machine the wall time includes the other processes' share of the cores; the loop's
+    # own CPU time does not.
+    summary["mission_cpu_time_s"] = round(res.cpu_time_s, 3)
+    summary["cpu_real_time_factor"] = round(sim / res.cpu_time_s, 3) if res.cpu_time_s > 0 else None
     summary["peak_rss_mb"] = round(vm_hwm_kb() / 1024.0, 1)
-    summary["run"] = {"mode": "inprocess", "ticks": res.ticks}
+    summary["run"] = {"mode": "inprocess", "ticks": res.ticks, "engine": args.engine or plant.world.engine}
+    # Where the loop's wall time goes, per tick: the world (its states and step), the gait, the
+    # controllers (with the command checks and the lockstep barrier) and the record.
+    ticks = max(res.ticks, 1)
+    summary["run"]["wall_ms_per_tick"] = {
+        part: round(1e3 * seconds / ticks, 4) for part, seconds in (res.section_wall_s or {}).items()
+    }
     summary["holds"] = res.holds or []
     if res.steered is not None:
         from bore_sim.mission.steer import steer_summary
