@@ -7,7 +7,9 @@ full path); its link states are taken once, and the two kernels (:func:`substep_
 straight bore, then against a bore bent to ``radius`` (an arc from 0.2 m behind the BAM base: every
 point's nearest section lies on the curve). The kernels' arithmetic per point does not depend on the
 radius; the default 1000 m keeps the robot's points within 0.4 mm of their straight-bore depths, so the
-same points are in contact and the two figures compare the same work. ``python -m bore_sim.contact_bench``.
+same points are in contact and the two figures compare the same work. The curved bore's figure includes
+the gauge's side cut (:func:`substep_gauge_cut`, the swept bore's third kernel) with the bit turning at
+the drilling speed, as a steered run drills. ``python -m bore_sim.contact_bench``.
 """
 
 from __future__ import annotations
@@ -37,9 +39,10 @@ def _bent(world, radius: float):
     return bore
 
 
-def _kernels(world, a, bore, ps, ws, hint, frame, kin, depth, arc, normal) -> None:  # noqa: ANN001
-    """One substep's contact kernels, as BoreWorld calls them."""
-    from bore_sim.dynamics.substep import substep_forces, substep_kinematics
+def _kernels(world, a, bore, ps, ws, hint, frame, kin, depth, arc, normal, gauge) -> None:  # noqa: ANN001
+    """One substep's contact kernels, as BoreWorld calls them (``gauge``: the bit's speed of the side
+    cut, None: no side cut, the straight bore)."""
+    from bore_sim.dynamics.substep import substep_forces, substep_gauge_cut, substep_kinematics
 
     link, geo = world._pts.link, world._geo
     due = substep_kinematics(
@@ -51,6 +54,11 @@ def _kernels(world, a, bore, ps, ws, hint, frame, kin, depth, arc, normal) -> No
         world._drill_row, 0.0, world._point_link, world._out_force, world._out_point, world._out_link,
         normal, frame,
     )  # fmt: skip
+    if gauge is not None:
+        substep_gauge_cut(
+            bore.sections, bore.count, hint, frame, ps, world._gauge_first, world._gauge_spans,
+            world._gauge_force_per_feed, 1.0, gauge, world.dt,
+        )  # fmt: skip
 
 
 def contact_cost(ticks: int = 2000, radius: float = 1000.0) -> dict[str, float]:
@@ -78,7 +86,8 @@ def contact_cost(ticks: int = 2000, radius: float = 1000.0) -> dict[str, float]:
             arc = (np.zeros_like(world._arc_args[0]), np.zeros_like(world._arc_args[1]))
             normal = world._face_normal.copy()
 
-            state = (a, bore, ps, ws, hint, frame, kin, depth, arc, normal)
+            gauge = None if name == "straight" else robot.drilling.drilling_speed
+            state = (a, bore, ps, ws, hint, frame, kin, depth, arc, normal, gauge)
             _kernels(world, *state)  # compiled, hints settled
             calls = ticks * world.substeps
             start = time.process_time()

@@ -92,6 +92,9 @@ class TunnelParams:
 
     model: str = choice("straight", "swept")  # straight: the x axis (the paper's); swept: the cut path
     section_spacing: float = within_open(0.0, 0.01)  # m of face advance between stored cross-sections
+    # The bit's gauge cuts the wall its rim is pressed on (swept only): the lateral drillability relative
+    # to the face's per mm of engaged gauge length (0: a rigid wall, the rim only presses it)
+    gauge_drillability: float = within(0.0, 10.0)
 
 
 @dataclass(frozen=True)

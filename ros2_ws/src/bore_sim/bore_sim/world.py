@@ -28,7 +28,8 @@ What is modelled, per physics substep (all forces explicit, ``applyExternalForce
   law with ``soil.body_friction_coefficient`` (hull on soil).
 * **The bit in its bore.** The 190 mm bit fills the bore it cut: its rim takes the radial offset of
   its axis as penetration (same law, length drill_length/2 at each bit face). This supports the
-  head; it is not a fault.
+  head; it is not a fault. In the swept bore a turning bit's rim cuts the wall it is pressed on
+  (``tunnel.gauge_drillability``: :func:`~bore_sim.dynamics.substep.substep_gauge_cut`).
 * **The soil face.** (With ``drilling.face_sliding_mass`` > 0, the paper's Unity scene instead: a
   block of that mass in front of the bit, sliding forward on the tunnel floor with Coulomb friction
   ``drilling.face_sliding_friction`` when the bit pushes it harder than that friction, cutting
@@ -151,6 +152,7 @@ from bore_sim.dynamics.substep import (
     W_MOMENT,
     W_WIDTH,
     substep_forces,
+    substep_gauge_cut,
     substep_kinematics,
 )
 from bore_sim.plant import PlantParams, load_plant_params
@@ -896,6 +898,14 @@ class BoreWorld:
         self._frame = np.zeros((n, F_WIDTH))
         self._face_normal = np.zeros(4)
         self._set_face_normal()
+        # The gauge's side cut (swept only): each bit rim point stands for half the bit's length and cuts
+        # the sections from its own toward the bit's middle.
+        half = self.layout.half_lengths["drill_link"]
+        self._gauge = self._swept and self.plant.tunnel.gauge_drillability > 0.0
+        self._gauge_first = n - 2  # the bit's rim points: rear (-h), front (+h)
+        span = int(round(half / self.plant.tunnel.section_spacing))
+        self._gauge_spans = np.array([span, -span], dtype=np.int64)
+        self._gauge_force_per_feed = self.drilling.specific_cutting_force * half * 1e3  # N per mm/rev
 
     def _set_face_normal(self) -> None:
         """The face's normal and offset: the last section's axis and o (bore_sim.dynamics.bore_path)."""
@@ -1229,6 +1239,12 @@ class BoreWorld:
             self._face_normal,
             self._frame,
         )
+        if self._gauge and m:
+            substep_gauge_cut(
+                self.bore.sections, self.bore.count, self._hint, self._frame, self._ps, self._gauge_first,
+                self._gauge_spans, self._gauge_force_per_feed, self.plant.tunnel.gauge_drillability,
+                float(self._ws[W_BIT_SPEED]), self.dt,
+            )  # fmt: skip
         if not (face or m):
             return
         forces = self._out_force[: m + 2].tolist()

@@ -77,3 +77,7 @@ tunnel:
   model: straight
   section_spacing: 0.0005     # m (chosen): 0.5 mm, 36 sections per 18 mm stroke; a 2 deg turn per section would need
                               # a radius of 14 mm, so the polygon's kinks are far below the contacts' resolution
+  gauge_drillability: 1.0     # swept only: the turning bit's gauge cuts the wall its rim is pressed on at this multiple of the face's
+                              # Sandvik feed per newton and per mm of engaged width (k_c x the 30 mm of gauge each rim point stands for);
+                              # 1 (chosen): a loose sand cut sideways as readily as ahead by cutters of the face's kind (0: the rim
+                              # only presses a rigid wall, the former swept bore; a tilted bit then cannot swing, docs/DESIGN.md)

@@ -19,6 +19,13 @@ the former x-axis tunnel exactly.
 
 Appended sections take s_k = s_{k-1} + (c_k - c_{k-1}) . t_{k-1}: the face plane (normal t_last,
 through the point at s = face position on the last axis) does not jump when a section is appended.
+
+The gauge's side cut (plant.yaml ``tunnel.gauge_drillability``, :func:`gauge_cut`): a turning bit whose
+rim is pressed into the wall cuts it, so a section also has an overcut e_k, its radius beyond the bit's.
+A cut of depth c toward the wall's outward normal n widens the section to the circle through the untouched
+opposite wall and the cut one: radius R + e_k + c / 2, centre moved by c / 2 along n (across t_k, so o_k
+and the axial coordinates stay). Every penetration is measured against R + e_k; e_k = 0 (no cut) leaves
+each depth the bit-identical figure of the uncut bore (x - 0 = x).
 """
 
 from __future__ import annotations
@@ -28,10 +35,10 @@ import math
 import numpy as np
 from numba import njit
 
-# Columns of the section array: centre (3), axis (3), u (3), w (3), axial coordinate s, offset o.
+# Columns of the section array: centre (3), axis (3), u (3), w (3), axial coordinate s, offset o, overcut e.
 (B_CX, B_CY, B_CZ, B_TX, B_TY, B_TZ, B_UX, B_UY, B_UZ,
- B_WX, B_WY, B_WZ, B_S, B_OFFSET) = range(14)  # fmt: skip
-B_WIDTH = 14
+ B_WX, B_WY, B_WZ, B_S, B_OFFSET, B_OVERCUT) = range(15)  # fmt: skip
+B_WIDTH = 15
 
 
 @njit(cache=True)
@@ -74,6 +81,32 @@ def section_coordinates(
     along = (px * sections[k, B_TX] + py * sections[k, B_TY]) + pz * sections[k, B_TZ]
     axial = along + sections[k, B_OFFSET]
     return y, z, axial
+
+
+@njit(cache=True)
+def gauge_cut(
+    sections: np.ndarray,
+    count: int,
+    k: int,
+    span: int,
+    nx: float,
+    ny: float,
+    nz: float,
+    depth: float,
+) -> None:
+    """Widen sections k .. k + span (span < 0: k + span .. k; within the bore) by a cut of ``depth`` (m)
+    toward the unit wall normal n (outward, world): each section's centre moves depth / 2 along n
+    projected across its axis, its overcut grows by depth / 2 (the module doc)."""
+    lo, hi = (k, k + span) if span >= 0 else (k + span, k)
+    lo = max(lo, 0)
+    hi = min(hi, count - 1)
+    half = 0.5 * depth
+    for j in range(lo, hi + 1):
+        along = (nx * sections[j, B_TX] + ny * sections[j, B_TY]) + nz * sections[j, B_TZ]
+        sections[j, B_CX] += half * (nx - along * sections[j, B_TX])
+        sections[j, B_CY] += half * (ny - along * sections[j, B_TY])
+        sections[j, B_CZ] += half * (nz - along * sections[j, B_TZ])
+        sections[j, B_OVERCUT] += half
 
 
 class BorePath:
@@ -143,6 +176,10 @@ class BorePath:
 
     def axes(self) -> np.ndarray:
         return self.sections[: self.count, B_TX : B_TZ + 1].copy()
+
+    def overcut(self) -> np.ndarray:
+        """(count,): each section's radius beyond the bit's (m; the gauge's side cut)."""
+        return self.sections[: self.count, B_OVERCUT].copy()
 
     def cut(self) -> np.ndarray:
         """(n, 3): the sections the bit cut (the straight start's last one first)."""

@@ -18,6 +18,7 @@ import numpy as np
 from numba import njit
 
 from bore_sim.dynamics.bore_path import (
+    B_OVERCUT,
     B_TX,
     B_TY,
     B_TZ,
@@ -27,6 +28,7 @@ from bore_sim.dynamics.bore_path import (
     B_WX,
     B_WY,
     B_WZ,
+    gauge_cut,
     nearest_section,
     section_coordinates,
 )
@@ -37,7 +39,7 @@ from bore_sim.dynamics.contact_kernels import (
     impact_point,
     normal_force_point,
 )
-from bore_sim.dynamics.drilling import cutting_load_point
+from bore_sim.dynamics.drilling import cutting_load_point, feed_rate_for_force_point
 
 # Columns of the substep kernel's arrays (plain float arrays: one argument each, no per-field
 # dispatch). Link-state rows: position, xyzw quaternion, linear and angular velocity (world).
@@ -137,7 +139,7 @@ def substep_kinematics(
         frame[i, F_NZ] = ny * bore[k, B_UZ] + nz * bore[k, B_WZ]
         frame[i, F_AXIAL] = axial
         frame[i, F_Y], frame[i, F_Z] = yl, zl
-        d = r + geo[i, G_EXTRA_IN]
+        d = (r + geo[i, G_EXTRA_IN]) - bore[k, B_OVERCUT]  # the section's radius: the bit's + its overcut
         depth[i] = d
         if d > 0.0:
             any_hit = True
@@ -355,3 +357,36 @@ def substep_forces(
         m += 1
     ws[W_ANY] = 1.0 if any_hit else 0.0
     return face, torque, m - 2
+
+
+@njit(cache=True)
+def substep_gauge_cut(
+    bore: np.ndarray,
+    bore_count: int,
+    hint: np.ndarray,
+    frame: np.ndarray,
+    ps: np.ndarray,
+    first: int,
+    spans: np.ndarray,
+    force_per_feed: float,
+    drillability: float,
+    bit_speed: float,
+    dt: float,
+) -> None:
+    """The gauge's side cut of one substep (plant.yaml ``tunnel.gauge_drillability``): each bit rim point
+    ``first + j`` pressed on the wall with F_n cuts it at ``drillability`` times the Sandvik feed of F_n,
+    F_n / ``force_per_feed`` (mm/rev, k_c times the gauge length the point stands for) at the bit's spin
+    over the soil (forward only, as the face), over the sections from its own toward the bit's middle
+    (``spans[j]`` sections; :func:`~bore_sim.dynamics.bore_path.gauge_cut`)."""
+    if bit_speed <= 0.0:
+        return
+    for j in range(spans.shape[0]):
+        i = first + j
+        force = ps[i, S_FN]
+        if force <= 0.0:
+            continue
+        rate = drillability * feed_rate_for_force_point(force_per_feed, force, bit_speed)
+        if rate > 0.0:
+            gauge_cut(
+                bore, bore_count, hint[i], spans[j], frame[i, F_NX], frame[i, F_NY], frame[i, F_NZ], rate * dt
+            )
