@@ -166,3 +166,18 @@ def test_sweep_point_records_the_gaits_stop_reason(monkeypatch) -> None:
         "max_sim_time": 5.0,
     }
     assert _run_inprocess(spec)["stopped_reason"] == reason
+
+
+@pytest.mark.mission
+def test_the_sim_time_bound_scales_with_the_cycles() -> None:
+    """The in-process loop's bound: 2000 s up to the default 3 cycles (every former run's), then the same
+    time per cycle, so a 30-cycle steered run is not cut at cycle 24; past it the run's named stop."""
+    from bore_bringup.inprocess import DEFAULT_MAX_SIM_TIME, MAX_SIM_TIME_PER_CYCLE, max_sim_time_for
+
+    assert [max_sim_time_for(c) for c in (1, 2, 3)] == [DEFAULT_MAX_SIM_TIME] * 3
+    assert max_sim_time_for(30) == pytest.approx(20000.0)
+    assert max_sim_time_for(4) == pytest.approx(4 * MAX_SIM_TIME_PER_CYCLE)
+    # A cycle of the steered mission takes 85 s (853 s for 10), the paper's feed about 450 s: both within it.
+    assert MAX_SIM_TIME_PER_CYCLE > 450.0
+    res = run_mission(max_sim_time=0.5, cycles=30)
+    assert not res.reached_done and res.stopped_reason.startswith("max_sim_time 0.5 s reached in state")

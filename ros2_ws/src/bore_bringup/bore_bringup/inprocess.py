@@ -36,6 +36,19 @@ if TYPE_CHECKING:
 
 EXIT_DONE, EXIT_NOT_DONE, EXIT_BAD_PARAMETERS, EXIT_STOPPED, EXIT_ANCHORAGE = 0, 1, 2, 6, 7
 
+#: sim s: the loop's bound for the default 3 cycles (the mission takes about 300 s at the mission feed,
+#: about 1400 s at the paper's 0.05 mm/s), and per cycle beyond: a longer mission gets the same time per
+#: cycle, so a 30-cycle run is not cut at the 3-cycle bound; past it the run ends with the named stop
+#: ``max_sim_time ... reached`` (exit 1).
+DEFAULT_MAX_SIM_TIME = 2000.0
+MAX_SIM_TIME_PER_CYCLE = DEFAULT_MAX_SIM_TIME / 3.0
+
+
+def max_sim_time_for(cycles: int) -> float:
+    """The in-process loop's sim-time bound (s) for a mission of ``cycles`` cycles: 2000 s up to the default
+    3 cycles, :data:`MAX_SIM_TIME_PER_CYCLE` per cycle beyond."""
+    return max(DEFAULT_MAX_SIM_TIME, MAX_SIM_TIME_PER_CYCLE * int(cycles))
+
 
 @dataclass
 class InProcessResult:
@@ -166,7 +179,7 @@ def build(
 
 
 def run_mission(
-    max_sim_time: float = 2000.0,
+    max_sim_time: float | None = None,
     record: bool = True,
     *,
     robot: RobotParams | None = None,
@@ -180,7 +193,8 @@ def run_mission(
     steer_pitch_yaw_deg: tuple[float, float] | None = None,
     **overrides: Any,
 ) -> InProcessResult:
-    """Run the mission to DONE (or ``max_sim_time``); ``robot``/``gains``/``plant`` as in :func:`build`.
+    """Run the mission to DONE (or ``max_sim_time``, sim s; None: :func:`max_sim_time_for` the run's
+    cycles); ``robot``/``gains``/``plant`` as in :func:`build`.
 
     ``faults``: drop faults on /<module>/command (``;``-separated, :mod:`bore_common.faults`), applied
     as the simulator node applies them, through its :class:`~bore_sim.lockstep_barrier.LockstepBarrier`
@@ -246,6 +260,8 @@ def run_mission(
     watches = {m: FrozenStateWatch(FROZEN_STATE_TICKS) for m in MODULES}
     motor = {m: [0.0] * len(c.joint_names) for m, c in controllers.items()}
     last: Any = None  # the activation of the previous tick
+    if max_sim_time is None:
+        max_sim_time = max_sim_time_for(gains.gait.cycles)
     max_ticks = int(round(max_sim_time * rate))
     # The set-up's objects stay out of every full collection during the loop (as in the nodes);
     # unfrozen at the end, so repeated missions in one process (a sweep worker) leak nothing.
