@@ -118,7 +118,7 @@ def test_the_direction_of_a_bored_line() -> None:
 @pytest.mark.mission
 def test_a_steered_cycle_dives_and_reports_its_bore(tmp_path: Path) -> None:
     """One cycle with a 2 deg pitch: DONE (exit 0, every tick anchored), the summary's steer, bore_path
-    and curvature_radius_m, bore_path.png; the bored axis runs down (pitch > 0) and not sideways."""
+    and curvature_radius_m, bore_path.png; the bored axis runs down (pitch > 0), more than sideways."""
     import json
 
     out = subprocess.run(
@@ -134,9 +134,47 @@ def test_a_steered_cycle_dives_and_reports_its_bore(tmp_path: Path) -> None:
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["ticks_without_held_anchor"] == 0
     steer = summary["steer"]
-    assert steer["pitch_deg"] == 2.0 and steer["predicted_radius_m"] == pytest.approx(9.597, abs=1e-3)
-    assert steer["bore_pitch_deg"] > 0.5 and abs(steer["bore_yaw_deg"]) < 0.1
+    assert steer["pitch_deg"] == 2.0 and steer["conforming_arc_radius_m"] == pytest.approx(9.597, abs=1e-3)
+    assert steer["predicted_radius_m"] == pytest.approx(21.97, abs=0.01)
+    # Down more than sideways: the gauge walks the bit sideways under its rotating lateral load (up to 1 mm
+    # either way over 10 cycles), which over one cycle's 17 mm is a degree or two of the fitted line.
+    assert steer["bore_pitch_deg"] > 0.5 and abs(steer["bore_yaw_deg"]) < steer["bore_pitch_deg"]
     path = np.array(summary["bore_path"])
     assert path.shape[1] == 3 and path[-1, 0] - path[0, 0] > 0.015 and path[-1, 2] < -1e-3
     assert "curvature_radius_m" in summary
     assert (tmp_path / "bore_path.png").stat().st_size > 0
+
+
+@pytest.mark.unit
+def test_the_scan_fits_the_radius_of_a_bored_arc_past_its_start() -> None:
+    """The summary's and steer_scan's radius: a parabola past the skipped start recovers an arc's radius
+    (to 0.5 % over 0.15 m of a 9 m arc), ignores a step before the skip, and a straight line is inf."""
+    from bore_sim.dynamics.bore_path import parabola_radius
+
+    s = np.linspace(0.0, 0.15, 301)
+    arc = np.column_stack((9.0 * np.sin(s / 9.0), 0.0 * s, -9.0 * (1.0 - np.cos(s / 9.0))))
+    assert parabola_radius(arc) == pytest.approx(9.0, rel=5e-3)
+    stepped = arc.copy()
+    stepped[s < 0.01, 2] += 2e-3  # the head's swing into its tilt, before the skip
+    assert parabola_radius(stepped, skip=0.0155) == pytest.approx(9.0, rel=5e-3)
+    line = np.column_stack((s, 0.0 * s, -0.03 * s))
+    assert math.isinf(parabola_radius(line))
+
+
+@pytest.mark.unit
+def test_the_body_turns_per_cycle_by_the_follow_tilts_mismatch_over_the_chain() -> None:
+    """L_BB = 75 + 100 + 150 + 100 + 120 + 30 mm + the two mid-strokes (20 mm) = 595 mm; the turn per
+    cycle 2 s sin(beta / 2) / L_BB and its radius L_BB / (2 sin(beta / 2)), none without a follow tilt."""
+    from bore_control.steering import Steer, body_turn_per_cycle, chain_length, plan_steer, transient_radius
+
+    robot = load_robot_params()
+    assert chain_length(robot) == pytest.approx(0.595, abs=1e-12)
+    steer = plan_steer(robot, math.radians(2.0), 0.0)
+    beta = steer.bpm_pitch
+    assert body_turn_per_cycle(robot, steer, 0.01555) == pytest.approx(
+        2 * 0.01555 * math.sin(beta / 2) / 0.595
+    )
+    assert math.degrees(body_turn_per_cycle(robot, steer, 0.01555)) == pytest.approx(0.0406, abs=1e-4)
+    assert transient_radius(robot, steer) == pytest.approx(0.595 / (2 * math.sin(beta / 2)))
+    assert transient_radius(robot, steer) == pytest.approx(21.96, abs=0.01)
+    assert math.isinf(transient_radius(robot, Steer(steer.pitch, 0.0, 0.0, 0.0, steer.predicted_radius)))

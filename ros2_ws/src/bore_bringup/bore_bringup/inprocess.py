@@ -218,7 +218,7 @@ def run_mission(
     steered = None
     if steer_pitch_yaw_deg is not None:
         from bore_control.config import ParameterError, load_gains, load_robot_params, with_overrides
-        from bore_control.steering import configure
+        from bore_control.steering import body_turn_per_cycle, configure, transient_radius
         from bore_sim.mission.steer import SteeredRun
         from bore_sim.plant import load_plant_params
 
@@ -230,7 +230,16 @@ def run_mission(
         if problems:
             raise ParameterError(problems, "--steer")
         plant = with_overrides(plant, tunnel__model="swept")  # the bore the tilted head cuts
-        steered = SteeredRun(steer, gains, plant, margin)
+        stroke = robot.dpm.stroke_max - robot.dpm.stroke_min - 2.0 * margin
+        steered = SteeredRun(
+            steer,
+            gains,
+            plant,
+            margin,
+            stroke,
+            transient_radius(robot, steer),
+            body_turn_per_cycle(robot, steer, stroke),
+        )
     world, gait, (robot, gains), controllers, rate = build(
         robot=robot, gains=gains, plant=plant, steer=None if steered is None else steered.steer, **overrides
     )

@@ -64,6 +64,39 @@ def arc_lengths(robot: RobotParams) -> tuple[float, float, float]:
     return d, length, body
 
 
+def chain_length(robot: RobotParams) -> float:
+    """L_BB (m): the BAM's centre to the bit's centre with both PMs at mid-stroke (their sum while the BPM
+    elongates and the DPM contracts)."""
+    dpm, bpm = robot.dpm, robot.bpm
+    strokes = 0.5 * (dpm.stroke_min + dpm.stroke_max) + 0.5 * (bpm.stroke_min + bpm.stroke_max)
+    return (
+        0.5 * robot.bam.body_length
+        + bpm.length
+        + robot.fam.body_length
+        + dpm.length
+        + robot.ehm.body_length
+        + 0.5 * robot.ehm.drill_length
+        + strokes
+    )
+
+
+def body_turn_per_cycle(robot: RobotParams, steer: Steer, stroke: float) -> float:
+    """rad: how far the whole robot turns toward the tilt in one cycle of ``stroke`` (m) while its BPM holds
+    the follow tilt beta (docs/DESIGN.md): in ELONGATING_BPM the BPM pushes the FAM by the stroke along the
+    BAM's axis while the DPM draws it along its own toward the standing head, so the vector from the BAM
+    to the bit gains stroke 2 sin(beta / 2) across the axis; the BAM and the bit keep their places, so
+    the chain turns by that over L_BB."""
+    beta = math.hypot(steer.bpm_pitch, steer.bpm_yaw)
+    return 2.0 * stroke * math.sin(0.5 * beta) / chain_length(robot)
+
+
+def transient_radius(robot: RobotParams, steer: Steer) -> float:
+    """m: the radius the bore turns with while the body turns by :func:`body_turn_per_cycle` per stroke,
+    L_BB / (2 sin(beta / 2)) (any stroke; inf without a follow tilt)."""
+    beta = math.hypot(steer.bpm_pitch, steer.bpm_yaw)
+    return chain_length(robot) / (2.0 * math.sin(0.5 * beta)) if beta > 0.0 else math.inf
+
+
 def plan_steer(robot: RobotParams, pitch: float, yaw: float) -> Steer:
     """The tilts and the predicted radius for a head tilt of ``pitch``, ``yaw`` (rad)."""
     d, length, body = arc_lengths(robot)

@@ -226,3 +226,23 @@ def curvature_radius(points: np.ndarray) -> float:
         return math.inf
     radius = math.sqrt(r2)
     return math.inf if radius > 1e6 else radius
+
+
+def parabola_radius(points: np.ndarray, skip: float = 0.0) -> float:
+    """Radius (m) of the bored axis ``points`` (n, 3; m) beyond ``skip`` m of its start: a parabola
+    z = a + b x + c x^2 fitted in the plane of the turn (x along the start, z the one of y and z with the
+    larger spread), R = (1 + b'^2)^1.5 / |2 c| at the fitted span's middle; inf if it is straight. On a
+    short, nearly straight arc with steps of a tenth of a millimetre a circle fitted algebraically
+    (:func:`curvature_radius`) is biased toward small radii; the parabola is not (the turn is small)."""
+    p = np.asarray(points, dtype=float)
+    along = p[:, 0] - p[0, 0]
+    keep = along >= skip
+    if np.count_nonzero(keep) < 5:
+        return math.inf
+    x = along[keep]
+    across = p[keep, 1] if np.ptp(p[keep, 1]) > np.ptp(p[keep, 2]) else p[keep, 2]
+    c, b, _ = np.polyfit(x, across, 2)
+    middle = 0.5 * (x[0] + x[-1])
+    slope = b + 2.0 * c * middle
+    radius = math.inf if c == 0.0 else (1.0 + slope**2) ** 1.5 / abs(2.0 * c)
+    return math.inf if radius > 1e6 else radius

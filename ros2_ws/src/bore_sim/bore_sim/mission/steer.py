@@ -44,6 +44,10 @@ class SteeredRun:
     gains: Any
     plant: PlantParams
     stroke_margin: float  # m, the PMs' stroke ends moved in to this
+    stroke: float = 0.0  # m, the PMs' stroke per cycle between those ends
+    #: the radius the body's turn per cycle bores (m) and that turn (rad; bore_control.steering)
+    predicted_radius: float = math.inf
+    body_turn_per_cycle: float = 0.0
 
 
 def jam_reason(world: BoreWorld, robot: RobotParams, mu_body: float) -> str:
@@ -61,12 +65,15 @@ def jam_reason(world: BoreWorld, robot: RobotParams, mu_body: float) -> str:
 
 def steer_summary(bore_cut: np.ndarray, run: SteeredRun) -> dict[str, Any]:
     """summary.json's ``steer``, ``bore_path`` (the bored axis, m, tunnel frame) and ``curvature_radius_m``
-    (a circle fitted to the axis the robot cut), with the prediction beside it."""
-    from bore_sim.dynamics.bore_path import curvature_radius
+    (a parabola fitted to the axis the robot cut past its first stroke, the head's swing into its tilt),
+    with the predictions beside it: the body's turn per cycle and its radius (docs/DESIGN.md), the
+    conforming arc's, and the circle fitted to the whole axis."""
+    from bore_sim.dynamics.bore_path import curvature_radius, parabola_radius
 
     s = run.steer
-    radius = curvature_radius(bore_cut)
-    predicted = s.predicted_radius
+    radius = parabola_radius(bore_cut, skip=run.stroke)
+    circle = curvature_radius(bore_cut)
+    predicted = run.predicted_radius
     pitch, yaw = bore_direction(bore_cut)
     return {
         "steer": {
@@ -75,10 +82,17 @@ def steer_summary(bore_cut: np.ndarray, run: SteeredRun) -> dict[str, Any]:
             "bpm_pitch_deg": round(math.degrees(s.bpm_pitch), 6),
             "bpm_yaw_deg": round(math.degrees(s.bpm_yaw), 6),
             "stroke_margin_mm": round(run.stroke_margin * 1e3, 4),
+            # The radius the body's turn per cycle bores, L_BB / (2 sin(beta / 2)), and the fit's error.
             "predicted_radius_m": None if math.isinf(predicted) else round(predicted, 4),
+            "body_turn_deg_per_cycle": round(math.degrees(run.body_turn_per_cycle), 6),
             "radius_error": None
             if math.isinf(predicted) or math.isinf(radius)
             else round(radius / predicted - 1.0, 4),
+            # The arc (d + L) / alpha of a body that conforms to the bore (which this gait does not approach).
+            "conforming_arc_radius_m": None
+            if math.isinf(s.predicted_radius)
+            else round(s.predicted_radius, 4),
+            "circle_radius_m": None if math.isinf(circle) else round(circle, 4),
             # The cut axis's mean direction (a line fitted to it) against the start's axis: while the FAM
             # still stands in the straight start, the head bores along its own tilt (docs/DESIGN.md).
             "bore_pitch_deg": round(math.degrees(pitch), 4),
