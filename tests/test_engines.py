@@ -235,6 +235,46 @@ def test_mujocos_fused_tick_is_the_substep_loop() -> None:
     assert np.array_equal(_golden_script("mujoco"), _golden_script("mujoco", fused=False))
 
 
+def _steered_swept_script(fused: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Independent screws, the swept bore with the gauge's side cut (plant.yaml's
+    tunnel.gauge_drillability, 1): the DPM's top screw 0.6 mm ahead (the plate tilts nose down), then 2 s
+    of drilling at 4x the mission feed; the module positions per tick and the bore's sections at the end."""
+    plant = with_overrides(
+        load_plant_params(robot=INDEPENDENT),
+        tunnel__model="swept",
+        world__engine="mujoco",
+        tunnel__gauge_drillability=1.0,
+    )
+    world = BoreWorld(INDEPENDENT, plant, initial_pad_force=GAINS.gait.anchoring_force)
+    if not fused:
+        world.engine.fused_tick = False
+    for _ in range(30):
+        world.step({"dpm": [2e-3, 0.0, 0.0]})
+    feed = 4 * GAINS.gait.mission_feed_rate
+    out = []
+    for _ in range(200):
+        world.step({"ehm": [ROBOT.drilling.drilling_speed], "dpm": [feed] * 3})
+        p = world.module_states().positions
+        out.append([p.ehm, p.dpm, p.fam, p.bpm, p.bam, p.face])
+    assert world.tilt_chain_loaded
+    sections = world.bore.sections[: world.bore.count].copy()
+    world.close()
+    return np.array(out), sections
+
+
+def test_mujocos_fused_tick_cuts_the_gauge_as_the_substep_loop() -> None:
+    """A steered tick in the swept bore with the gauge cutting the wall: the fused tick carries the side
+    cut (bore_sim.dynamics.substep.substep_gauge_cut, in place on the sections) at the world loop's point
+    of every substep, so positions and every section (centres, overcuts) are the loop's bit for bit."""
+    from bore_sim.dynamics.bore_path import B_OVERCUT
+
+    fused, fused_sections = _steered_swept_script(fused=True)
+    loop, loop_sections = _steered_swept_script(fused=False)
+    assert fused_sections[:, B_OVERCUT].max() > 1e-4  # the gauge did cut (measured 0.17 mm)
+    assert np.array_equal(fused, loop)
+    assert np.array_equal(fused_sections, loop_sections)
+
+
 def test_engine_is_checked_at_load_time() -> None:
     from bore_description.params import read_yaml
     from bore_sim.plant import PLANT_FILE

@@ -36,6 +36,19 @@ if TYPE_CHECKING:
 
 EXIT_DONE, EXIT_NOT_DONE, EXIT_BAD_PARAMETERS, EXIT_STOPPED, EXIT_ANCHORAGE = 0, 1, 2, 6, 7
 
+#: sim s: the loop's bound for the default 3 cycles (the mission takes about 300 s at the mission feed,
+#: about 1400 s at the paper's 0.05 mm/s), and per cycle beyond: a longer mission gets the same time per
+#: cycle, so a 30-cycle run is not cut at the 3-cycle bound; past it the run ends with the named stop
+#: ``max_sim_time ... reached`` (exit 1).
+DEFAULT_MAX_SIM_TIME = 2000.0
+MAX_SIM_TIME_PER_CYCLE = DEFAULT_MAX_SIM_TIME / 3.0
+
+
+def max_sim_time_for(cycles: int) -> float:
+    """The in-process loop's sim-time bound (s) for a mission of ``cycles`` cycles: 2000 s up to the default
+    3 cycles, :data:`MAX_SIM_TIME_PER_CYCLE` per cycle beyond."""
+    return max(DEFAULT_MAX_SIM_TIME, MAX_SIM_TIME_PER_CYCLE * int(cycles))
+
 
 @dataclass
 class InProcessResult:
@@ -173,7 +186,7 @@ def build(
 
 
 def run_mission(
-    max_sim_time: float = 2000.0,
+    max_sim_time: float | None = None,
     record: bool = True,
     *,
     robot: RobotParams | None = None,
@@ -187,7 +200,8 @@ def run_mission(
     steer_pitch_yaw_deg: tuple[float, float] | None = None,
     **overrides: Any,
 ) -> InProcessResult:
-    """Run the mission to DONE (or ``max_sim_time``); ``robot``/``gains``/``plant`` as in :func:`build`.
+    """Run the mission to DONE (or ``max_sim_time``, sim s; None: :func:`max_sim_time_for` the run's
+    cycles); ``robot``/``gains``/``plant`` as in :func:`build`.
 
     ``faults``: drop faults on /<module>/command (``;``-separated, :mod:`bore_common.faults`), applied
     as the simulator node applies them, through its :class:`~bore_sim.lockstep_barrier.LockstepBarrier`
@@ -211,7 +225,7 @@ def run_mission(
     steered = None
     if steer_pitch_yaw_deg is not None:
         from bore_control.config import ParameterError, load_gains, load_robot_params, with_overrides
-        from bore_control.steering import configure
+        from bore_control.steering import body_turn_per_cycle, configure, transient_radius
         from bore_sim.mission.steer import SteeredRun
         from bore_sim.plant import load_plant_params
 
@@ -223,7 +237,16 @@ def run_mission(
         if problems:
             raise ParameterError(problems, "--steer")
         plant = with_overrides(plant, tunnel__model="swept")  # the bore the tilted head cuts
-        steered = SteeredRun(steer, gains, plant, margin)
+        stroke = robot.dpm.stroke_max - robot.dpm.stroke_min - 2.0 * margin
+        steered = SteeredRun(
+            steer,
+            gains,
+            plant,
+            margin,
+            stroke,
+            transient_radius(robot, steer),
+            body_turn_per_cycle(robot, steer, stroke),
+        )
     world, gait, (robot, gains), controllers, rate = build(
         robot=robot, gains=gains, plant=plant, steer=None if steered is None else steered.steer, **overrides
     )
@@ -253,6 +276,8 @@ def run_mission(
     watches = {m: FrozenStateWatch(FROZEN_STATE_TICKS) for m in MODULES}
     motor = {m: [0.0] * len(c.joint_names) for m, c in controllers.items()}
     last: Any = None  # the activation of the previous tick
+    if max_sim_time is None:
+        max_sim_time = max_sim_time_for(gains.gait.cycles)
     max_ticks = int(round(max_sim_time * rate))
     # The set-up's objects stay out of every full collection during the loop (as in the nodes);
     # unfrozen at the end, so repeated missions in one process (a sweep worker) leak nothing.

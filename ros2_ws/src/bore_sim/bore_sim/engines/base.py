@@ -47,7 +47,8 @@ class CarriedState:
 SUBSTEP_ARRAYS = (
     "link", "geo", "ws", "n_pad", "n_body", "kin", "depth", "arc_y", "arc_x", "bore", "bore_count",
     "hint", "frame", "prm", "ps", "drill_row", "point_link", "out_force", "out_point", "out_link",
-    "face_normal", "drill_link",
+    "face_normal", "drill_link", "gauge", "gauge_first", "gauge_spans", "gauge_force_per_feed",
+    "gauge_drillability",
 )  # fmt: skip
 
 

@@ -35,7 +35,13 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
-from bore_sim.dynamics.substep import ROW_WIDTH, substep_forces, substep_kinematics
+from bore_sim.dynamics.substep import (
+    ROW_WIDTH,
+    W_BIT_SPEED,
+    substep_forces,
+    substep_gauge_cut,
+    substep_kinematics,
+)
 from bore_sim.engines.base import CarriedState, Engine, JointTuple, Quat, Vec3
 
 os.environ.setdefault("MUJOCO_GL", "disable")
@@ -255,10 +261,12 @@ def _tick(
     loads,
     link, geo, ws, n_pad, n_body, kin, depth, arc_y, arc_x, bore, bore_count, hint, frame, prm, ps,
     drill_row, point_link, out_force, out_point, out_link, face_normal, drill_link,
+    gauge, gauge_first, gauge_spans, gauge_force_per_feed, gauge_drillability,
 ) -> float:  # fmt: skip
     """One tick's substeps as :meth:`MujocoEngine.step` and the world's substep do them, call for
     call (the same kernels, the same order of every sum): servo targets, the loads, the link rows, the
-    substep kernels, their wrenches, the servo solve, MuJoCo's step. Returns the drill's torque."""
+    substep kernels, the gauge's side cut of the swept bore (``bore`` is cut in place, as the world's
+    loop cuts it), their wrenches, the servo solve, MuJoCo's step. Returns the drill's torque."""
     n = targets.shape[1]
     last = targets.shape[0] - 1
     for k in range(targets.shape[0]):
@@ -280,6 +288,11 @@ def _tick(
             rows, kin, depth, arc_y, arc_x, contacts, link, geo, prm, ps, ws, n_pad, n_body, drill_row,
             effort[drill_dof], point_link, out_force, out_point, out_link, face_normal, frame,
         )  # fmt: skip
+        if gauge and count:
+            substep_gauge_cut(
+                bore, bore_count, hint, frame, ps, gauge_first, gauge_spans, gauge_force_per_feed,
+                gauge_drillability, ws[W_BIT_SPEED], dt,
+            )  # fmt: skip
         if face or count:
             _add_point_forces(xfrc, xipos, face, torque, count, out_force, out_point, out_link, drill_link)
         qfrc_applied[:] = 0.0
