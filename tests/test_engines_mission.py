@@ -89,3 +89,23 @@ def test_steered_quick_cycle_agrees_between_the_engines(tmp_path_factory: pytest
     assert np.abs(path_mj - path_pb).max() < 2e-5
     assert mj["steer"]["bore_pitch_deg"] == pytest.approx(pb["steer"]["bore_pitch_deg"], abs=0.05)
     assert mj["sim_time_s"] == pb["sim_time_s"]
+
+
+def test_dropped_commands_on_mujoco(mujoco_quick_summary: dict) -> None:
+    """The quick cycle on MuJoCo with 10 % of every module's commands lost (the graph fault mission's
+    drops and seed, through the in-process loop's lockstep barrier: a lost command is the module's last
+    one): DONE, anchored every tick, no hull contact, the advancement within 1 % of the fault-free
+    cycle's (measured 17.5690 against 17.5570 mm; 2753 commands lost in 5475 ticks, 2749 repeated)."""
+    from bore_bringup.inprocess import run_mission
+    from bore_bringup.summary import mission_summary
+
+    drops = ";".join(f"drop:/{m}/command=0.1" for m in ("ehm", "dpm", "fam", "bpm", "bam"))
+    res = run_mission(cycles=1, feed_rate=QUICK_FEED_RATE, engine="mujoco", faults=drops, fault_seed=7)
+    robot, gains = res.parameters
+    s = mission_summary(res.record, robot, gains, cycles_target=1)
+    assert res.reached_done and s["cycles_completed"] == 1
+    assert s["ticks_without_held_anchor"] == 0 and s["body_wall_contact_ticks"] == 0
+    # about a tenth of the 5 x ~5600 commands lost, and each one replaced by the module's last
+    assert 0.08 * 5 * res.ticks < res.dropped_commands < 0.12 * 5 * res.ticks
+    assert res.repeated_commands >= res.dropped_commands - 5
+    assert s["advancement_mm"] == pytest.approx(mujoco_quick_summary["advancement_mm"], rel=0.01)

@@ -15,9 +15,10 @@ memory = the sum of the peak RSS (VmHWM) of every process of the mode. The last 
 milliseconds per tick of each process (bringup's row is the recorder, the services and the supervisor;
 composed: every node), measured from the mission's start to DONE, so a regression shows where it is.
 
-``--engine pybullet|mujoco|both`` (default: plant.yaml world.engine): the plant's multibody engine;
-``both`` runs every mode on each engine back to back (PyBullet first) and prints them side by side;
-the JSON's ``rtf_<mode>`` are then PyBullet's and ``rtf_<mode>_by_engine`` holds both. The in-process
+``--engine both|pybullet|mujoco`` (default both): the plant's multibody engine; ``both`` runs every mode
+on each engine back to back (PyBullet first) and ends with their table side by side (mode, real-time
+factor of each, the in-process loop's on its own CPU time); the JSON's ``rtf_<mode>`` are then
+PyBullet's and ``rtf_<mode>_by_engine`` holds both (one engine: that one alone). The in-process
 mode also prints where its loop's wall time goes per tick (world, gait, controllers, record).
 
 Faults: ``--fault SPEC`` (repeatable), ``--fault-seed``, ``--restart``, ``--command-timeout`` go to
@@ -111,6 +112,41 @@ def run_mode(mode: str, out: Path, extra: list[str], timeout: float, domain_id: 
     if proc.returncode != 0:
         result["error"] = proc.stderr[-2000:]
     return result
+
+
+def format_engine_table(by_engine: dict[str, dict[str, dict[str, Any]]]) -> str:
+    """The modes' real-time factors, one row per mode, one column per engine (wall; the in-process loop's
+    on its own CPU time in brackets); a failed run is ``failed``."""
+    engines = list(dict.fromkeys(e for runs in by_engine.values() for e in runs))
+    lines = ["  engines side by side (real-time factor, wall; in-process: [on its own CPU time]):"]
+    lines.append(f"    {'mode':<10}" + "".join(f"{e:>22}" for e in engines))
+    for mode, runs in by_engine.items():
+        cells = []
+        for engine in engines:
+            r = runs.get(engine, {})
+            if r.get("rtf") is None:
+                cells.append("failed" if engine in runs else "-")
+                continue
+            cell = f"{r['rtf']:.2f}x"
+            if r.get("cpu_rtf"):
+                cell += f" [{r['cpu_rtf']:.2f}x]"
+            cells.append(cell)
+        lines.append(f"    {mode:<10}" + "".join(f"{c:>22}" for c in cells))
+    return "\n".join(lines)
+
+
+def engine_keys(by_engine: dict[str, dict[str, dict[str, Any]]]) -> dict[str, Any]:
+    """The JSON line's per-engine keys: ``rtf_<mode>_by_engine`` of every mode that ran, and for the
+    in-process loop ``cpu_rtf_inprocess_by_engine`` and ``inprocess_wall_ms_per_tick_by_engine``."""
+    keys: dict[str, Any] = {
+        f"rtf_{mode}_by_engine": {e: r.get("rtf") for e, r in runs.items()}
+        for mode, runs in by_engine.items()
+    }
+    runs = by_engine.get("inprocess")
+    if runs:
+        keys["cpu_rtf_inprocess_by_engine"] = {e: r.get("cpu_rtf") for e, r in runs.items()}
+        keys["inprocess_wall_ms_per_tick_by_engine"] = {e: r.get("wall_ms_per_tick") for e, r in runs.items()}
+    return keys
 
 
 def format_cpu_table(rows: dict[str, float], floor: dict[str, float] | None = None) -> str:
@@ -310,11 +346,11 @@ def _print_result(
 ) -> None:
     """One mode's row (and the graph's floor, the CPU or wall-time tables)."""
     if "rtf" not in r:
-        print(f"  {label:<10} failed (exit {r['exit_code']}): {r.get('error', '')[-500:]}", flush=True)
+        print(f"  {label:<18} failed (exit {r['exit_code']}): {r.get('error', '')[-500:]}", flush=True)
         return
     ok = (r["rtf"] or 0) >= TARGETS[mode] and (r["rss_mb"] or 0) < RSS_LIMIT_MB
     print(
-        f"  {label:<10} wall {r['wall_time_s']:8.2f} s  sim {r['sim_time_s']:8.2f} s  "
+        f"  {label:<18} wall {r['wall_time_s']:8.2f} s  sim {r['sim_time_s']:8.2f} s  "
         f"rtf {r['rtf']:6.2f}x (target {TARGETS[mode]:g}x)  peak RSS {r['rss_mb']:7.1f} MB  "
         f"start-up {r.get('startup_wall_time_s') or 0:5.2f} s  advance {r['advancement_mm']} mm  "
         f"{'ok' if ok else 'MISSED'}",
@@ -325,7 +361,7 @@ def _print_result(
         if floor is not None:
             results["floor"] = floor
             print(
-                f"  floor      {floor['wall_ms_per_tick']:.3f} ms per tick wall, rtf "
+                f"  {'floor':<18} {floor['wall_ms_per_tick']:.3f} ms per tick wall, rtf "
                 f"{floor['real_time_factor']:.2f}x ({floor_ticks} ticks, lockstep_floor)",
                 flush=True,
             )
@@ -352,8 +388,10 @@ def main(argv: list[str] | None = None) -> int:
     add_gait_option(p)
     p.add_argument(
         "--engine",
-        choices=(*ENGINES, "both"),
-        help="the plant's multibody engine, or both back to back (default: plant.yaml world.engine)",
+        choices=("both", *ENGINES),
+        default="both",
+        help="the plant's multibody engine: both back to back, PyBullet first, then side by side "
+        "(default), or one of them",
     )
     p.add_argument("--timeout", type=float, default=3600.0, help="wall seconds per mode")
     p.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID of the runs (default: picked from the pid)")
@@ -431,25 +469,20 @@ def main(argv: list[str] | None = None) -> int:
     domain = args.domain_id if args.domain_id is not None else 20 + os.getpid() % 80
     results: dict[str, dict[str, Any]] = {}
     by_engine: dict[str, dict[str, dict[str, Any]]] = {}  # mode -> engine -> result
-    engines: list[str | None] = (
-        [None] if args.engine is None else (list(ENGINES) if args.engine == "both" else [args.engine])
-    )
+    engines = list(ENGINES) if args.engine == "both" else [args.engine]
     print(f"bench: ROS_DOMAIN_ID={domain}, runs in {out}", flush=True)
     for mode in modes:
         if mode == "inprocess" and args.fault:
             print("bench: inprocess skipped: fault injection needs the ROS graph (no messages to lose)")
             continue
         for engine in engines:
-            label = mode if engine is None else f"{mode}:{engine}"
+            label = f"{mode}:{engine}"
             print(f"bench: {label} ...", flush=True)
             folder = out / (mode if len(engines) == 1 else f"{mode}-{engine}")
             options = extra + (fault_args if mode != "inprocess" else [])
-            r = run_mode(
-                mode, folder, options + ([] if engine is None else ["--engine", engine]), args.timeout, domain
-            )
-            if engine is not None:
-                r["engine"] = engine
-                by_engine.setdefault(mode, {})[engine] = r
+            r = run_mode(mode, folder, [*options, "--engine", engine], args.timeout, domain)
+            r["engine"] = engine
+            by_engine.setdefault(mode, {})[engine] = r
             results.setdefault(mode, r)  # the first engine's (PyBullet's with both): the keys as before
             _print_result(label, mode, r, results, args.floor_ticks, domain)
 
@@ -459,21 +492,10 @@ def main(argv: list[str] | None = None) -> int:
     g, c, i = rtf("graph"), rtf("composed"), rtf("inprocess")
     floor = results.pop("floor", None)
     rss = [r.get("rss_mb") for r in results.values() if r.get("rss_mb") is not None]
+    if len(engines) > 1 and by_engine:
+        print(format_engine_table(by_engine), flush=True)
     line = {
-        **{
-            f"rtf_{mode}_by_engine": {e: r.get("rtf") for e, r in runs.items()}
-            for mode, runs in by_engine.items()
-        },
-        **{
-            f"cpu_rtf_{mode}_by_engine": {e: r.get("cpu_rtf") for e, r in runs.items()}
-            for mode, runs in by_engine.items()
-            if mode == "inprocess"
-        },
-        **{
-            f"{mode}_wall_ms_per_tick_by_engine": {e: r.get("wall_ms_per_tick") for e, r in runs.items()}
-            for mode, runs in by_engine.items()
-            if mode == "inprocess"
-        },
+        **engine_keys(by_engine),
         "rtf_graph": g,
         "rtf_composed": c,
         "rtf_inprocess": i,
@@ -496,7 +518,7 @@ def main(argv: list[str] | None = None) -> int:
         + "\n"
     )
     print(json.dumps(line), flush=True)
-    everything = [r for runs in by_engine.values() for r in runs.values()] or list(results.values())
+    everything = [r for runs in by_engine.values() for r in runs.values()]
     return 0 if all(r.get("reached_done") for r in everything) else 1
 
 
