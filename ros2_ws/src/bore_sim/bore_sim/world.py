@@ -435,15 +435,18 @@ def check_command(
         return CommandCheck(
             None, rejected=True, reason=f"{len(names)} joint names but {len(joint_velocity)} velocities"
         )
-    if len(names) != len(expected) or set(names) != set(expected):
-        return CommandCheck(
-            None, rejected=True, reason=f"joint names {list(names)}: expected {list(expected)}"
-        )
-    by_name = dict(zip(names, joint_velocity, strict=False))
+    ordered = joint_velocity  # in ``expected``'s order
+    if names != tuple(expected):  # (the module's own order, every in-process command: no name lookup)
+        if len(names) != len(expected) or set(names) != set(expected):
+            return CommandCheck(
+                None, rejected=True, reason=f"joint names {list(names)}: expected {list(expected)}"
+            )
+        by_name = dict(zip(names, joint_velocity, strict=False))
+        ordered = [by_name[name] for name in expected]
     out: list[float] = []
     clamped = False
-    for name in expected:
-        v = float(by_name[name])
+    for name, value in zip(expected, ordered, strict=True):
+        v = float(value)
         if not math.isfinite(v):
             return CommandCheck(None, rejected=True, reason=f"{name} velocity {v!r} is not finite")
         lim = limits[name]

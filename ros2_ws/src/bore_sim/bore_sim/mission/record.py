@@ -189,7 +189,7 @@ class RecordBuilder:
             tuple(pad_velocity),
             tuple(normal_force),
             tuple(axial_friction),
-            tuple(bool(s) for s in slipping),
+            tuple(map(bool, slipping)),
             float(axial_position),
         )
 
@@ -209,7 +209,7 @@ class RecordBuilder:
         )
 
     def add_command(self, module: str, tick: int, joint_velocity: Iterable[float]) -> None:
-        self._command[module][int(tick)] = tuple(float(v) for v in joint_velocity)
+        self._command[module][int(tick)] = tuple(map(float, joint_velocity))
 
     def add_status(self, tick: int, body_wall_contact_ticks: int, command_timeouts: int) -> None:
         self._status[int(tick)] = (int(body_wall_contact_ticks), int(command_timeouts))
