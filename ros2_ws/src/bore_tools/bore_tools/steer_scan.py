@@ -6,7 +6,7 @@ in-process mission per tilt (each its own process, ``--jobs`` at a time), writes
 mission's summary.json and bore_path.png), ``DIR/scan.json`` and ``DIR/steer_scan.png`` (the bored axes'
 elevations, and the radius against the tilt beside the geometry's prediction).
 
-The radius: the bored axis after its first stroke (the head's swing into its tilt, ``--skip``) is fitted
+The radius: the bored axis after its first stroke (the head's swing into its tilt) is fitted
 with a parabola in the plane of the turn (:func:`bore_sim.dynamics.bore_path.parabola_radius`, the
 summary's ``curvature_radius_m`` past the first stroke), beside the circle fitted to the whole axis.
 """
@@ -55,7 +55,6 @@ def run_tilt(tilt: float, cycles: int, out: Path, reuse: bool = False) -> dict[s
         cycles_completed=summary.get("cycles_completed"),
         advancement_mm=summary.get("advancement_mm"),
         stroke_margin_mm=steer.get("stroke_margin_mm"),
-        predicted_radius_m=steer.get("predicted_radius_m"),
         bore_pitch_deg=steer.get("bore_pitch_deg"),
         circle_radius_m=summary.get("curvature_radius_m"),
         body_wall_contact_ticks=summary.get("body_wall_contact_ticks"),
@@ -69,20 +68,27 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--tilts", required=True, help="pitch tilts in deg, comma separated")
     p.add_argument("--cycles", type=int, default=10)
     p.add_argument("--jobs", type=int, default=1)
-    p.add_argument("--skip", type=float, default=0.0155, help="m of the bore's start left out of the fit")
     p.add_argument("--out", type=Path, required=True)
     p.add_argument("--reuse", action="store_true", help="read the tilts already run in --out, run the others")
     args = p.parse_args(argv)
     tilts = [float(t) for t in args.tilts.split(",") if t.strip()]
     with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
         rows = list(pool.map(lambda t: run_tilt(t, args.cycles, args.out / f"{t:g}", args.reuse), tilts))
+    from bore_control.config import load_robot_params
+    from bore_control.steering import plan_steer, transient_radius
+
+    robot = load_robot_params()
     axes = {}
     for row in rows:
+        steer = plan_steer(robot, math.radians(row["tilt_deg"]), 0.0)
+        row["body_turn_radius_m"] = round(transient_radius(robot, steer), 3)
+        row["conforming_arc_radius_m"] = round(steer.predicted_radius, 3)
         summary_file = args.out / f"{row['tilt_deg']:g}" / "summary.json"
         if row["exit"] != 2 and summary_file.exists():
             bore = np.array(json.loads(summary_file.read_text())["bore_path"])
             axes[row["tilt_deg"]] = bore
-            radius = parabola_radius(bore, args.skip)
+            stroke = robot.dpm.stroke_max - robot.dpm.stroke_min - 2e-3 * row["stroke_margin_mm"]
+            radius = parabola_radius(bore, skip=stroke)  # past the first stroke, the head's swing
             row["parabola_radius_m"] = None if math.isinf(radius) else round(radius, 3)
     (args.out / "scan.json").write_text(json.dumps({"cycles": args.cycles, "rows": rows}, indent=2) + "\n")
     plot_scan(rows, axes, args.out / "steer_scan.png", args.cycles)
@@ -111,12 +117,18 @@ def plot_scan(rows: list[dict[str, Any]], axes: dict[float, np.ndarray], path: P
     if ran:
         t = [r["tilt_deg"] for r in ran]
         radius.semilogy(t, [r["parabola_radius_m"] for r in ran], "o-", label="bored (parabola fit)")
-        radius.semilogy(t, [r["predicted_radius_m"] for r in ran], "s--", label="(d + L) / alpha")
+        every = [r["tilt_deg"] for r in rows]
+        radius.semilogy(every, [r["body_turn_radius_m"] for r in rows], "s--", label="L_BB / (2 sin(beta/2))")
+        radius.semilogy(every, [r["conforming_arc_radius_m"] for r in rows], "^:", label="(d + L) / alpha")
     for r in rows:
         if r["exit"] == 2:
             radius.axvline(r["tilt_deg"], color="tab:red", ls=":", label=f"{r['tilt_deg']:g} deg refused")
         elif r["exit"] == 6:
             radius.axvline(r["tilt_deg"], color="tab:orange", ls=":", label=f"{r['tilt_deg']:g} deg jam")
+        elif r.get("body_wall_contact_ticks"):
+            radius.axvline(
+                r["tilt_deg"], color="tab:gray", ls="--", label=f"{r['tilt_deg']:g} deg: a hull on the wall"
+            )
     radius.set_xlabel("head tilt (deg)")
     radius.set_ylabel("radius (m)")
     radius.set_title("radius against tilt")
