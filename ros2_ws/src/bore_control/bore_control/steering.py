@@ -7,11 +7,12 @@ every screw gets the position law's speed plus ``TILT_GAIN`` (1/s) times its off
 extension follows the gait exactly as with coupled screws and the tilt is a screw-length difference
 that the lead screws, not back-drivable, keep.
 
-The arc the tilt bores (the prediction the 10-cycle run is compared with). In a bore of radius R the
-anchored FAM lies along the tangent at its centre F and the bit along the tangent at its centre B;
-between them the head's axis turns by alpha, the tilt, at the DPM's plate P. Along a circle the
-tangent turns by the arc length over R, and F -> P -> B is, to first order in alpha, the arc from F to
-B, so
+The arc of a body that conforms to its bore (``Steer.predicted_radius``; the open-loop gait does not
+approach it: what it bores is the body's turn per cycle, :func:`transient_radius`, docs/DESIGN.md). In a
+bore of radius R the anchored FAM lies along the tangent at its centre F and the bit along the tangent
+at its centre B; between them the head's axis turns by alpha, the tilt, at the DPM's plate P. Along a
+circle the tangent turns by the arc length over R, and F -> P -> B is, to first order in alpha, the arc
+from F to B, so
 
     R = (d + L) / alpha,     d = |F P| (FAM centre to the DPM's plate), L = |P B| (plate to bit centre)
 
