@@ -73,9 +73,11 @@ def test_marker_orientations_take_their_axis_to_the_bore_axis(axis: tuple) -> No
 
 def test_redraws_reuse_what_was_cut_and_stay_exact() -> None:
     """SimVisuals keeps the cut sections' poses and the tube's segments between redraws: each redraw
-    is still exactly the pure functions' drawing of the bore as it stands."""
+    is still exactly the pure functions' drawing of the bore as it stands, also after the gauge's side
+    cut moved sections already published."""
     from types import SimpleNamespace
 
+    from bore_sim.dynamics.bore_path import gauge_cut
     from bore_sim.sim_visuals import SimVisuals
 
     bore = BorePath(-0.3, 0.1, 5e-4)
@@ -89,6 +91,8 @@ def test_redraws_reuse_what_was_cut_and_stay_exact() -> None:
         axis = np.array([math.cos(a), 0.0, -math.sin(a)])
         c = c + 5e-4 * axis
         bore.append(c, axis)
+        if k % 30 == 29:  # the rim cuts the floor under the last 20 sections, some already published
+            gauge_cut(bore.sections, bore.count, bore.count - 1, -20, 0.0, 0.0, -1.0, 2e-4)
         world.face_position = float(c[0])
         wall = visuals.markers(0, 0, world.face_position).markers[0]
         drawn = np.array([(p.x, p.y, p.z) for p in wall.points])

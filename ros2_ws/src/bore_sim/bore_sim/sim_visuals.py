@@ -10,7 +10,9 @@ lockstep).
   advance on a /tf tick: the straight tunnel a cylinder along x, the swept bore a tube of triangles
   through its sections (:mod:`bore_sim.bore_drawing`) with the face across the last one's axis.
 - /bore/path (nav_msgs/Path, latched, frame ``tunnel``): the bored axis from the start's face, one
-  pose per cut section (orientation: x along the bore's axis). Published at tick 0 and then only when
+  pose per cut section (orientation: x along the bore's axis; the positions as they are now: the gauge's
+  side cut, plant.yaml ``tunnel.gauge_drillability``, moves cut sections' centres while the bit turns in
+  them, not their axes). Published at tick 0 and then only when
   the bit has cut a new section, at most once per ``bore_path_period`` s of sim time: the path grows
   by a section per 0.5 mm of face (about 2 a second at the mission's feed), so a message per tick
   would write the whole growing path into the bag at 100 Hz (quadratic in the run's length) for no
@@ -86,7 +88,8 @@ class SimVisuals:
         self._path_key = -1
         self._path_time = -math.inf
         # What a redraw reuses (building the messages' points costs far more than their numbers): the
-        # cut sections' poses, which never change once cut, and each tube segment's points by its rings.
+        # cut sections' poses (their axes never change once cut; their centres are refreshed, the gauge's
+        # side cut moves them) and each tube segment's points by its rings.
         self._cut_poses: list[PoseStamped] = []
         self._segments: dict[bytes, list[Point]] = {}
 
@@ -150,13 +153,16 @@ class SimVisuals:
 
     def bore_path(self, sec: int, nsec: int) -> Path:
         """/bore/path: the bored axis (:func:`bore_sim.bore_drawing.bored_axis`) as poses, each stamped
-        when it was first published (a cut section's pose never changes)."""
+        when it was first published (a cut section's axis never changes; its centre is the one now)."""
         points, axes = bored_axis(self.world.bore, self.world.face_position, self.swept)
         path = Path()
         path.header.frame_id = TUNNEL_FRAME
         path.header.stamp.sec, path.header.stamp.nanosec = sec, nsec
         cut = self.world.bore.count - self.world.bore.straight_count + 1  # rows that are cut sections
         cached = self._cut_poses
+        for pose, (x, y, z) in zip(cached, points[: len(cached)].tolist(), strict=True):
+            p = pose.pose.position
+            p.x, p.y, p.z = x, y, z
         for k in range(len(cached), cut):
             cached.append(self._pose(points[k], axes[k], sec, nsec))
         # the straight model's last point is the face now: built afresh
