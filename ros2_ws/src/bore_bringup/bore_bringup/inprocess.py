@@ -185,6 +185,25 @@ def build(
     return world, gait, (robot, gains), controllers, rate
 
 
+def steered_run(robot: RobotParams, steer: Any, gains: Gains, plant: PlantParams, margin: float) -> Any:
+    """A steered run's set-up (``bore_sim.mission.steer.SteeredRun``) from bore_control.steering's
+    ``configure`` (its ``Steer``, gains and stroke margin): the PMs' stroke per cycle between the moved
+    ends and the predictions of the body's turn; the in-process loop's and bringup's summary's."""
+    from bore_control.steering import body_turn_per_cycle, transient_radius
+    from bore_sim.mission.steer import SteeredRun
+
+    stroke = robot.dpm.stroke_max - robot.dpm.stroke_min - 2.0 * margin
+    return SteeredRun(
+        steer,
+        gains,
+        plant,
+        margin,
+        stroke,
+        transient_radius(robot, steer),
+        body_turn_per_cycle(robot, steer, stroke),
+    )
+
+
 def run_mission(
     max_sim_time: float | None = None,
     record: bool = True,
@@ -225,8 +244,7 @@ def run_mission(
     steered = None
     if steer_pitch_yaw_deg is not None:
         from bore_control.config import ParameterError, load_gains, load_robot_params, with_overrides
-        from bore_control.steering import body_turn_per_cycle, configure, transient_radius
-        from bore_sim.mission.steer import SteeredRun
+        from bore_control.steering import configure
         from bore_sim.plant import load_plant_params
 
         robot = robot if robot is not None else load_robot_params()
@@ -237,16 +255,7 @@ def run_mission(
         if problems:
             raise ParameterError(problems, "--steer")
         plant = with_overrides(plant, tunnel__model="swept")  # the bore the tilted head cuts
-        stroke = robot.dpm.stroke_max - robot.dpm.stroke_min - 2.0 * margin
-        steered = SteeredRun(
-            steer,
-            gains,
-            plant,
-            margin,
-            stroke,
-            transient_radius(robot, steer),
-            body_turn_per_cycle(robot, steer, stroke),
-        )
+        steered = steered_run(robot, steer, gains, plant, margin)
     world, gait, (robot, gains), controllers, rate = build(
         robot=robot, gains=gains, plant=plant, steer=None if steered is None else steered.steer, **overrides
     )

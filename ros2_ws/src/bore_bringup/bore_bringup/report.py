@@ -165,12 +165,17 @@ class Report:
 
     def _steer_summary(self, bore: Any) -> dict[str, Any]:
         """summary.json's ``steer``, ``bore_path`` and ``curvature_radius_m``, as the in-process loop's."""
-        from bore_control.config import load_gains
-        from bore_sim.mission.steer import SteeredRun, steer_summary
+        from bore_control.config import load_gains, load_robot_params, with_overrides
+        from bore_sim.mission.steer import steer_summary
         from bore_sim.plant import load_plant_params
 
-        steer, _changes, margin, _problems = self.mission.cfg.steer_setup()
-        return steer_summary(bore, SteeredRun(steer, load_gains(), load_plant_params(), margin))
+        from bore_bringup.inprocess import steered_run
+
+        cfg = self.mission.cfg
+        steer, _changes, margin, _problems = cfg.steer_setup()
+        robot = load_robot_params()
+        robot = with_overrides(robot, **cfg.robot_overrides()) if cfg.screws is not None else robot
+        return steer_summary(bore, steered_run(robot, steer, load_gains(), load_plant_params(), margin))
 
     def _node_records(self) -> dict[str, dict[str, Any]]:
         """Per node: its executable (``package/executable``, or ``--node-command`` when another

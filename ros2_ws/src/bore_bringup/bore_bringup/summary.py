@@ -35,7 +35,15 @@ from bore_sim.mission.record import (
 )
 
 # Keys that depend on the machine, not on the mission (ignored when comparing two runs).
-WALL_KEYS = ("wall_time_s", "mission_wall_time_s", "real_time_factor", "peak_rss_mb", "startup_wall_time_s")
+WALL_KEYS = (
+    "wall_time_s",
+    "mission_wall_time_s",
+    "real_time_factor",
+    "peak_rss_mb",
+    "startup_wall_time_s",
+    "mission_cpu_time_s",  # the in-process loop's own CPU time and its real-time factor: machine-dependent
+    "cpu_real_time_factor",
+)
 
 MM = 1e3
 
