@@ -180,6 +180,60 @@ def head_advance(module: str, elongation_change: float, fam_holds: bool, bam_hol
     raise ValueError(f"module = {module!r}: unknown, valid values dpm, bpm")
 
 
+class SensorFeed:
+    """The estimator fed as the robot's sensors report, one reading at a time: the anchors' pad forces
+    (which anchor holds), the PMs' elongations (the head's advance, :func:`head_advance` of each
+    change) and the IMU's samples (the gyro integrated by the trapezoid between stamps; with
+    ``specific_force_sigma`` the accelerometer corrects the tilt). The one feed of the estimator node
+    and of the in-process mission, so both estimate alike. Each call returns "" or why it dropped
+    the reading (not finite, a stamp not after the last)."""
+
+    def __init__(
+        self, estimator: DeadReckoning, holding_force: float, specific_force_sigma: float | None = None
+    ) -> None:
+        self.estimator = estimator
+        self.holding_force = float(holding_force)
+        self.specific_force_sigma = specific_force_sigma
+        self.holds = {"fam": False, "bam": False}
+        self.elongation: dict[str, float] = {}
+        self.last_imu: tuple[float, np.ndarray] | None = None
+
+    def anchor(self, module: str, normal_forces: ArrayLike) -> str:
+        forces = np.asarray(normal_forces, dtype=float)
+        if module not in self.holds or not np.all(np.isfinite(forces)):
+            return f"/{module}/state"
+        self.holds[module] = anchor_holds(forces, self.holding_force)
+        return ""
+
+    def propulsion(self, module: str, position: float) -> str:
+        if module not in ("dpm", "bpm") or not math.isfinite(position):
+            return f"/{module}/state"
+        previous = self.elongation.get(module)
+        self.elongation[module] = float(position)
+        if previous is not None:
+            step = head_advance(module, position - previous, self.holds["fam"], self.holds["bam"])
+            if step:
+                self.estimator.advance(step)
+        return ""
+
+    def imu(self, stamp: float, gyro: ArrayLike, accel: ArrayLike | None = None) -> str:
+        rate = np.asarray(gyro, dtype=float)
+        if not np.all(np.isfinite(rate)):
+            return "/ehm/imu (not finite)"
+        if self.last_imu is not None:
+            t_prev, rate_prev = self.last_imu
+            if stamp <= t_prev:
+                return f"/ehm/imu (stamp {stamp:.6f} s not after {t_prev:.6f} s)"
+            self.estimator.propagate(0.5 * (rate_prev + rate), stamp - t_prev)  # trapezoid over the interval
+        self.last_imu = (float(stamp), rate)
+        if self.specific_force_sigma is not None and accel is not None:
+            force = np.asarray(accel, dtype=float)
+            if not np.all(np.isfinite(force)):
+                return "/ehm/imu linear_acceleration (not finite)"
+            self.estimator.correct_with_gravity(force, self.specific_force_sigma)
+        return ""
+
+
 def drift_along_straight(
     noise: EstimatorNoise, advance_rate: float, distance: float, dt: float = 1.0
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

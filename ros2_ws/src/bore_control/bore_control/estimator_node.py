@@ -19,9 +19,8 @@ import math
 from dataclasses import fields
 from typing import Any
 
-import numpy as np
 from bore_common.imu_noise import DEFAULT_IMU_NOISE, ImuNoise
-from bore_common.node_common import all_finite, declare, run
+from bore_common.node_common import declare, run
 from bore_common.qos import STATE_QOS
 from bore_common.stamps import stamp_seconds
 from bore_description.params import value_range
@@ -32,7 +31,7 @@ from scipy.spatial.transform import Rotation
 from sensor_msgs.msg import Imu
 
 from bore_control.config import load_gains
-from bore_control.estimator import DeadReckoning, EstimatorNoise, anchor_holds, head_advance
+from bore_control.estimator import DeadReckoning, EstimatorNoise, SensorFeed
 
 #: m/sqrt(m): the advance's error per sqrt(metre). Reason: the gripping anchor's pads yield
 #: elastically by about 0.05 mm per 17.8 mm gait cycle in the default mission (docs/results.md),
@@ -148,9 +147,11 @@ class EstimatorNode(Node):
             position_sigma=position_sigma,
             attitude_sigma=attitude_sigma,
         )
-        self.holds = {"fam": False, "bam": False}
-        self.elongation: dict[str, float] = {}
-        self.last_imu: tuple[float, np.ndarray] | None = None
+        self.feed = SensorFeed(
+            self.estimator,
+            self.holding_force,
+            self.specific_force_sigma if self.use_accelerometer else None,
+        )
         self.dropped_inputs = 0
         self.publisher = self.create_publisher(PoseWithCovarianceStamped, "/bore/estimate", STATE_QOS)
         self.create_subscription(Imu, "/ehm/imu", self.on_imu, STATE_QOS)
@@ -160,6 +161,16 @@ class EstimatorNode(Node):
             self.create_subscription(AnchorState, f"/{module}/state", self.on_anchor, STATE_QOS)
         self.get_logger().info("bore_estimator ready")
 
+    @property
+    def holds(self) -> dict[str, bool]:
+        """Which anchor holds, as the feed last saw it."""
+        return self.feed.holds
+
+    @property
+    def elongation(self) -> dict[str, float]:
+        """Each PM's last elongation, m."""
+        return self.feed.elongation
+
     def _drop(self, what: str) -> None:
         self.dropped_inputs += 1
         self.get_logger().warning(
@@ -167,43 +178,22 @@ class EstimatorNode(Node):
         )
 
     def on_anchor(self, msg: AnchorState) -> None:
-        if msg.module not in self.holds or not all_finite(msg.normal_force):
-            self._drop(f"/{msg.module}/state")
-            return
-        self.holds[msg.module] = anchor_holds(msg.normal_force, self.holding_force)
+        dropped = self.feed.anchor(msg.module, msg.normal_force)
+        if dropped:
+            self._drop(dropped)
 
     def on_propulsion(self, msg: PropulsionState) -> None:
-        if msg.module not in ("dpm", "bpm") or not math.isfinite(msg.position):
-            self._drop(f"/{msg.module}/state")
-            return
-        previous = self.elongation.get(msg.module)
-        self.elongation[msg.module] = msg.position
-        if previous is not None:
-            step = head_advance(msg.module, msg.position - previous, self.holds["fam"], self.holds["bam"])
-            if step:
-                self.estimator.advance(step)
+        dropped = self.feed.propulsion(msg.module, msg.position)
+        if dropped:
+            self._drop(dropped)
 
     def on_imu(self, msg: Imu) -> None:
-        w = msg.angular_velocity
-        gyro = np.array([w.x, w.y, w.z])
-        t = stamp_seconds(msg.header.stamp)
-        if not np.all(np.isfinite(gyro)):
-            self._drop("/ehm/imu (not finite)")
-            return
-        if self.last_imu is not None:
-            t_prev, gyro_prev = self.last_imu
-            if t <= t_prev:
-                self._drop(f"/ehm/imu (stamp {t:.6f} s not after {t_prev:.6f} s)")
+        w, a = msg.angular_velocity, msg.linear_acceleration
+        dropped = self.feed.imu(stamp_seconds(msg.header.stamp), (w.x, w.y, w.z), (a.x, a.y, a.z))
+        if dropped:
+            self._drop(dropped)
+            if not dropped.startswith("/ehm/imu linear"):
                 return
-            self.estimator.propagate(0.5 * (gyro_prev + gyro), t - t_prev)  # trapezoid over the interval
-        self.last_imu = (t, gyro)
-        if self.use_accelerometer:
-            a = msg.linear_acceleration
-            accel = np.array([a.x, a.y, a.z])
-            if np.all(np.isfinite(accel)):
-                self.estimator.correct_with_gravity(accel, self.specific_force_sigma)
-            else:
-                self._drop("/ehm/imu linear_acceleration (not finite)")
         self.publish(msg.header.stamp)
 
     def publish(self, stamp: Any) -> None:

@@ -95,6 +95,20 @@ class TunnelParams:
 
 
 @dataclass(frozen=True)
+class ImuParams:
+    """The drill head's simulated IMU (plant.yaml ``imu:``; :mod:`bore_sim.imu`): the error densities
+    of :class:`bore_common.imu_noise.ImuNoise` (SI), the noise's seed and the sample rate."""
+
+    gyro_noise_density: float = nonneg(1.0)  # rad/s/sqrt(Hz)
+    gyro_bias_random_walk: float = nonneg(1.0)  # rad/s/sqrt(s)
+    gyro_initial_bias: float = nonneg(1.0)  # rad/s, 1 sigma
+    accel_noise_density: float = nonneg(10.0)  # m/s^2/sqrt(Hz)
+    accel_bias_random_walk: float = nonneg(10.0)  # m/s^2/sqrt(s)
+    seed: int = field(metadata=value_range(0, 2**31 - 1))
+    rate: float = within_open(0.0, 1e4)  # Hz; the control rate must be a whole multiple of it
+
+
+@dataclass(frozen=True)
 class WorldParams:
     """Numerical bounds of the simulator's explicit contact forces."""
 
@@ -125,6 +139,7 @@ class PlantParams:
     model: ModelParams
     world: WorldParams
     tunnel: TunnelParams
+    imu: ImuParams
 
 
 def plant_problems(plant: PlantParams, robot: RobotParams) -> list[str]:

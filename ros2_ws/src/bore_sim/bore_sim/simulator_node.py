@@ -90,6 +90,7 @@ from std_srvs.srv import Trigger
 from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import Marker, MarkerArray
 
+from bore_sim.imu_publisher import ImuPublisher
 from bore_sim.lockstep_barrier import COMPLETE, LOST_ONLY, STARTUP, LockstepBarrier
 from bore_sim.plant import load_plant_params
 from bore_sim.robot_tf import TUNNEL_FRAME, RobotTf
@@ -264,6 +265,7 @@ class SimulatorNode(Node):
         self.pub_status = self.create_publisher(
             SimStatus, "/sim/status", STATE_QOS, event_callbacks=no_pub_events()
         )
+        self.imu = ImuPublisher(self, self.world, control_rate)  # /ehm/imu, the head's IMU
         self.msg_clock = Clock()
         self.msg_joints = JointState()
         self.msg_joints.name = list(self.world.joint_states().name)
@@ -498,6 +500,7 @@ class SimulatorNode(Node):
         """Back to tick 0 (the simulation services' reset and stop)."""
         self.sim.clear()
         self.world.reset()
+        self.imu.reset()
         self.barrier.reset()
         self.latest.clear()
         for line in self.delay_lines.values():
@@ -716,6 +719,8 @@ class SimulatorNode(Node):
         st.dropped_commands = self.dropped_commands()
         st.repeated_commands = self.barrier.repeated
         st.real_time_factor = self._rtf
+        if arm:
+            self.imu.publish(tick, sec, nsec)  # before the states: the estimate of tick k is out first
         # States first (they trigger the controllers), then the rest.
         if arm:
             for m in MODULES:

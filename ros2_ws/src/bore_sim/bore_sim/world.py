@@ -1249,6 +1249,17 @@ class BoreWorld:
         """Position and orientation (x, y, z, w) of the free-floating base link in the tunnel frame."""
         return pb.getBasePositionAndOrientation(self._body, physicsClientId=self._client)
 
+    def head_pose(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The head's true pose as stepped (read-only; the IMU's and the viewers' source, never the
+        controllers'): the EHM body's origin (m, tunnel frame), its rotation matrix (columns: the body's
+        x = the head's axis, y, z; the EHM does not spin with the bit) and the bit's tip on that axis."""
+        c, b = self._client, self._body
+        position, orientation = pb.getLinkState(b, self._module_link_indices[0], physicsClientId=c)[:2]
+        tip = pb.getLinkState(b, self._drill_link, physicsClientId=c)[0]
+        frame = np.array(pb.getMatrixFromQuaternion(orientation)).reshape(3, 3)
+        half = self.layout.half_lengths["drill_link"]
+        return np.array(position), frame, np.array(tip) + half * frame[:, 0]
+
     def module_pitch(self) -> dict[str, float]:
         """Pitch (rad, rotation about the tunnel frame's y axis, nose down +) of each module's body,
         from the links as stepped: the attitude the cantilevered modules take under load."""

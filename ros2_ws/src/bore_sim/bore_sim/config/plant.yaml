@@ -77,3 +77,17 @@ tunnel:
   model: straight
   section_spacing: 0.0005     # m (chosen): 0.5 mm, 36 sections per 18 mm stroke; a 2 deg turn per section would need
                               # a radius of 14 mm, so the polygon's kinks are far below the contacts' resolution
+
+# The drill head's IMU (bore_sim.imu): what a real robot would carry, published on /ehm/imu
+# (sensor_msgs/Imu) and fed to the estimator; nothing else of the head's true pose reaches the
+# controllers. Errors per axis (bore_common.imu_noise): the defaults of its DEFAULT_IMU_NOISE, of the
+# order of a consumer MEMS IMU (the datasheet class of Bosch's BMI088 or TDK's ICM-42688), at the noisy
+# end because a drill head vibrates; provisional until a part is chosen (docs/steering.md).
+imu:
+  gyro_noise_density: 2.443461e-4      # rad/s/sqrt(Hz): 0.014 deg/s/sqrt(Hz), consumer MEMS white noise
+  gyro_bias_random_walk: 8.080228e-7   # rad/s/sqrt(s): the bias wanders by 10 deg/h (1 sigma) within an hour
+  gyro_initial_bias: 4.848137e-5       # rad/s, 1 sigma: 10 deg/h left after averaging the gyro at rest before the start
+  accel_noise_density: 1.863264e-3     # m/s^2/sqrt(Hz): 190 ug/sqrt(Hz), consumer MEMS accelerometer
+  accel_bias_random_walk: 1.0e-5       # m/s^2/sqrt(s) (chosen)
+  seed: 1                              # the noise's seed: the same seed, the same readings (chosen)
+  rate: 100.0                          # Hz, one sample per control tick (the control rate must be a whole multiple)
