@@ -46,7 +46,9 @@ def test_bad_imu_values_are_refused_with_their_range() -> None:
         with_overrides(PLANT, imu__gyro_noise_density=-1.0)
     with pytest.raises(ParameterError, match=r"imu.seed"):
         with_overrides(PLANT, imu__seed=1.5)
-    with pytest.raises(ValueError, match=r"imu.rate = 30.0 Hz: the control rate 100 Hz must be a whole multiple"):
+    with pytest.raises(
+        ValueError, match=r"imu.rate = 30.0 Hz: the control rate 100 Hz must be a whole multiple"
+    ):
         sample_every(with_overrides(PLANT, imu__rate=30.0).imu, 100.0)
 
 

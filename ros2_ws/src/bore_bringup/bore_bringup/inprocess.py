@@ -62,6 +62,8 @@ class InProcessResult:
     bore_path: Any = None
     #: a steered run's set-up (``bore_sim.mission.steer.SteeredRun``), None otherwise
     steered: Any = None
+    #: a planned mission's per-tick side (``bore_bringup.plan_mission.PlanMission``), None otherwise
+    planned: Any = None
 
 
 def hold_events(log: list[tuple[float, str, Any, str]], rate: float) -> list[dict[str, Any]]:
@@ -178,6 +180,7 @@ def run_mission(
     attitude: bool = False,
     wall_deadline: float | None = None,
     steer_pitch_yaw_deg: tuple[float, float] | None = None,
+    plan: Any = None,
     **overrides: Any,
 ) -> InProcessResult:
     """Run the mission to DONE (or ``max_sim_time``); ``robot``/``gains``/``plant`` as in :func:`build`.
@@ -187,7 +190,10 @@ def run_mission(
     (a lost command: the module's last one for up to ``command_repeat_ticks`` ticks, then hold).
     ``attitude``: also record each module body's pitch per tick (``InProcessResult.pitch``).
     ``wall_deadline``: a ``time.perf_counter()`` instant; the loop stops at the first tick past it
-    (checked between ticks, in this thread: nothing is raised into library code)."""
+    (checked between ticks, in this thread: nothing is raised into library code).
+    ``plan``: a ``bore_bringup.plan_mission.PlanSetup``: bore along it, steering once per cycle
+    (the cycles as many as the plan needs, ``cycles`` caps them; ``max_sim_time`` at least the
+    longest the gait allows them)."""
     from bore_common.faults import LinkFaults, parse_faults
     from bore_common.timeouts import COMMAND_REPEAT_TICKS
     from bore_control.conversions import activation_view
@@ -217,10 +223,17 @@ def run_mission(
             raise ParameterError(problems, "--steer")
         plant = with_overrides(plant, tunnel__model="swept")  # the bore the tilted head cuts
         steered = SteeredRun(steer, gains, plant, margin)
+    if plan is not None:
+        robot, gains, plant, max_sim_time = _plan_setup(plan, robot, gains, plant, max_sim_time, overrides)
     world, gait, (robot, gains), controllers, rate = build(
         robot=robot, gains=gains, plant=plant, steer=None if steered is None else steered.steer, **overrides
     )
-    if steered is not None:
+    planned = None
+    if plan is not None:
+        from bore_bringup.plan_mission import PlanMission
+
+        planned = PlanMission(plan, world, gait, controllers, gains.gait.holding_force)
+    if steered is not None or planned is not None:
         from bore_sim.mission.steer import jam_reason
 
         mu_body = world.plant.soil.body_friction_coefficient
@@ -265,6 +278,8 @@ def run_mission(
                 break
             st = world.module_states()
             now = rounded_seconds(st.time)
+            if planned is not None:
+                planned.sense(k, st)
             states = {"ehm": st.ehm, "dpm": st.dpm, "fam": st.fam, "bpm": st.bpm, "bam": st.bam}
             # --- gait (gait_node._on_*: inputs, then one step when all five states of tick k are in)
             inputs.drill_speed = st.ehm.speed
@@ -288,6 +303,11 @@ def run_mission(
                 inputs.stamps[i] = now
             out = gait.step(inputs, now)
             act = activation_view(k, out)
+            if planned is not None:
+                reason = planned.on_activation(act.state, act.cycle)
+                if reason:
+                    stopped = True
+                    break
             # --- controllers (LockstepController._answer): the activation of tick k-1, HOLD at k = 0
             raw: dict[str, list[float]] = {}
             for m in MODULES:
@@ -331,7 +351,7 @@ def run_mission(
                 stopped, reason = True, gait.stop_reason
                 break
             world.step(commands)
-            if steered is not None:
+            if steered is not None or planned is not None:
                 reason = jam_reason(world, robot, mu_body)
                 if reason:
                     stopped = True
@@ -342,9 +362,17 @@ def run_mission(
         gc.unfreeze()
     wall = time.perf_counter() - t0
     bore_path = world.bore.cut()
+    if planned is not None:
+        planned.finish()
     world.close()
     if not reached and not stopped:
         reason = f"max_sim_time {max_sim_time:g} s reached in state {GaitState(gait.state).name}"
+    if reached and planned is not None and not planned.end_reached:
+        reached = False  # the cycle cap ended the gait short of the plan's end
+        reason = (
+            f"the cycle cap ({gait.cycles} cycles) reached short of the plan's end, at s = "
+            f"{planned.rows[-1].s if planned.rows else 0.0:.3f} m of {planned.setup.plan.length:.3f} m"
+        )
     dropped = sum(link.dropped for link in links.values())
     return InProcessResult(
         builder.build(),
@@ -361,7 +389,39 @@ def run_mission(
         holds=hold_events(gait.hold_log, rate),
         bore_path=bore_path,
         steered=steered,
+        planned=planned,
     )
+
+
+def _plan_setup(
+    plan: Any, robot: Any, gains: Any, plant: Any, max_sim_time: float, overrides: dict[str, Any]
+) -> tuple[Any, Any, Any, float]:
+    """A planned mission's parameters: the plan checked against the robot (exit 2), the PMs' stroke
+    ends moved in to what the largest tilt the steering may ask needs, the swept bore, the cycles the
+    plan needs (``overrides["cycles"]`` caps them) and a ``max_sim_time`` that cannot end them."""
+    import math
+
+    from bore_control.config import ParameterError, load_gains, load_robot_params, with_overrides
+    from bore_control.plan_steering import robot_limits, worst_tilt
+    from bore_control.steering import configure
+    from bore_sim.plant import load_plant_params
+
+    from bore_bringup.plan_mission import cycles_for_plan, plan_max_sim_time, setup_problems
+
+    robot = robot if robot is not None else load_robot_params()
+    plant = plant if plant is not None else load_plant_params(robot=robot)
+    gains = gains if gains is not None else load_gains()
+    problems = setup_problems(plan, robot)
+    if problems:
+        raise ParameterError(problems, f"--plan {plan.plan_file}")
+    pitch, yaw = worst_tilt(robot, robot_limits(robot, plan.max_tilt).max_tilt)
+    _, gains, margin, problems = configure(robot, gains, math.degrees(pitch), math.degrees(yaw))
+    if problems:
+        raise ParameterError(problems, f"--plan {plan.plan_file}")
+    stroke = robot.dpm.stroke_max - robot.dpm.stroke_min - 2.0 * margin
+    overrides["cycles"] = cycles_for_plan(plan.plan.length, stroke, overrides.get("cycles"))
+    plant = with_overrides(plant, tunnel__model="swept")
+    return robot, gains, plant, max(max_sim_time, plan_max_sim_time(gains, overrides["cycles"]))
 
 
 def add_gait_option(parser: argparse.ArgumentParser) -> None:
@@ -420,6 +480,33 @@ def main(argv: list[str] | None = None) -> int:
         "--screws independent; the bore is the swept one); summary.json gains steer, bore_path, "
         "curvature_radius_m",
     )
+    p.add_argument(
+        "--plan",
+        type=Path,
+        metavar="FILE",
+        help="bore along this plan (docs/plans/*.yaml), steering once per gait cycle on the estimate; "
+        "the gait runs as many cycles as the plan needs (--cycles caps them); independent screws, the swept "
+        "bore; summary.json gains plan, tracking_error_mm, estimate_error_mm, final_position_error_mm",
+    )
+    p.add_argument(
+        "--max-tilt",
+        type=float,
+        metavar="DEG",
+        help="with --plan: the largest head tilt the steering asks (default 3 deg; each degree costs about "
+        "2 mm of stroke per cycle, and sets the smallest radius followed, (d + L) / tilt)",
+    )
+    p.add_argument(
+        "--true-pose",
+        action="store_true",
+        help="with --plan: steer on the simulator's true head pose instead of the estimate (the comparison)",
+    )
+    p.add_argument(
+        "--tracking-limit",
+        type=float,
+        metavar="MM",
+        help="with --plan: stop with exit 6 when the bore leaves the plan by more than this "
+        f"(default {DEFAULT_TRACKING_LIMIT_MM:g} mm)",
+    )
     p.add_argument("--plots", action="store_true", help="mission figures and slip_mechanism.png (cycle 1)")
     p.add_argument("--quiet", action="store_true")
     add_gait_option(p)
@@ -427,6 +514,17 @@ def main(argv: list[str] | None = None) -> int:
     from bore_control.config import ParameterError, load_robot_params, with_overrides
     from bore_sim.plant import load_plant_params
 
+    planned = None
+    if (
+        args.plan is not None
+        or args.true_pose
+        or args.tracking_limit is not None
+        or args.max_tilt is not None
+    ):
+        planned, problem = _plan_option(args)
+        if problem:
+            print(f"inprocess: refusing to start, bad configuration: {problem}", file=sys.stderr)
+            return EXIT_BAD_PARAMETERS
     steer = None
     if args.steer is not None:
         from bore_sim.mission.steer import parse_steer
@@ -438,8 +536,9 @@ def main(argv: list[str] | None = None) -> int:
             return EXIT_BAD_PARAMETERS
     try:
         robot = load_robot_params()
-        if args.screws is not None:
-            robot = with_overrides(robot, dpm__screws=args.screws, bpm__screws=args.screws)
+        screws = args.screws if args.screws is not None or planned is None else "independent"
+        if screws is not None:
+            robot = with_overrides(robot, dpm__screws=screws, bpm__screws=screws)
         plant = load_plant_params(robot=robot)
         if args.face_sliding_mass is not None:
             plant = with_overrides(plant, drilling__face_sliding_mass=args.face_sliding_mass)
@@ -457,6 +556,7 @@ def main(argv: list[str] | None = None) -> int:
             gait_mode=args.gait,
             attitude=args.plots,
             steer_pitch_yaw_deg=steer,
+            plan=planned,
         )
     except ParameterError as exc:
         print(f"inprocess: refusing to start, bad configuration: {exc}", file=sys.stderr)
@@ -474,6 +574,10 @@ def main(argv: list[str] | None = None) -> int:
         from bore_sim.mission.steer import steer_summary
 
         summary.update(steer_summary(res.bore_path, res.steered))
+    if res.planned is not None:
+        from bore_bringup.plan_mission import plan_summary
+
+        summary.update(plan_summary(res.planned, res.bore_path))
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     if args.plots:
@@ -485,10 +589,41 @@ def main(argv: list[str] | None = None) -> int:
         from bore_sim.mission.steer import plot_bore_path
 
         plot_bore_path(res.bore_path, args.out / "bore_path.png", f"steer {args.steer or '0,0'} deg")
+        if res.planned is not None:
+            from bore_bringup.plan_mission import plot_plan_mission
+
+            plot_plan_mission(res.planned, res.bore_path, args.out)
     if not args.quiet:
         print(format_table(summary))
     print(f"output: {args.out.resolve()}")
     return exit_code(res.reached_done, res.stopped, summary)
+
+
+def _plan_option(args: argparse.Namespace) -> tuple[Any, str]:
+    """``--plan`` and its companions as a PlanSetup, or the problem (exit 2) with the rule named."""
+    from bore_control.plan import PlanError, load_plan
+
+    from bore_bringup.plan_mission import PlanSetup
+
+    if args.plan is None:
+        return None, "--true-pose, --tracking-limit and --max-tilt need --plan FILE"
+    if args.steer is not None:
+        return None, "--plan and --steer exclude each other (the plan's steering sets the tilt every cycle)"
+    try:
+        plan = load_plan(args.plan)
+    except PlanError as exc:
+        return None, str(exc)
+    import math
+
+    from bore_control.plan_steering import DEFAULT_MAX_TILT
+
+    limit = DEFAULT_TRACKING_LIMIT_MM if args.tracking_limit is None else args.tracking_limit
+    tilt = DEFAULT_MAX_TILT if args.max_tilt is None else math.radians(args.max_tilt)
+    return PlanSetup(plan, str(args.plan), args.true_pose, limit * 1e-3, tilt), ""
+
+
+#: mm, the default of --tracking-limit (bore_bringup.plan_mission.DEFAULT_TRACKING_LIMIT)
+DEFAULT_TRACKING_LIMIT_MM = 10.0
 
 
 if __name__ == "__main__":

@@ -376,6 +376,7 @@ class GaitStateMachine:
         """Start a mission (from IDLE or DONE): ENGAGING, cycle count reset."""
         if self.state in (GaitState.IDLE, GaitState.DONE):
             self.cycle = 0
+            self.cycles = self.params.cycles  # a finish_after_cycle of the last mission ends with it
             self.stop_reason = ""
             self._stale_holds.clear()
             self._resumed_entered_at = None
@@ -405,6 +406,11 @@ class GaitStateMachine:
         self._enter(GaitState.SAFE_HOLD, reason)
         self._hold(cause, reason)
         return True, f"SAFE_HOLD (resume returns to {self.resume_state.name})"
+
+    def finish_after_cycle(self) -> None:
+        """End the mission at the end of the cycle under way: DONE when the BAM anchors (a plan's end
+        is reached), as if ``cycles`` were this one; the cycle itself runs on unchanged."""
+        self.cycles = min(self.cycles, self.cycle + 1)
 
     def _hold(self, cause: HoldCause, reason: str) -> None:
         self.hold_cause = cause

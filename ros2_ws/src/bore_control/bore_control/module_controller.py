@@ -162,15 +162,22 @@ class PropulsionController(ModuleController):
         self.dt = dt
         self._limit_feed = module == "dpm"
         self._ratio = robot.transmission.propulsion_ratio
+        self.robot = robot
         self.tilt_hold = None
         if tilt is not None and any(tilt):
-            if not self.screws:
-                raise ValueError(f"{module}: a tilt needs independent screws ({module}.screws = 'coupled')")
-            from bore_description.screw_platform import ScrewPlatform
+            self.set_tilt(*tilt)
 
-            from bore_control.steering import TiltHold
+    def set_tilt(self, pitch: float, yaw: float) -> None:
+        """Hold the plate at this tilt (rad) from now on (a steering command; independent screws only)."""
+        if not self.screws:
+            raise ValueError(
+                f"{self.module}: a tilt needs independent screws ({self.module}.screws = 'coupled')"
+            )
+        from bore_description.screw_platform import ScrewPlatform
 
-            self.tilt_hold = TiltHold(ScrewPlatform.from_params(robot, module), tilt[0], tilt[1])
+        from bore_control.steering import TiltHold
+
+        self.tilt_hold = TiltHold(ScrewPlatform.from_params(self.robot, self.module), pitch, yaw)
 
     def update(self, state: Any, activation: Any) -> tuple[list[float], list[float]]:
         law = self.law

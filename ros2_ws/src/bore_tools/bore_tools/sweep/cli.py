@@ -123,6 +123,8 @@ def main(argv: list[str] | None = None) -> int:
     except StudyError as exc:
         problems.extend(exc.problems)
         study = None
+    if study is not None and study.plan is not None and args.mode == "graph":
+        problems.append("plan: a planned study runs in-process only (--mode inprocess)")
     if problems or study is None:
         print("sweep: refusing to start, bad input:\n  " + "\n  ".join(problems), file=sys.stderr)
         return EXIT_BAD_INPUT

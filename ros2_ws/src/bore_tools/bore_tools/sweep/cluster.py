@@ -218,6 +218,7 @@ def _run_points(
                 "plant": point.plant,
                 "cycles": study.cycles,
                 "max_sim_time": study.max_sim_time,
+                "plan": study.plan,
                 "timeout": point_timeout,
                 "bags": bags,
                 "point_dir": str(point_dir(out, key).resolve()),

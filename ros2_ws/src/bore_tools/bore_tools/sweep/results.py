@@ -14,7 +14,7 @@ from typing import Any
 
 import yaml
 
-from bore_tools.sweep.study import Point, Study, plot_columns
+from bore_tools.sweep.study import PLAN_COLUMNS, Point, Study, plot_columns
 
 POINTS_SUBDIR = "points"
 RESULT_FILES = ("summary.json", "error.json")
@@ -108,6 +108,7 @@ def result_columns(keys: list[str]) -> list[str]:
         ]
         + [c for c in plot_columns() if c.startswith(("slip_", "peak_pad_force_", "budget_"))]
         + ["ticks_without_held_anchor", "body_wall_contact_ticks", "max_lateral_offset_mm"]
+        + PLAN_COLUMNS
         + ["stopped_reason", "sim_time_s", "wall_time_s", "error", "worker", "run_dir"]
     )
 
@@ -149,6 +150,14 @@ def _row(index: int, key: str, values: dict[str, Any], folder: Path, out: Path) 
             for state, per in (budget.get(f"{kind}_loss_mm") or {}).items():
                 for anchor, v in per.items():
                     row[f"budget_{kind}_{state}_{anchor}_mm"] = v
+        tracking = s.get("tracking_error_mm") or {}
+        for name in ("lateral_max", "lateral_rms", "vertical_max", "vertical_rms"):
+            row[f"tracking_{name}_mm"] = tracking.get(name)
+        estimate = s.get("estimate_error_mm") or {}
+        row["estimate_position_error_mm"] = estimate.get("position")
+        row["estimate_lateral_error_mm"] = estimate.get("lateral")
+        row["estimate_sigma_lateral_mm"] = estimate.get("sigma_lateral")
+        row["final_position_error_mm"] = s.get("final_position_error_mm")
         row["error"] = ""
         return row
     if (folder / "error.json").exists():

@@ -40,12 +40,28 @@ def _run_inprocess(spec: dict[str, Any], deadline: float | None = None) -> dict[
     robot = config.robot_params_from_dict(spec["robot"], "sweep point robot.yaml")
     gains = config.gains_from_dict(spec["gains"], "sweep point gains.yaml")
     plant = plant_params_from_dict(spec["plant"], "sweep point plant.yaml", robot)
+    plan = None
+    if spec.get("plan") is not None:
+        from bore_tools.sweep.study import plan_setup
+
+        plan = plan_setup(spec["plan"])
+        robot = config.with_overrides(robot, dpm__screws="independent", bpm__screws="independent")
     res = run_mission(
-        max_sim_time=spec["max_sim_time"], robot=robot, gains=gains, plant=plant, wall_deadline=deadline
+        max_sim_time=spec["max_sim_time"],
+        robot=robot,
+        gains=gains,
+        plant=plant,
+        wall_deadline=deadline,
+        plan=plan,
     )
     if res.wall_deadline_reached:
         raise PointTimeout(res.stopped_reason)
+    robot, gains = res.parameters  # a plan's stroke margin and cycles applied
     summary = mission_summary(res.record, robot, gains, plant)
+    if res.planned is not None:
+        from bore_bringup.plan_mission import plan_summary
+
+        summary.update(plan_summary(res.planned, res.bore_path))
     last = STATE_NAMES.get(int(res.record.state[-1]), "?") if res.record.n else "?"
     # The gait's own reason when it stopped the mission (a state's time limit), else max_sim_time.
     summary["stopped_reason"] = _stopped_reason(

@@ -8,7 +8,13 @@ A study file is YAML with the top-level keys
   a seeded Latin-hypercube design (:class:`scipy.stats.qmc.LatinHypercube`); integer parameters
   are rounded;
 - ``plots``: result columns to plot against each swept key (default ``[advancement_mm]``);
-- ``max_sim_time``: sim seconds after which an in-process point stops (default 2000).
+- ``max_sim_time``: sim seconds after which an in-process point stops (default 2000; with ``plan``
+  at least the longest the gait allows the plan's cycles, bore_bringup.plan_mission);
+- ``plan``: every point bores along a bore plan (in-process only), a mapping of ``file`` (the plan
+  file, relative to the study file's folder or absolute), ``true_pose`` (steer on the true pose;
+  default false: on the estimate), ``max_tilt_deg`` (default 3) and ``tracking_limit_mm`` (default
+  10); the results gain the tracking and estimate errors. The IMU's keys are plant.yaml's
+  (``imu.gyro_initial_bias``, ...), swept like any other.
 
 Either ``grid`` or ``random``, not both.
 
@@ -42,7 +48,8 @@ from typing import Any
 from bore_control import config
 from bore_sim import plant as plant_config
 
-STUDY_KEYS = ("cycles", "grid", "random", "points", "seed", "plots", "max_sim_time")
+STUDY_KEYS = ("cycles", "grid", "random", "points", "seed", "plots", "max_sim_time", "plan")
+PLAN_KEYS = ("file", "true_pose", "max_tilt_deg", "tracking_limit_mm")
 FILES = {"robot": config.RobotParams, "gains": config.Gains, "plant": plant_config.PlantParams}
 DEFAULT_PLOTS = ("advancement_mm",)
 DEFAULT_MAX_SIM_TIME = 2000.0  # run_mission's default: a 3-cycle mission needs about 300 s
@@ -76,19 +83,21 @@ class Point:
     robot: dict[str, Any]
     gains: dict[str, Any]
     plant: dict[str, Any]
+    #: the study's plan (``Study.plan``), None without one
+    plan: dict[str, Any] | None = None
 
     def key(self, mode: str, max_sim_time: float | None) -> str:
         """Hash of the effective configuration (and what else decides the outcome)."""
-        blob = json.dumps(
-            {
-                "robot": self.robot,
-                "gains": self.gains,
-                "plant": self.plant,
-                "mode": mode,
-                "max_sim_time": max_sim_time,
-            },
-            sort_keys=True,
-        )
+        decides: dict[str, Any] = {
+            "robot": self.robot,
+            "gains": self.gains,
+            "plant": self.plant,
+            "mode": mode,
+            "max_sim_time": max_sim_time,
+        }
+        if self.plan is not None:
+            decides["plan"] = self.plan
+        blob = json.dumps(decides, sort_keys=True)
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
@@ -101,6 +110,8 @@ class Study:
     plots: tuple[str, ...]
     max_sim_time: float
     cycles: int
+    #: every point's plan: file (absolute), true_pose, max_tilt_deg, tracking_limit_mm; None: no plan
+    plan: dict[str, Any] | None = None
 
     @property
     def keys(self) -> list[str]:
@@ -277,6 +288,9 @@ def load_study(
         else:
             max_sim_time = float(v)
 
+    # --- plan: every point along it
+    plan = _study_plan(data["plan"], path, bases.get("robot"), bad) if "plan" in data else None
+
     # --- plots
     plots: tuple[str, ...] = DEFAULT_PLOTS
     if "plots" in data:
@@ -383,12 +397,64 @@ def load_study(
             shown = ", ".join(f"{k}={v}" for k, v in values.items())
             problems.extend(f"{path}: point {i} ({shown}): {q}" for q in point_problems)
             continue
-        points.append(Point(len(points), values, files["robot"], files["gains"], files["plant"]))
+        points.append(Point(len(points), values, files["robot"], files["gains"], files["plant"], plan))
     if problems:
         raise StudyError(
             problems[:50] + ([f"... and {len(problems) - 50} more"] if len(problems) > 50 else [])
         )
-    return Study(path, kind, tuple(params), tuple(points), plots, max_sim_time, int(cycles))
+    return Study(path, kind, tuple(params), tuple(points), plots, max_sim_time, int(cycles), plan)
+
+
+def _study_plan(spec: Any, path: Path, robot: dict[str, Any] | None, bad: Any) -> dict[str, Any] | None:
+    """The study's ``plan:`` checked: the file loads, the robot of the base files can follow it."""
+    if not isinstance(spec, Mapping) or "file" not in spec:
+        bad(f"plan = {spec!r}: expected a mapping with file (and {', '.join(PLAN_KEYS[1:])})")
+        return None
+    for key in spec:
+        if key not in PLAN_KEYS:
+            bad(f"plan.{key}: unknown key (valid keys: {', '.join(PLAN_KEYS)})")
+    out = {"file": "", "true_pose": False, "max_tilt_deg": 3.0, "tracking_limit_mm": 10.0}
+    out.update({k: v for k, v in spec.items() if k in PLAN_KEYS})
+    if not isinstance(out["true_pose"], bool):
+        bad(f"plan.true_pose = {out['true_pose']!r}: expected true or false")
+    for key in ("max_tilt_deg", "tracking_limit_mm"):
+        if not (_number(out[key]) and math.isfinite(out[key]) and out[key] > 0):
+            bad(f"plan.{key} = {out[key]!r}: expected a number in (0, inf)")
+            return None
+    file = Path(str(out["file"]))
+    file = file if file.is_absolute() else (path.parent / file)
+    out["file"] = str(file.resolve())
+    from bore_bringup.plan_mission import setup_problems
+    from bore_control.plan import PlanError, load_plan
+
+    try:
+        setup = plan_setup(out, load_plan(file))
+    except PlanError as exc:
+        for problem in exc.problems:
+            bad(f"plan.file {file}: {problem}")
+        return None
+    if robot is not None:
+        robot_params = config.robot_params_from_dict(robot)
+        robot_params = config.with_overrides(
+            robot_params, dpm__screws="independent", bpm__screws="independent"
+        )
+        for problem in setup_problems(setup, robot_params):
+            bad(f"plan.file {file}: {problem}")
+    return out
+
+
+def plan_setup(plan: dict[str, Any], loaded: Any = None) -> Any:
+    """A study's ``plan`` as the in-process mission's ``PlanSetup`` (``loaded``: the plan, else read)."""
+    from bore_bringup.plan_mission import PlanSetup
+    from bore_control.plan import load_plan
+
+    return PlanSetup(
+        loaded if loaded is not None else load_plan(plan["file"]),
+        plan["file"],
+        bool(plan["true_pose"]),
+        float(plan["tracking_limit_mm"]) * 1e-3,
+        math.radians(float(plan["max_tilt_deg"])),
+    )
 
 
 def _grid_values(p: Param, values: Any, bad: Any) -> list[Any] | None:
@@ -433,6 +499,19 @@ def _latin_hypercube(params: list[Param], ranges: list[list[Any]], n: int, seed:
     return rows
 
 
+#: the result columns of a planned study (summary.json's tracking_error_mm, estimate_error_mm, ...)
+PLAN_COLUMNS = [
+    "tracking_lateral_max_mm",
+    "tracking_lateral_rms_mm",
+    "tracking_vertical_max_mm",
+    "tracking_vertical_rms_mm",
+    "estimate_position_error_mm",
+    "estimate_lateral_error_mm",
+    "estimate_sigma_lateral_mm",
+    "final_position_error_mm",
+]
+
+
 def plot_columns() -> list[str]:
     """The result columns a study may plot (numeric summary figures)."""
     from bore_sim.mission.record import ANCHORS, PAD_NAMES, STATE_NAMES
@@ -448,6 +527,7 @@ def plot_columns() -> list[str]:
     cols += [f"slip_{s}_{a}_mm" for s in STATE_NAMES.values() for a in ANCHORS]
     cols += [f"peak_pad_force_{a}_{pad}_n" for a in ANCHORS for pad in PAD_NAMES]
     cols += ["ticks_without_held_anchor", "body_wall_contact_ticks", "max_lateral_offset_mm"]
+    cols += PLAN_COLUMNS
     # The advancement budget (summary "budget", mission.slip_budget): losses, mm.
     cols += ["budget_stroke_thresholds_mm", "budget_contraction_shortfall_mm"]
     cols += ["budget_slip_loss_total_mm", "budget_elastic_loss_total_mm", "budget_left_over_mm"]
