@@ -29,6 +29,7 @@ setup(
             "drill_controller = bore_control.drill_node:main",
             "bore_estimator = bore_control.estimator_node:main",
             "bore_plan = bore_control.plan_node:main",
+            "steering_controller = bore_control.steering_node:main",
         ],
     },
 )

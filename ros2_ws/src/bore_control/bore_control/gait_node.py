@@ -151,6 +151,8 @@ class GaitStateMachineNode(Node):
         self.create_service(Trigger, "/gait/start", self._srv_start)
         self.create_service(Trigger, "/gait/pause", self._srv_pause)
         self.create_service(Trigger, "/gait/resume", self._srv_resume)
+        # A plan's end reached (steering_controller): DONE at the end of the cycle under way.
+        self.create_service(Trigger, "/gait/finish_after_cycle", self._srv_finish)
         self._stamp = None  # header stamp of the newest state
         self._last_input_wall = time.monotonic()
         self._sim_hold = SimulationHold(self)
@@ -376,6 +378,12 @@ class GaitStateMachineNode(Node):
     def _srv_resume(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         ok, message = self.core.resume()
         return self._reply(response, ok, message)
+
+    def _srv_finish(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        self.core.finish_after_cycle()
+        self._status.cycles_target = self.core.cycles
+        self._publish_status()
+        return self._reply(response, True, f"DONE after cycle {self.core.cycles}")
 
 
 def main(args: list[str] | None = None) -> int:

@@ -6,6 +6,7 @@ stamped with the state's tick (lockstep protocol of docs/DESIGN.md). In DRILLING
 is limited to ``Activation.feed_rate``; with ``propulsion_enabled`` false the module holds.
 Parameters: ``module``, the propulsion gains (``kp``, ``ki``, ``kd``, ``derivative_filter_tau``),
 ``pm_safety_threshold``, ``control_rate``, ``activation_wait``, ``lockstep``; defaults from gains.yaml.
+With independent screws it also subscribes ``/<module>/tilt`` (the steering controller's tilt).
 """
 
 from __future__ import annotations
@@ -49,9 +50,40 @@ class PropulsionControllerNode(LockstepController):
         self.gains = with_overrides(self.gains, **changes) if changes else self.gains
         self.controller = self.build_controller(self.gains)
         self.law = self.controller.law
+        if self.controller.screws:
+            self._listen_for_tilts()
 
     LIVE_SECTION = "propulsion"
     LIVE_EXTRA = {"pm_safety_threshold": "gait__pm_safety_threshold"}
+
+    def _listen_for_tilts(self) -> None:
+        """``/<module>/tilt`` (geometry_msgs/Vector3Stamped, y = pitch, z = yaw, rad; the steering
+        controller's, once per cycle): the tilt the screws hold from then on. A tilt that is not finite
+        or beyond what the screws' stroke allows in its direction is dropped and logged."""
+        import math
+
+        from bore_common.node_common import no_sub_events
+        from bore_description.screw_platform import ScrewPlatform
+        from geometry_msgs.msg import Vector3Stamped
+
+        from bore_control.steering_node import TILT_QOS
+
+        platform = ScrewPlatform.from_params(self.robot, self.module)
+
+        def on_tilt(msg: Vector3Stamped) -> None:
+            pitch, yaw = msg.vector.y, msg.vector.z
+            tilt = math.hypot(pitch, yaw)
+            limit = platform.stroke_tilt_limit(math.atan2(pitch, -yaw)) if tilt > 0 else math.inf
+            if not (math.isfinite(tilt) and tilt <= limit):
+                self.get_logger().warn(
+                    f"dropped /{self.module}/tilt ({pitch!r}, {yaw!r}) rad: beyond the stroke"
+                )
+                return
+            self.controller.set_tilt(pitch, yaw)
+
+        self.create_subscription(
+            Vector3Stamped, f"/{self.module}/tilt", on_tilt, TILT_QOS, event_callbacks=no_sub_events()
+        )
 
     def build_controller(self, gains: Gains) -> PropulsionController:
         return PropulsionController(self.robot, gains, self.module, self.dt)
