@@ -82,6 +82,16 @@ def parser() -> argparse.ArgumentParser:
         help="mission feed rate, m/s (default and range: gains.yaml gait.mission_feed_rate)",
     )
     add_steer_options(p)
+    p.add_argument(
+        "--plan",
+        metavar="FILE",
+        help="bore along this plan (docs/plans/*.yaml): bore_plan, bore_estimator and steering_controller "
+        "join the graph, the steering sets the tilts once per cycle from the estimate; independent screws, "
+        "the swept bore, as many cycles as the plan needs (--cycles caps them)",
+    )
+    p.add_argument(
+        "--max-tilt", type=float, metavar="DEG", help="with --plan: the largest head tilt (default 3)"
+    )
     p.add_argument("--clock-mode", choices=("lockstep", "realtime"), default="lockstep")
     p.add_argument(
         "--control-rate", type=float, help="control rate, Hz (default and range: gains.yaml control_rate)"
@@ -258,6 +268,8 @@ def main(argv: list[str] | None = None) -> int:
             problems.append(str(exc))
     if args.composed and commands:
         problems.append("--node-command: needs the nodes in processes (drop --composed)")
+    if args.composed and args.plan is not None:
+        problems.append("--plan: needs the nodes in processes (drop --composed)")
     if problems:
         print("bringup: " + "\nbringup: ".join(problems), file=sys.stderr)
         return EXIT_BAD_PARAMETERS
@@ -278,6 +290,8 @@ def main(argv: list[str] | None = None) -> int:
         max_restarts=args.max_restarts,
         screws=args.screws,
         steer=steer,
+        plan=args.plan,
+        max_tilt=args.max_tilt,
         extra_parameters=extra,
         node_commands=commands,
     )
@@ -331,6 +345,10 @@ def main(argv: list[str] | None = None) -> int:
     if not problems and cfg.steer is not None:
         # --steer: the PMs' stroke ends moved in for the tilted screws, the swept bore (as in-process)
         changes["gains"].update(cfg.steer_setup()[1])
+        changes["plant"].update(cfg.steer_plant_overrides())
+    if not problems and cfg.plan is not None:
+        # --plan: the stroke ends moved in for the steering's largest tilt, the plan's cycles, the swept bore
+        changes["gains"].update(cfg.plan_setup()[1])
         changes["plant"].update(cfg.steer_plant_overrides())
     if not problems and any(changes.values()):
         problems = write_config(changes["gains"], changes["plant"])

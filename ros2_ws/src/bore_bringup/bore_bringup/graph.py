@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from bore_control.config import load_gains, with_overrides
+from bore_control.config import load_gains, load_robot_params, with_overrides
 from bore_description.params import MODULES
 
 from bore_bringup.config_files import option_overrides
@@ -96,11 +96,47 @@ def node_specs(cfg: MissionConfig) -> list[NodeSpec]:
             if cfg.fault_seed:
                 params["fault_seed"] = int(cfg.fault_seed)
         specs.append(NodeSpec(controller_name(m), "bore_control", exe, module, params))
+    if cfg.plan is not None:
+        specs += plan_node_specs(cfg, sim["initial_pad_force"])
     for spec in specs:
         spec.parameters.update(cfg.extra_parameters.get(spec.name, {}))
         if spec.name in cfg.node_commands:
             spec.command = list(cfg.node_commands[spec.name])
     return specs
+
+
+def plan_node_specs(cfg: MissionConfig, pad_force: float) -> list[NodeSpec]:
+    """``--plan``: the plan's publisher, the estimator started at the surveyed start pose (the head's
+    pose at tick 0 of the run's world, as the in-process mission's) and the steering controller."""
+    import math
+
+    from bore_control.plan_steering import DEFAULT_MAX_TILT
+    from bore_sim.plant import load_plant_params
+
+    from bore_bringup.plan_mission import start_pose
+
+    robot = load_robot_params()
+    tip, frame = start_pose(robot, load_plant_params(robot=robot), pad_force)
+    stroke = cfg.plan_setup()[2]
+    tilt = DEFAULT_MAX_TILT if cfg.max_tilt is None else math.radians(cfg.max_tilt)
+    start = {f"initial_{a}": float(v) for a, v in zip("xyz", tip, strict=True)}
+    start["initial_azimuth"] = math.atan2(frame[1, 0], frame[0, 0])
+    start["initial_elevation"] = math.asin(max(-1.0, min(1.0, frame[2, 0])))
+    steering = {"plan_file": str(cfg.plan), "max_tilt": tilt, "drilling_stroke": stroke}
+    steering.update({f"bore_start_{a}": float(v) for a, v in zip("xyz", tip, strict=True)})
+    return [
+        NodeSpec(
+            "bore_plan", "bore_control", "bore_plan", "bore_control.plan_node", {"plan_file": str(cfg.plan)}
+        ),
+        NodeSpec("bore_estimator", "bore_control", "bore_estimator", "bore_control.estimator_node", start),
+        NodeSpec(
+            "steering_controller",
+            "bore_control",
+            "steering_controller",
+            "bore_control.steering_node",
+            steering,
+        ),
+    ]
 
 
 def missing_connections(node: Any, specs: list[NodeSpec], phase: str) -> list[str]:

@@ -35,6 +35,8 @@ class MissionConfig:
     max_restarts: int = 3  # per node
     screws: str | None = None  # robot.yaml dpm/bpm.screws: coupled | independent (None: the file's)
     steer: tuple[float, float] | None = None  # --steer PITCH_DEG,YAW_DEG: open-loop head tilt (deg)
+    plan: str | None = None  # --plan FILE: bore along a plan, steering on the estimate
+    max_tilt: float | None = None  # --max-tilt DEG (None: bore_control.plan_steering.DEFAULT_MAX_TILT)
     extra_parameters: dict[str, dict[str, Any]] = field(default_factory=dict)  # node name -> params
     node_commands: dict[str, list[str]] = field(default_factory=dict)  # node name -> command (wrappers)
 
@@ -91,11 +93,59 @@ class MissionConfig:
             problems += self._combination_problems(robot, gains)
         if not problems and self.steer is not None:
             problems += self.steer_setup()[3]
+        if self.plan is not None and self.steer is not None:
+            problems.append(
+                "--plan and --steer exclude each other (the plan's steering sets the tilt every cycle)"
+            )
+        elif not problems and self.plan is not None:
+            problems += self.plan_setup()[3]
         return problems
 
     def robot_overrides(self) -> dict[str, Any]:
-        """The robot.yaml changes the options make (``--screws``: both PMs')."""
-        return {"dpm__screws": self.screws, "bpm__screws": self.screws} if self.screws is not None else {}
+        """The robot.yaml changes the options make (``--screws``: both PMs'; ``--plan``: independent)."""
+        screws = self.screws if self.screws is not None or self.plan is None else "independent"
+        return {"dpm__screws": screws, "bpm__screws": screws} if screws is not None else {}
+
+    def plan_setup(self) -> tuple[Any, dict[str, Any], float, list[str]]:
+        """``--plan`` on the run's files: (bore_bringup.plan_mission's ``PlanSetup`` or None, the gains
+        changes it makes (the PMs' stroke ends moved in for the largest tilt the steering may ask, the
+        cycles the plan needs, ``--cycles`` capping them), the DPM's drilling stroke in m, the problems:
+        as the in-process loop refuses them)."""
+        if self.plan is None:
+            return None, {}, 0.0, []
+        import math
+
+        from bore_control.config import load_gains, load_robot_params, with_overrides
+        from bore_control.plan import PlanError, load_plan
+        from bore_control.plan_steering import DEFAULT_MAX_TILT, max_tilt_problems, robot_limits, worst_tilt
+        from bore_control.steering import configure
+
+        from bore_bringup.plan_mission import PlanSetup, cycles_for_plan, setup_problems
+
+        try:
+            plan = load_plan(self.plan)
+        except PlanError as exc:
+            return None, {}, 0.0, [str(exc)]
+        tilt = DEFAULT_MAX_TILT if self.max_tilt is None else math.radians(self.max_tilt)
+        setup = PlanSetup(plan, self.plan, max_tilt=tilt)
+        robot = load_robot_params()
+        problems = max_tilt_problems(robot, tilt) or setup_problems(setup, robot)
+        if problems:
+            return None, {}, 0.0, problems
+        changes = option_overrides("gains", **self.file_options())
+        gains = with_overrides(load_gains(), **changes) if changes else load_gains()
+        pitch, yaw = worst_tilt(robot, robot_limits(robot, tilt).max_tilt)
+        _, planned_gains, margin, problems = configure(robot, gains, math.degrees(pitch), math.degrees(yaw))
+        if problems:
+            return None, {}, margin, problems
+        moved = {
+            f"gait__{f.name}": getattr(planned_gains.gait, f.name)
+            for f in dataclasses.fields(gains.gait)
+            if getattr(planned_gains.gait, f.name) != getattr(gains.gait, f.name)
+        }
+        stroke = robot.dpm.stroke_max - robot.dpm.stroke_min - 2.0 * margin
+        moved["gait__cycles"] = cycles_for_plan(plan.length, stroke, self.cycles)
+        return setup, moved, stroke, []
 
     def steer_setup(self) -> tuple[Any, dict[str, Any], float, list[str]]:
         """``--steer`` on the run's files (the robot's screws and the gains with the options applied):
@@ -119,8 +169,8 @@ class MissionConfig:
         return steer, moved, margin, []
 
     def steer_plant_overrides(self) -> dict[str, Any]:
-        """A steered run bores the swept bore (plant.yaml tunnel.model), as in-process."""
-        return {"tunnel__model": "swept"} if self.steer is not None else {}
+        """A steered or planned run bores the swept bore (plant.yaml tunnel.model), as in-process."""
+        return {"tunnel__model": "swept"} if self.steer is not None or self.plan is not None else {}
 
     def _combination_problems(self, robot: Any, gains: Any) -> list[str]:
         """The files' cross checks with the options applied (each option alone is in range)."""

@@ -239,14 +239,40 @@ def _mm(values: np.ndarray) -> tuple[float | None, float | None]:
     return round(float(a.max()), 4), round(float(np.sqrt(np.mean(a**2))), 4)
 
 
-def plan_summary(mission: PlanMission, bore_cut: np.ndarray) -> dict[str, Any]:
-    """summary.json's ``plan``, ``tracking_error_mm``, ``estimate_error_mm``, ``final_position_error_mm``."""
-    setup, plan = mission.setup, mission.setup.plan
-    cut = np.asarray(bore_cut, dtype=float) - mission.origin
+def tracking_summary(setup: PlanSetup, cut: np.ndarray, end_tip: np.ndarray) -> dict[str, Any]:
+    """summary.json's ``plan`` (its file and length, how far it was bored), ``tracking_error_mm`` and
+    ``final_position_error_mm`` from the true bore (``cut``: its sections' centres) and the true tip
+    at the end, both in the bore's start frame (the graph's report and the in-process loop)."""
+    plan = setup.plan
     s, lateral, vertical = plan_errors(plan, cut) if len(cut) else (np.zeros(0),) * 3
     lat_max, lat_rms = _mm(lateral)
     ver_max, ver_rms = _mm(vertical)
     end, _ = plan.end_pose()
+    return {
+        "plan": {
+            "file": setup.plan_file,
+            "length_m": round(plan.length, 6),
+            "segments": len(plan.segments),
+            "steered_on": "true pose" if setup.true_pose else "estimate",
+            "tracking_limit_mm": setup.tracking_limit * 1e3,
+            "max_tilt_limit_deg": round(math.degrees(setup.max_tilt), 6),
+            "bored_s_m": round(float(s.max()), 4) if len(s) else 0.0,
+        },
+        "tracking_error_mm": {
+            "lateral_max": lat_max,
+            "lateral_rms": lat_rms,
+            "vertical_max": ver_max,
+            "vertical_rms": ver_rms,
+        },
+        "final_position_error_mm": round(float(np.linalg.norm(end_tip - end)) * 1e3, 4),
+    }
+
+
+def plan_summary(mission: PlanMission, bore_cut: np.ndarray) -> dict[str, Any]:
+    """summary.json's ``plan``, ``tracking_error_mm``, ``estimate_error_mm``, ``final_position_error_mm``."""
+    setup, plan = mission.setup, mission.setup.plan
+    cut = np.asarray(bore_cut, dtype=float) - mission.origin
+    out = tracking_summary(setup, cut, mission.end_tip)
     est = mission.feed.estimator
     true_tip = mission.end_tip
     error = est.position - true_tip
@@ -260,38 +286,38 @@ def plan_summary(mission: PlanMission, bore_cut: np.ndarray) -> dict[str, Any]:
         parts[name] = (float(error @ axis), math.sqrt(max(float(axis @ cov @ axis), 0.0)))
     within = all(abs(e) <= 2.0 * sig for e, sig in (parts["lateral"], parts["vertical"]))
     commands = mission.follower.commands
-    return {
-        "plan": {
-            "file": setup.plan_file,
-            "length_m": round(plan.length, 6),
-            "segments": len(plan.segments),
-            "steered_on": "true pose" if setup.true_pose else "estimate",
-            "tracking_limit_mm": setup.tracking_limit * 1e3,
-            "max_tilt_limit_deg": round(math.degrees(setup.max_tilt), 6),
+    out["plan"].update(
+        {
             "end_reached": mission.end_reached,
-            "bored_s_m": round(float(s.max()), 4) if len(s) else 0.0,
             "cycles_steered": len(commands),
             "tilt_limited_cycles": sum(1 for c in commands if c.limited),
             "max_tilt_deg": round(
                 max((math.degrees(math.hypot(c.pitch, c.yaw)) for c in commands), default=0.0), 4
             ),
-        },
-        "tracking_error_mm": {
-            "lateral_max": lat_max,
-            "lateral_rms": lat_rms,
-            "vertical_max": ver_max,
-            "vertical_rms": ver_rms,
-        },
-        "estimate_error_mm": {
-            "position": round(float(np.linalg.norm(error)) * 1e3, 4),
-            **{name: round(e * 1e3, 4) for name, (e, _) in parts.items()},
-            **{f"sigma_{name}": round(sig * 1e3, 4) for name, (_, sig) in parts.items()},
-            # across the plan, where the steering acts; the advance's own error (an anchor's slip that
-            # the encoders cannot see) is along it
-            "within_2_sigma": within,
-        },
-        "final_position_error_mm": round(float(np.linalg.norm(true_tip - end)) * 1e3, 4),
+        }
+    )
+    out["estimate_error_mm"] = {
+        "position": round(float(np.linalg.norm(error)) * 1e3, 4),
+        **{name: round(e * 1e3, 4) for name, (e, _) in parts.items()},
+        **{f"sigma_{name}": round(sig * 1e3, 4) for name, (_, sig) in parts.items()},
+        # across the plan, where the steering acts; the advance's own error (an anchor's slip that
+        # the encoders cannot see) is along it
+        "within_2_sigma": within,
     }
+    return out
+
+
+def start_pose(robot: Any, plant: Any, pad_force: float) -> tuple[np.ndarray, np.ndarray]:
+    """The head's surveyed start: the bit's tip (the bore's start, tunnel frame) and the EHM's frame at
+    tick 0 of a world of these parameters (the in-process loop reads its own world's)."""
+    from bore_sim.world import BoreWorld
+
+    world = BoreWorld(robot, plant, initial_pad_force=pad_force)
+    try:
+        _, frame, tip = world.head_pose()
+    finally:
+        world.close()
+    return tip, frame
 
 
 def plot_plan_mission(mission: PlanMission, bore_cut: np.ndarray, out: Path) -> list[Path]:

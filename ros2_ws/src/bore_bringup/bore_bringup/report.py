@@ -117,6 +117,8 @@ class Report:
         bore = self._bore_path(bag, summary, dt)
         if self.mission.cfg.steer is not None and bore is not None:
             summary.update(self._steer_summary(bore))
+        if self.mission.cfg.plan is not None and bore is not None:
+            summary.update(self._plan_summary(bore))
         (self.mission.out / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=False) + "\n")
         if write_plots and bore is not None:
             try:
@@ -171,6 +173,24 @@ class Report:
 
         steer, _changes, margin, _problems = self.mission.cfg.steer_setup()
         return steer_summary(bore, SteeredRun(steer, load_gains(), load_plant_params(), margin))
+
+    def _plan_summary(self, bore: Any) -> dict[str, Any]:
+        """summary.json's ``plan``, ``tracking_error_mm`` and ``final_position_error_mm`` from the bag's
+        bored axis (its last section: where the bit's tip ended), as the in-process loop's; the
+        estimate's error needs the true tip beside the estimate, which only the in-process loop has."""
+        from bore_control.config import load_gains, load_robot_params
+        from bore_sim.plant import load_plant_params
+
+        from bore_bringup.plan_mission import start_pose, tracking_summary
+
+        robot = load_robot_params()
+        origin, _ = start_pose(robot, load_plant_params(robot=robot), load_gains().gait.anchoring_force)
+        import numpy as np
+
+        cut = np.asarray(bore, dtype=float) - origin
+        out = tracking_summary(self.mission.cfg.plan_setup()[0], cut, cut[-1])
+        out["estimate_error_mm"] = None
+        return out
 
     def _node_records(self) -> dict[str, dict[str, Any]]:
         """Per node: its executable (``package/executable``, or ``--node-command`` when another
