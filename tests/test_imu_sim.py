@@ -133,3 +133,49 @@ def test_the_worlds_head_pose_is_the_ehm_and_the_bits_tip() -> None:
         assert abs(tip[1]) < 1e-3 and abs(tip[2]) < 1e-3
     finally:
         world.close()
+
+
+@pytest.mark.unit
+def test_the_simulator_publishes_the_reading_as_sensor_msgs_imu() -> None:
+    """The simulator's /ehm/imu (bore_sim.imu_publisher): frame ehm_link, the reading of the tick with
+    its stamp, the white noise's variance per sample on the diagonals, no orientation (REP 145's -1);
+    every sample_every-th tick only; after a reset the same seed gives the same readings again."""
+    from bore_description.params import load_robot_params
+    from bore_sim.imu_publisher import IMU_TOPIC, ImuPublisher
+    from bore_sim.world import BoreWorld
+
+    class FakeNode:
+        def __init__(self) -> None:
+            self.sent: list = []
+            self.topics: list[str] = []
+
+        def create_publisher(self, _type: object, topic: str, _qos: object, **_kw: object) -> FakeNode:
+            self.topics.append(topic)
+            return self
+
+        def publish(self, msg: object) -> None:
+            from copy import deepcopy
+
+            self.sent.append(deepcopy(msg))
+
+    node = FakeNode()
+    world = BoreWorld(load_robot_params(), with_overrides(PLANT, imu__rate=50.0), initial_pad_force=250.0)
+    try:
+        imu = ImuPublisher(node, world, 100.0)
+        assert node.topics == [IMU_TOPIC] and imu.every == 2
+        for tick in range(4):
+            imu.publish(tick, 0, tick * 10_000_000)
+        assert len(node.sent) == 2 and node.sent[1].header.stamp.nanosec == 20_000_000
+        msg = node.sent[0]
+        assert msg.header.frame_id == "ehm_link" and msg.orientation_covariance[0] == -1.0
+        dt = 0.02
+        assert msg.angular_velocity_covariance[0] == pytest.approx(PLANT.imu.gyro_noise_density**2 / dt)
+        assert msg.linear_acceleration_covariance[8] == pytest.approx(PLANT.imu.accel_noise_density**2 / dt)
+        first = [(m.angular_velocity.x, m.linear_acceleration.z) for m in node.sent]
+        imu.reset()
+        node.sent.clear()
+        for tick in range(4):
+            imu.publish(tick, 0, tick * 10_000_000)
+        assert [(m.angular_velocity.x, m.linear_acceleration.z) for m in node.sent] == first
+    finally:
+        world.close()
