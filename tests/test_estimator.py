@@ -260,3 +260,27 @@ def test_gravity_corrects_the_tilt_and_learns_the_tilt_bias_never_the_heading() 
     assert np.mean(nis) == pytest.approx(3.0, rel=0.15)  # consistent: chi-square with 3 dof
     with pytest.raises(ValueError, match="sigma = 0"):
         aided.correct_with_gravity([0.0, 0.0, GRAVITY], 0)
+
+
+@pytest.mark.unit
+def test_a_head_turning_about_its_plate_swings_the_tip_and_the_screws_push_along_the_fam() -> None:
+    """The estimated tip, ``pivot_lever`` ahead of the DPM's plate: a pure yaw of a rad about the plate
+    moves it by lever (cos a - 1, sin a); an advance along a direction in the head's frame moves it so;
+    the sensor feed pushes a tilted head along the FAM's axis (the plate's tilt undone)."""
+    from bore_control.estimator import SensorFeed
+
+    lever, a = 0.25, math.radians(2.0)
+    est = DeadReckoning(PERFECT, pivot_lever=lever)
+    for _ in range(100):
+        est.propagate([0.0, 0.0, a], 0.01)  # 1 s at a rad/s
+    assert est.position == pytest.approx([lever * (math.cos(a) - 1.0), lever * math.sin(a), 0.0], abs=1e-12)
+    turned = DeadReckoning(PERFECT, frame=Rotation.from_euler("z", a).as_matrix())
+    turned.advance(0.01, [math.cos(a), -math.sin(a), 0.0])  # the FAM's axis seen from the turned head
+    assert turned.position == pytest.approx([0.01, 0.0, 0.0], abs=1e-12)
+    feed = SensorFeed(DeadReckoning(PERFECT, frame=Rotation.from_euler("z", a).as_matrix()), 200.0)
+    feed.anchor("fam", [250.0, 250.0])
+    feed.anchor("bam", [250.0, 250.0])
+    feed.propulsion("dpm", 0.0, (0.0, a))
+    feed.propulsion("dpm", 0.01, (0.0, a))
+    assert feed.estimator.position == pytest.approx([0.01, 0.0, 0.0], abs=1e-12)
+    assert feed.propulsion("dpm", 0.02, (math.nan, 0.0)) == "/dpm/state"

@@ -113,7 +113,7 @@ def plan_node_specs(cfg: MissionConfig, pad_force: float) -> list[NodeSpec]:
     from bore_control.plan_steering import DEFAULT_MAX_TILT
     from bore_sim.plant import load_plant_params
 
-    from bore_bringup.plan_mission import start_pose
+    from bore_bringup.plan_mission import PIVOT_LEVER, start_pose
 
     robot = load_robot_params()
     tip, frame = start_pose(robot, load_plant_params(robot=robot), pad_force)
@@ -122,6 +122,7 @@ def plan_node_specs(cfg: MissionConfig, pad_force: float) -> list[NodeSpec]:
     start = {f"initial_{a}": float(v) for a, v in zip("xyz", tip, strict=True)}
     start["initial_azimuth"] = math.atan2(frame[1, 0], frame[0, 0])
     start["initial_elevation"] = math.asin(max(-1.0, min(1.0, frame[2, 0])))
+    start["pivot_lever"] = PIVOT_LEVER
     steering = {"plan_file": str(cfg.plan), "max_tilt": tilt, "drilling_stroke": stroke}
     steering.update({f"bore_start_{a}": float(v) for a, v in zip("xyz", tip, strict=True)})
     return [

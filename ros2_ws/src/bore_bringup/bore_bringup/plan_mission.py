@@ -36,6 +36,13 @@ CYCLE_SLACK = 1.5
 _CYCLE_STATES = ("drilling", "elongating_bpm", "locking_fam", "contracting_bpm", "locking_bam")
 
 
+#: m: how far ahead of the point the head turns about the estimated tip lies. 0: the bit in its bore
+#: is the pivot. Measured: with the DPM's plate as the pivot (0.23 m behind the tip), a 2 deg change
+#: of tilt swung the estimated tip by 3.5 to 4 mm while the true tip moved 0.5 to 1.4 mm (the FAM,
+#: not the bit, gives way), so the estimate wandered 3 to 4 mm off the truth per cycle.
+PIVOT_LEVER = 0.0
+
+
 def plan_max_sim_time(gains: Any, cycles: int) -> float:
     """s: the longest ``cycles`` cycles can take before the gait itself stops them (ENGAGING's time
     limit and each cycle state's), so the loop's own limit never ends a mission the gait would go on
@@ -145,6 +152,7 @@ class PlanMission:
             EstimatorNoise(imu_noise(params), DEFAULT_ADVANCE_NOISE_DENSITY),
             position=np.zeros(3),
             frame=frame,
+            pivot_lever=PIVOT_LEVER,
         )
         self.feed = SensorFeed(estimator, self.holding_force)
         self.follower = PlanFollower(w.robot, self.setup.plan, robot_limits(w.robot, self.setup.max_tilt))
@@ -170,7 +178,7 @@ class PlanMission:
             self.feed.imu(st.time, reading.gyro, reading.accel)
         self.feed.anchor("fam", st.fam.normal_force)
         self.feed.anchor("bam", st.bam.normal_force)
-        self.feed.propulsion("dpm", st.dpm.position)
+        self.feed.propulsion("dpm", st.dpm.position, (st.dpm.pitch, st.dpm.yaw))
         self.feed.propulsion("bpm", st.bpm.position)
 
     def on_activation(self, state: int, cycle: int) -> str:

@@ -81,8 +81,13 @@ class DeadReckoning:
         position_sigma: float = 0.0,
         attitude_sigma: float = 0.0,
         gyro_bias: ArrayLike = (0.0, 0.0, 0.0),
+        pivot_lever: float = 0.0,
     ) -> None:
+        """``pivot_lever`` (m): the estimated point (the bit's tip) lies this far ahead of the point the
+        head turns about (the DPM's front plate) on the head's axis, so a turn of the head moves it
+        sideways by the rotation of that lever (0: the point turns in place)."""
         self.noise = noise
+        self.pivot_lever = float(pivot_lever)
         self.position = np.array(position, dtype=float)
         self.frame = np.eye(3) if frame is None else np.array(frame, dtype=float)
         self.gyro_bias = np.array(gyro_bias, dtype=float)
@@ -98,6 +103,7 @@ class DeadReckoning:
         if not dt > 0:
             raise ValueError(f"dt = {dt!r}: out of range, valid range (0, inf)")
         rate = np.asarray(gyro, dtype=float) - self.gyro_bias
+        before = self.frame[:, 0].copy()
         self.frame = self.frame @ _exp(rate * dt)
         # P <- F P F^T + Q with F = I + G, G nonzero only in block (theta, bias): F P (rows), then
         # (F P) F^T (columns), in place; the columns step reads the rows already updated, as it must
@@ -109,17 +115,26 @@ class DeadReckoning:
         p[THETA, THETA] += np.eye(3) * n.gyro_noise_density**2 * dt
         p[BIAS, BIAS] += np.eye(3) * n.gyro_bias_random_walk**2 * dt
         self.elapsed += dt
+        if self.pivot_lever:
+            self._move(self.pivot_lever * (self.frame[:, 0] - before))
 
-    def advance(self, distance: float) -> None:
-        """The head moved ``distance`` m along its own axis (negative: back)."""
-        tangent = self.frame[:, 0]
-        self.position = self.position + distance * tangent
-        g = -distance * _skew(tangent)
+    def advance(self, distance: float, direction: ArrayLike | None = None) -> None:
+        """The head moved ``distance`` m along ``direction`` (a unit vector in the head's frame; None:
+        its own axis; negative distance: back)."""
+        tangent = self.frame[:, 0] if direction is None else self.frame @ np.asarray(direction, dtype=float)
+        self._move(distance * tangent)
+        p = self.covariance
+        p[POS, POS] += np.outer(tangent, tangent) * self.noise.advance_noise_density**2 * abs(distance)
+        self.distance += abs(distance)
+
+    def _move(self, delta: np.ndarray) -> None:
+        """The point moved by ``delta`` (tunnel frame, fixed in the head's frame):
+        dp <- dp - [delta]x dtheta."""
+        self.position = self.position + delta
+        g = -_skew(delta)
         p = self.covariance
         p[POS, :] += g @ p[THETA, :]
         p[:, POS] += p[:, THETA] @ g.T
-        p[POS, POS] += np.outer(tangent, tangent) * self.noise.advance_noise_density**2 * abs(distance)
-        self.distance += abs(distance)
 
     def correct_with_gravity(self, specific_force: ArrayLike, sigma: float) -> float:
         """An EKF update from the accelerometer read as gravity alone (the head's own accelerations are
@@ -197,6 +212,8 @@ class SensorFeed:
         self.holds = {"fam": False, "bam": False}
         self.elongation: dict[str, float] = {}
         self.last_imu: tuple[float, np.ndarray] | None = None
+        #: the FAM's axis in the head's frame (the direction the screws push the head)
+        self.direction = np.array([1.0, 0.0, 0.0])
 
     def anchor(self, module: str, normal_forces: ArrayLike) -> str:
         forces = np.asarray(normal_forces, dtype=float)
@@ -205,15 +222,25 @@ class SensorFeed:
         self.holds[module] = anchor_holds(forces, self.holding_force)
         return ""
 
-    def propulsion(self, module: str, position: float) -> str:
-        if module not in ("dpm", "bpm") or not math.isfinite(position):
+    def propulsion(self, module: str, position: float, plate_tilt: tuple[float, float] = (0.0, 0.0)) -> str:
+        """A PM's elongation (m) and, for the DPM, its front plate's tilt (pitch, yaw rad, against its
+        rear plate: the head's turn against the FAM). The screws push the head along the FAM's axis,
+        which a tilted head sees turned by the tilt's inverse; a BPM change is taken along it too
+        (the BPM's own tilt is a few degrees at most: its part across is second order)."""
+        if module not in ("dpm", "bpm") or not (
+            math.isfinite(position) and all(map(math.isfinite, plate_tilt))
+        ):
             return f"/{module}/state"
+        if module == "dpm":
+            self.direction = (
+                Rotation.from_rotvec([0.0, plate_tilt[0], plate_tilt[1]]).inv().apply([1.0, 0.0, 0.0])
+            )
         previous = self.elongation.get(module)
         self.elongation[module] = float(position)
         if previous is not None:
             step = head_advance(module, position - previous, self.holds["fam"], self.holds["bam"])
             if step:
-                self.estimator.advance(step)
+                self.estimator.advance(step, self.direction)
         return ""
 
     def imu(self, stamp: float, gyro: ArrayLike, accel: ArrayLike | None = None) -> str:

@@ -139,6 +139,15 @@ class EstimatorNode(Node):
             value_range(0.0, 100.0, lo_open=True),
             read_only=True,
         )
+        pivot_lever = declare(
+            self,
+            "pivot_lever",
+            0.0,
+            "m: the estimated point lies this far ahead of the point the head turns about (the DPM's front"
+            " plate) on the head's axis (bringup --plan: plate to the bit's tip; 0: it turns in place)",
+            value_range(0.0, 10.0),
+            read_only=True,
+        )
         frame = Rotation.from_euler("ZY", [azimuth, -elevation]).as_matrix()
         self.estimator = DeadReckoning(
             EstimatorNoise(ImuNoise(**imu), advance),
@@ -146,6 +155,7 @@ class EstimatorNode(Node):
             frame=frame,
             position_sigma=position_sigma,
             attitude_sigma=attitude_sigma,
+            pivot_lever=pivot_lever,
         )
         self.feed = SensorFeed(
             self.estimator,
@@ -183,7 +193,7 @@ class EstimatorNode(Node):
             self._drop(dropped)
 
     def on_propulsion(self, msg: PropulsionState) -> None:
-        dropped = self.feed.propulsion(msg.module, msg.position)
+        dropped = self.feed.propulsion(msg.module, msg.position, (msg.pitch, msg.yaw))
         if dropped:
             self._drop(dropped)
 
