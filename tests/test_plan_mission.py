@@ -227,3 +227,31 @@ def test_a_sweep_varies_the_imu_keys_along_a_plan(tmp_path: Path) -> None:
     assert "plan.spin: unknown key" in text
     assert "segment 1 (arc): radius 2 m needs a head tilt of 9.6 deg" in text
     assert "imu.gyro_noise_density = -1.0" in text
+
+
+@pytest.mark.unit
+def test_bringup_plan_adds_three_nodes_and_the_run_files_changes() -> None:
+    """``bringup --plan``: independent screws in the run's robot file, the stroke ends moved in for the
+    3 deg the steering may ask, the plan's cycles (``--cycles`` caps them), the swept bore; bore_plan,
+    bore_estimator (at the start pose of the run's world) and steering_controller in the graph; a plan
+    the robot cannot follow refused as in-process."""
+    from bore_bringup.graph import node_specs
+    from bore_bringup.options import MissionConfig
+
+    cfg = MissionConfig(plan=str(PLANS / "straight_1m.yaml"))
+    assert cfg.robot_overrides() == {"dpm__screws": "independent", "bpm__screws": "independent"}
+    assert cfg.steer_plant_overrides() == {"tunnel__model": "swept"}
+    setup, changes, stroke, problems = cfg.plan_setup()
+    assert problems == [] and setup.plan.length == 1.0
+    assert stroke == pytest.approx(0.020 - 2 * changes["gait__pm_safety_threshold"])
+    assert changes["gait__cycles"] == cycles_for_plan(1.0, stroke)
+    assert MissionConfig(plan=str(PLANS / "straight_1m.yaml"), cycles=4).plan_setup()[1]["gait__cycles"] == 4
+    specs = {s.name: s for s in node_specs(cfg)}
+    assert {"bore_plan", "bore_estimator", "steering_controller"} <= set(specs)
+    est, steering = specs["bore_estimator"].parameters, specs["steering_controller"].parameters
+    assert est["initial_x"] == steering["bore_start_x"] > 0.0 and abs(est["initial_y"]) < 1e-3
+    assert steering["drilling_stroke"] == pytest.approx(stroke) and steering["max_tilt"] == DEFAULT_MAX_TILT
+    (refused,) = MissionConfig(plan=str(PLANS / "s_bend.yaml")).validate()[:1]
+    assert "segment 1 (arc): radius 2 m needs a head tilt of 9.6 deg" in refused
+    steer_too = MissionConfig(plan=str(PLANS / "straight_1m.yaml"), steer=(1.0, 0.0)).validate()
+    assert any("--plan and --steer exclude each other" in p for p in steer_too)

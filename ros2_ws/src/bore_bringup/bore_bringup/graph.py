@@ -115,7 +115,7 @@ def plan_node_specs(cfg: MissionConfig, pad_force: float) -> list[NodeSpec]:
 
     from bore_bringup.plan_mission import PIVOT_LEVER, start_pose
 
-    robot = load_robot_params()
+    robot = with_overrides(load_robot_params(), **cfg.robot_overrides())
     tip, frame = start_pose(robot, load_plant_params(robot=robot), pad_force)
     stroke = cfg.plan_setup()[2]
     tilt = DEFAULT_MAX_TILT if cfg.max_tilt is None else math.radians(cfg.max_tilt)

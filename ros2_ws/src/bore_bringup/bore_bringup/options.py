@@ -128,7 +128,8 @@ class MissionConfig:
             return None, {}, 0.0, [str(exc)]
         tilt = DEFAULT_MAX_TILT if self.max_tilt is None else math.radians(self.max_tilt)
         setup = PlanSetup(plan, self.plan, max_tilt=tilt)
-        robot = load_robot_params()
+        # the run's robot file has them once written; before (validate), the options make them
+        robot = with_overrides(load_robot_params(), **self.robot_overrides())
         problems = max_tilt_problems(robot, tilt) or setup_problems(setup, robot)
         if problems:
             return None, {}, 0.0, problems

@@ -53,6 +53,8 @@ def _run_inprocess(spec: dict[str, Any], deadline: float | None = None) -> dict[
         plant=plant,
         wall_deadline=deadline,
         plan=plan,
+        # a plan's cycles are as many as it needs: the study's cycles cap them
+        cycles=None if plan is None else spec["cycles"],
     )
     if res.wall_deadline_reached:
         raise PointTimeout(res.stopped_reason)

@@ -13,7 +13,8 @@ A study file is YAML with the top-level keys
 - ``plan``: every point bores along a bore plan (in-process only), a mapping of ``file`` (the plan
   file, relative to the study file's folder or absolute), ``true_pose`` (steer on the true pose;
   default false: on the estimate), ``max_tilt_deg`` (default 3) and ``tracking_limit_mm`` (default
-  10); the results gain the tracking and estimate errors. The IMU's keys are plant.yaml's
+  10); the results gain the tracking and estimate errors; ``cycles`` caps the plan's cycles (default:
+  the base file's). The IMU's keys are plant.yaml's
   (``imu.gyro_initial_bias``, ...), swept like any other.
 
 Either ``grid`` or ``random``, not both.
