@@ -48,6 +48,12 @@ TILT_MARGIN = 0.8
 #: 2 mm of the 20 mm stroke in every cycle, curved or straight: 3 deg leaves 13.7 mm per cycle and
 #: follows radii down to 6.4 m; 6 deg would follow 3.2 m at 7.9 mm per cycle (chosen; ``max_tilt``).
 DEFAULT_MAX_TILT = math.radians(3.0)
+#: m: the law's lookahead on this robot. The law asks a tilt of 2 (d + L) / lookahead^2 per metre of
+#: offset; measured on the straight (true pose, side-cut bore), the bore's height changes by about 2 mm
+#: per degree of pitch held through a cycle, so the 0.09 m of the law's default asks 4.8 deg per mm, a
+#: loop gain of about 10 per cycle: the tilt saturates and alternates from cycle to cycle. 0.4 m asks
+#: 0.24 deg per mm, a loop gain of about 0.5 (chosen from that one measurement; provisional).
+DEFAULT_LOOKAHEAD = 0.4
 #: gait states (bore_control.gait.GaitState values) at which the follower acts
 DRILLING, ELONGATING_BPM, LOCKING_FAM = 2, 3, 4
 
@@ -75,9 +81,12 @@ def max_tilt_problems(robot: RobotParams, max_tilt: float) -> list[str]:
     return []
 
 
-def robot_limits(robot: RobotParams, max_tilt: float = DEFAULT_MAX_TILT) -> SteeringLimits:
+def robot_limits(
+    robot: RobotParams, max_tilt: float = DEFAULT_MAX_TILT, lookahead: float = DEFAULT_LOOKAHEAD
+) -> SteeringLimits:
     """The law's limits for this robot: ``tilt_per_curvature = d + L``, ``max_tilt``, ``max_curvature``
-    what that tilt bores; the other fields the law's defaults. ValueError for a tilt beyond the limits."""
+    what that tilt bores, ``lookahead``; the other fields the law's defaults. ValueError for a tilt
+    beyond the limits."""
     problems = max_tilt_problems(robot, max_tilt)
     if problems:
         raise ValueError(problems[0])
@@ -87,6 +96,7 @@ def robot_limits(robot: RobotParams, max_tilt: float = DEFAULT_MAX_TILT) -> Stee
         tilt_per_curvature=d + length,
         max_tilt=max_tilt,
         max_curvature=max_tilt / (d + length),
+        lookahead=lookahead,
     )
 
 
