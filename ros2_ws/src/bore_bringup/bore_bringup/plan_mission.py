@@ -249,8 +249,8 @@ def _mm(values: np.ndarray) -> tuple[float | None, float | None]:
 
 def tracking_summary(setup: PlanSetup, cut: np.ndarray, end_tip: np.ndarray) -> dict[str, Any]:
     """summary.json's ``plan`` (its file and length, how far it was bored), ``tracking_error_mm`` and
-    ``final_position_error_mm`` from the true bore (``cut``: its sections' centres) and the true tip
-    at the end, both in the bore's start frame (the graph's report and the in-process loop)."""
+    ``final_position_error_mm`` from the true bore (``cut``: its sections' centres) and its end
+    (``end_tip``), both in the bore's start frame (the graph's report and the in-process loop)."""
     plan = setup.plan
     s, lateral, vertical = plan_errors(plan, cut) if len(cut) else (np.zeros(0),) * 3
     lat_max, lat_rms = _mm(lateral)
@@ -280,7 +280,8 @@ def plan_summary(mission: PlanMission, bore_cut: np.ndarray) -> dict[str, Any]:
     """summary.json's ``plan``, ``tracking_error_mm``, ``estimate_error_mm``, ``final_position_error_mm``."""
     setup, plan = mission.setup, mission.setup.plan
     cut = np.asarray(bore_cut, dtype=float) - mission.origin
-    out = tracking_summary(setup, cut, mission.end_tip)
+    # the true bore's end (its last cut section) against the plan's end, as the graph's report has it
+    out = tracking_summary(setup, cut, cut[-1] if len(cut) else mission.end_tip)
     est = mission.feed.estimator
     true_tip = mission.end_tip
     error = est.position - true_tip
