@@ -255,3 +255,18 @@ def test_bringup_plan_adds_three_nodes_and_the_run_files_changes() -> None:
     assert "segment 1 (arc): radius 2 m needs a head tilt of 9.6 deg" in refused
     steer_too = MissionConfig(plan=str(PLANS / "straight_1m.yaml"), steer=(1.0, 0.0)).validate()
     assert any("--plan and --steer exclude each other" in p for p in steer_too)
+
+
+@pytest.mark.mission
+def test_a_plan_cut_short_by_the_cycle_cap_is_not_done(tmp_path: Path) -> None:
+    """--cycles 1 on a 0.1 m plan: the gait ends its one cycle, the plan's end is 80 mm away: exit 1,
+    reached_done false and the reason names the cap and the s reached."""
+    plan = tmp_path / "long.yaml"
+    plan.write_text(json.dumps(straight(0.1)))
+    out = tmp_path / "out"
+    args = ["--out", str(out), "--plan", str(plan), "--cycles", "1", "--true-pose", "--quiet"]
+    code = inprocess.main([*args, "--feed-rate", f"{QUICK_FEED_RATE:g}"])
+    summary = json.loads((out / "summary.json").read_text())
+    assert code == inprocess.EXIT_NOT_DONE
+    assert not summary["reached_done"] and not summary["plan"]["end_reached"]
+    assert summary["stopped_reason"].startswith("the cycle cap (1 cycles) reached short of the plan's end")

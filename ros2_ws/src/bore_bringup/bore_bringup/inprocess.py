@@ -588,6 +588,8 @@ def main(argv: list[str] | None = None) -> int:
         from bore_bringup.plan_mission import plan_summary
 
         summary.update(plan_summary(res.planned, res.bore_path))
+        if not res.reached_done:  # the gait's DONE at the cycle cap, short of the plan's end
+            summary["reached_done"], summary["stopped_reason"] = False, res.stopped_reason
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     if args.plots:

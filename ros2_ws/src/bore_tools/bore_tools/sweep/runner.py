@@ -64,12 +64,14 @@ def _run_inprocess(spec: dict[str, Any], deadline: float | None = None) -> dict[
         from bore_bringup.plan_mission import plan_summary
 
         summary.update(plan_summary(res.planned, res.bore_path))
+        if not res.reached_done:  # the gait's DONE at the cycle cap, short of the plan's end
+            summary["reached_done"], summary["stopped_reason"] = False, res.stopped_reason
     last = STATE_NAMES.get(int(res.record.state[-1]), "?") if res.record.n else "?"
     # The gait's own reason when it stopped the mission (a state's time limit), else max_sim_time.
     summary["stopped_reason"] = _stopped_reason(
         summary,
         res.stopped_reason
-        if res.stopped
+        if res.stopped or res.planned is not None  # a plan's run names its own end (the cycle cap)
         else f"max_sim_time {spec['max_sim_time']:g} s reached in state {last}",
     )
     summary["mission_wall_time_s"] = round(res.wall_time_s, 3)
