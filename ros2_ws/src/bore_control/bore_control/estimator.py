@@ -81,8 +81,13 @@ class DeadReckoning:
         position_sigma: float = 0.0,
         attitude_sigma: float = 0.0,
         gyro_bias: ArrayLike = (0.0, 0.0, 0.0),
+        pivot_lever: float = 0.0,
     ) -> None:
+        """``pivot_lever`` (m): the estimated point (the bit's tip) lies this far ahead of the point the
+        head turns about (the DPM's front plate) on the head's axis, so a turn of the head moves it
+        sideways by the rotation of that lever (0: the point turns in place)."""
         self.noise = noise
+        self.pivot_lever = float(pivot_lever)
         self.position = np.array(position, dtype=float)
         self.frame = np.eye(3) if frame is None else np.array(frame, dtype=float)
         self.gyro_bias = np.array(gyro_bias, dtype=float)
@@ -98,6 +103,7 @@ class DeadReckoning:
         if not dt > 0:
             raise ValueError(f"dt = {dt!r}: out of range, valid range (0, inf)")
         rate = np.asarray(gyro, dtype=float) - self.gyro_bias
+        before = self.frame[:, 0].copy()
         self.frame = self.frame @ _exp(rate * dt)
         # P <- F P F^T + Q with F = I + G, G nonzero only in block (theta, bias): F P (rows), then
         # (F P) F^T (columns), in place; the columns step reads the rows already updated, as it must
@@ -109,17 +115,26 @@ class DeadReckoning:
         p[THETA, THETA] += np.eye(3) * n.gyro_noise_density**2 * dt
         p[BIAS, BIAS] += np.eye(3) * n.gyro_bias_random_walk**2 * dt
         self.elapsed += dt
+        if self.pivot_lever:
+            self._move(self.pivot_lever * (self.frame[:, 0] - before))
 
-    def advance(self, distance: float) -> None:
-        """The head moved ``distance`` m along its own axis (negative: back)."""
-        tangent = self.frame[:, 0]
-        self.position = self.position + distance * tangent
-        g = -distance * _skew(tangent)
+    def advance(self, distance: float, direction: ArrayLike | None = None) -> None:
+        """The head moved ``distance`` m along ``direction`` (a unit vector in the head's frame; None:
+        its own axis; negative distance: back)."""
+        tangent = self.frame[:, 0] if direction is None else self.frame @ np.asarray(direction, dtype=float)
+        self._move(distance * tangent)
+        p = self.covariance
+        p[POS, POS] += np.outer(tangent, tangent) * self.noise.advance_noise_density**2 * abs(distance)
+        self.distance += abs(distance)
+
+    def _move(self, delta: np.ndarray) -> None:
+        """The point moved by ``delta`` (tunnel frame, fixed in the head's frame):
+        dp <- dp - [delta]x dtheta."""
+        self.position = self.position + delta
+        g = -_skew(delta)
         p = self.covariance
         p[POS, :] += g @ p[THETA, :]
         p[:, POS] += p[:, THETA] @ g.T
-        p[POS, POS] += np.outer(tangent, tangent) * self.noise.advance_noise_density**2 * abs(distance)
-        self.distance += abs(distance)
 
     def correct_with_gravity(self, specific_force: ArrayLike, sigma: float) -> float:
         """An EKF update from the accelerometer read as gravity alone (the head's own accelerations are
@@ -178,6 +193,72 @@ def head_advance(module: str, elongation_change: float, fam_holds: bool, bam_hol
     if module == "bpm":
         return elongation_change if (bam_holds and not fam_holds) else 0.0
     raise ValueError(f"module = {module!r}: unknown, valid values dpm, bpm")
+
+
+class SensorFeed:
+    """The estimator fed as the robot's sensors report, one reading at a time: the anchors' pad forces
+    (which anchor holds), the PMs' elongations (the head's advance, :func:`head_advance` of each
+    change) and the IMU's samples (the gyro integrated by the trapezoid between stamps; with
+    ``specific_force_sigma`` the accelerometer corrects the tilt). The one feed of the estimator node
+    and of the in-process mission, so both estimate alike. Each call returns "" or why it dropped
+    the reading (not finite, a stamp not after the last)."""
+
+    def __init__(
+        self, estimator: DeadReckoning, holding_force: float, specific_force_sigma: float | None = None
+    ) -> None:
+        self.estimator = estimator
+        self.holding_force = float(holding_force)
+        self.specific_force_sigma = specific_force_sigma
+        self.holds = {"fam": False, "bam": False}
+        self.elongation: dict[str, float] = {}
+        self.last_imu: tuple[float, np.ndarray] | None = None
+        #: the FAM's axis in the head's frame (the direction the screws push the head)
+        self.direction = np.array([1.0, 0.0, 0.0])
+
+    def anchor(self, module: str, normal_forces: ArrayLike) -> str:
+        forces = np.asarray(normal_forces, dtype=float)
+        if module not in self.holds or not np.all(np.isfinite(forces)):
+            return f"/{module}/state"
+        self.holds[module] = anchor_holds(forces, self.holding_force)
+        return ""
+
+    def propulsion(self, module: str, position: float, plate_tilt: tuple[float, float] = (0.0, 0.0)) -> str:
+        """A PM's elongation (m) and, for the DPM, its front plate's tilt (pitch, yaw rad, against its
+        rear plate: the head's turn against the FAM). The screws push the head along the FAM's axis,
+        which a tilted head sees turned by the tilt's inverse; a BPM change is taken along it too
+        (the BPM's own tilt is a few degrees at most: its part across is second order)."""
+        if module not in ("dpm", "bpm") or not (
+            math.isfinite(position) and all(map(math.isfinite, plate_tilt))
+        ):
+            return f"/{module}/state"
+        if module == "dpm":
+            self.direction = (
+                Rotation.from_rotvec([0.0, plate_tilt[0], plate_tilt[1]]).inv().apply([1.0, 0.0, 0.0])
+            )
+        previous = self.elongation.get(module)
+        self.elongation[module] = float(position)
+        if previous is not None:
+            step = head_advance(module, position - previous, self.holds["fam"], self.holds["bam"])
+            if step:
+                self.estimator.advance(step, self.direction)
+        return ""
+
+    def imu(self, stamp: float, gyro: ArrayLike, accel: ArrayLike | None = None) -> str:
+        rate = np.asarray(gyro, dtype=float)
+        if not np.all(np.isfinite(rate)):
+            return "/ehm/imu (not finite)"
+        if self.last_imu is not None:
+            t_prev, rate_prev = self.last_imu
+            if stamp <= t_prev:
+                return f"/ehm/imu (stamp {stamp:.6f} s not after {t_prev:.6f} s)"
+            self.estimator.propagate(0.5 * (rate_prev + rate), stamp - t_prev)  # trapezoid over the interval
+        self.last_imu = (float(stamp), rate)
+        if self.specific_force_sigma is not None and accel is not None:
+            force = np.asarray(accel, dtype=float)
+            if not np.all(np.isfinite(force)):
+                return "/ehm/imu linear_acceleration (not finite)"
+            self.estimator.correct_with_gravity(force, self.specific_force_sigma)
+        return ""
 
 
 def drift_along_straight(

@@ -90,6 +90,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
+from bore_sim.imu_publisher import ImuPublisher
 from bore_sim.lockstep_barrier import COMPLETE, LOST_ONLY, STARTUP, LockstepBarrier
 from bore_sim.mission.steer import jam_reason
 from bore_sim.plant import load_plant_params
@@ -280,6 +281,7 @@ class SimulatorNode(Node):
         self.pub_status = self.create_publisher(
             SimStatus, "/sim/status", STATE_QOS, event_callbacks=no_pub_events()
         )
+        self.imu = ImuPublisher(self, self.world, control_rate)  # /ehm/imu, the head's IMU
         self.msg_clock = Clock()
         self.msg_joints = JointState()
         # /joint_states: the URDF's joints (what robot_state_publisher needs for /tf: with independent
@@ -442,6 +444,7 @@ class SimulatorNode(Node):
         """Back to tick 0 (the simulation services' reset and stop)."""
         self.sim.clear()
         self.world.reset()
+        self.imu.reset()
         self.barrier.reset()
         self.latest.clear()
         for line in self.delay_lines.values():
@@ -683,6 +686,8 @@ class SimulatorNode(Node):
         st.repeated_commands = self.barrier.repeated
         st.real_time_factor = self._rtf
         st.stopped_reason = self.stopped_reason
+        if arm:
+            self.imu.publish(tick, sec, nsec)  # before the states: the estimate of tick k is out first
         # States first (they trigger the controllers), then the rest.
         if arm:
             for m in MODULES:
