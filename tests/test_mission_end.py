@@ -155,8 +155,8 @@ def test_sweep_point_records_the_gaits_stop_reason(monkeypatch) -> None:
     cut = synthetic(cycles=1).build()
     cut = cut.slice(cut.n // 2)  # a mission that never got to DONE
 
-    def stopped(**_kw):
-        return InProcessResult(cut, 0.1, cut.n, False, reason, True)
+    def stopped(**kw):  # as run_mission: the parameters it ran with
+        return InProcessResult(cut, 0.1, cut.n, False, reason, True, parameters=(kw["robot"], kw["gains"]))
 
     monkeypatch.setattr(inprocess, "run_mission", stopped)
     spec = {

@@ -473,7 +473,8 @@ def _plan_setup(
     stroke = robot.dpm.stroke_max - robot.dpm.stroke_min - 2.0 * margin
     overrides["cycles"] = cycles_for_plan(plan.plan.length, stroke, overrides.get("cycles"))
     plant = with_overrides(plant, tunnel__model="swept")
-    return robot, gains, plant, max(max_sim_time, plan_max_sim_time(gains, overrides["cycles"]))
+    bound = plan_max_sim_time(gains, overrides["cycles"])
+    return robot, gains, plant, bound if max_sim_time is None else max(max_sim_time, bound)
 
 
 def add_gait_option(parser: argparse.ArgumentParser) -> None:
