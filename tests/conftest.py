@@ -613,6 +613,24 @@ def _positions(tmp_path_factory: pytest.TempPathFactory, name: str) -> dict[str,
 
 
 @pytest.fixture(scope="session")
+def inprocess_steered_quick_run(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+    """The steered quick cycle (bringup_missions.STEER_OPTIONS) through the in-process command with its
+    figures, once per session: the reference of the steered graph mission and the command's own test.
+    {"out": its folder, "returncode", "stderr"}."""
+    from bringup_missions import QUICK_CYCLE, STEER_OPTIONS
+
+    def produce(folder: Path) -> dict:
+        out = folder / "run"
+        command = [sys.executable, "-m", "bore_bringup.inprocess", "--out", str(out), *QUICK_CYCLE]
+        proc = subprocess.run(
+            [*command, *STEER_OPTIONS, "--plots", "--quiet"], capture_output=True, text=True, timeout=900
+        )
+        return {"out": str(out), "returncode": proc.returncode, "stderr": proc.stderr[-3000:]}
+
+    return run_once(tmp_path_factory, "inprocess-steered-quick-cli", produce)
+
+
+@pytest.fixture(scope="session")
 def inprocess_load_aware_summary(tmp_path_factory: pytest.TempPathFactory) -> dict:
     """The fault-free 1-cycle mission of the in-process loop with the load-aware gait."""
     return _inprocess_summary(

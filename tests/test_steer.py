@@ -116,21 +116,14 @@ def test_the_direction_of_a_bored_line() -> None:
 
 
 @pytest.mark.mission
-def test_a_steered_cycle_dives_and_reports_its_bore(tmp_path: Path) -> None:
-    """One cycle with a 2 deg pitch: DONE (exit 0, every tick anchored), the summary's steer, bore_path
-    and curvature_radius_m, bore_path.png; the bored axis runs down (pitch > 0), more than sideways."""
+def test_a_steered_cycle_dives_and_reports_its_bore(inprocess_steered_quick_run: dict) -> None:
+    """One cycle (the suite's quick cycle) with a 2 deg pitch, through the command with its figures: DONE
+    (exit 0, every tick anchored), the summary's steer, bore_path and curvature_radius_m, bore_path.png;
+    the bored axis runs down (pitch > 0), more than sideways."""
     import json
 
-    out = subprocess.run(
-        [
-            *(sys.executable, "-m", "bore_bringup.inprocess", "--out", str(tmp_path), "--cycles", "1"),
-            *("--screws", "independent", "--steer", "2,0", "--plots", "--quiet"),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=1200,
-    )
-    assert out.returncode == 0, out.stderr[-2000:]
+    assert inprocess_steered_quick_run["returncode"] == 0, inprocess_steered_quick_run["stderr"]
+    tmp_path = Path(inprocess_steered_quick_run["out"])
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["ticks_without_held_anchor"] == 0
     steer = summary["steer"]

@@ -18,7 +18,10 @@ def test_every_tick_of_a_steered_cycle_holds_an_anchor() -> None:
     from bore_sim.plant import load_plant_params
 
     robot = with_overrides(load_robot_params(), dpm__screws="independent", bpm__screws="independent")
-    res = run_mission(robot=robot, cycles=1, steer_pitch_yaw_deg=(2.0, 0.0))
+    from bringup_missions import QUICK_FEED_RATE
+
+    # the suite's quick cycle: every state of a cycle, both hand-overs of the anchors
+    res = run_mission(robot=robot, cycles=1, feed_rate=QUICK_FEED_RATE, steer_pitch_yaw_deg=(2.0, 0.0))
     assert res.reached_done and res.steered is not None
     robot, gains = res.parameters
     rec = res.record

@@ -8,14 +8,13 @@ from __future__ import annotations
 import json
 import math
 import subprocess
-import sys
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 from bore_bringup.summary import comparable
-from bringup_missions import QUICK_CYCLE, STEER_OPTIONS, assert_no_tick_timed_out, bringup_mission
+from bringup_missions import assert_no_tick_timed_out, bringup_mission
 
 pytestmark = [pytest.mark.e2e, pytest.mark.timeout(1800)]
 
@@ -26,25 +25,10 @@ def steered_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subproc
 
 
 @pytest.fixture(scope="module")
-def steered_inprocess(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
-    out = tmp_path_factory.mktemp("steered-inprocess")
-    proc = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "bore_bringup.inprocess",
-            "--out",
-            str(out),
-            *QUICK_CYCLE,
-            *STEER_OPTIONS,
-            "--quiet",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=900,
-    )
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    return json.loads((out / "summary.json").read_text())
+def steered_inprocess(inprocess_steered_quick_run: dict[str, Any]) -> dict[str, Any]:
+    """The in-process command's summary of the same mission (conftest: shared with test_steer.py)."""
+    assert inprocess_steered_quick_run["returncode"] == 0, inprocess_steered_quick_run["stderr"]
+    return json.loads((Path(inprocess_steered_quick_run["out"]) / "summary.json").read_text())
 
 
 def _bag(out: Path, topics: tuple[str, ...]) -> dict[str, list[Any]]:
