@@ -301,6 +301,24 @@ def _platform_yz(platform: ScrewPlatform) -> np.ndarray:
     return yz
 
 
+def quaternion_matrix(q: Sequence[float]) -> np.ndarray:
+    """The rotation matrix of the quaternion (x, y, z, w), in Bullet's ``setRotation`` arithmetic
+    (``getMatrixFromQuaternion``: the same numbers on either engine)."""
+    x, y, z, w = q
+    s = 2.0 / (x * x + y * y + z * z + w * w)
+    xs, ys, zs = x * s, y * s, z * s
+    wx, wy, wz = w * xs, w * ys, w * zs
+    xx, xy, xz = x * xs, x * ys, x * zs
+    yy, yz, zz = y * ys, y * zs, z * zs
+    return np.array(
+        [
+            [1.0 - (yy + zz), xy - wz, xz + wy],
+            [xy + wz, 1.0 - (xx + zz), yz - wx],
+            [xz - wy, yz + wx, 1.0 - (xx + yy)],
+        ]
+    )
+
+
 class SimulationDiverged(RuntimeError):
     """The physics produced a non-finite state."""
 
@@ -1234,6 +1252,16 @@ class BoreWorld:
     def base_pose(self) -> tuple[tuple[float, float, float], tuple[float, float, float, float]]:
         """Position and orientation (x, y, z, w) of the free-floating base link in the tunnel frame."""
         return self.engine.link_poses([self._base_id])[0]
+
+    def head_pose(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The head's true pose as stepped (read-only; the IMU's and the viewers' source, never the
+        controllers'): the EHM body's origin (m, tunnel frame), its rotation matrix (columns: the body's
+        x = the head's axis, y, z; the EHM does not spin with the bit) and the bit's tip on that axis."""
+        links = [self._module_link_indices[0], self._drill_link]
+        (position, orientation), (tip, _) = self.engine.link_poses(links)
+        frame = quaternion_matrix(orientation)
+        half = self.layout.half_lengths["drill_link"]
+        return np.array(position), frame, np.array(tip) + half * frame[:, 0]
 
     def module_pitch(self) -> dict[str, float]:
         """Pitch (rad, rotation about the tunnel frame's y axis, nose down +) of each module's body,
