@@ -163,6 +163,7 @@ MISSION_FILES = (
     "test_bringup_one_cycle_e2e.py",
     "test_own_controller_e2e.py",
     "test_steer_graph_e2e.py",
+    "test_outside_kill_e2e.py",
 )
 
 
